@@ -1,0 +1,387 @@
+"""Time-step (Δt) samplers, the log-time map ``tau`` and Δt validation.
+
+This module imports nothing else from :mod:`torchrl_tawm`: every other piece
+builds on it.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable, Mapping, Sequence
+from numbers import Real
+
+import torch
+
+__all__ = [
+    "DtSampler",
+    "LogUniformDt",
+    "UniformDt",
+    "FixedDt",
+    "ChoiceDt",
+    "PiecewiseConstantSchedule",
+    "tau",
+    "check_dt",
+]
+
+#: The offset of the log-time map: ``tau(dt) = max(0, log10(dt) + TAU_OFFSET)``.
+TAU_OFFSET = 5.0
+
+
+def tau(dt: torch.Tensor | float) -> torch.Tensor:
+    """The integration span of the TAWM dynamics, ``max(0, log10(dt) + 5)``.
+
+    ``tau`` is zero for ``dt <= 1e-5`` s (the dynamics is the identity there)
+    and grows by one per decade of ``dt``.
+
+    Args:
+        dt (torch.Tensor or float): time steps in seconds, all positive.
+
+    Returns:
+        A tensor with the shape (and floating dtype) of ``dt``.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_tawm import tau
+        >>> tau(torch.tensor([1e-6, 1e-5, 0.01, 1.0]))
+        tensor([0., 0., 3., 5.])
+    """
+    dt = torch.as_tensor(dt)
+    if not dt.is_floating_point():
+        dt = dt.to(torch.get_default_dtype())
+    return (torch.log10(dt) + TAU_OFFSET).clamp_min(0.0)
+
+
+def check_dt(dt: torch.Tensor | float, name: str = "dt") -> torch.Tensor:
+    """Check that every entry of ``dt`` is a finite, positive number of seconds.
+
+    Args:
+        dt (torch.Tensor or float): the time steps to check.
+        name (str, optional): the name used in the error message. Defaults to ``"dt"``.
+
+    Returns:
+        ``dt`` as a tensor.
+
+    Raises:
+        ValueError: if an entry is NaN, infinite, zero or negative. The message
+            names the offending value.
+    """
+    dt = torch.as_tensor(dt)
+    if not dt.is_floating_point():
+        dt = dt.to(torch.get_default_dtype())
+    bad = ~torch.isfinite(dt) | (dt <= 0)
+    if bad.any():
+        value = dt[bad].flatten()[0].item()
+        raise ValueError(
+            f"{name} must be finite and positive (in seconds), got {value!r}"
+            f"{' among ' + str(int(bad.sum())) + ' bad entries' if bad.sum() > 1 else ''}."
+        )
+    return dt
+
+
+def _check_bound(name: str, value: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, Real):
+        raise TypeError(f"{name} must be a real number of seconds, got {value!r}.")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value!r}.")
+    if value <= 0:
+        raise ValueError(f"{name} must be positive (in seconds), got {value!r}.")
+    return value
+
+
+class PiecewiseConstantSchedule:
+    """A schedule for ``dt_max``: a constant value on each interval of training progress.
+
+    Args:
+        milestones (mapping of int to float): ``{progress: dt_max}``; the value of
+            the largest milestone not above the current progress applies. A
+            milestone at ``0`` is required.
+
+    Examples:
+        >>> from torchrl_tawm import PiecewiseConstantSchedule
+        >>> schedule = PiecewiseConstantSchedule({0: 0.02, 100_000: 0.03, 200_000: 0.05})
+        >>> schedule(0), schedule(150_000), schedule(10**6)
+        (0.02, 0.03, 0.05)
+    """
+
+    def __init__(self, milestones: Mapping[int, float]) -> None:
+        if not milestones:
+            raise ValueError("milestones must not be empty.")
+        items = sorted((int(k), _check_bound(f"milestones[{k}]", v)) for k, v in milestones.items())
+        if items[0][0] != 0:
+            raise ValueError(
+                f"milestones must start at progress 0, got first milestone {items[0][0]}."
+            )
+        self.milestones = items
+
+    def __call__(self, progress: int) -> float:
+        value = self.milestones[0][1]
+        for start, dt_max in self.milestones:
+            if progress >= start:
+                value = dt_max
+        return value
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({dict(self.milestones)})"
+
+
+class DtSampler:
+    """Base class of the Δt samplers: a seeded source of time steps in seconds.
+
+    Each sampler owns a :class:`torch.Generator`. With ``seed=None`` it is seeded
+    from fresh entropy the first time it is used in a process, so that copies
+    sent to :class:`~torchrl.envs.ParallelEnv` workers differ;
+    :meth:`set_seed` (called by :meth:`~torchrl.envs.EnvBase.set_seed` through
+    :class:`~torchrl_tawm.VariableDtTransform`) makes draws reproducible.
+
+    Subclasses implement :meth:`_sample` and :attr:`low` / :attr:`high`.
+    """
+
+    def __init__(self, seed: int | None = None) -> None:
+        self._seed = seed
+        self._generator: torch.Generator | None = None
+        self._pid: int | None = None
+        self.progress = 0
+
+    # -- randomness ---------------------------------------------------------------
+    @property
+    def generator(self) -> torch.Generator:
+        if self._generator is None or (self._seed is None and self._pid != os.getpid()):
+            self._generator = torch.Generator()
+            seed = self._seed
+            if seed is None:
+                seed = int.from_bytes(os.urandom(8), "little") >> 1
+            self._generator.manual_seed(seed)
+            self._pid = os.getpid()
+        return self._generator
+
+    def set_seed(self, seed: int) -> None:
+        """Re-seed the sampler's generator."""
+        self._seed = int(seed)
+        self._generator = None
+
+    def state_dict(self) -> dict:
+        """The generator's state and the training progress, for checkpoints."""
+        return {"rng_state": self.generator.get_state(), "progress": self.progress}
+
+    def load_state_dict(self, state_dict: dict) -> None:
+        self.generator.set_state(state_dict["rng_state"])
+        self.set_progress(state_dict["progress"])
+
+    def _uniform(self, shape: torch.Size) -> torch.Tensor:
+        return torch.rand(shape, generator=self.generator, dtype=torch.float64)
+
+    # -- range and progress -------------------------------------------------------
+    @property
+    def low(self) -> float:
+        """The smallest Δt the sampler can draw."""
+        raise NotImplementedError
+
+    @property
+    def high(self) -> float:
+        """The largest Δt the sampler can draw (at the current progress)."""
+        raise NotImplementedError
+
+    def set_progress(self, progress: int) -> None:
+        """Tell the sampler how far training has gone (environment steps)."""
+        if progress < 0:
+            raise ValueError(f"progress must be non-negative, got {progress}.")
+        self.progress = int(progress)
+
+    # -- sampling -----------------------------------------------------------------
+    def sample(self, shape: Sequence[int] | torch.Size = ()) -> torch.Tensor:
+        """Draw time steps.
+
+        Args:
+            shape (sequence of int, optional): the shape of the draw. Defaults to ``()``.
+
+        Returns:
+            A float32 tensor of Δt in seconds of the given shape.
+        """
+        return self._sample(torch.Size(shape)).to(torch.float32)
+
+    def _sample(self, shape: torch.Size) -> torch.Tensor:
+        raise NotImplementedError
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(low={self.low}, high={self.high})"
+
+
+class _RangeDt(DtSampler):
+    def __init__(
+        self,
+        dt_min: float,
+        dt_max: float,
+        *,
+        seed: int | None = None,
+        schedule: Callable[[int], float] | None = None,
+    ) -> None:
+        super().__init__(seed)
+        self.dt_min = _check_bound("dt_min", dt_min)
+        self.dt_max = _check_bound("dt_max", dt_max)
+        if self.dt_min > self.dt_max:
+            raise ValueError(
+                f"dt_min must not exceed dt_max, got dt_min={self.dt_min!r} > dt_max={self.dt_max!r}."
+            )
+        self.schedule = schedule
+        if schedule is not None:
+            self._scheduled_high(0)
+
+    def _scheduled_high(self, progress: int) -> float:
+        if self.schedule is None:
+            return self.dt_max
+        high = _check_bound("schedule(progress)", self.schedule(progress))
+        if high < self.dt_min:
+            raise ValueError(
+                f"schedule({progress}) returned dt_max={high!r}, below dt_min={self.dt_min!r}."
+            )
+        if high > self.dt_max:
+            raise ValueError(
+                f"schedule({progress}) returned dt_max={high!r}, above the sampler's "
+                f"dt_max={self.dt_max!r}; widen dt_max to the schedule's largest value."
+            )
+        return high
+
+    @property
+    def low(self) -> float:
+        return self.dt_min
+
+    @property
+    def high(self) -> float:
+        return self._scheduled_high(self.progress)
+
+
+class LogUniformDt(_RangeDt):
+    """Δt drawn log-uniformly in ``[dt_min, dt_max]`` (the paper's default).
+
+    Args:
+        dt_min (float): the smallest time step, in seconds; positive.
+        dt_max (float): the largest time step, in seconds; not below ``dt_min``.
+
+    Keyword Args:
+        seed (int, optional): seeds the sampler's own generator.
+        schedule (callable, optional): maps training progress (environment
+            steps, see :meth:`~DtSampler.set_progress`) to the current upper
+            bound, which must lie in ``[dt_min, dt_max]``; for example a
+            :class:`PiecewiseConstantSchedule`.
+
+    Examples:
+        >>> from torchrl_tawm import LogUniformDt
+        >>> sampler = LogUniformDt(0.01, 0.2, seed=0)
+        >>> dt = sampler.sample((1000,))
+        >>> bool(dt.min() >= 0.01 and dt.max() <= 0.2)
+        True
+    """
+
+    def _sample(self, shape: torch.Size) -> torch.Tensor:
+        log_low, log_high = math.log(self.low), math.log(self.high)
+        return torch.exp(log_low + (log_high - log_low) * self._uniform(shape)).clamp(
+            self.low, self.high
+        )
+
+
+class UniformDt(_RangeDt):
+    """Δt drawn uniformly in ``[dt_min, dt_max]``.
+
+    Takes the same arguments as :class:`LogUniformDt`.
+
+    Examples:
+        >>> from torchrl_tawm import UniformDt
+        >>> UniformDt(0.01, 0.2, seed=0).sample((2,)).shape
+        torch.Size([2])
+    """
+
+    def _sample(self, shape: torch.Size) -> torch.Tensor:
+        return self.low + (self.high - self.low) * self._uniform(shape)
+
+
+class FixedDt(DtSampler):
+    """Always the same Δt: for evaluation and for fixed-rate baselines.
+
+    Examples:
+        >>> from torchrl_tawm import FixedDt
+        >>> FixedDt(0.05).sample((3,))
+        tensor([0.0500, 0.0500, 0.0500])
+    """
+
+    def __init__(self, dt: float) -> None:
+        super().__init__(seed=0)
+        self.dt = _check_bound("dt", dt)
+
+    @property
+    def low(self) -> float:
+        return self.dt
+
+    @property
+    def high(self) -> float:
+        return self.dt
+
+    def _sample(self, shape: torch.Size) -> torch.Tensor:
+        return torch.full(shape, self.dt, dtype=torch.float64)
+
+    def __repr__(self) -> str:
+        return f"FixedDt({self.dt})"
+
+
+class ChoiceDt(DtSampler):
+    """Δt drawn from a finite set of values, uniformly or with given probabilities.
+
+    Args:
+        values (sequence of float): the time steps, in seconds.
+        probs (sequence of float, optional): their probabilities; uniform if omitted.
+
+    Keyword Args:
+        seed (int, optional): seeds the sampler's own generator.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_tawm import ChoiceDt
+        >>> sampler = ChoiceDt([0.01, 0.05, 0.1], seed=0)
+        >>> torch.isin(sampler.sample((100,)), torch.tensor([0.01, 0.05, 0.1])).all()
+        tensor(True)
+    """
+
+    def __init__(
+        self,
+        values: Sequence[float],
+        probs: Sequence[float] | None = None,
+        *,
+        seed: int | None = None,
+    ) -> None:
+        super().__init__(seed)
+        values = list(values)
+        if not values:
+            raise ValueError("values must hold at least one time step, got an empty sequence.")
+        self.values = torch.tensor(
+            [_check_bound(f"values[{i}]", v) for i, v in enumerate(values)], dtype=torch.float64
+        )
+        if probs is None:
+            self.probs = torch.full((len(values),), 1.0 / len(values), dtype=torch.float64)
+        else:
+            probs = torch.as_tensor(list(probs), dtype=torch.float64)
+            if probs.shape != self.values.shape:
+                raise ValueError(
+                    f"probs must have one entry per value ({len(values)}), got {probs.numel()}."
+                )
+            if not torch.isfinite(probs).all() or (probs < 0).any() or probs.sum() <= 0:
+                raise ValueError(
+                    f"probs must be finite, non-negative and not all zero, got {probs.tolist()}."
+                )
+            self.probs = probs / probs.sum()
+
+    @property
+    def low(self) -> float:
+        return float(self.values[self.probs > 0].min())
+
+    @property
+    def high(self) -> float:
+        return float(self.values[self.probs > 0].max())
+
+    def _sample(self, shape: torch.Size) -> torch.Tensor:
+        n = max(shape.numel(), 1)
+        index = torch.multinomial(self.probs, n, replacement=True, generator=self.generator)
+        return self.values[index[: shape.numel()]].reshape(shape)
+
+    def __repr__(self) -> str:
+        return f"ChoiceDt({self.values.tolist()})"
