@@ -15,6 +15,7 @@ from torchrl_tawm.dt import (
     check_dt,
     tau,
 )
+from torchrl_tawm.transforms import VariableDtTransform
 
 __version__ = "0.1.0"
 
@@ -27,4 +28,5 @@ __all__ = [
     "UniformDt",
     "check_dt",
     "tau",
+    "VariableDtTransform",
 ]

@@ -1,0 +1,211 @@
+import pytest
+import torch
+from torchrl.envs import GymEnv, ParallelEnv, SerialEnv, TransformedEnv
+from torchrl.envs.utils import check_env_specs, step_mdp
+
+from torchrl_tawm import ChoiceDt, FixedDt, LogUniformDt, VariableDtTransform
+from torchrl_tawm.adapters import (
+    AttributeAdapter,
+    MuJoCoSubstepAdapter,
+    MuJoCoTimestepAdapter,
+)
+
+
+def pendulum(sampler, **kwargs):
+    # Gymnasium's TimeLimit of 200 steps is lifted so that max_time alone ends episodes.
+    return TransformedEnv(
+        GymEnv("Pendulum-v1", max_episode_steps=10_000), VariableDtTransform(sampler, **kwargs)
+    )
+
+
+def inverted_pendulum(sampler, **kwargs):
+    return TransformedEnv(GymEnv("InvertedPendulum-v5"), VariableDtTransform(sampler, **kwargs))
+
+
+def zero_steps(env, n):
+    """Step n times with zero actions, returning the MuJoCo clock after each step."""
+    sim = env.base_env._env.unwrapped
+    td = env.reset()
+    times, tds = [], []
+    for _ in range(n):
+        td = env.step(td.set("action", torch.zeros(env.action_spec.shape)))
+        times.append(sim.data.time)
+        tds.append(td.select("dt", "next").clone())
+        td = step_mdp(td)
+    return times, torch.stack(tds)
+
+
+def test_pendulum_specs_and_dt_key():
+    env = pendulum(LogUniformDt(0.01, 0.2, seed=0))
+    env.set_seed(0)
+    check_env_specs(env)
+    td = env.rollout(10)
+    assert td["dt"].dtype == torch.float32 and td["dt"].shape == (10, 1)
+    assert td["next", "dt"].shape == (10, 1)
+    spec = env.observation_spec["dt"]
+    assert spec.space.low.item() == pytest.approx(0.01) and spec.space.high.item() == pytest.approx(
+        0.2
+    )
+    # The simulator runs at the Δt written in the tensordict.
+    assert env.base_env._env.unwrapped.dt == pytest.approx(td["dt"][0].item())
+
+
+def test_mujoco_specs():
+    env = inverted_pendulum(LogUniformDt(0.005, 0.2, seed=0))
+    env.set_seed(0)
+    check_env_specs(env)
+    assert isinstance(env.transform.adapter, MuJoCoSubstepAdapter)
+
+
+def test_dt_constant_within_episode_resampled_across():
+    env = pendulum(LogUniformDt(0.01, 0.2, seed=1), max_time=0.5)
+    env.set_seed(1)
+    td = env.rollout(200, break_when_any_done=False)
+    starts = torch.nonzero(td["next", "done"].squeeze(-1)).squeeze(-1) + 1
+    episodes = torch.tensor_split(td["dt"].squeeze(-1), starts.tolist())
+    episodes = [e for e in episodes if len(e)]
+    assert len(episodes) >= 3
+    for episode in episodes:
+        assert torch.all(episode == episode[0])
+    assert len({e[0].item() for e in episodes}) == len(episodes)
+    # Within an episode, next/dt is the dt in force for the following decision.
+    not_done = ~td["next", "done"].squeeze(-1)
+    assert torch.equal(td["next", "dt"][not_done], td["dt"][not_done])
+
+
+def test_reset_runs_at_new_dt():
+    env = pendulum(ChoiceDt([0.01, 0.1], seed=0))
+    for _ in range(5):
+        td = env.reset()
+        assert env.base_env._env.unwrapped.dt == pytest.approx(td["dt"].item())
+
+
+@pytest.mark.parametrize("dt", [0.004, 0.04, 0.1, 0.137])
+def test_mujoco_substep_time_per_step(dt):
+    env = inverted_pendulum(FixedDt(dt))
+    times, _ = zero_steps(env, 4)
+    sim = env.base_env._env.unwrapped
+    steps = torch.diff(torch.tensor([0.0, *times], dtype=torch.float64))
+    torch.testing.assert_close(
+        steps, torch.full((4,), dt, dtype=torch.float64), rtol=1e-6, atol=1e-9
+    )
+    # integration never runs above the model's stable timestep (0.02 s)
+    assert max(env.transform.adapter.substep_timesteps(dt)) <= 0.02 + 1e-12
+    assert sim.model.opt.timestep <= 0.02 + 1e-12
+
+
+def test_mujoco_timestep_adapter():
+    env = inverted_pendulum(FixedDt(0.01), adapter=MuJoCoTimestepAdapter())
+    times, _ = zero_steps(env, 3)
+    torch.testing.assert_close(
+        torch.tensor(times), torch.tensor([0.01, 0.02, 0.03]), rtol=1e-5, atol=1e-7
+    )
+    assert env.base_env._env.unwrapped.model.opt.timestep == pytest.approx(0.005)
+    with pytest.raises(ValueError, match="outside the range"):
+        inverted_pendulum(FixedDt(0.1), adapter=MuJoCoTimestepAdapter()).reset()
+
+
+@pytest.mark.parametrize("reduction", ["last", "sum", "mean"])
+def test_substep_reward_reduction(reduction):
+    # InvertedPendulum pays 1 per base step while upright: 0.1 s is 3 base steps.
+    env = inverted_pendulum(FixedDt(0.1), adapter=MuJoCoSubstepAdapter(reward=reduction))
+    _, td = zero_steps(env, 2)
+    expected = {"last": 1.0, "sum": 3.0, "mean": 1.0}[reduction]
+    torch.testing.assert_close(td["next", "reward"], torch.full((2, 1), expected))
+
+
+def test_per_step_mode():
+    env = pendulum(LogUniformDt(0.01, 0.2, seed=0), per_step=True)
+    env.set_seed(0)
+    td = env.rollout(20)
+    dts = td["dt"].squeeze(-1)
+    assert (dts[1:] != dts[:-1]).all()
+    # the dt drawn for the next decision is the one written under "next"
+    torch.testing.assert_close(td["next", "dt"][:-1], td["dt"][1:])
+    assert env.base_env._env.unwrapped.dt == pytest.approx(td["next", "dt"][-1].item())
+    check_env_specs(env)
+
+
+@pytest.mark.parametrize("dt, steps", [(0.05, 20), (0.03, 34), (0.2, 5)])
+def test_max_time_truncates(dt, steps):
+    env = pendulum(FixedDt(dt), max_time=1.0)
+    td = env.rollout(1000)
+    assert td.shape[0] == steps
+    assert td["next", "truncated"][-1].item() and not td["next", "truncated"][:-1].any()
+    check_env_specs(env)
+
+
+def test_max_time_on_mujoco():
+    env = inverted_pendulum(FixedDt(0.01), max_time=0.05)
+    times, td = zero_steps(env, 5)
+    assert td["next", "truncated"].squeeze(-1).tolist() == [False] * 4 + [True]
+    assert times[-1] == pytest.approx(0.05)
+
+
+def test_set_dt_for_evaluation():
+    env = pendulum(LogUniformDt(0.01, 0.2, seed=0))
+    env.rollout(3)
+    env.transform.set_dt(0.5)
+    td = env.rollout(3)
+    assert torch.allclose(td["dt"], torch.tensor(0.5))
+    assert env.observation_spec["dt"].space.high.item() == pytest.approx(0.5)
+    check_env_specs(env)
+
+
+def _make_worker():
+    return pendulum(LogUniformDt(0.01, 0.2))
+
+
+@pytest.mark.parametrize("batched_cls", [SerialEnv, ParallelEnv])
+def test_batched_workers_draw_their_own_dt(batched_cls):
+    env = batched_cls(2, _make_worker)
+    try:
+        env.set_seed(0)
+        td = env.rollout(3)
+        assert td["dt"].shape == (2, 3, 1)
+        assert td["dt"][0, 0].item() != td["dt"][1, 0].item()
+        env.set_seed(0)
+        torch.testing.assert_close(env.rollout(3)["dt"], td["dt"])
+    finally:
+        env.close()
+
+
+def test_transform_outside_batched_env_raises():
+    env = TransformedEnv(
+        SerialEnv(2, lambda: GymEnv("Pendulum-v1")), VariableDtTransform(FixedDt(0.05))
+    )
+    with pytest.raises(TypeError, match="Put the transform inside each worker"):
+        env.reset()
+
+
+def test_unknown_environment_raises():
+    # CartPole's integration step is called `tau`: no adapter recognises it.
+    env = TransformedEnv(GymEnv("CartPole-v1"), VariableDtTransform(FixedDt(0.02)))
+    with pytest.raises(TypeError, match="No Δt adapter understands CartPoleEnv.*subclass"):
+        env.reset()
+    # ... but an explicit adapter can drive it.
+    env = TransformedEnv(
+        GymEnv("CartPole-v1"), VariableDtTransform(FixedDt(0.01), adapter=AttributeAdapter("tau"))
+    )
+    env.reset()
+    assert env.base_env._env.unwrapped.tau == pytest.approx(0.01)
+
+
+def test_bad_arguments():
+    with pytest.raises(TypeError, match="sampler must be a DtSampler"):
+        VariableDtTransform(0.05)
+    with pytest.raises(ValueError, match="Unknown adapter 'mujoco'"):
+        VariableDtTransform(FixedDt(0.05), adapter="mujoco")
+    with pytest.raises(ValueError, match="max_time must be finite and positive"):
+        VariableDtTransform(FixedDt(0.05), max_time=0.0)
+    with pytest.raises(ValueError, match="outside the range"):
+        pendulum(FixedDt(5.0)).reset()
+    env = pendulum(FixedDt(0.05))
+    with pytest.raises(ValueError, match="outside the range"):
+        env.transform.set_dt(2.0)
+    with pytest.raises(ValueError, match="reward must be one of"):
+        MuJoCoSubstepAdapter(reward="max")
+    with pytest.raises(RuntimeError, match="only be used inside a TransformedEnv"):
+        from tensordict import TensorDict
+
+        VariableDtTransform(FixedDt(0.05))(TensorDict())

@@ -1,0 +1,276 @@
+"""VariableDtTransform: run any TorchRL environment at a varying time step and say which."""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.data import Bounded, Categorical, Composite
+from torchrl.envs import Transform
+
+from torchrl_tawm.adapters import DtAdapter, make_adapter
+from torchrl_tawm.dt import DtSampler, FixedDt, check_dt
+
+__all__ = ["VariableDtTransform"]
+
+
+class _SeedHook:
+    """``env.set_seed`` that also seeds a :class:`VariableDtTransform`'s sampler."""
+
+    def __init__(self, set_seed, transform: VariableDtTransform) -> None:
+        self.set_seed = set_seed
+        self.transform = transform
+
+    def __call__(self, seed: int | None = None, static_seed: bool = False) -> int | None:
+        if seed is not None:
+            self.transform.sampler.set_seed(seed)
+        return self.set_seed(seed, static_seed=static_seed)
+
+
+class VariableDtTransform(Transform):
+    """Draws a time step Δt per episode, applies it to the simulator, and writes ``"dt"``.
+
+    On every reset, *before* the base environment resets, a Δt is drawn from
+    ``sampler`` and applied through ``adapter``, so that the reset itself runs at
+    the new Δt. The transform writes ``"dt"`` (float32, shape ``[*batch, 1]``,
+    seconds) at the root of the reset output and under ``"next"`` at every step:
+    the time between an observation and the next decision's observation.
+
+    Args:
+        sampler (DtSampler): where Δt comes from, e.g. ``LogUniformDt(0.01, 0.2)``.
+
+    Keyword Args:
+        adapter (str or DtAdapter, optional): how Δt reaches the simulator:
+            ``"auto"`` (the default) picks one from the base environment; see
+            :mod:`torchrl_tawm.adapters`.
+        per_step (bool, optional): draw a new Δt at every step (irregular
+            sampling) instead of once per episode. Defaults to ``False``.
+        max_time (float, optional): an episode limit in physical time, in seconds:
+            the episode is truncated at the first step where the elapsed time
+            reaches ``max_time``, so episodes at different Δt cover the same span
+            of the world. Defaults to ``None`` (no limit).
+        dt_key (NestedKey, optional): the key written. Defaults to ``"dt"``.
+        truncated_key (str, optional): the key ``max_time`` sets. Defaults to ``"truncated"``.
+        track_progress (bool, optional): tell the sampler, at each reset, how many
+            steps this transform has run (for a ``schedule`` that widens Δt with
+            training). In a batched environment each worker counts its own
+            steps. Defaults to ``True``.
+
+    Examples:
+        >>> from torchrl.envs import GymEnv, TransformedEnv
+        >>> from torchrl_tawm import LogUniformDt, VariableDtTransform
+        >>> env = TransformedEnv(GymEnv("Pendulum-v1"), VariableDtTransform(LogUniformDt(0.01, 0.2)))
+        >>> _ = env.set_seed(0)  # seeds the simulator and the sampler
+        >>> td = env.rollout(5)
+        >>> td["dt"].shape, td["next", "dt"].dtype
+        (torch.Size([5, 1]), torch.float32)
+        >>> bool((td["dt"] == td["dt"][0]).all())  # constant within the episode
+        True
+    """
+
+    def __init__(
+        self,
+        sampler: DtSampler,
+        *,
+        adapter: str | DtAdapter = "auto",
+        per_step: bool = False,
+        max_time: float | None = None,
+        dt_key: str = "dt",
+        truncated_key: str = "truncated",
+        track_progress: bool = True,
+    ) -> None:
+        if not isinstance(sampler, DtSampler):
+            raise TypeError(
+                f"sampler must be a DtSampler (LogUniformDt, UniformDt, FixedDt, ChoiceDt), "
+                f"got {type(sampler).__name__}."
+            )
+        if max_time is not None:
+            max_time = float(check_dt(max_time, "max_time"))
+        super().__init__(in_keys=[], out_keys=[dt_key])
+        self.sampler = sampler
+        self._adapter_arg = adapter
+        self.adapter: DtAdapter | None = adapter if isinstance(adapter, DtAdapter) else None
+        self.per_step = bool(per_step)
+        self.max_time = max_time
+        self.dt_key = dt_key
+        self.truncated_key = truncated_key
+        self.track_progress = bool(track_progress)
+        self.num_steps = 0
+        self._dt: torch.Tensor | None = None
+        self._elapsed: torch.Tensor | None = None
+        if isinstance(adapter, str):
+            # validate the name now; the adapter itself is resolved once a parent exists.
+            from torchrl_tawm.adapters import ADAPTERS
+
+            if adapter != "auto" and adapter not in ADAPTERS:
+                raise ValueError(
+                    f"Unknown adapter {adapter!r}; expected 'auto', one of {sorted(ADAPTERS)}, "
+                    "or a DtAdapter instance."
+                )
+
+    # ------------------------------------------------------------------ helpers
+    @property
+    def dt(self) -> torch.Tensor | None:
+        """The Δt in force, shape ``[*batch, 1]`` (``None`` before the first reset)."""
+        return self._dt
+
+    def set_dt(self, dt: float) -> None:
+        """Hold Δt fixed at ``dt`` from the next reset on (for evaluation)."""
+        self.set_sampler(FixedDt(dt))
+
+    def set_sampler(self, sampler: DtSampler) -> None:
+        """Draw Δt from ``sampler`` from the next reset on."""
+        if not isinstance(sampler, DtSampler):
+            raise TypeError(f"sampler must be a DtSampler, got {type(sampler).__name__}.")
+        self.sampler = sampler
+        if self.parent is not None:
+            self._bound_adapter()
+            self._check_sampler_range()
+        # The "dt" spec's bounds follow the sampler: drop the specs the env cached.
+        container = self.container
+        while isinstance(container, Transform):
+            container = container.container
+        if container is not None:
+            container.empty_cache()
+
+    def _base_env(self):
+        parent = self.parent
+        if parent is None:
+            raise RuntimeError(
+                "VariableDtTransform must be appended to a TransformedEnv: it drives the "
+                "simulator, e.g. TransformedEnv(GymEnv('Pendulum-v1'), VariableDtTransform(s))."
+            )
+        return parent.base_env
+
+    def _bound_adapter(self) -> DtAdapter:
+        if self.adapter is None or not self.adapter.bound:
+            env = self._base_env()
+            self.adapter = make_adapter(
+                self.adapter if self.adapter is not None else self._adapter_arg, env
+            )
+            self.adapter.bind(env)
+            self._check_sampler_range()
+        return self.adapter
+
+    def _check_sampler_range(self) -> None:
+        adapter = self.adapter
+        for name, value in (("low", self.sampler.low), ("dt_max", self._sampler_max())):
+            try:
+                adapter.check_range(torch.tensor(value))
+            except ValueError as err:
+                raise ValueError(
+                    f"The sampler {self.sampler!r} can draw Δt={value!r} s ({name}), outside the "
+                    f"range [{adapter.low!r}, {adapter.high!r}] s that {type(adapter).__name__} "
+                    "honours for this environment."
+                ) from err
+
+    def _sampler_max(self) -> float:
+        return float(getattr(self.sampler, "dt_max", self.sampler.high))
+
+    def _draw(self, batch_size: torch.Size, device: torch.device | None) -> torch.Tensor:
+        dt = self.sampler.sample((*batch_size, 1))
+        check_dt(dt, "the sampled dt")
+        self.adapter.check_range(dt)
+        return dt.to(device) if device is not None else dt
+
+    # ------------------------------------------------------------------ env hooks
+    def set_container(self, container) -> None:
+        super().set_container(container)
+        self._install_seed_hook()
+
+    def _install_seed_hook(self) -> None:
+        # TransformedEnv.set_seed seeds only the base env; transforms get no seed. The hook
+        # makes env.set_seed(seed) seed the sampler too, so each batched worker (seeded
+        # seed, seed+1, ...) draws its own reproducible Δt.
+        env = self.container
+        while isinstance(env, Transform):
+            env = env.container
+        if env is None or isinstance(env.__dict__.get("set_seed"), _SeedHook):
+            return
+        env.__dict__["set_seed"] = _SeedHook(env.set_seed, self)
+
+    def _reset_env_preprocess(self, tensordict: TensorDictBase | None) -> TensorDictBase | None:
+        self._install_seed_hook()
+        adapter = self._bound_adapter()
+        env = self._base_env()
+        if self.track_progress:
+            self.sampler.set_progress(self.num_steps)
+        batch_size = env.batch_size
+        mask = None
+        if tensordict is not None:
+            reset = tensordict.get("_reset", None)
+            if reset is not None:
+                mask = reset.reshape(*batch_size, -1).any(-1, keepdim=True)
+        new_dt = self._draw(batch_size, env.device)
+        if self._dt is None or mask is None:
+            self._dt = new_dt
+            self._elapsed = torch.zeros(new_dt.shape, dtype=torch.float64, device=new_dt.device)
+            mask = None
+        else:
+            self._dt = torch.where(mask, new_dt, self._dt)
+            self._elapsed = torch.where(mask, torch.zeros_like(self._elapsed), self._elapsed)
+        adapter.apply(self._dt, mask)
+        return super()._reset_env_preprocess(tensordict)
+
+    def _reset(
+        self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase
+    ) -> TensorDictBase:
+        tensordict_reset.set(self.dt_key, self._dt.clone())
+        return tensordict_reset
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        next_tensordict = self.adapter.step(tensordict, next_tensordict)
+        self.num_steps += 1
+        self._elapsed = self._elapsed + self._dt.to(torch.float64)
+        if self.max_time is not None:
+            # Δt is float32: a relative slack of 1e-6 absorbs its rounding over an episode.
+            over = self._elapsed >= self.max_time * (1 - 1e-6)
+            truncated = next_tensordict.get(self.truncated_key, None)
+            shape = next_tensordict.get("done").shape
+            over = over.reshape(shape)
+            truncated = over if truncated is None else truncated | over
+            next_tensordict.set(self.truncated_key, truncated)
+            next_tensordict.set("done", next_tensordict.get("done") | over)
+        if self.per_step:
+            self._dt = self._draw(self._dt.shape[:-1], self._dt.device)
+            self.adapter.apply(self._dt, None)
+        next_tensordict.set(self.dt_key, self._dt.clone())
+        return next_tensordict
+
+    # ------------------------------------------------------------------ specs
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        parent = self.parent
+        batch_size = parent.batch_size if parent is not None else torch.Size([])
+        low = self.sampler.low
+        high = max(self._sampler_max(), low)
+        observation_spec[self.dt_key] = Bounded(
+            low=low,
+            high=high,
+            shape=(*batch_size, 1),
+            dtype=torch.float32,
+            device=observation_spec.device,
+        )
+        return observation_spec
+
+    def transform_output_spec(self, output_spec: Composite) -> Composite:
+        output_spec = super().transform_output_spec(output_spec)
+        if self.max_time is not None:
+            done_spec = output_spec["full_done_spec"]
+            if self.truncated_key not in done_spec.keys():
+                done_spec[self.truncated_key] = Categorical(
+                    2,
+                    shape=done_spec["done"].shape,
+                    dtype=torch.bool,
+                    device=done_spec.device,
+                )
+        return output_spec
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        raise RuntimeError(
+            "VariableDtTransform drives a simulator and can only be used inside a "
+            "TransformedEnv, not on a tensordict or in a replay buffer."
+        )
+
+    def __repr__(self) -> str:
+        extra = ", per_step=True" if self.per_step else ""
+        extra += f", max_time={self.max_time}" if self.max_time is not None else ""
+        return f"{type(self).__name__}(sampler={self.sampler!r}, adapter={self.adapter!r}{extra})"
