@@ -1,0 +1,86 @@
+import math
+
+import pytest
+from scipy import stats
+from torchrl.collectors import RandomPolicy
+from torchrl.envs import GymEnv, SerialEnv, TransformedEnv
+
+from torchrl_tawm import FixedDt, VariableDtTransform
+from torchrl_tawm.evaluation import (
+    SweepAgent,
+    confidence_interval,
+    dt_sweep,
+    markdown_table,
+    plot_sweep,
+    read_csv,
+    run_episodes,
+    summarize,
+    write_csv,
+)
+
+
+def make_env(dt, seed, num_envs=2):
+    def worker():
+        return TransformedEnv(
+            GymEnv("Pendulum-v1", max_episode_steps=10_000),
+            VariableDtTransform(FixedDt(dt), max_time=1.0),
+        )
+
+    env = SerialEnv(num_envs, worker)
+    env.set_seed(seed)
+    return env
+
+
+def test_confidence_interval_matches_student_t():
+    values = [1.0, 2.0, 4.0, 7.0]
+    mean, half, n = confidence_interval(values)
+    assert n == 4 and mean == pytest.approx(3.5)
+    expected = stats.t.ppf(0.975, 3) * stats.sem(values)
+    assert half == pytest.approx(expected)
+    assert math.isnan(confidence_interval([2.0])[1])
+    with pytest.raises(ValueError):
+        confidence_interval([])
+
+
+def test_sweep_records_csv_plot(tmp_path):
+    env0 = make_env(0.05, 0)
+    policy = RandomPolicy(env0.full_action_spec)
+    env0.close()
+    agents = [SweepAgent("random", lambda dt: policy, "none", 0)]
+    # 3 episodes with 2 environments side by side: the second batch contributes one episode
+    records = dt_sweep(
+        make_env, agents, [0.05, 0.1], episodes=3, max_steps=lambda dt: 1000, progress=False
+    )
+    assert len(records) == 6
+    by_dt = {dt: [r for r in records if r.dt == dt] for dt in (0.05, 0.1)}
+    assert [r.steps for r in by_dt[0.05]] == [20, 20, 20]
+    assert [r.steps for r in by_dt[0.1]] == [10, 10, 10]
+    for r in records:
+        assert r.time_avg_reward == pytest.approx(r.return_ / r.steps)
+    csv_path = write_csv(records, tmp_path / "sweep.csv")
+    rows = read_csv(csv_path)
+    assert len(rows) == 6 and set(rows[0]) >= {"model", "dt", "return", "time_avg_reward", "seed"}
+    summary = summarize(rows)
+    assert [s["n"] for s in summary] == [3, 3]
+    values = [r.time_avg_reward for r in by_dt[0.1]]
+    assert summary[1]["ci95"] == pytest.approx(confidence_interval(values)[1])
+    png = plot_sweep(rows, tmp_path / "sweep.png", train_dt=0.05)
+    assert png.stat().st_size > 10_000
+    table = markdown_table(rows)
+    assert "| 0.05 |" in table and "(n=3)" in table
+
+
+def test_episode_ends_at_first_done():
+    env = make_env(0.1, 0, num_envs=1)
+    results = run_episodes(env, RandomPolicy(env.full_action_spec), max_steps=50)
+    env.close()
+    # max_time=1.0 at 0.1 s: 10 decisions; Pendulum has no success entry
+    assert len(results) == 1 and results[0]["steps"] == 10
+    assert "success" not in results[0]
+
+
+def test_bad_sweep_arguments():
+    with pytest.raises(ValueError, match="episodes must be at least 1"):
+        dt_sweep(make_env, [], [0.05], episodes=0, max_steps=10)
+    with pytest.raises(ValueError, match="eval_dts must hold"):
+        dt_sweep(make_env, [], [], episodes=1, max_steps=10)
