@@ -15,6 +15,13 @@ from torchrl_tawm.dt import (
     check_dt,
     tau,
 )
+from torchrl_tawm.integrators import INTEGRATORS, euler, get_integrator, rk4, rk4_classic
+from torchrl_tawm.world_model import (
+    TAWMQEnsemble,
+    TAWMWorldModel,
+    make_policy_prior,
+    make_q_ensemble,
+)
 
 __version__ = "0.1.0"
 
@@ -27,4 +34,13 @@ __all__ = [
     "UniformDt",
     "check_dt",
     "tau",
+    "INTEGRATORS",
+    "euler",
+    "get_integrator",
+    "rk4",
+    "rk4_classic",
+    "TAWMQEnsemble",
+    "TAWMWorldModel",
+    "make_policy_prior",
+    "make_q_ensemble",
 ]

@@ -1,0 +1,133 @@
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.trainers.algorithms.configs.modules import (
+    _make_tdmpc2_policy_prior,
+    _make_tdmpc2_q_ensemble,
+    _make_tdmpc2_world_model,
+)
+
+from torchrl_tawm import TAWMWorldModel, tau
+from torchrl_tawm.world_model import make_policy_prior, make_q_ensemble
+
+OBS, ACT, LATENT, MLP = 5, 2, 16, 32
+
+
+def make_td(batch=4, dt=0.05, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    return TensorDict(
+        {
+            "observation": torch.randn(batch, OBS, generator=g),
+            "action": torch.rand(batch, ACT, generator=g) * 2 - 1,
+            "dt": torch.full((batch, 1), dt),
+        },
+        batch_size=[batch],
+    )
+
+
+def test_baseline_is_torchrl_tdmpc2():
+    torch.manual_seed(0)
+    upstream_wm = _make_tdmpc2_world_model(
+        observation_dim=OBS, action_dim=ACT, latent_dim=LATENT, encoder_dim=MLP, mlp_dim=MLP
+    )
+    upstream_q = _make_tdmpc2_q_ensemble(latent_dim=LATENT, action_dim=ACT, mlp_dim=MLP, num_q=3)
+    upstream_pi = _make_tdmpc2_policy_prior(latent_dim=LATENT, action_dim=ACT, mlp_dim=MLP)
+    # non-zero reward / Q output layers so the comparison is not trivially zero
+    for module in (upstream_wm, upstream_pi):
+        for p in module.parameters():
+            p.data.normal_(0, 0.3)
+    upstream_q.q_params.data.apply_(lambda x: x.normal_(0, 0.3))
+
+    wm = TAWMWorldModel(OBS, ACT, LATENT, encoder_dim=MLP, mlp_dim=MLP, time_aware=False)
+    q = make_q_ensemble(LATENT, ACT, mlp_dim=MLP, num_q=3, time_aware=False)
+    pi = make_policy_prior(LATENT, ACT, mlp_dim=MLP, time_aware=False)
+    wm.load_state_dict(upstream_wm.state_dict())
+    q.load_state_dict(upstream_q.state_dict())
+    pi.load_state_dict(upstream_pi.state_dict())
+    assert "dt" not in wm.in_keys and "dt" not in q.in_keys and "dt" not in pi.in_keys
+
+    ours, theirs = make_td(), make_td()
+    del ours["dt"], theirs["dt"]
+    wm(ours), upstream_wm(theirs)
+    for key in ["latent", ("next", "latent"), ("next", "reward_logits")]:
+        assert torch.equal(ours[key], theirs[key]), key
+    assert ours["next", "reward_logits"].abs().sum() > 0
+    q.eval(), upstream_q.eval()
+    q(ours), upstream_q(theirs)
+    assert torch.equal(ours["q_logits"], theirs["q_logits"])
+    torch.manual_seed(1)
+    pi(ours)
+    torch.manual_seed(1)
+    upstream_pi(theirs)
+    for key in ["action", "mean", "log_std", "entropy", "scaled_entropy"]:
+        assert torch.equal(ours[key], theirs[key]), key
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4", "rk4_classic", "none"])
+def test_dynamics_reads_dt(integrator):
+    torch.manual_seed(0)
+    wm = TAWMWorldModel(OBS, ACT, LATENT, encoder_dim=MLP, mlp_dim=MLP, integrator=integrator)
+    assert wm.dynamics.in_keys == ["latent", "action", "dt"]
+    assert wm.reward_head.in_keys == ["latent", "action", "dt"]
+    a, b = wm(make_td(dt=0.01)), wm(make_td(dt=0.2))
+    assert torch.equal(a["latent"], b["latent"])  # the encoder ignores dt
+    assert not torch.allclose(a["next", "latent"], b["next", "latent"])
+    assert a["next", "latent"].shape == (4, LATENT)
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4", "rk4_classic"])
+def test_tiny_dt_is_identity(integrator):
+    wm = TAWMWorldModel(OBS, ACT, LATENT, encoder_dim=MLP, mlp_dim=MLP, integrator=integrator)
+    td = wm(make_td(dt=1e-6))
+    assert torch.equal(td["next", "latent"], td["latent"])
+
+
+def test_simnorm_modes():
+    torch.manual_seed(0)
+    dt = 0.05
+    wm = TAWMWorldModel(OBS, ACT, LATENT, encoder_dim=MLP, mlp_dim=MLP, simnorm="increment")
+    td = wm(make_td(dt=dt))
+    increment_sums = (td["next", "latent"] - td["latent"]).reshape(4, -1, 8).sum(-1)
+    torch.testing.assert_close(increment_sums, torch.full_like(increment_sums, tau(dt).item()))
+    wm = TAWMWorldModel(OBS, ACT, LATENT, encoder_dim=MLP, mlp_dim=MLP, simnorm="state")
+    td = wm(make_td(dt=dt))
+    state_sums = td["next", "latent"].reshape(4, -1, 8).sum(-1)
+    torch.testing.assert_close(state_sums, torch.ones_like(state_sums))
+
+
+@pytest.mark.parametrize("encoding", ["raw", "log10", "tau"])
+def test_dt_encodings_reach_all_heads(encoding):
+    torch.manual_seed(0)
+    q = make_q_ensemble(LATENT, ACT, mlp_dim=MLP, num_q=2, dt_encoding=encoding)
+    pi = make_policy_prior(LATENT, ACT, mlp_dim=MLP, dt_encoding=encoding)
+    q.q_params.data.apply_(lambda x: x.normal_(0, 0.3))
+    q.eval()
+    outs = []
+    for dt in (0.01, 0.2):
+        td = TensorDict({"latent": torch.rand(3, LATENT), "action": torch.zeros(3, ACT)}, [3])
+        td["dt"] = torch.full((3, 1), dt)
+        torch.manual_seed(0)
+        outs.append((q(td)["q_logits"], pi(td)["mean"]))
+    assert not torch.allclose(outs[0][0], outs[1][0])
+    assert not torch.allclose(outs[0][1], outs[1][1])
+
+
+def test_bad_inputs():
+    wm = TAWMWorldModel(OBS, ACT, LATENT, encoder_dim=MLP, mlp_dim=MLP)
+    for bad in (0.0, -0.1, float("nan")):
+        with pytest.raises(ValueError, match="dt must be finite and positive"):
+            wm(make_td(dt=bad))
+    td = make_td()
+    td["dt"] = torch.full((4, 2), 0.05)
+    with pytest.raises(ValueError, match="trailing singleton"):
+        wm(td)
+    with pytest.raises(ValueError, match="does not broadcast"):
+        wm.dynamics.module(torch.rand(4, LATENT), torch.rand(4, ACT), torch.full((3, 1), 0.05))
+    with pytest.raises(ValueError, match="expected one of"):
+        TAWMWorldModel(OBS, ACT, LATENT, integrator="rk45")
+    with pytest.raises(ValueError, match="expected one of"):
+        TAWMWorldModel(OBS, ACT, LATENT, dt_encoding="sqrt")
+    with pytest.raises(ValueError, match="expected one of"):
+        TAWMWorldModel(OBS, ACT, LATENT, simnorm="both")
+    with pytest.raises(ValueError, match="needs Δt"):
+        TAWMWorldModel(OBS, ACT, LATENT, time_aware=False, integrator="euler")
