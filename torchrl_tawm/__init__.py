@@ -16,6 +16,7 @@ from torchrl_tawm.dt import (
     tau,
 )
 from torchrl_tawm.integrators import INTEGRATORS, euler, get_integrator, rk4, rk4_classic
+from torchrl_tawm.planner import TimeAwarePlanner
 from torchrl_tawm.world_model import (
     TAWMQEnsemble,
     TAWMWorldModel,
@@ -41,6 +42,7 @@ __all__ = [
     "rk4_classic",
     "TAWMQEnsemble",
     "TAWMWorldModel",
+    "TimeAwarePlanner",
     "make_policy_prior",
     "make_q_ensemble",
 ]

@@ -1,0 +1,184 @@
+import pytest
+import torch
+from tensordict import TensorDict
+from tensordict.nn import TensorDictModule
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.modules import TdMpc2Planner
+
+from torchrl_tawm import TAWMWorldModel, TimeAwarePlanner, make_policy_prior, make_q_ensemble
+
+OBS, ACT, LATENT, MLP = 5, 2, 16, 32
+SEARCH = dict(num_samples=48, num_elites=6, num_pi_trajs=6, iterations=3, horizon=3)
+
+
+def parts(time_aware=True, seed=0, deterministic_prior=False):
+    torch.manual_seed(seed)
+    wm = TAWMWorldModel(OBS, ACT, LATENT, encoder_dim=MLP, mlp_dim=MLP, time_aware=time_aware)
+    q = make_q_ensemble(LATENT, ACT, mlp_dim=MLP, num_q=2, time_aware=time_aware)
+    pi = make_policy_prior(LATENT, ACT, mlp_dim=MLP, time_aware=time_aware)
+    # give reward and Q heads some signal (they are zero-initialized)
+    for p in wm.reward_head.parameters():
+        p.data.normal_(0, 0.3)
+    q.q_params.data.apply_(lambda x: x.normal_(0, 0.3))
+    if deterministic_prior:
+        # a test double: the prior's mean as its action, so the prior draws no noise
+        inner = pi.module
+
+        def forward(latent, dt):
+            mean = inner(latent, dt)[1]
+            return mean, mean, mean, mean[..., :1], mean[..., :1]
+
+        pi = TensorDictModule(forward, in_keys=pi.in_keys, out_keys=pi.out_keys)
+        pi.module.network = inner.network  # so the planner infers action_dim
+    return wm, pi, q
+
+
+def obs_td(num_envs, dts, seed=1):
+    g = torch.Generator().manual_seed(seed)
+    return TensorDict(
+        {
+            "observation": torch.randn(num_envs, OBS, generator=g),
+            "dt": torch.tensor(dts, dtype=torch.float32).reshape(num_envs, 1),
+            "is_init": torch.tensor([i % 2 == 0 for i in range(num_envs)]).reshape(num_envs, 1),
+            "_tdmpc2_prev_mean": torch.rand(num_envs, 3, ACT, generator=g) * 2 - 1,
+        },
+        batch_size=[num_envs],
+    )
+
+
+def test_single_env_matches_torchrl_planner():
+    wm, pi, q = parts(time_aware=False)
+    ours = TimeAwarePlanner(wm, pi, q, **SEARCH)
+    upstream = TdMpc2Planner(wm, pi, q, **SEARCH)
+    assert not ours.reads_dt
+    for explore in (ExplorationType.DETERMINISTIC, ExplorationType.RANDOM):
+        td = obs_td(1, [0.05])
+        td["is_init"][:] = False
+        with set_exploration_type(explore):
+            torch.manual_seed(3)
+            a = ours(td.clone())
+            torch.manual_seed(3)
+            b = upstream(td.clone())
+        torch.testing.assert_close(a["action"], b["action"], atol=1e-6, rtol=0)
+        torch.testing.assert_close(
+            a["next", "_tdmpc2_prev_mean"], b["next", "_tdmpc2_prev_mean"], atol=1e-6, rtol=0
+        )
+
+
+class ReplayPlanner(TimeAwarePlanner):
+    """Records the planner's random draws, or replays the slice of one environment."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.draws, self.replay = [], None
+
+    def _draw(self, method, shape, like):
+        if self.replay is None:
+            x = method(shape, like)
+            self.draws.append(x)
+            return x
+        return next(self.replay)
+
+    def _randn(self, shape, like):
+        return self._draw(super()._randn, shape, like)
+
+    def _gumbel(self, shape, like):
+        return self._draw(super()._gumbel, shape, like)
+
+
+@pytest.mark.parametrize("k", [1, 2])
+def test_batched_plan_equals_single_plans(k):
+    wm, pi, q = parts(deterministic_prior=True)
+    planner = ReplayPlanner(wm, pi, q, model_steps_per_action=k, **SEARCH)
+    dts = [0.01, 0.05, 0.2, 0.5]
+    batch = obs_td(4, dts)
+    with set_exploration_type(ExplorationType.RANDOM):
+        out = planner(batch.clone())
+        draws = planner.draws
+        assert len(draws) == SEARCH["iterations"] + 2
+        for e in range(4):
+            planner.replay = iter([d[e : e + 1] for d in draws])
+            single = planner(batch[e : e + 1].clone())
+            torch.testing.assert_close(single["action"][0], out["action"][e], atol=1e-5, rtol=0)
+            torch.testing.assert_close(
+                single["next", "_tdmpc2_prev_mean"][0],
+                out["next", "_tdmpc2_prev_mean"][e],
+                atol=1e-5,
+                rtol=0,
+            )
+    # the plans differ across environments (each has its own dt and observation)
+    assert not torch.allclose(out["action"][0], out["action"][1])
+
+
+def test_each_env_dt_reaches_every_call():
+    wm, pi, q = parts()
+    planner = TimeAwarePlanner(wm, pi, q, **SEARCH)
+    seen = []
+    for module in (wm.dynamics, wm.reward_head, pi, q):
+        module.register_forward_pre_hook(
+            lambda mod, args, kwargs: seen.append(args[0]["dt"].clone()), with_kwargs=True
+        )
+    dts = torch.tensor([0.01, 0.05, 0.2])
+    planner(obs_td(3, dts.tolist()))
+    assert len(seen) > 4 * SEARCH["iterations"]
+    for dt in seen:
+        assert dt.shape[0] == 3 and dt.shape[-1] == 1
+        torch.testing.assert_close(dt.reshape(3, -1), dts[:, None].expand(3, dt[0].numel()))
+
+
+def test_dt_changes_the_plan_of_its_env_only():
+    wm, pi, q = parts(deterministic_prior=True)
+    planner = ReplayPlanner(wm, pi, q, **SEARCH)
+    planner(obs_td(2, [0.01, 0.05]))
+    draws = planner.draws
+    planner.replay = iter(draws)
+    a = planner(obs_td(2, [0.01, 0.05]))
+    planner.replay = iter(draws)
+    b = planner(obs_td(2, [0.01, 0.5]))
+    torch.testing.assert_close(a["action"][0], b["action"][0])
+    assert not torch.allclose(a["next", "_tdmpc2_prev_mean"][1], b["next", "_tdmpc2_prev_mean"][1])
+
+
+def test_model_steps_per_action_and_prior_only():
+    wm, pi, q = parts(time_aware=False)
+    calls = []
+    wm.dynamics.register_forward_pre_hook(lambda *_: calls.append(1))
+    for k in (1, 3):
+        calls.clear()
+        TimeAwarePlanner(wm, pi, q, model_steps_per_action=k, **SEARCH)(obs_td(2, [0.05, 0.05]))
+        n = len(calls)
+        if k == 1:
+            n1 = n
+    assert n == 3 * n1
+    planner = TimeAwarePlanner(wm, pi, q, mpc=False, **SEARCH)
+    td = obs_td(2, [0.05, 0.05])
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        a = planner(td.clone())["action"]
+        b = planner(td.clone())["action"]
+    torch.testing.assert_close(a, b)
+    latent = wm.encode(td.clone())["latent"]
+    torch.testing.assert_close(a, pi(TensorDict({"latent": latent}, [2]))["mean"])
+    with set_exploration_type(ExplorationType.RANDOM):
+        c = planner(td.clone())["action"]
+    assert not torch.allclose(a, c)
+
+
+def test_primer_and_bad_inputs():
+    wm, pi, q = parts()
+    planner = TimeAwarePlanner(wm, pi, q, **SEARCH)
+    assert planner.in_keys[:2] == ["observation", "dt"]
+    primer = planner.make_tensordict_primer()
+    assert "_tdmpc2_prev_mean" in primer.primers.keys()
+    td = obs_td(2, [0.05, 0.05])
+    del td["dt"]
+    with pytest.raises(KeyError, match="VariableDtTransform"):
+        planner(td)
+    for bad in (0.0, float("nan"), -1.0):
+        with pytest.raises(ValueError, match="finite and positive"):
+            planner(obs_td(2, [0.05, bad]))
+    td = obs_td(2, [0.05, 0.05])
+    td["dt"] = torch.full((2, 3), 0.05)
+    with pytest.raises(ValueError, match=r"shape \[\*batch, 1\]"):
+        planner(td)
+    with pytest.raises(ValueError, match="model_steps_per_action"):
+        TimeAwarePlanner(wm, pi, q, model_steps_per_action=0)

@@ -1,0 +1,357 @@
+"""TimeAwarePlanner: TorchRL's TD-MPC2 MPPI planner at the Δt the environment runs at."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+
+import torch
+from tensordict import NestedKey, TensorDict, TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from torchrl.envs.utils import ExplorationType, exploration_type
+from torchrl.modules import TdMpc2Planner
+from torchrl.modules.models.tdmpc2 import TdMpc2QEnsemble, symlog_two_hot_decode
+from torchrl.modules.planners.tdmpc2 import _tdmpc2_next_key
+
+from torchrl_tawm.dt import check_dt
+
+__all__ = ["TimeAwarePlanner", "missing_dt_error"]
+
+
+def missing_dt_error(key: NestedKey, owner: str) -> KeyError:
+    """The error for a tensordict without the time step."""
+    return KeyError(
+        f"{owner} needs the time step under the key {key!r} (float32, shape [*batch, 1], "
+        "seconds), but the tensordict has none. Add VariableDtTransform to the "
+        "environment (it writes 'dt' at reset and step), or write the key yourself."
+    )
+
+
+@contextmanager
+def _two_q_input_keys(q_ensemble: TdMpc2QEnsemble) -> Iterator[None]:
+    """Show upstream's constructor the (latent, action) keys it unpacks from a 3-key ensemble."""
+    in_keys = q_ensemble.in_keys
+    q_ensemble.in_keys = list(in_keys[:2])
+    try:
+        yield
+    finally:
+        q_ensemble.in_keys = in_keys
+
+
+class TimeAwarePlanner(TdMpc2Planner):
+    """TD-MPC2's MPPI planner with Δt, batched over environments.
+
+    The planner reads the observation, the time step ``"dt"``, ``"is_init"``
+    and its warm-start mean, and writes the action and
+    ``("next", "_tdmpc2_prev_mean")``, like
+    :class:`~torchrl.modules.TdMpc2Planner`, whose search it keeps: policy-prior
+    trajectories, Gaussian samples, elites, temperature, std clamp, warm start
+    from the shifted previous mean, reset on ``is_init``, Gumbel choice among
+    the elites and exploration noise under
+    :attr:`~torchrl.envs.utils.ExplorationType.RANDOM`. Differences:
+
+    - each environment's Δt is broadcast to every dynamics, reward, Q and
+      policy call over the horizon (when those modules read ``dt_key``);
+    - the batch of E environments is planned in one pass with batched tensors
+      (upstream loops over environments in Python). The two Q functions drawn
+      by the ensemble's ``reduce`` are shared by the environments of a call;
+    - ``model_steps_per_action=k`` applies the model ``k`` times per planning
+      step, each sub-step with its reward and discount ``γ^(1/k)`` (the paper's
+      "adjusted" fixed-Δt baseline);
+    - ``mpc=False`` acts from the policy prior alone: its mean under
+      deterministic exploration, a sample otherwise;
+    - ``discount_dt_ref`` makes the discount of one decision ``γ^(Δt/Δt_ref)``.
+
+    Actions are expected in ``[-1, 1]``.
+
+    Args:
+        world_model, policy_prior, q_ensemble: as :class:`~torchrl.modules.TdMpc2Planner`;
+            time-aware ones read ``dt_key`` (see :func:`~torchrl_tawm.make_tawm`).
+
+    Keyword Args:
+        dt_key (NestedKey, optional): the time step key. Defaults to ``"dt"``.
+        model_steps_per_action (int, optional): model steps per planning step.
+            Defaults to ``1``.
+        mpc (bool, optional): plan (``True``, default) or act from the prior.
+        discount_dt_ref (float, optional): reference Δt of ``discount``; when
+            set, the discount of a decision is ``discount ** (dt / discount_dt_ref)``.
+        **kwargs: the keyword arguments of :class:`~torchrl.modules.TdMpc2Planner`
+            (``horizon``, ``discount``, ``num_samples``, ``num_elites``,
+            ``num_pi_trajs``, ``iterations``, ``min_std``, ``max_std``,
+            ``temperature``, keys, ``action_dim``).
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from torchrl_tawm import TAWMWorldModel, TimeAwarePlanner, make_policy_prior, make_q_ensemble
+        >>> wm = TAWMWorldModel(3, 1, 16, encoder_dim=32, mlp_dim=32)
+        >>> planner = TimeAwarePlanner(
+        ...     wm, make_policy_prior(16, 1, mlp_dim=32), make_q_ensemble(16, 1, mlp_dim=32, num_q=2),
+        ...     num_samples=32, num_elites=4, num_pi_trajs=4, iterations=2,
+        ... )
+        >>> td = TensorDict({"observation": torch.randn(5, 3), "dt": torch.full((5, 1), 0.05)}, [5])
+        >>> planner(td)["action"].shape
+        torch.Size([5, 1])
+    """
+
+    def __init__(
+        self,
+        world_model: TensorDictModuleBase,
+        policy_prior: TensorDictModuleBase,
+        q_ensemble: TdMpc2QEnsemble,
+        *,
+        dt_key: NestedKey = "dt",
+        model_steps_per_action: int = 1,
+        mpc: bool = True,
+        discount_dt_ref: float | None = None,
+        **kwargs,
+    ) -> None:
+        with _two_q_input_keys(q_ensemble):
+            super().__init__(world_model, policy_prior, q_ensemble, **kwargs)
+        if (
+            isinstance(model_steps_per_action, bool)
+            or not isinstance(model_steps_per_action, int)
+            or model_steps_per_action < 1
+        ):
+            raise ValueError(
+                f"model_steps_per_action must be a positive integer, got {model_steps_per_action!r}."
+            )
+        if discount_dt_ref is not None:
+            discount_dt_ref = float(discount_dt_ref)
+            if not math.isfinite(discount_dt_ref) or discount_dt_ref <= 0:
+                raise ValueError(
+                    f"discount_dt_ref must be finite and positive (seconds), got {discount_dt_ref!r}."
+                )
+        self.dt_key = dt_key
+        self.model_steps_per_action = model_steps_per_action
+        self.mpc = bool(mpc)
+        self.discount_dt_ref = discount_dt_ref
+        self._dynamics_dt = dt_key in world_model.dynamics.in_keys
+        self._reward_dt = dt_key in world_model.reward_head.in_keys
+        self._policy_dt = dt_key in policy_prior.in_keys
+        self._q_dt = dt_key in q_ensemble.in_keys
+        self.reads_dt = discount_dt_ref is not None or any(
+            (self._dynamics_dt, self._reward_dt, self._policy_dt, self._q_dt)
+        )
+        if self.reads_dt:
+            self.in_keys = [self.observation_key, dt_key, self.is_init_key, self.prev_mean_key]
+
+    # -- model calls (upstream's, with Δt) ------------------------------------------
+    @staticmethod
+    def _td(
+        reference: torch.Tensor, entries: Sequence[tuple[NestedKey, torch.Tensor]]
+    ) -> TensorDict:
+        td = TensorDict({}, batch_size=reference.shape[:-1], device=reference.device)
+        for key, value in entries:
+            td.set(key, value)
+        return td
+
+    def _with_dt(
+        self, entries: list, reads: bool, dt: torch.Tensor | None, latent: torch.Tensor
+    ) -> list:
+        if reads:
+            entries.append((self.dt_key, dt.expand(*latent.shape[:-1], 1)))
+        return entries
+
+    def _policy_outputs(self, latent: torch.Tensor, dt: torch.Tensor | None) -> TensorDictBase:
+        entries = self._with_dt([(self.policy_latent_key, latent)], self._policy_dt, dt, latent)
+        return self.policy_prior(self._td(latent, entries))
+
+    def _policy_action(self, latent: torch.Tensor, dt: torch.Tensor | None = None) -> torch.Tensor:
+        return self._policy_outputs(latent, dt).get(self.policy_action_key)
+
+    def _step(
+        self, latent: torch.Tensor, action: torch.Tensor, dt: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        entries = [(self.latent_key, latent), (self.world_model_action_key, action)]
+        td = self._td(
+            latent, self._with_dt(entries, self._dynamics_dt or self._reward_dt, dt, latent)
+        )
+        self.world_model.step(td)
+        return td.get(self.next_latent_key), td.get(_tdmpc2_next_key(self.reward_logits_key))
+
+    def _next_latent(
+        self, latent: torch.Tensor, action: torch.Tensor, dt: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        entries = [(self.latent_key, latent), (self.world_model_action_key, action)]
+        td = self._td(latent, self._with_dt(entries, self._dynamics_dt, dt, latent))
+        self.world_model.dynamics(td)
+        return td.get(self.next_latent_key)
+
+    def _q_value(
+        self, latent: torch.Tensor, action: torch.Tensor, dt: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        entries = [(self.q_latent_key, latent), (self.q_action_key, action)]
+        td = self._td(latent, self._with_dt(entries, self._q_dt, dt, latent))
+        self.q_ensemble.reduce(td, reduction="avg", source="online")
+        return td.get(self.q_ensemble.q_value_key)
+
+    def _step_discount(self, dt: torch.Tensor | None) -> torch.Tensor | float:
+        """The discount of one model step: ``γ^(1/k)``, or ``γ^(dt/(k·dt_ref))``."""
+        k = self.model_steps_per_action
+        if self.discount_dt_ref is None:
+            return self.discount if k == 1 else self.discount ** (1.0 / k)
+        return torch.as_tensor(self.discount, dtype=dt.dtype) ** (dt / (k * self.discount_dt_ref))
+
+    def _estimate_value(
+        self, latent: torch.Tensor, actions: torch.Tensor, dt: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        # actions: [E, horizon, N, action_dim]; latent: [E, N, latent_dim]; dt: [E, 1, 1]
+        value = latent.new_zeros((*latent.shape[:-1], 1))
+        discount = latent.new_ones(())
+        step_discount = self._step_discount(dt)
+        for index in range(self.horizon):
+            for _ in range(self.model_steps_per_action):
+                latent, reward_logits = self._step(latent, actions[:, index], dt)
+                reward = symlog_two_hot_decode(
+                    reward_logits,
+                    self.q_ensemble.vmin,
+                    self.q_ensemble.vmax,
+                    self.q_ensemble.num_bins,
+                )
+                value = value + discount * reward
+                discount = discount * step_discount
+        terminal_action = self._policy_action(latent, dt)
+        return value + discount * self._q_value(latent, terminal_action, dt)
+
+    # -- random draws (one place, so a test can replay them) ------------------------
+    def _randn(self, shape: Sequence[int], like: torch.Tensor) -> torch.Tensor:
+        """Standard normal draws; the leading dimension is the environment."""
+        return torch.randn(shape, device=like.device, dtype=like.dtype)
+
+    def _gumbel(self, shape: Sequence[int], like: torch.Tensor) -> torch.Tensor:
+        """Standard Gumbel draws; the leading dimension is the environment."""
+        return -torch.empty(shape, device=like.device, dtype=like.dtype).exponential_().log()
+
+    # -- the search -----------------------------------------------------------------
+    def _plan(
+        self,
+        latent: torch.Tensor,
+        dt: torch.Tensor | None,
+        previous_mean: torch.Tensor | None,
+        is_init: torch.Tensor,
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Plan for E environments at once.
+
+        Args:
+            latent: ``[E, latent_dim]``; dt: ``[E, 1]`` or ``None``;
+            previous_mean: ``[E, horizon, action_dim]`` or ``None``; is_init: ``[E]``.
+
+        Returns:
+            The actions ``[E, action_dim]`` and fitted means ``[E, horizon, action_dim]``.
+        """
+        num_envs = latent.shape[0]
+        horizon, action_dim = self.horizon, self.action_dim
+        num_pi, num_samples, num_elites = self.num_pi_trajs, self.num_samples, self.num_elites
+        dt = None if dt is None else dt.reshape(num_envs, 1, 1)
+        mean = latent.new_zeros(num_envs, horizon, action_dim)
+        if previous_mean is not None:
+            keep = (~is_init).reshape(num_envs, 1, 1)
+            mean[:, :-1] = torch.where(keep, previous_mean[:, 1:], mean[:, :-1])
+        std = latent.new_full((num_envs, horizon, action_dim), self.max_std)
+
+        actions = latent.new_empty(num_envs, horizon, num_samples, action_dim)
+        if num_pi:
+            policy_latent = latent.unsqueeze(1).expand(num_envs, num_pi, latent.shape[-1])
+            for index in range(horizon - 1):
+                actions[:, index, :num_pi] = self._policy_action(policy_latent, dt)
+                for _ in range(self.model_steps_per_action):
+                    policy_latent = self._next_latent(policy_latent, actions[:, index, :num_pi], dt)
+            actions[:, -1, :num_pi] = self._policy_action(policy_latent, dt)
+        candidate_latent = latent.unsqueeze(1).expand(num_envs, num_samples, latent.shape[-1])
+
+        for _ in range(self.iterations):
+            noise = self._randn((num_envs, horizon, num_samples - num_pi, action_dim), latent)
+            actions[:, :, num_pi:] = (mean.unsqueeze(2) + std.unsqueeze(2) * noise).clamp(-1, 1)
+
+            value = self._estimate_value(candidate_latent, actions, dt).nan_to_num(0)
+            elite_indices = torch.topk(value.squeeze(-1), num_elites, dim=1).indices
+            elite_value = value.gather(1, elite_indices.unsqueeze(-1))
+            elite_actions = actions.gather(
+                2, elite_indices[:, None, :, None].expand(num_envs, horizon, num_elites, action_dim)
+            )
+            max_value = elite_value.max(1, keepdim=True).values
+            score = torch.exp(self.temperature * (elite_value - max_value))
+            score = score / score.sum(1, keepdim=True)
+            weight = score.unsqueeze(1)  # [E, 1, K, 1]
+            normalizer = score.sum(1, keepdim=True) + 1e-9  # [E, 1, 1]
+            mean = (weight * elite_actions).sum(2) / normalizer
+            std = ((weight * (elite_actions - mean.unsqueeze(2)).pow(2)).sum(2) / normalizer).sqrt()
+            std = std.clamp(self.min_std, self.max_std)
+
+        score = score.squeeze(-1)
+        elite_index = (score.log() + self._gumbel(score.shape, score)).argmax(-1)
+        selected = elite_actions[torch.arange(num_envs, device=latent.device), :, elite_index]
+        action = selected[:, 0]
+        if self._use_exploration_noise():
+            action = action + std[:, 0] * self._randn((num_envs, action_dim), latent)
+        return action.clamp(-1, 1), mean
+
+    def _use_exploration_noise(self) -> bool:
+        interaction = exploration_type()
+        if interaction is None:
+            return self.training
+        return interaction is ExplorationType.RANDOM
+
+    def _act_from_prior(self, latent: torch.Tensor, dt: torch.Tensor | None) -> torch.Tensor:
+        policy_td = self._policy_outputs(latent, dt)
+        if self._use_exploration_noise():
+            return policy_td.get(self.policy_action_key)
+        return policy_td.get(self.policy_prior.out_keys[1])
+
+    def _read_dt(self, tensordict: TensorDictBase, batch_shape: torch.Size) -> torch.Tensor:
+        dt = tensordict.get(self.dt_key, None)
+        if dt is None:
+            raise missing_dt_error(self.dt_key, type(self).__name__)
+        if tuple(dt.shape) != (*batch_shape, 1):
+            raise ValueError(
+                f"{self.dt_key!r} must have shape [*batch, 1] = {[*batch_shape, 1]}, got "
+                f"{list(dt.shape)}."
+            )
+        return check_dt(dt, name=str(self.dt_key))
+
+    # Upstream loops over environments in Python; plan the whole batch in one pass, with Δt.
+    @torch.no_grad()
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """Plan actions for a TensorDict and write the action and warm-start outputs.
+
+        Args:
+            tensordict: holds the observation, ``dt_key`` (when the model reads
+                it), and optionally ``is_init`` and the previous mean.
+
+        Returns:
+            The input TensorDict with the action and ``("next", prev_mean_key)``.
+        """
+        observation = tensordict.get(self.observation_key)
+        batch_shape = observation.shape[:-1]
+        flat_observation = observation.reshape(-1, observation.shape[-1])
+        num_envs = flat_observation.shape[0]
+        dt = None
+        if self.reads_dt:
+            dt = self._read_dt(tensordict, batch_shape).reshape(num_envs, 1).to(observation.dtype)
+        previous_mean = tensordict.get(self.prev_mean_key, None)
+        if previous_mean is not None:
+            previous_mean = previous_mean.reshape(num_envs, self.horizon, self.action_dim)
+        is_init = tensordict.get(self.is_init_key, None)
+        if is_init is None:
+            is_init = torch.zeros(num_envs, dtype=torch.bool, device=observation.device)
+        else:
+            is_init = is_init.reshape(-1).to(torch.bool)
+
+        encode_td = TensorDict({}, batch_size=[num_envs], device=observation.device)
+        encode_td.set(self.world_model_observation_key, flat_observation)
+        with self._inference_components():
+            latent = self.world_model.encode(encode_td).get(self.latent_key)
+            if self.mpc:
+                action, fitted_mean = self._plan(latent, dt, previous_mean, is_init)
+            else:
+                action = self._act_from_prior(latent, dt)
+                fitted_mean = latent.new_zeros(num_envs, self.horizon, self.action_dim)
+
+        tensordict.set(self.action_key, action.reshape(*batch_shape, self.action_dim))
+        tensordict.set(
+            self.next_prev_mean_key,
+            fitted_mean.reshape(*batch_shape, self.horizon, self.action_dim),
+        )
+        return tensordict
