@@ -16,6 +16,7 @@ from torchrl_tawm.dt import (
     tau,
 )
 from torchrl_tawm.integrators import INTEGRATORS, euler, get_integrator, rk4, rk4_classic
+from torchrl_tawm.loss import TAWMLoss, tdmpc2_discount
 from torchrl_tawm.planner import TimeAwarePlanner
 from torchrl_tawm.world_model import (
     TAWMQEnsemble,
@@ -40,9 +41,11 @@ __all__ = [
     "get_integrator",
     "rk4",
     "rk4_classic",
+    "TAWMLoss",
     "TAWMQEnsemble",
     "TAWMWorldModel",
     "TimeAwarePlanner",
     "make_policy_prior",
     "make_q_ensemble",
+    "tdmpc2_discount",
 ]

@@ -1,0 +1,327 @@
+"""TAWMLoss: TorchRL's TD-MPC2 objective with the time step passed to every call."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import Literal
+
+import torch
+from tensordict import NestedKey, TensorDict, TensorDictBase
+from tensordict.nn import TensorDictModuleBase, dispatch
+from torchrl.modules.models.tdmpc2 import TdMpc2QEnsemble
+from torchrl.objectives import TdMpc2Loss
+from torchrl.objectives.tdmpc2 import _tdmpc2_next_key
+
+from torchrl_tawm.dt import check_dt
+from torchrl_tawm.planner import missing_dt_error
+
+__all__ = ["TAWMLoss", "tdmpc2_discount"]
+
+
+def tdmpc2_discount(episode_length: int) -> float:
+    """TD-MPC2's discount heuristic: ``clip((L/5 - 1) / (L/5), 0.95, 0.995)``.
+
+    Examples:
+        >>> from torchrl_tawm.loss import tdmpc2_discount
+        >>> tdmpc2_discount(100), tdmpc2_discount(200), tdmpc2_discount(1000)
+        (0.95, 0.975, 0.995)
+    """
+    if (
+        isinstance(episode_length, bool)
+        or not isinstance(episode_length, int)
+        or episode_length <= 0
+    ):
+        raise ValueError(f"episode_length must be a positive integer, got {episode_length!r}.")
+    frac = episode_length / 5
+    return float(min(max((frac - 1) / frac, 0.95), 0.995))
+
+
+def _extra_key(keys: list, index: int) -> NestedKey | None:
+    return keys[index] if len(keys) > index else None
+
+
+class TAWMLoss(TdMpc2Loss):
+    """TD-MPC2's consistency, reward, value and policy losses, with Δt in every call.
+
+    The sample is TD-MPC2's: batch-major sequences ``[B, horizon]`` with the
+    observation, action, ``("next", observation)``, ``("next", reward)``,
+    ``("next", terminated)`` and, for time-aware modules, the time step
+    ``"dt"`` (``[B, horizon, 1]``, seconds; ``("next", "dt")`` is used for the
+    next states when present). Transition ``t`` is predicted with Δt of step
+    ``t``; the TD target's policy and target Qs at the next state read the
+    next Δt. With modules that do not read ``"dt"`` and no
+    ``discount_dt_ref``, the loss equals :class:`~torchrl.objectives.TdMpc2Loss`.
+
+    ``model_loss`` / ``actor_loss_from_latents`` keep upstream's contract, so
+    :class:`~torchrl.trainers.algorithms.TdMpc2OptimizationStepper` and
+    :class:`~torchrl.trainers.algorithms.TdMpc2Trainer` work unchanged; for
+    time-aware modules the ``"actor_latents"`` passed between them carry the
+    Δt of each latent as one extra last channel.
+
+    Args:
+        world_model, policy_prior, q_ensemble: as :class:`~torchrl.objectives.TdMpc2Loss`.
+
+    Keyword Args:
+        discount (float, optional): the discount of one transition (or of one
+            ``discount_dt_ref`` of time). Defaults to
+            :func:`tdmpc2_discount` of ``episode_length`` when that is given, else
+            upstream's ``0.99``.
+        episode_length (int, optional): the default episode length for TD-MPC2's
+            discount heuristic (the paper's choice).
+        discount_dt_ref (float, optional): when set, the discount of a
+            transition of ``dt`` seconds is ``discount ** (dt / discount_dt_ref)``,
+            a rate in physical time (not in the paper). Pass the same value to
+            the planner.
+        dt_key (NestedKey, optional): the sample's time-step key. Defaults to
+            ``"dt"``; also settable with :meth:`set_keys` (``dt=...``).
+        **kwargs: the other keyword arguments of :class:`~torchrl.objectives.TdMpc2Loss`.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from torchrl_tawm import TAWMLoss, TAWMWorldModel, make_policy_prior, make_q_ensemble
+        >>> wm = TAWMWorldModel(3, 1, 16, encoder_dim=32, mlp_dim=32)
+        >>> loss = TAWMLoss(wm, make_policy_prior(16, 1, mlp_dim=32), make_q_ensemble(16, 1, mlp_dim=32, num_q=2))
+        >>> B, H = 4, 3
+        >>> sample = TensorDict({
+        ...     "observation": torch.randn(B, H, 3), "action": torch.rand(B, H, 1), "dt": torch.full((B, H, 1), 0.05),
+        ...     "next": {"observation": torch.randn(B, H, 3), "reward": torch.randn(B, H, 1),
+        ...              "terminated": torch.zeros(B, H, 1, dtype=torch.bool)},
+        ... }, batch_size=[B, H])
+        >>> sorted(loss(sample).keys())
+        ['loss_consistency', 'loss_pi', 'loss_reward', 'loss_value']
+    """
+
+    @dataclass
+    class _AcceptedKeys(TdMpc2Loss._AcceptedKeys):
+        """TensorDict entries consumed by the TAWM objective."""
+
+        dt: NestedKey = "dt"
+
+    tensor_keys: _AcceptedKeys
+    default_keys = _AcceptedKeys
+
+    def __init__(
+        self,
+        world_model: TensorDictModuleBase,
+        policy_prior: TensorDictModuleBase,
+        q_ensemble: TdMpc2QEnsemble,
+        *,
+        discount: float | None = None,
+        episode_length: int | None = None,
+        discount_dt_ref: float | None = None,
+        dt_key: NestedKey = "dt",
+        **kwargs,
+    ) -> None:
+        if discount is None:
+            discount = 0.99 if episode_length is None else tdmpc2_discount(episode_length)
+        elif episode_length is not None:
+            raise ValueError("Pass either discount or episode_length, not both.")
+        if discount_dt_ref is not None:
+            discount_dt_ref = float(discount_dt_ref)
+            if not math.isfinite(discount_dt_ref) or discount_dt_ref <= 0:
+                raise ValueError(
+                    f"discount_dt_ref must be finite and positive (seconds), got {discount_dt_ref!r}."
+                )
+        super().__init__(world_model, policy_prior, q_ensemble, discount=discount, **kwargs)
+        self.discount_dt_ref = discount_dt_ref
+        if dt_key != "dt":
+            self.set_keys(dt=dt_key)
+        # the key under which each module reads Δt (None: it does not)
+        self._dynamics_dt = _extra_key(list(world_model.dynamics.in_keys), 2)
+        self._reward_dt = _extra_key(list(world_model.reward_head.in_keys), 2)
+        self._policy_dt = _extra_key(list(policy_prior.in_keys), 1)
+        self._q_dt = _extra_key(list(q_ensemble.in_keys), 2)
+        self.time_aware = any(
+            key is not None
+            for key in (self._dynamics_dt, self._reward_dt, self._policy_dt, self._q_dt)
+        )
+        self.reads_dt = self.time_aware or discount_dt_ref is not None
+        self._sample_dt: tuple[torch.Tensor, torch.Tensor] | None = None
+        self._call_dt: torch.Tensor | None = None
+
+    @property
+    def in_keys(self) -> list[NestedKey]:
+        """The transition keys, with the time step when it is read."""
+        keys = super().in_keys
+        if self.reads_dt:
+            keys.append(self.tensor_keys.dt)
+        return keys
+
+    @property
+    def out_keys(self) -> list[NestedKey]:
+        """The loss keys written by ``forward``."""
+        return [*super().out_keys, "loss_pi"]
+
+    # -- Δt of the sample ---------------------------------------------------------------
+    def _read_dt(self, sample: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor] | None:
+        """The sample's Δt ``[B, H, 1]`` and the next states' Δt (``("next", dt)`` or the same)."""
+        if not self.reads_dt:
+            return None
+        key = self.tensor_keys.dt
+        dt = sample.get(key, None)
+        if dt is None:
+            raise missing_dt_error(key, type(self).__name__)
+        next_dt = sample.get(_tdmpc2_next_key(key), None)
+        expected = (*sample.batch_size, 1)
+        for name, value in ((key, dt), (_tdmpc2_next_key(key), next_dt)):
+            if value is None:
+                continue
+            if value.ndim == sample.ndim:
+                raise ValueError(
+                    f"{name!r} must have a trailing singleton dimension, shape {list(expected)}, "
+                    f"got {list(value.shape)}."
+                )
+            if tuple(value.shape) != expected:
+                raise ValueError(
+                    f"{name!r} must have shape [*batch, horizon, 1] = {list(expected)}, "
+                    f"got {list(value.shape)}."
+                )
+            check_dt(value, name=str(name))
+        return dt, dt if next_dt is None else next_dt
+
+    @contextmanager
+    def _using_dt(self, dt: torch.Tensor | None) -> Iterator[None]:
+        """Δt for the policy / Q calls made by upstream code inside the block."""
+        previous, self._call_dt = self._call_dt, dt
+        try:
+            yield
+        finally:
+            self._call_dt = previous
+
+    def _entries(self, entries: list, key: NestedKey | None, dt: torch.Tensor | None, latent):
+        if key is not None:
+            dt = self._call_dt if dt is None else dt
+            if dt is None:
+                raise missing_dt_error(self.tensor_keys.dt, type(self).__name__)
+            entries.append((key, dt.expand(*latent.shape[:-1], 1)))
+        return entries
+
+    # -- module calls (upstream's, with Δt) ----------------------------------------------
+    def _policy(self, latent: torch.Tensor, dt: torch.Tensor | None = None) -> TensorDictBase:
+        entries = self._entries([(self.policy_latent_key, latent)], self._policy_dt, dt, latent)
+        return self.policy_prior(self._make_td(torch.Size(latent.shape[:-1]), entries))
+
+    def _q_td(self, latent, action, dt) -> TensorDict:
+        entries = [(self.q_ensemble.in_keys[0], latent), (self.q_ensemble.in_keys[1], action)]
+        entries = self._entries(entries, self._q_dt, dt, latent)
+        return self._make_td(torch.Size(latent.shape[:-1]), entries)
+
+    def _q_logits(
+        self,
+        latent: torch.Tensor,
+        action: torch.Tensor,
+        *,
+        source: Literal["online", "detached", "target"],
+        dt: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        return self.q_ensemble(self._q_td(latent, action, dt), source=source).get(self.q_logits_key)
+
+    def _q_value(
+        self,
+        latent: torch.Tensor,
+        action: torch.Tensor,
+        *,
+        reduction: Literal["min", "avg"],
+        source: Literal["online", "detached", "target"],
+        dt: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        td = self.q_ensemble.reduce(
+            self._q_td(latent, action, dt), reduction=reduction, source=source
+        )
+        return td.get(self.q_ensemble.q_value_key)
+
+    def _transition_discount(self, dt: torch.Tensor | None) -> torch.Tensor:
+        if self.discount_dt_ref is None:
+            return self.discount
+        return self.discount.to(dt.dtype) ** (dt / self.discount_dt_ref)
+
+    # Upstream's targets use a scalar discount and no Δt: pass the next Δt, discount per transition.
+    @torch.no_grad()
+    def _td_targets(
+        self, next_latent: torch.Tensor, reward: torch.Tensor, terminated: torch.Tensor
+    ) -> torch.Tensor:
+        dt, next_dt = self._sample_dt if self._sample_dt is not None else (None, None)
+        next_action = self._policy(next_latent, next_dt).get(self.policy_action_key)
+        next_value = self._q_value(
+            next_latent, next_action, reduction="min", source="target", dt=next_dt
+        )
+        discount = self._transition_discount(dt)
+        return reward + discount * (1 - terminated.to(reward.dtype)) * next_value
+
+    # Upstream's rollout steps the model without Δt: pass Δt of each transition.
+    def _rollout(
+        self, observation: torch.Tensor, action: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        dt = None if self._sample_dt is None else self._sample_dt[0]
+        z = self._encode(observation.select(-2, 0))
+        zs, reward_predictions = [z], []
+        step_dt_key = self._dynamics_dt or self._reward_dt
+        for index in range(self.horizon):
+            entries = [
+                (self.latent_key, z),
+                (self.world_model_action_key, action.select(-2, index)),
+            ]
+            entries = self._entries(
+                entries, step_dt_key, None if dt is None else dt.select(-2, index), z
+            )
+            step_td = self.world_model.step(self._make_td(torch.Size(z.shape[:-1]), entries))
+            z = step_td.get(self.next_latent_key)
+            zs.append(z)
+            reward_predictions.append(step_td.get(self.next_reward_logits_key))
+        latent_sequence = torch.stack(zs, dim=-2)
+        reward_predictions = torch.stack(reward_predictions, dim=-2)
+        q_predictions = self._q_logits(latent_sequence[..., :-1, :], action, source="online", dt=dt)
+        return latent_sequence, reward_predictions, q_predictions
+
+    # Read the sample's Δt for the rollout and targets; hand it to the actor phase in the latents.
+    def _model_loss_components(self, sample: TensorDictBase) -> tuple[torch.Tensor, TensorDictBase]:
+        self._sample_dt = self._read_dt(sample)
+        try:
+            total_loss, metadata = super()._model_loss_components(sample)
+        finally:
+            sample_dt, self._sample_dt = self._sample_dt, None
+        if self.time_aware:
+            dt, next_dt = sample_dt
+            dt_sequence = torch.cat([dt, next_dt[..., -1:, :]], dim=-2)
+            latents = metadata.get("actor_latents")
+            metadata.set("actor_latents", torch.cat([latents, dt_sequence.to(latents.dtype)], -1))
+        return total_loss, metadata
+
+    def actor_loss_from_latents(
+        self, latent_sequence: torch.Tensor
+    ) -> tuple[torch.Tensor, TensorDictBase]:
+        """Compute the actor objective from detached imagined latents.
+
+        For time-aware modules, the last channel of ``latent_sequence`` is Δt
+        (as written by :meth:`model_loss` under ``"actor_latents"``).
+        """
+        latent_sequence = latent_sequence.detach()
+        if not self.time_aware:
+            return self._actor_loss_from_latents(latent_sequence)
+        latents, dt = latent_sequence[..., :-1], latent_sequence[..., -1:]
+        with self._using_dt(dt):
+            return self._actor_loss_from_latents(latents)
+
+    # Upstream's forward returns the model losses only: add the policy loss.
+    @dispatch
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """Return the weighted consistency, reward and value losses and the policy loss.
+
+        The policy loss is computed on this sample's detached latents (before
+        any model update) and updates the running Q scale, as in training.
+        """
+        _, metadata = self._model_loss_components(tensordict)
+        loss_pi, _ = self.actor_loss_from_latents(metadata.get("actor_latents"))
+        return TensorDict(
+            {
+                "loss_consistency": self.consistency_coef * metadata.get("loss_consistency"),
+                "loss_reward": self.reward_coef * metadata.get("loss_reward"),
+                "loss_value": self.value_coef * metadata.get("loss_value"),
+                "loss_pi": loss_pi,
+            },
+            batch_size=[],
+        )
