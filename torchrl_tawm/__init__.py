@@ -5,6 +5,7 @@ a transform that varies Δt per episode and records it under ``"dt"``, and the
 planner and loss that use it.
 """
 
+from torchrl_tawm.builders import PRESETS, TAWMParts, make_tawm
 from torchrl_tawm.dt import (
     ChoiceDt,
     DtSampler,
@@ -43,6 +44,9 @@ __all__ = [
     "rk4_classic",
     "TAWMLoss",
     "TAWMQEnsemble",
+    "TAWMParts",
+    "PRESETS",
+    "make_tawm",
     "TAWMWorldModel",
     "TimeAwarePlanner",
     "make_policy_prior",
