@@ -182,3 +182,18 @@ def test_primer_and_bad_inputs():
         planner(td)
     with pytest.raises(ValueError, match="model_steps_per_action"):
         TimeAwarePlanner(wm, pi, q, model_steps_per_action=0)
+
+
+def test_planning_runs_in_eval_mode_and_restores_modes():
+    wm, pi, q = parts()
+    planner = TimeAwarePlanner(wm, pi, q, **SEARCH)
+    for module in (wm, pi, q):
+        module.train()
+    modes = []
+    wm.dynamics.register_forward_pre_hook(
+        lambda *_: modes.append((wm.training, q._q_template.training, q._q_template[1].training))
+    )
+    planner(obs_td(2, [0.05, 0.05]))
+    assert modes and all(mode == (False, False, False) for mode in modes)
+    assert wm.training and q._q_template.training and q._q_template[1].training
+    assert not q._target_q_template.training

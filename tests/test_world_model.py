@@ -131,3 +131,27 @@ def test_bad_inputs():
         TAWMWorldModel(OBS, ACT, LATENT, simnorm="both")
     with pytest.raises(ValueError, match="needs Δt"):
         TAWMWorldModel(OBS, ACT, LATENT, time_aware=False, integrator="euler")
+
+
+def test_fast_q_path_matches_upstream_vmap():
+    from torchrl.modules.models.tdmpc2 import TdMpc2QEnsemble
+
+    torch.manual_seed(0)
+    q = make_q_ensemble(LATENT, ACT, mlp_dim=MLP, num_q=3)
+    q.q_params.data.apply_(lambda x: x.normal_(0, 0.3))
+    q.target_q_params.data.apply_(lambda x: x.normal_(0, 0.3))
+    q.eval()
+    latent, action = torch.rand(2, 5, LATENT), torch.rand(2, 5, ACT + 1)
+    for source in ("online", "detached", "target"):
+        ours = q._q_logits(latent, action, source)
+        theirs = TdMpc2QEnsemble._q_logits(q, latent, action, source)
+        assert ours.shape == (3, 2, 5, 101)
+        torch.testing.assert_close(ours, theirs, atol=1e-5, rtol=1e-5)
+    ours = q._q_logits(latent, action, "online").sum()
+    ours.backward()
+    assert all(p.grad is not None for p in q.q_params.values(True, True))
+    q.train()  # dropout on: independent masks per Q, unlike eval mode
+    torch.manual_seed(0)
+    assert not torch.allclose(
+        q._q_logits(latent, action, "online"), q._q_logits(latent, action, "online")
+    )

@@ -137,6 +137,32 @@ class TimeAwarePlanner(TdMpc2Planner):
         if self.reads_dt:
             self.in_keys = [self.observation_key, dt_key, self.is_init_key, self.prev_mean_key]
 
+    # Upstream calls .train() recursively twice per plan (milliseconds at small sizes): flip flags.
+    @contextmanager
+    def _inference_components(self) -> Iterator[None]:
+        modules = self.__dict__.get("_flat_modules")
+        if modules is None:
+            seen, modules = set(), []
+            roots = [self.world_model, self.policy_prior, self.q_ensemble]
+            # the Q ensemble's templates are not submodules; their dropout must be switched too
+            for name in ("_q_template", "_target_q_template"):
+                if isinstance(getattr(self.q_ensemble, name, None), torch.nn.Module):
+                    roots.append(getattr(self.q_ensemble, name))
+            for root in roots:
+                for module in root.modules():
+                    if id(module) not in seen:
+                        seen.add(id(module))
+                        modules.append(module)
+            self.__dict__["_flat_modules"] = modules
+        training = [module.training for module in modules]
+        try:
+            for module in modules:
+                module.training = False
+            yield
+        finally:
+            for module, was_training in zip(modules, training, strict=True):
+                module.training = was_training
+
     # -- model calls (upstream's, with Δt) ------------------------------------------
     @staticmethod
     def _td(

@@ -15,6 +15,7 @@ from collections.abc import Sequence
 
 import torch
 import torch.nn as nn
+import torch.nn.functional as F
 from tensordict import NestedKey, TensorDictBase
 from tensordict.nn import TensorDictModule
 from torchrl.modules import WorldModel
@@ -276,6 +277,35 @@ class TAWMQEnsemble(TdMpc2QEnsemble):
         return self.in_keys[2]
 
     # Fold the Δt feature into the action input, so upstream's forward/reduce run unchanged.
+    # vmap + to_module cost milliseconds per call at small sizes: run the stacked MLP as batched matmuls.
+    def _q_logits(self, latent: torch.Tensor, action: torch.Tensor, source: str) -> torch.Tensor:
+        params, module = self._source(source)
+        layers = list(module.named_children())
+        if not all(isinstance(layer, _FAST_LAYERS) for _, layer in layers):
+            return super()._q_logits(latent, action, source)
+        x = torch.cat((latent, action), dim=-1)
+        batch_shape = x.shape[:-1]
+        x = x.reshape(1, -1, x.shape[-1]).expand(self.num_q, -1, -1)
+        for name, layer in layers:
+            if isinstance(layer, nn.Linear):
+                weight = params.get((name, "weight"))
+                bias = params.get((name, "bias"), None)
+                x = (
+                    torch.bmm(x, weight.transpose(1, 2))
+                    if bias is None
+                    else torch.baddbmm(bias.unsqueeze(1), x, weight.transpose(1, 2))
+                )
+            elif isinstance(layer, nn.LayerNorm):
+                x = F.layer_norm(x, layer.normalized_shape, None, None, layer.eps)
+                if layer.elementwise_affine:
+                    x = x * params.get((name, "weight")).unsqueeze(1)
+                    x = x + params.get((name, "bias")).unsqueeze(1)
+            elif isinstance(layer, nn.Mish):
+                x = F.mish(x)
+            else:  # nn.Dropout
+                x = F.dropout(x, layer.p, training=layer.training)
+        return x.reshape(self.num_q, *batch_shape, x.shape[-1])
+
     def _inputs(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
         values = tuple(tensordict.get(key, None) for key in self.in_keys)
         missing = [key for key, value in zip(self.in_keys, values, strict=True) if value is None]
@@ -284,6 +314,9 @@ class TAWMQEnsemble(TdMpc2QEnsemble):
         latent, action, dt = values
         dt = _broadcast_dt(dt, action, name=str(self.dt_key))
         return latent, torch.cat([action, encode_dt(dt, self.dt_encoding)], dim=-1)
+
+
+_FAST_LAYERS = (nn.Linear, nn.LayerNorm, nn.Mish, nn.Dropout)
 
 
 def _next_key(key: NestedKey) -> NestedKey:
