@@ -33,21 +33,24 @@ PRESETS: dict[str, dict[str, Any]] = {
         iterations=2,
         batch_size=16,
     ),
-    # minutes-scale experiments on two CPU cores. Measured with
-    # benchmarks/bench_model.py (2 threads, shared machine): one planning step
-    # for one environment plus one update at batch 128 runs well above 20
-    # environment steps per second; see the module docstring of the benchmark
-    # for the figures.
+    # minutes-scale experiments on two CPU cores, sized by measurement
+    # (benchmarks/bench_model.py and a grid over sizes, one thread, machine
+    # shared with other jobs, CPU time per training-loop step = one plan for
+    # one environment + one update): latent 64 / MLP 128 / 128 samples x 4
+    # iterations: 87 ms; latent 64 / MLP 128 / 64 x 3: 70 ms; latent 32 /
+    # MLP 64 / 64 x 3 (this preset): 51-52 ms, about 19.5 steps/s. The cost
+    # there is mostly per-call overhead (batch 32 and 64 cost the same), so
+    # the model is kept small and the search short.
     "cpu": dict(
-        latent_dim=64,
-        mlp_dim=128,
-        encoder_dim=128,
+        latent_dim=32,
+        mlp_dim=64,
+        encoder_dim=64,
         num_q=2,
-        num_samples=128,
-        num_elites=16,
+        num_samples=64,
+        num_elites=8,
         num_pi_trajs=8,
-        iterations=4,
-        batch_size=128,
+        iterations=3,
+        batch_size=64,
     ),
     # TD-MPC2's 1M model (num_q=2; official num_enc_layers=2 is encoder_depth=1 here)
     "1M": dict(
