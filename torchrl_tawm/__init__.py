@@ -5,6 +5,7 @@ a transform that varies Δt per episode and records it under ``"dt"``, and the
 planner and loss that use it.
 """
 
+from torchrl_tawm.builders import PRESETS, TAWMParts, make_tawm
 from torchrl_tawm.dt import (
     ChoiceDt,
     DtSampler,
@@ -14,6 +15,15 @@ from torchrl_tawm.dt import (
     UniformDt,
     check_dt,
     tau,
+)
+from torchrl_tawm.integrators import INTEGRATORS, euler, get_integrator, rk4, rk4_classic
+from torchrl_tawm.loss import TAWMLoss, tdmpc2_discount
+from torchrl_tawm.planner import TimeAwarePlanner
+from torchrl_tawm.world_model import (
+    TAWMQEnsemble,
+    TAWMWorldModel,
+    make_policy_prior,
+    make_q_ensemble,
 )
 from torchrl_tawm.transforms import VariableDtTransform
 
@@ -29,4 +39,19 @@ __all__ = [
     "check_dt",
     "tau",
     "VariableDtTransform",
+    "INTEGRATORS",
+    "euler",
+    "get_integrator",
+    "rk4",
+    "rk4_classic",
+    "TAWMLoss",
+    "TAWMQEnsemble",
+    "TAWMParts",
+    "PRESETS",
+    "make_tawm",
+    "TAWMWorldModel",
+    "TimeAwarePlanner",
+    "make_policy_prior",
+    "make_q_ensemble",
+    "tdmpc2_discount",
 ]
