@@ -1,0 +1,173 @@
+import math
+
+import metaworld  # noqa: F401  (CI installs the extra: the tests must run)
+import pytest
+import torch
+from torchrl.envs.utils import check_env_specs
+
+from torchrl_tawm import ChoiceDt, FixedDt, LogUniformDt
+from torchrl_tawm.envs.metaworld import (
+    EVAL_DTS,
+    PAPER_TASKS,
+    MetaWorldDtAdapter,
+    make_metaworld_env,
+    make_metaworld_gym_env,
+    metaworld_task_id,
+    simulated_time,
+)
+
+# One task runs the whole Δt grid by default; the other eight are marked slow.
+FAST_TASK = "assembly"
+
+
+def run_episode(env, dt):
+    """One full episode at ``dt``: the rollout and the MuJoCo clock before each decision and after."""
+    env.transform[0].set_dt(dt)
+    times = []
+
+    def policy(td):
+        times.append(simulated_time(env))
+        return td.set("action", env.action_spec.rand())
+
+    td = env.rollout(10_000, policy=policy)
+    times.append(simulated_time(env))
+    return td, torch.tensor(times, dtype=torch.float64)
+
+
+@pytest.mark.parametrize("task", PAPER_TASKS)
+def test_paper_task_constructs_and_passes_check_env_specs(task):
+    env = make_metaworld_env(task, seed=0)
+    check_env_specs(env)
+    spec = env.observation_spec
+    assert spec["observation"].dtype == torch.float32 and spec["observation"].shape == (39,)
+    assert spec["success"].dtype == torch.bool
+    # The goal dimensions are bounded by the task's goal space, not low == high == 0.
+    goal = spec["observation"].space
+    assert (goal.high[-3:] >= goal.low[-3:]).all() and (goal.high[-3:] > goal.low[-3:]).any()
+    env.close()
+
+
+@pytest.mark.parametrize(
+    "task",
+    [pytest.param(t, marks=() if t == FAST_TASK else pytest.mark.slow) for t in PAPER_TASKS],
+)
+def test_full_episode_at_every_eval_dt(task):
+    env = make_metaworld_env(task, seed=0)
+    obs_spec = env.observation_spec["observation"]
+    for dt in EVAL_DTS:
+        td, times = run_episode(env, dt)
+        assert td.shape == (100,), f"{task} at {dt}: {td.shape}"
+        assert td["next", "truncated"][-1].item() and not td["next", "done"][:-1].any()
+        assert torch.allclose(td["dt"], torch.tensor(dt, dtype=torch.float32))
+        # One decision spans 10·Δt of simulated time (2 action repeats × frame skip 5).
+        torch.testing.assert_close(
+            times.diff(), torch.full((100,), 10 * dt, dtype=torch.float64), rtol=1e-6, atol=0
+        )
+        assert obs_spec.is_in(td["next", "observation"]) and obs_spec.is_in(td["observation"])
+        assert torch.isfinite(td["next", "reward"]).all()
+        assert td["next", "success"].dtype == torch.bool
+    env.close()
+
+
+@pytest.mark.parametrize("dt", [0.001, 0.0025, 0.006, 0.05, 0.0123])
+def test_frame_timesteps(dt):
+    env = make_metaworld_env("reach", seed=0, dt_sampler=FixedDt(dt))
+    env.reset()
+    adapter = env.transform[0].adapter
+    assert isinstance(adapter, MetaWorldDtAdapter)
+    steps = adapter.frame_timesteps(float(torch.tensor(dt, dtype=torch.float32)))
+    assert math.fsum(steps) == pytest.approx(dt, rel=1e-6)
+    assert max(steps) <= 0.0025 * (1 + 1e-9)
+    if dt <= 0.0025:
+        assert steps == [pytest.approx(dt, rel=1e-6)]
+        assert env.base_env._env.unwrapped.model.opt.timestep == pytest.approx(dt, rel=1e-6)
+    else:
+        assert steps[: math.floor(dt / 0.0025 + 1e-6)] == [0.0025] * math.floor(dt / 0.0025 + 1e-6)
+    if dt == 0.0025:  # the default runs exactly at Meta-World's own timestep
+        assert steps == [0.0025]
+
+
+def test_reset_runs_at_default_timestep():
+    # The initial state does not depend on Δt: the same seed gives the same first observation.
+    env = make_metaworld_env("assembly", seed=0, dt_sampler=FixedDt(0.001))
+    first = {}
+    for dt in (0.001, 0.05):
+        env.transform[0].set_dt(dt)
+        env.set_seed(3)
+        first[dt] = env.reset()["observation"]
+    torch.testing.assert_close(first[0.001], first[0.05], rtol=0, atol=0)
+
+
+def test_goals_rerandomized_and_seeded():
+    def goals(seed, n=4):
+        env = make_metaworld_env("reach", seed=seed, dt_sampler=FixedDt(0.0025))
+        return torch.stack([env.reset()["observation"][-3:] for _ in range(n)])
+
+    a, b, c = goals(0), goals(0), goals(1)
+    torch.testing.assert_close(a, b, rtol=0, atol=0)
+    assert len({tuple(g.tolist()) for g in a}) == len(a)  # a new goal at each reset
+    assert not torch.equal(a, c)
+
+
+def test_dt_sampler_seeded():
+    dts = [
+        make_metaworld_env("reach", seed=s, dt_sampler=LogUniformDt(0.001, 0.05)).reset()["dt"]
+        for s in (5, 5, 6)
+    ]
+    assert dts[0] == dts[1] and dts[0] != dts[2]
+
+
+def test_step_limit_raised():
+    # 260 decisions are 520 raw Meta-World steps, past its max_path_length of 500.
+    env = make_metaworld_env("reach", seed=0, dt_sampler=FixedDt(0.05), episode_decisions=260)
+    td = env.rollout(1000)
+    assert td.shape == (260,) and td["next", "truncated"][-1].item()
+
+
+def test_reward_is_sum_over_action_repeats_and_success_from_last():
+    one = make_metaworld_gym_env("reach", seed=0, action_repeat=1)
+    two = make_metaworld_gym_env("reach", seed=0, action_repeat=2)
+    one.reset(seed=0)
+    two.reset(seed=0)
+    for action in two.action_space.sample(), two.action_space.sample():
+        r1 = one.step(action)[1]
+        obs1, r1b, _, _, info1 = one.step(action)
+        obs2, r2, _, _, info2 = two.step(action)
+        assert r2 == pytest.approx(r1 + r1b, rel=1e-12)
+        assert (obs1 == obs2).all() and info1 == info2
+        assert info2["success"].dtype == bool and info2["success"].shape == (1,)
+
+
+def test_success_key_at_reset_and_step():
+    env = make_metaworld_env("reach", seed=0, dt_sampler=FixedDt(0.0025))
+    td = env.rollout(5)
+    assert td["success"].shape == (5, 1) and not td["success"][0].item()
+    assert td["next", "success"].dtype == torch.bool
+
+
+@pytest.mark.parametrize("sampler", [FixedDt(0.0004), FixedDt(0.2), LogUniformDt(0.001, 0.2)])
+def test_dt_out_of_range_refused(sampler):
+    with pytest.raises(ValueError, match=r"\[0\.5 ms, 100 ms\]"):
+        make_metaworld_env("reach", dt_sampler=sampler)
+
+
+def test_dt_out_of_range_refused_later():
+    env = make_metaworld_env("reach", seed=0, dt_sampler=FixedDt(0.0025))
+    env.reset()
+    with pytest.raises(ValueError, match="outside the range"):
+        env.transform[0].set_sampler(ChoiceDt([0.01, 0.5]))
+
+
+@pytest.mark.parametrize(
+    "task, close", [("asembly", "assembly"), ("box_close", "box-close"), ("hammer-v2", "hammer")]
+)
+def test_unknown_task_lists_close_matches(task, close):
+    with pytest.raises(ValueError, match=f"no v3 task .*Close matches: .*{close}"):
+        make_metaworld_env(task)
+
+
+def test_task_id():
+    assert metaworld_task_id("sweep-into") == "sweep-into-v3"
+    assert metaworld_task_id("Sweep-Into-v3") == "sweep-into-v3"
+    with pytest.raises(TypeError):
+        metaworld_task_id(3)

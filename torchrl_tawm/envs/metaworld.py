@@ -1,0 +1,464 @@
+"""Meta-World v3 tasks, ready for :class:`~torchrl_tawm.VariableDtTransform`.
+
+The TAWM paper's main results are on Meta-World, with its own convention for the
+time step: **Δt is the MuJoCo timestep** (``model.opt.timestep``, 2.5 ms by
+default). Meta-World integrates ``frame_skip = 5`` timesteps per raw
+``env.step`` and TD-MPC2 repeats each action over two raw steps, so one decision
+spans ``2 · 5 · Δt = 10·Δt`` of simulated time (25 ms at the default).
+
+How a Δt reaches the simulator (:class:`MetaWorldDtAdapter`):
+
+- ``Δt <= 2.5 ms``: the timestep is set to Δt;
+- ``Δt > 2.5 ms``: each MuJoCo frame runs ``n = floor(Δt / 2.5 ms)`` steps at
+  2.5 ms and one more at the remainder, so integration stays as stable as at the
+  default while the frame spans exactly Δt.
+
+Sub-stepping happens inside each MuJoCo frame, so a decision is always two raw
+Meta-World steps and the hand's mocap target still moves by ``a · 0.01`` per raw
+step, whatever Δt. The reset (Meta-World settles the hand for 50 frames) always
+runs at the default timestep: the initial state does not depend on Δt.
+
+:func:`make_metaworld_env` builds the whole TorchRL environment.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import sys
+from typing import Any
+
+import gymnasium as gym
+import metaworld  # noqa: F401  (registers the "Meta-World/..." Gymnasium ids)
+import mujoco
+import numpy as np
+import torch
+from metaworld.env_dict import ALL_V3_ENVIRONMENTS
+from metaworld.sawyer_xyz_env import SawyerXYZEnv
+from metaworld.wrappers import RandomTaskSelectWrapper
+from torchrl.data import Categorical, Composite
+from torchrl.envs import EnvBase, GymWrapper, StepCounter, TransformedEnv
+from torchrl.envs.gym_like import default_info_dict_reader
+
+from torchrl_tawm.adapters import DtAdapter
+from torchrl_tawm.dt import DtSampler, LogUniformDt
+from torchrl_tawm.transforms import VariableDtTransform
+
+__all__ = [
+    "PAPER_TASKS",
+    "EVAL_DTS",
+    "DEFAULT_DT",
+    "DT_RANGE",
+    "ACTION_REPEAT",
+    "EPISODE_DECISIONS",
+    "MetaWorldDtAdapter",
+    "MetaWorldDecisionWrapper",
+    "metaworld_task_id",
+    "make_metaworld_env",
+    "make_metaworld_gym_env",
+    "simulated_time",
+]
+
+#: The nine Meta-World tasks of the TAWM paper.
+PAPER_TASKS: tuple[str, ...] = (
+    "assembly",
+    "basketball",
+    "box-close",
+    "faucet-open",
+    "hammer",
+    "handle-pull",
+    "lever-pull",
+    "pick-out-of-hole",
+    "sweep-into",
+)
+#: The paper's evaluation Δt on Meta-World, in seconds.
+EVAL_DTS: tuple[float, ...] = (0.001, 0.0025, 0.005, 0.01, 0.02, 0.03, 0.05)
+#: Meta-World's own MuJoCo timestep, in seconds.
+DEFAULT_DT: float = 0.0025
+#: The Δt :class:`MetaWorldDtAdapter` honours, in seconds.
+DT_RANGE: tuple[float, float] = (0.0005, 0.1)
+#: Raw Meta-World steps per decision (TD-MPC2's action repeat).
+ACTION_REPEAT: int = 2
+#: Decisions per episode (TD-MPC2's Meta-World episodes).
+EPISODE_DECISIONS: int = 100
+
+# Meta-World raises once its step count passes ``max_path_length`` (500); we end
+# episodes ourselves (StepCounter), so its limit is lifted out of the way.
+_NO_LIMIT = sys.maxsize
+
+
+def metaworld_task_id(task: str) -> str:
+    """The Meta-World v3 id of ``task``: ``"assembly"`` and ``"assembly-v3"`` give ``"assembly-v3"``.
+
+    Raises:
+        ValueError: if Meta-World has no such v3 task; the message lists close matches.
+
+    Examples:
+        >>> from torchrl_tawm.envs.metaworld import metaworld_task_id
+        >>> metaworld_task_id("box-close")
+        'box-close-v3'
+    """
+    if not isinstance(task, str):
+        raise TypeError(f"task must be a Meta-World task name (str), got {type(task).__name__}.")
+    name = task.strip().lower()
+    candidate = name if name.endswith("-v3") else f"{name}-v3"
+    if candidate in ALL_V3_ENVIRONMENTS:
+        return candidate
+    names = sorted(key[: -len("-v3")] for key in ALL_V3_ENVIRONMENTS)
+    stem = name.rsplit("-v", 1)[0] if "-v" in name else name
+    close = difflib.get_close_matches(stem, names, n=5, cutoff=0.5)
+    hint = (
+        f" Close matches: {', '.join(close)}." if close else f" The tasks are: {', '.join(names)}."
+    )
+    raise ValueError(f"Meta-World has no v3 task {task!r}.{hint}")
+
+
+class MetaWorldDtAdapter(DtAdapter):
+    """Makes each MuJoCo frame of a Meta-World environment span Δt (the paper's convention).
+
+    Δt is the simulator timestep. For ``Δt <= h`` (``h`` = the model's own
+    timestep, 2.5 ms) ``model.opt.timestep`` is set to Δt. For ``Δt > h`` each
+    frame runs ``n = floor(Δt / h)`` MuJoCo steps at ``h`` and one more at the
+    remainder ``Δt - n·h`` (if any): the frame spans exactly Δt and no step is
+    longer than ``h``. The adapter does this by replacing the bound
+    environment's ``_step_mujoco_simulation`` on that instance only; a raw
+    Meta-World step (``frame_skip = 5`` frames) then spans ``5·Δt`` and a
+    decision of :class:`MetaWorldDecisionWrapper` (two raw steps) ``10·Δt``.
+
+    Resets run at ``h`` whatever Δt, so the hand settles the same way for
+    every Δt and episodes at different Δt start from the same distribution.
+
+    Args:
+        low (float, optional): the smallest Δt accepted, in seconds. Defaults to 0.5 ms.
+        high (float, optional): the largest Δt accepted, in seconds. Defaults to 100 ms.
+
+    Examples:
+        >>> from torchrl_tawm import FixedDt
+        >>> from torchrl_tawm.envs.metaworld import make_metaworld_env
+        >>> env = make_metaworld_env("reach", seed=0, dt_sampler=FixedDt(0.006))
+        >>> td = env.reset()
+        >>> env.transform[0].adapter.frame_timesteps(0.006)
+        [0.0025, 0.0025, 0.001]
+    """
+
+    name = "metaworld"
+
+    def __init__(self, low: float = DT_RANGE[0], high: float = DT_RANGE[1]) -> None:
+        super().__init__()
+        if not 0 < low <= high:
+            raise ValueError(f"expected 0 < low <= high, got low={low!r}, high={high!r}.")
+        self._low = float(low)
+        self._high = float(high)
+        self.default_timestep: float = DEFAULT_DT
+        self._frame: tuple[int, float, float] = (1, DEFAULT_DT, 0.0)
+        self._resetting = False
+
+    @classmethod
+    def detect(cls, env: EnvBase) -> bool:
+        from torchrl_tawm.adapters import find_simulator
+
+        return isinstance(find_simulator(env), SawyerXYZEnv)
+
+    @property
+    def low(self) -> float:
+        return self._low
+
+    @property
+    def high(self) -> float:
+        return self._high
+
+    def bind(self, env: EnvBase) -> None:
+        super().bind(env)
+        sim = self.sim
+        if not isinstance(sim, SawyerXYZEnv):
+            raise TypeError(
+                f"MetaWorldDtAdapter drives Meta-World environments (SawyerXYZEnv), got "
+                f"{type(sim).__name__}; build the environment with make_metaworld_env(task)."
+            )
+        previous = sim.__dict__.get("_tawm_dt_adapter")
+        if previous is not None and previous is not self:
+            raise RuntimeError(
+                "This Meta-World environment is already driven by another MetaWorldDtAdapter; "
+                "use one VariableDtTransform per environment."
+            )
+        # The timestep Meta-World ships with is the one its authors found stable.
+        self.default_timestep = float(sim.model.opt.timestep)
+        self._frame = (1, self.default_timestep, 0.0)
+        if previous is None:
+            sim.__dict__["_tawm_dt_adapter"] = self
+            sim.__dict__["_step_mujoco_simulation"] = self._step_simulation
+            sim.__dict__["reset"] = self._wrap_reset(type(sim).reset.__get__(sim))
+
+    def frame_timesteps(self, dt: float) -> list[float]:
+        """The MuJoCo timesteps that make up one frame of ``dt`` seconds.
+
+        Examples:
+            >>> from torchrl_tawm.envs.metaworld import MetaWorldDtAdapter
+            >>> MetaWorldDtAdapter().frame_timesteps(0.001)
+            [0.001]
+            >>> len(MetaWorldDtAdapter().frame_timesteps(0.05))
+            20
+        """
+        n, h, r = self._plan(dt)
+        return [h] * n + ([r] if r > 0 else [])
+
+    def _plan(self, dt: float) -> tuple[int, float, float]:
+        h = self.default_timestep
+        # Δt arrives as float32: a relative slack of 1e-6 keeps 50 ms at 20 steps of
+        # 2.5 ms instead of 19 and a sliver, and the default at exactly h.
+        if abs(dt - h) <= h * 1e-6:
+            return 1, h, 0.0
+        if dt < h:
+            return 1, dt, 0.0
+        n = math.floor(dt / h * (1 + 1e-6))
+        remainder = dt - n * h
+        return n, h, remainder if remainder > h * 1e-5 else 0.0
+
+    def apply(self, dt: torch.Tensor, mask: torch.Tensor | None = None) -> None:
+        value = self._scalar(dt, mask)
+        if value is not None:
+            self._frame = self._plan(value)
+            self.sim.model.opt.timestep = self._frame[1]
+
+    # -- what replaces the environment's own methods --------------------------------
+    def _step_simulation(self, ctrl: Any, n_frames: int) -> None:
+        # gymnasium's MujocoEnv._step_mujoco_simulation, with each frame spanning Δt.
+        model, data = self.sim.model, self.sim.data
+        data.ctrl[:] = ctrl
+        n, h, r = (1, self.default_timestep, 0.0) if self._resetting else self._frame
+        model.opt.timestep = h
+        if r == 0.0:
+            mujoco.mj_step(model, data, nstep=n * n_frames)
+        else:
+            for _ in range(n_frames):
+                mujoco.mj_step(model, data, nstep=n)
+                model.opt.timestep = r
+                mujoco.mj_step(model, data)
+                model.opt.timestep = h
+        mujoco.mj_rnePostConstraint(model, data)
+
+    def _wrap_reset(self, reset):
+        def reset_at_default_timestep(*args, **kwargs):
+            self._resetting = True
+            try:
+                return reset(*args, **kwargs)
+            finally:
+                self._resetting = False
+                self.sim.model.opt.timestep = self._frame[1]
+
+        return reset_at_default_timestep
+
+
+class MetaWorldDecisionWrapper(gym.Wrapper):
+    """One decision of a Meta-World MT1 environment, as TD-MPC2 takes it.
+
+    - **Action repeat**: each action is applied for ``action_repeat`` raw steps
+      (2, TD-MPC2's); the reward is their **sum** (TD-MPC2's convention) and the
+      info is the last raw step's.
+    - **Goals re-randomized at each reset** (as TD-MPC2): the MT1 environment's
+      task is set once, then every reset draws a fresh goal and object placement
+      from the environment's own (seeded) random generator, instead of picking
+      one of MT1's 50 pre-drawn goals.
+    - **Observations** are float32 and clipped to Meta-World's observation space
+      at reset as well (Meta-World clips them only when stepping), and the
+      declared observation space is the fully observable one, whose goal bounds
+      are the task's goal space (the MT1 environment declares ``low == high == 0``
+      there although its goals vary).
+    - ``info["success"]`` is a boolean array of shape ``(1,)``, also at reset (``False``).
+    - Meta-World's own step limit (``max_path_length``, 500) and the
+      ``TimeLimit`` are lifted: episodes are ended by the caller (a TorchRL
+      :class:`~torchrl.envs.StepCounter` in :func:`make_metaworld_env`).
+
+    Args:
+        env (gym.Env): a ``gymnasium.make("Meta-World/MT1", env_name=...)`` environment.
+        action_repeat (int, optional): raw steps per decision. Defaults to 2.
+    """
+
+    def __init__(self, env: gym.Env, action_repeat: int = ACTION_REPEAT) -> None:
+        super().__init__(env)
+        if int(action_repeat) != action_repeat or action_repeat < 1:
+            raise ValueError(f"action_repeat must be a positive integer, got {action_repeat!r}.")
+        self.action_repeat = int(action_repeat)
+        sim = env.unwrapped
+        if not isinstance(sim, SawyerXYZEnv):
+            raise TypeError(
+                f"MetaWorldDecisionWrapper wraps a Meta-World environment, got {type(sim).__name__}."
+            )
+        # Set the task once (its kinematics), then let every reset draw a new goal.
+        layer = env
+        while not isinstance(layer, RandomTaskSelectWrapper):
+            if not isinstance(layer, gym.Wrapper):
+                raise TypeError(
+                    "MetaWorldDecisionWrapper expects a 'Meta-World/MT1' environment "
+                    "(with its RandomTaskSelectWrapper)."
+                )
+            layer = layer.env
+        layer._set_random_task()
+        layer.toggle_sample_tasks_on_reset(False)
+        sim._freeze_rand_vec = False
+        sim.seeded_rand_vec = True
+        # Lift Meta-World's step limit and the TimeLimit: the caller ends episodes.
+        sim.max_path_length = _NO_LIMIT
+        layer = env
+        while isinstance(layer, gym.Wrapper):
+            if isinstance(layer, gym.wrappers.TimeLimit):
+                layer._max_episode_steps = _NO_LIMIT
+            layer = layer.env
+        space = sim.sawyer_observation_space
+        self._obs_low, self._obs_high = space.low, space.high
+        self.observation_space = gym.spaces.Box(
+            space.low.astype(np.float32), space.high.astype(np.float32), dtype=np.float32
+        )
+
+    def _observation(self, obs: np.ndarray) -> np.ndarray:
+        return np.clip(obs, self._obs_low, self._obs_high).astype(np.float32)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if seed is not None:
+            # Meta-World ignores reset(seed=...): seed its generators directly.
+            self.env.unwrapped.seed(seed)
+        obs, info = self.env.reset(seed=seed, options=options)
+        info = dict(info)
+        info["success"] = np.zeros(1, dtype=bool)
+        return self._observation(obs), info
+
+    def step(self, action):
+        total = 0.0
+        for _ in range(self.action_repeat):
+            obs, reward, terminated, truncated, info = self.env.step(action)
+            total += float(reward)
+            if terminated or truncated:
+                break
+        info = dict(info)
+        info["success"] = np.array([bool(info.get("success", False))])
+        return self._observation(obs), total, terminated, truncated, info
+
+
+def _check_sampler(sampler: DtSampler) -> None:
+    low, high = sampler.low, float(getattr(sampler, "dt_max", sampler.high))
+    lo, hi = DT_RANGE
+    for name, value in (("smallest", low), ("largest", high)):
+        if not lo * (1 - 1e-6) <= value <= hi * (1 + 1e-6):
+            raise ValueError(
+                f"Meta-World takes Δt (its MuJoCo timestep) in [{lo * 1e3:g} ms, {hi * 1e3:g} ms], "
+                f"but the sampler {sampler!r} can draw {value * 1e3:g} ms ({name} Δt). The default "
+                f"is {DEFAULT_DT * 1e3:g} ms and the paper trains on [1 ms, 50 ms]."
+            )
+
+
+def make_metaworld_gym_env(
+    task: str, seed: int | None = None, *, action_repeat: int = ACTION_REPEAT
+) -> MetaWorldDecisionWrapper:
+    """Gymnasium's ``Meta-World/MT1`` for ``task``, taken one decision at a time.
+
+    This is the Gymnasium environment inside :func:`make_metaworld_env`: see
+    :class:`MetaWorldDecisionWrapper`. Δt is not varied here.
+
+    Examples:
+        >>> from torchrl_tawm.envs.metaworld import make_metaworld_gym_env
+        >>> env = make_metaworld_gym_env("reach", seed=0)
+        >>> obs, info = env.reset(seed=0)
+        >>> obs.dtype, info["success"]
+        (dtype('float32'), array([False]))
+    """
+    task_id = metaworld_task_id(task)
+    # Goals are re-drawn at every reset, so MT1's 50 pre-drawn goals would go unused:
+    # draw one (a quarter of the construction time of 50). Meta-World's entry point
+    # keeps num_goals in a module global; it is restored for other MT1 users.
+    n_goals = metaworld._N_GOALS
+    try:
+        gym_env = gym.make(
+            "Meta-World/MT1", env_name=task_id, seed=seed, num_goals=1, disable_env_checker=True
+        )
+    finally:
+        metaworld._N_GOALS = n_goals
+    return MetaWorldDecisionWrapper(gym_env, action_repeat=action_repeat)
+
+
+def make_metaworld_env(
+    task: str,
+    seed: int | None = None,
+    dt_sampler: DtSampler | None = None,
+    *,
+    episode_decisions: int = EPISODE_DECISIONS,
+    action_repeat: int = ACTION_REPEAT,
+    device: torch.device | str | None = None,
+) -> TransformedEnv:
+    """A Meta-World v3 task as a TorchRL environment whose Δt varies per episode.
+
+    The environment is Gymnasium's ``Meta-World/MT1`` for ``task``, with goals
+    re-randomized at each reset and two action repeats per decision (see
+    :class:`MetaWorldDecisionWrapper`), wrapped by
+    :class:`~torchrl.envs.GymWrapper` and transformed by
+    ``VariableDtTransform(dt_sampler, adapter=MetaWorldDtAdapter())`` and
+    ``StepCounter(max_steps=episode_decisions)``.
+
+    The tensordict holds:
+
+    - ``"observation"``: float32, shape ``[39]``, inside ``env.observation_spec``;
+    - ``"dt"``: the MuJoCo timestep of the episode, float32 ``[1]``, seconds; one
+      decision spans ``10·Δt`` of simulated time;
+    - ``"success"`` (under ``"next"``): bool ``[1]``, Meta-World's
+      ``info["success"]`` after the decision. The episode's success, as TD-MPC2
+      reports it, is its value at the last step;
+    - ``"reward"``: the sum of the two raw Meta-World rewards;
+    - ``"step_count"``, and ``"truncated"`` after ``episode_decisions`` decisions.
+
+    Args:
+        task (str): a Meta-World v3 task, with or without ``-v3``, e.g. ``"assembly"``.
+        seed (int, optional): seeds Meta-World's goals, the environment and the
+            Δt sampler (``env.set_seed(seed)``). Defaults to ``None`` (unseeded).
+        dt_sampler (DtSampler, optional): where Δt comes from; its range must lie in
+            [0.5 ms, 100 ms]. Defaults to the paper's ``LogUniformDt(0.001, 0.05)``.
+
+    Keyword Args:
+        episode_decisions (int, optional): decisions per episode. Defaults to 100.
+        action_repeat (int, optional): raw Meta-World steps per decision. Defaults to 2.
+        device (torch.device, optional): the device of the tensordicts. Defaults to CPU.
+
+    Raises:
+        ValueError: for a task Meta-World does not have (the message lists close
+            matches), or a sampler that can draw Δt outside [0.5 ms, 100 ms].
+
+    Examples:
+        >>> from torchrl.envs.utils import check_env_specs
+        >>> from torchrl_tawm import FixedDt
+        >>> from torchrl_tawm.envs.metaworld import make_metaworld_env
+        >>> env = make_metaworld_env("assembly", seed=0, dt_sampler=FixedDt(0.01))
+        >>> check_env_specs(env)
+        >>> td = env.rollout(100)
+        >>> td.shape, td["dt"][0].item(), bool(td["next", "truncated"][-1])
+        (torch.Size([100]), 0.009999999776482582, True)
+        >>> success = td["next", "success"][-1]  # the episode's success
+    """
+    task_id = metaworld_task_id(task)
+    if dt_sampler is None:
+        dt_sampler = LogUniformDt(0.001, 0.05)
+    if not isinstance(dt_sampler, DtSampler):
+        raise TypeError(
+            f"dt_sampler must be a DtSampler (LogUniformDt, UniformDt, FixedDt, ChoiceDt), "
+            f"got {type(dt_sampler).__name__}."
+        )
+    _check_sampler(dt_sampler)
+    if int(episode_decisions) != episode_decisions or episode_decisions < 1:
+        raise ValueError(
+            f"episode_decisions must be a positive integer, got {episode_decisions!r}."
+        )
+
+    gym_env = make_metaworld_gym_env(task_id, seed=seed, action_repeat=action_repeat)
+    base = GymWrapper(gym_env, device=device)
+    base.set_info_dict_reader(
+        default_info_dict_reader(
+            ["success"], spec=Composite(success=Categorical(2, shape=(1,), dtype=torch.bool))
+        )
+    )
+    env = TransformedEnv(base, VariableDtTransform(dt_sampler, adapter=MetaWorldDtAdapter()))
+    env.append_transform(StepCounter(max_steps=int(episode_decisions)))
+    if seed is not None:
+        env.set_seed(seed)
+    return env
+
+
+def simulated_time(env: TransformedEnv) -> float:
+    """The MuJoCo clock (``data.time``, seconds) of an environment from :func:`make_metaworld_env`."""
+    return float(env.base_env._env.unwrapped.data.time)
