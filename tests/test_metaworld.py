@@ -99,27 +99,25 @@ def test_reset_runs_at_default_timestep():
 
 
 def test_goals_rerandomized_and_seeded():
-    def goals(seed, n=4):
-        env = make_metaworld_env("reach", seed=seed, dt_sampler=FixedDt(0.0025))
-        return torch.stack([env.reset()["observation"][-3:] for _ in range(n)])
+    env = make_metaworld_env("reach", seed=0, dt_sampler=LogUniformDt(0.001, 0.05))
 
-    a, b, c = goals(0), goals(0), goals(1)
-    torch.testing.assert_close(a, b, rtol=0, atol=0)
-    assert len({tuple(g.tolist()) for g in a}) == len(a)  # a new goal at each reset
-    assert not torch.equal(a, c)
+    def draws(seed, n=4):
+        env.set_seed(seed)  # seeds Meta-World's goals and the Δt sampler
+        tds = [env.reset() for _ in range(n)]
+        return torch.stack([td["observation"][-3:] for td in tds]), torch.cat(
+            [td["dt"] for td in tds]
+        )
 
-
-def test_dt_sampler_seeded():
-    dts = [
-        make_metaworld_env("reach", seed=s, dt_sampler=LogUniformDt(0.001, 0.05)).reset()["dt"]
-        for s in (5, 5, 6)
-    ]
-    assert dts[0] == dts[1] and dts[0] != dts[2]
+    (goals_a, dts_a), (goals_b, dts_b), (goals_c, dts_c) = draws(0), draws(0), draws(1)
+    torch.testing.assert_close(goals_a, goals_b, rtol=0, atol=0)
+    torch.testing.assert_close(dts_a, dts_b, rtol=0, atol=0)
+    assert len({tuple(g.tolist()) for g in goals_a}) == len(goals_a)  # a new goal per reset
+    assert not torch.equal(goals_a, goals_c) and not torch.equal(dts_a, dts_c)
 
 
 def test_step_limit_raised():
     # 260 decisions are 520 raw Meta-World steps, past its max_path_length of 500.
-    env = make_metaworld_env("reach", seed=0, dt_sampler=FixedDt(0.05), episode_decisions=260)
+    env = make_metaworld_env("reach", seed=0, dt_sampler=FixedDt(0.0025), episode_decisions=260)
     td = env.rollout(1000)
     assert td.shape == (260,) and td["next", "truncated"][-1].item()
 

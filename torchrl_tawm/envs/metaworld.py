@@ -56,6 +56,7 @@ __all__ = [
     "metaworld_task_id",
     "make_metaworld_env",
     "make_metaworld_gym_env",
+    "make_metaworld_base_env",
     "simulated_time",
 ]
 
@@ -375,6 +376,38 @@ def make_metaworld_gym_env(
     return MetaWorldDecisionWrapper(gym_env, action_repeat=action_repeat)
 
 
+def make_metaworld_base_env(
+    task: str,
+    seed: int | None = None,
+    *,
+    action_repeat: int = ACTION_REPEAT,
+    device: torch.device | str | None = None,
+) -> GymWrapper:
+    """The TorchRL base environment of :func:`make_metaworld_env`: no Δt, no episode limit.
+
+    A :class:`~torchrl.envs.GymWrapper` around :func:`make_metaworld_gym_env`
+    that reads ``info["success"]`` into ``"success"`` (bool, shape ``[1]``).
+    Append a :class:`~torchrl_tawm.VariableDtTransform` with a
+    :class:`MetaWorldDtAdapter` and a :class:`~torchrl.envs.StepCounter` to get
+    what :func:`make_metaworld_env` returns.
+
+    Examples:
+        >>> from torchrl_tawm.envs.metaworld import make_metaworld_base_env
+        >>> base = make_metaworld_base_env("reach", seed=0)
+        >>> base.reset()["success"]
+        tensor([False])
+    """
+    base = GymWrapper(
+        make_metaworld_gym_env(task, seed, action_repeat=action_repeat), device=device
+    )
+    base.set_info_dict_reader(
+        default_info_dict_reader(
+            ["success"], spec=Composite(success=Categorical(2, shape=(1,), dtype=torch.bool))
+        )
+    )
+    return base
+
+
 def make_metaworld_env(
     task: str,
     seed: int | None = None,
@@ -445,13 +478,7 @@ def make_metaworld_env(
             f"episode_decisions must be a positive integer, got {episode_decisions!r}."
         )
 
-    gym_env = make_metaworld_gym_env(task_id, seed=seed, action_repeat=action_repeat)
-    base = GymWrapper(gym_env, device=device)
-    base.set_info_dict_reader(
-        default_info_dict_reader(
-            ["success"], spec=Composite(success=Categorical(2, shape=(1,), dtype=torch.bool))
-        )
-    )
+    base = make_metaworld_base_env(task_id, seed=seed, action_repeat=action_repeat, device=device)
     env = TransformedEnv(base, VariableDtTransform(dt_sampler, adapter=MetaWorldDtAdapter()))
     env.append_transform(StepCounter(max_steps=int(episode_decisions)))
     if seed is not None:
