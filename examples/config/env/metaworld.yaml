@@ -1,0 +1,20 @@
+# Meta-World, the TAWM paper's convention: Δt is the MuJoCo timestep (default 2.5 ms) and one
+# decision spans 10·Δt (two action repeats over Meta-World's frame skip of 5).
+# Built by torchrl_tawm.envs.metaworld.make_metaworld_env(task, seed=..., dt_sampler=...).
+# Usage (once the recipe lands): python examples/train.py env=metaworld env.task=assembly
+kind: metaworld
+task: assembly          # one of the paper's nine: assembly, basketball, box-close, faucet-open,
+                        # hammer, handle-pull, lever-pull, pick-out-of-hole, sweep-into
+default_dt: 0.0025      # Meta-World's own timestep, s (used during the seed phase)
+dt_sampler: log-uniform # the paper's default
+dt_min: 0.001
+dt_max: 0.05
+dt_max_schedule:        # training steps -> Δt_max, widening over the first 200k steps
+  0: 0.02
+  100000: 0.03
+  200000: 0.05
+eval_dts: [0.001, 0.0025, 0.005, 0.01, 0.02, 0.03, 0.05]
+episode_decisions: 100
+action_repeat: 2
+preset: 5M
+total_steps: 1500000
