@@ -209,3 +209,18 @@ def test_bad_arguments():
         from tensordict import TensorDict
 
         VariableDtTransform(FixedDt(0.05))(TensorDict())
+
+
+def test_inside_compose_built_before_the_env():
+    # Compose(...) sets its children's container before it has a parent itself.
+    from torchrl.envs import Compose, StepCounter
+
+    env = TransformedEnv(
+        GymEnv("Pendulum-v1"),
+        Compose(VariableDtTransform(LogUniformDt(0.01, 0.2)), StepCounter(max_steps=5)),
+    )
+    env.set_seed(0)  # seeds the sampler too: the hook is installed once the Compose is attached
+    first = env.reset()["dt"]
+    env.set_seed(0)
+    torch.testing.assert_close(env.reset()["dt"], first)
+    assert env.rollout(10).shape == (5,)

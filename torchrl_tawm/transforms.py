@@ -181,7 +181,12 @@ class VariableDtTransform(Transform):
         # TransformedEnv.set_seed seeds only the base env; transforms get no seed. The hook
         # makes env.set_seed(seed) seed the sampler too, so each batched worker (seeded
         # seed, seed+1, ...) draws its own reproducible Δt.
-        env = self.container
+        try:
+            env = self.container
+        except ValueError:
+            # Inside a Compose not yet attached to an environment (torchrl raises there);
+            # attaching the Compose sets the container again and installs the hook.
+            return
         while isinstance(env, Transform):
             env = env.container
         if env is None or isinstance(env.__dict__.get("set_seed"), _SeedHook):
