@@ -225,8 +225,9 @@ class VariableDtTransform(Transform):
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         next_tensordict = self.adapter.step(tensordict, next_tensordict)
         self.num_steps += 1
-        self._elapsed = self._elapsed + self._dt.to(torch.float64)
         if self.max_time is not None:
+            # The clock is kept only for max_time: it costs a third of this method.
+            self._elapsed = self._elapsed + self._dt.to(torch.float64)
             # Δt is float32: a relative slack of 1e-6 absorbs its rounding over an episode.
             over = self._elapsed >= self.max_time * (1 - 1e-6)
             truncated = next_tensordict.get(self.truncated_key, None)
