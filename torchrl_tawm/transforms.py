@@ -258,6 +258,8 @@ class VariableDtTransform(Transform):
         return observation_spec
 
     def transform_output_spec(self, output_spec: Composite) -> Composite:
+        # Specs are computed once the transform sits in its final env: hook set_seed there.
+        self._install_seed_hook()
         output_spec = super().transform_output_spec(output_spec)
         if self.max_time is not None:
             done_spec = output_spec["full_done_spec"]
