@@ -170,8 +170,13 @@ def bench_preset(preset: str, reps: int) -> list[tuple[str, float, float, str]]:
     return rows
 
 
-def bench_training_loop(preset: str = "cpu", steps: int = 40) -> float:
-    """Environment steps per second: Pendulum step + one plan + one update per step."""
+def bench_training_loop(preset: str = "cpu", steps: int = 40) -> tuple[float, float]:
+    """Environment steps per second: Pendulum step + one plan + one update per step.
+
+    Returns the rate by wall-clock time and by this process's CPU time (the
+    latter discounts other jobs on a shared machine; with several threads it
+    sums their time, so it is a lower bound of the rate on free cores).
+    """
     from torchrl.envs import GymEnv
 
     torch.manual_seed(0)
@@ -196,10 +201,10 @@ def bench_training_loop(preset: str = "cpu", steps: int = 40) -> float:
         return nxt
 
     td = one_step(one_step(td))  # warm-up
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     for _ in range(steps):
         td = one_step(td)
-    return steps / (time.perf_counter() - start)
+    return steps / (time.perf_counter() - start), steps / (time.process_time() - cpu_start)
 
 
 def main() -> None:
@@ -218,8 +223,11 @@ def main() -> None:
     for name, up, ours, target in rows:
         print(f"{name:44s} {up * 1e3:12.1f} {ours * 1e3:10.1f} {ours / up:7.2f}  {target}")
     if "cpu" in args.presets:
-        rate = bench_training_loop("cpu")
-        print(f"cpu preset training loop (env step + plan + update): {rate:.1f} steps/s  (>= 20)")
+        wall, cpu = bench_training_loop("cpu")
+        print(
+            f"cpu preset training loop (env step + plan + update): {wall:.1f} steps/s wall, "
+            f"{cpu:.1f} steps/s of process CPU time  (>= 20)"
+        )
 
 
 if __name__ == "__main__":
