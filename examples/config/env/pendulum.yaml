@@ -1,0 +1,9 @@
+# Gymnasium Pendulum-v1: its `dt` is the control interval (default 0.05 s); actions are
+# rescaled to [-1, 1]. Episodes last 10 s of physical time at every Δt.
+kind: gym
+name: Pendulum-v1
+default_dt: 0.05
+dt_min: 0.01
+dt_max: 0.2
+episode_time: 10.0
+eval_dts: [0.01, 0.02, 0.05, 0.1, 0.2]

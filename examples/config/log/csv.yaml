@@ -1,0 +1,3 @@
+backend: csv             # csv | tensorboard | wandb | null
+project: torchrl_tawm
+mode: offline            # wandb mode

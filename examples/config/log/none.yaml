@@ -1,0 +1,3 @@
+backend: null
+project: torchrl_tawm
+mode: offline

@@ -1,0 +1,3 @@
+backend: tensorboard
+project: torchrl_tawm
+mode: offline

@@ -1,0 +1,3 @@
+backend: wandb
+project: torchrl_tawm
+mode: offline            # no network here: runs are synced later with `wandb sync`

@@ -1,0 +1,10 @@
+# The time-aware world model: dynamics, reward, Q and policy prior take Δt.
+name: tawm-${model.integrator}
+time_aware: true
+integrator: euler        # euler | rk4 | rk4_classic
+preset: cpu              # tiny | cpu | 1M | 5M
+dt_encoding: raw         # raw | log10 | tau: how Δt enters the networks
+simnorm: increment       # increment | state: where the latent is normalized
+discount_dt_ref: null    # seconds: discount as a rate in time, gamma**(dt/dt_ref)
+fixed_dt: null           # a number trains at that one Δt instead of the dt group
+overrides: {}            # any make_tawm keyword, e.g. {num_samples: 256}

@@ -1,0 +1,217 @@
+"""Builders shared by the training and evaluation recipes (``train.py``, ``evaluate.py``).
+
+Each function turns one part of the Hydra configuration into TorchRL objects, as
+TorchRL's own recipes do: the environment (with ``VariableDtTransform``), the Δt
+sampler, the model set (``make_tawm``), the replay buffer and the optimizers.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import gymnasium as gym
+from omegaconf import DictConfig, OmegaConf
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.data.replay_buffers.samplers import SliceSampler
+from torchrl.envs import (
+    Compose,
+    DoubleToFloat,
+    EnvBase,
+    GymWrapper,
+    InitTracker,
+    RewardSum,
+    SerialEnv,
+    StepCounter,
+    TransformedEnv,
+)
+from torchrl.trainers.algorithms import TdMpc2OptimizationStepper
+
+from torchrl_tawm import (
+    DtSampler,
+    FixedDt,
+    LogUniformDt,
+    PiecewiseConstantSchedule,
+    UniformDt,
+    VariableDtTransform,
+    make_tawm,
+)
+from torchrl_tawm.loss import tdmpc2_discount
+
+ENV_KINDS = ("gym", "pde", "metaworld")
+
+
+def make_sampler(cfg: DictConfig, seed: int | None) -> DtSampler:
+    """The training Δt sampler: the model's ``fixed_dt`` if it has one, else the ``dt`` group."""
+    if cfg.model.get("fixed_dt") is not None:
+        return FixedDt(float(cfg.model.fixed_dt))
+    kind = cfg.dt.kind
+    if kind == "fixed":
+        return FixedDt(float(cfg.env.default_dt))
+    schedule = cfg.env.get("dt_max_schedule")
+    if schedule is not None:
+        schedule = PiecewiseConstantSchedule({int(k): float(v) for k, v in schedule.items()})
+    classes = {"loguniform": LogUniformDt, "uniform": UniformDt}
+    if kind not in classes:
+        raise ValueError(
+            f"dt.kind must be one of ['fixed', 'loguniform', 'uniform'], got {kind!r}."
+        )
+    return classes[kind](float(cfg.env.dt_min), float(cfg.env.dt_max), seed=seed, schedule=schedule)
+
+
+def episode_steps(cfg: DictConfig, dt: float) -> int:
+    """The number of decisions of one episode at ``dt``."""
+    env = cfg.env
+    if env.get("episode_decisions") is not None:
+        return int(env.episode_decisions)
+    if env.get("max_steps") is not None:
+        return int(env.max_steps)
+    return math.ceil(float(env.episode_time) / dt * (1 - 1e-6))
+
+
+def make_base_env(cfg: DictConfig, sampler: DtSampler, seed: int) -> EnvBase:
+    """One environment with ``VariableDtTransform`` applied (before any batching)."""
+    env_cfg = cfg.env
+    if env_cfg.kind == "gym":
+        gym_env = gym.make(env_cfg.name, max_episode_steps=10**9)
+        low, high = gym_env.action_space.low, gym_env.action_space.high
+        if not ((low == -1).all() and (high == 1).all()):
+            # The TD-MPC2 planner acts in [-1, 1].
+            gym_env = gym.wrappers.RescaleAction(gym_env, -1.0, 1.0)
+        env = TransformedEnv(
+            GymWrapper(gym_env, device=cfg.device),
+            VariableDtTransform(
+                sampler, per_step=cfg.dt.per_step, max_time=float(env_cfg.episode_time)
+            ),
+        )
+    elif env_cfg.kind == "pde":
+        from torchrl_tawm.envs.pde import make_pde_env
+
+        return make_pde_env_for_recipe(make_pde_env, cfg, sampler, seed)
+    elif env_cfg.kind == "metaworld":
+        from torchrl_tawm.envs.metaworld import make_metaworld_env
+
+        env = make_metaworld_env(env_cfg.task, seed=seed, dt_sampler=sampler)
+    else:
+        raise ValueError(f"env.kind must be one of {list(ENV_KINDS)}, got {env_cfg.kind!r}.")
+    env.set_seed(seed)
+    return env
+
+
+def make_pde_env_for_recipe(factory, cfg: DictConfig, sampler: DtSampler, seed: int) -> EnvBase:
+    env_cfg = cfg.env
+    base = factory(env_cfg.task, num_envs=int(cfg.num_envs), device=cfg.device, seed=seed)
+    max_time = env_cfg.get("episode_time")
+    env = TransformedEnv(
+        base,
+        VariableDtTransform(
+            sampler,
+            per_step=cfg.dt.per_step,
+            max_time=None if max_time is None else float(max_time),
+        ),
+    )
+    env.set_seed(seed)
+    return env
+
+
+def make_env(
+    cfg: DictConfig, sampler: DtSampler, seed: int, num_envs: int | None = None
+) -> EnvBase:
+    """The full training or evaluation environment.
+
+    ``VariableDtTransform`` sits inside each worker; the usual ``DoubleToFloat``,
+    ``StepCounter``, ``InitTracker`` and ``RewardSum`` sit outside.
+    """
+    num_envs = int(cfg.num_envs if num_envs is None else num_envs)
+    if cfg.env.kind == "pde":
+        base = make_base_env(cfg, sampler, seed)  # natively batched
+    elif num_envs == 1:
+        base = make_base_env(cfg, sampler, seed)
+    else:
+        base = SerialEnv(
+            num_envs,
+            [
+                (lambda i=i: make_base_env(cfg, _copy_sampler(sampler, seed + i), seed + i))
+                for i in range(num_envs)
+            ],
+        )
+    max_steps = None
+    if cfg.env.get("episode_decisions") is not None:
+        max_steps = int(cfg.env.episode_decisions)
+    transforms = [DoubleToFloat(), StepCounter(max_steps=max_steps), InitTracker(), RewardSum()]
+    return TransformedEnv(base, Compose(*transforms))
+
+
+def _copy_sampler(sampler: DtSampler, seed: int) -> DtSampler:
+    import copy
+
+    sampler = copy.deepcopy(sampler)
+    sampler.set_seed(seed)
+    return sampler
+
+
+def train_dt(cfg: DictConfig) -> float:
+    """The Δt a fixed-rate model was trained at (its ``fixed_dt``, else the env's default)."""
+    fixed = cfg.model.get("fixed_dt")
+    return float(cfg.env.default_dt if fixed is None else fixed)
+
+
+def make_model(cfg: DictConfig, env: EnvBase):
+    """``make_tawm`` from the ``model`` group; the discount follows TD-MPC2's heuristic."""
+    model = cfg.model
+    default_length = episode_steps(cfg, float(cfg.env.default_dt))
+    overrides = OmegaConf.to_container(model.get("overrides", {}), resolve=True) or {}
+    return make_tawm(
+        env,
+        preset=model.preset,
+        time_aware=bool(model.time_aware),
+        integrator=model.integrator,
+        dt_encoding=model.dt_encoding,
+        simnorm=model.simnorm,
+        discount=tdmpc2_discount(default_length),
+        discount_dt_ref=model.get("discount_dt_ref"),
+        device=cfg.device,
+        **overrides,
+    )
+
+
+def make_replay_buffer(cfg: DictConfig, parts) -> TensorDictReplayBuffer:
+    """Sub-trajectories of ``horizon`` transitions (``horizon + 1`` observations), batch-major.
+
+    The batch holds ``cfg.batch_size`` sub-trajectories, or the preset's batch size if unset.
+    """
+    horizon = parts.loss.horizon
+    batch_size = cfg.batch_size if cfg.get("batch_size") is not None else parts.config["batch_size"]
+    return TensorDictReplayBuffer(
+        storage=LazyTensorStorage(int(cfg.buffer_size), device=cfg.device),
+        sampler=SliceSampler(
+            slice_len=horizon,
+            traj_key=("collector", "traj_ids"),
+            strict_length=True,
+            output_layout="batch_time",
+        ),
+        batch_size=int(batch_size) * horizon,
+    )
+
+
+def make_optimization_stepper(cfg: DictConfig, parts) -> TdMpc2OptimizationStepper:
+    """TD-MPC2's optimizers (``TAWMParts.optimizers``) in TorchRL's update order."""
+    optimizer_model, optimizer_actor = parts.optimizers(
+        lr=float(cfg.optim.lr), encoder_lr_scale=float(cfg.optim.encoder_lr_scale)
+    )
+    return TdMpc2OptimizationStepper(
+        parts.loss, optimizer_model, optimizer_actor, target_tau=float(cfg.optim.target_tau)
+    )
+
+
+class ClipSettings:
+    """The two attributes of a TorchRL ``Trainer`` that ``TdMpc2OptimizationStepper.step`` reads."""
+
+    def __init__(self, loss_module, clip_norm: float) -> None:
+        self.loss_module = loss_module
+        self.clip_norm = clip_norm
+        self.clip_grad_norm = True
+
+
+def checkpoint_dir(cfg: DictConfig) -> Path:
+    return Path(cfg.run_dir) / "checkpoints"

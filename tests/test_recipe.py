@@ -1,0 +1,159 @@
+"""The training recipe and the Δt sweep, run for real at the ``tiny`` preset."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from torchrl.checkpoint import Checkpoint, resolve_checkpoint_path
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+sys.path.insert(0, str(EXAMPLES))
+
+TINY = [
+    "model.preset=tiny",
+    "seed_steps=50",
+    "seed_updates=10",
+    "batch_size=16",
+    "log=csv",
+    "progress=false",
+    "env.episode_time=2.0",
+    "log_interval=50",
+]
+
+
+def compose_cfg(*overrides):
+    with initialize_config_dir(config_dir=str(EXAMPLES / "config"), version_base="1.3"):
+        return compose(config_name="config", overrides=[*TINY, *overrides])
+
+
+def run_train(*overrides, cwd):
+    return subprocess.run(
+        [sys.executable, str(EXAMPLES / "train.py"), *TINY, *overrides],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env={**os.environ, "PYTHONPATH": str(EXAMPLES.parent)},
+    )
+
+
+def test_recipe_trains_and_writes_checkpoint_and_log(tmp_path):
+    result = run_train("total_steps=120", "checkpoint.interval=60", "run_dir=run", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    path = resolve_checkpoint_path(tmp_path / "run" / "checkpoints")
+    state = Checkpoint.read_component(path, "run_state")
+    assert state["collected_frames"] == 120
+    # one update per step from the 50th (the last seed step) on, plus the burst of 10
+    assert state["updates"] == (120 - 50 + 1) + 10
+    logs = list((tmp_path / "run").rglob("*.csv"))
+    by_name = {p.relative_to(tmp_path / "run").as_posix(): p for p in logs}
+    episode_log = by_name["logs/scalars/train/episode_return.csv"]
+    assert len(episode_log.read_text().strip().splitlines()) >= 1  # at least one 2-s episode
+    assert "logs/scalars/train/loss_consistency.csv" in by_name
+
+
+def test_killed_run_resumes(tmp_path):
+    from train import TrainingRun
+
+    run_dir = tmp_path / "run"
+    cmd = [
+        sys.executable,
+        str(EXAMPLES / "train.py"),
+        *TINY,
+        "total_steps=200",
+        "checkpoint.interval=60",
+        f"run_dir={run_dir}",
+    ]
+    proc = subprocess.Popen(
+        cmd,
+        env={**os.environ, "PYTHONPATH": str(EXAMPLES.parent)},
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
+    checkpoints = run_dir / "checkpoints"
+    deadline = time.time() + 300
+    while time.time() < deadline and proc.poll() is None:
+        if checkpoints.is_dir() and any(
+            p.name.startswith("checkpoint") for p in checkpoints.iterdir()
+        ):
+            break
+        time.sleep(0.2)
+    assert proc.poll() is None, proc.stderr.read().decode()[-3000:]
+    proc.send_signal(signal.SIGKILL)  # no chance to save anything more
+    proc.wait()
+    saved_path = resolve_checkpoint_path(checkpoints)
+    saved_step = Checkpoint.read_component(saved_path, "run_state")["collected_frames"]
+    assert 60 <= saved_step < 200
+
+    cfg = compose_cfg(
+        "total_steps=200", "checkpoint.interval=60", f"run_dir={run_dir}", "resume=true"
+    )
+    run = TrainingRun(cfg)
+    assert run.run_state["collected_frames"] == saved_step
+    fresh = TrainingRun(compose_cfg("total_steps=200", f"run_dir={tmp_path / 'other'}"))
+    Checkpoint(loss_module=fresh.loss).load(saved_path, components={"loss_module"})
+    resumed, reloaded = run.loss.state_dict(), fresh.loss.state_dict()
+    assert resumed.keys() == reloaded.keys()
+    for key in resumed:
+        torch.testing.assert_close(resumed[key], reloaded[key], rtol=0, atol=0, msg=key)
+    summary = run.run()
+    assert summary["collected_frames"] == 200
+    final = resolve_checkpoint_path(checkpoints)
+    assert Checkpoint.read_component(final, "run_state")["collected_frames"] == 200
+
+
+def test_resume_errors(tmp_path):
+    from train import TrainingRun
+
+    with pytest.raises(FileNotFoundError, match="no checkpoint to resume"):
+        TrainingRun(compose_cfg(f"run_dir={tmp_path / 'none'}", "resume=true"))
+    result = run_train("total_steps=60", "checkpoint.interval=30", "run_dir=run", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    before = sorted(p.name for p in (tmp_path / "run" / "checkpoints").iterdir())
+    with pytest.raises(FileExistsError, match="already holds checkpoints"):
+        TrainingRun(compose_cfg(f"run_dir={tmp_path / 'run'}"))
+    with pytest.raises(ValueError, match="another model or environment.*model.preset"):
+        TrainingRun(compose_cfg(f"run_dir={tmp_path / 'run'}", "resume=true", "model.preset=cpu"))
+    assert sorted(p.name for p in (tmp_path / "run" / "checkpoints").iterdir()) == before
+
+
+def test_sweep_writes_csv_and_plot(tmp_path):
+    import evaluate
+
+    for model in ("tawm", "baseline"):
+        result = run_train(f"model={model}", "total_steps=60", f"run_dir={model}", cwd=tmp_path)
+        assert result.returncode == 0, result.stderr[-3000:]
+    rows = evaluate.sweep(
+        [str(tmp_path / "tawm"), str(tmp_path / "baseline")],
+        tmp_path / "out",
+        eval_dts=[0.05, 0.2],
+        episodes=3,
+        num_envs=2,
+        progress=False,
+    )
+    models = {r["model"] for r in rows}
+    assert models == {"tawm-euler", "baseline-repeat", "baseline-adjusted"}
+    assert len(rows) == 3 * 2 * 3
+    assert (tmp_path / "out" / "sweep.png").stat().st_size > 10_000
+    table = (tmp_path / "out" / "sweep.md").read_text()
+    assert table.count("(n=3)") == 6
+    steps = {(r["model"], float(r["dt"])): int(r["steps"]) for r in rows}
+    assert steps[("tawm-euler", 0.05)] == 40 and steps[("tawm-euler", 0.2)] == 10
+
+
+def test_sweep_errors(tmp_path):
+    import evaluate
+
+    with pytest.raises(FileNotFoundError, match="No run or checkpoint"):
+        evaluate.sweep([str(tmp_path / "missing")], tmp_path / "out", episodes=1)
+    result = run_train("total_steps=60", "run_dir=run", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    with pytest.raises(ValueError, match="outside the range"):
+        evaluate.sweep([str(tmp_path / "run")], tmp_path / "out", eval_dts=[5.0], episodes=1)
+    assert not (tmp_path / "out" / "sweep.csv").exists()
