@@ -19,13 +19,13 @@ from torchrl_tawm.dt import (
 from torchrl_tawm.integrators import INTEGRATORS, euler, get_integrator, rk4, rk4_classic
 from torchrl_tawm.loss import TAWMLoss, tdmpc2_discount
 from torchrl_tawm.planner import TimeAwarePlanner
+from torchrl_tawm.transforms import VariableDtTransform
 from torchrl_tawm.world_model import (
     TAWMQEnsemble,
     TAWMWorldModel,
     make_policy_prior,
     make_q_ensemble,
 )
-from torchrl_tawm.transforms import VariableDtTransform
 
 __version__ = "0.1.0"
 
