@@ -135,6 +135,14 @@ def test_max_time_truncates(dt, steps):
     check_env_specs(env)
 
 
+@pytest.mark.parametrize("dt, steps", [(0.5, 6), (0.1, 10), (0.01, 15)])
+def test_episode_steps_clipped(dt, steps):
+    # clip(ceil(max_time / dt), min_steps, max_steps) decisions, as TAWM's PDE episodes
+    env = pendulum(FixedDt(dt), max_time=1.0, min_steps=6, max_steps=15)
+    assert env.rollout(1000).shape[0] == steps
+    check_env_specs(env)
+
+
 def test_max_time_on_mujoco():
     env = inverted_pendulum(FixedDt(0.01), max_time=0.05)
     times, td = zero_steps(env, 5)
@@ -196,6 +204,12 @@ def test_bad_arguments():
         VariableDtTransform(0.05)
     with pytest.raises(ValueError, match="Unknown adapter 'mujoco'"):
         VariableDtTransform(FixedDt(0.05), adapter="mujoco")
+    with pytest.raises(ValueError, match="min_steps only applies with max_time"):
+        VariableDtTransform(FixedDt(0.05), min_steps=3)
+    with pytest.raises(ValueError, match="max_steps must be a positive integer"):
+        VariableDtTransform(FixedDt(0.05), max_steps=0)
+    with pytest.raises(ValueError, match="min_steps=5 must not exceed max_steps=4"):
+        VariableDtTransform(FixedDt(0.05), max_time=1.0, min_steps=5, max_steps=4)
     with pytest.raises(ValueError, match="max_time must be finite and positive"):
         VariableDtTransform(FixedDt(0.05), max_time=0.0)
     with pytest.raises(ValueError, match="outside the range"):

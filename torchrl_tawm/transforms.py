@@ -48,6 +48,12 @@ class VariableDtTransform(Transform):
             the episode is truncated at the first step where the elapsed time
             reaches ``max_time``, so episodes at different Δt cover the same span
             of the world. Defaults to ``None`` (no limit).
+        min_steps (int, optional): with ``max_time``, no episode is truncated before
+            this many decisions. Defaults to ``None``.
+        max_steps (int, optional): truncate every episode after this many decisions,
+            whatever the time. With ``max_time`` and ``min_steps`` an episode lasts
+            ``clip(ceil(max_time / Δt), min_steps, max_steps)`` decisions (the TAWM PDE
+            episodes). Defaults to ``None``.
         dt_key (NestedKey, optional): the key written. Defaults to ``"dt"``.
         truncated_key (str, optional): the key ``max_time`` sets. Defaults to ``"truncated"``.
         track_progress (bool, optional): tell the sampler, at each reset, how many
@@ -74,6 +80,8 @@ class VariableDtTransform(Transform):
         adapter: str | DtAdapter = "auto",
         per_step: bool = False,
         max_time: float | None = None,
+        min_steps: int | None = None,
+        max_steps: int | None = None,
         dt_key: str = "dt",
         truncated_key: str = "truncated",
         track_progress: bool = True,
@@ -85,12 +93,24 @@ class VariableDtTransform(Transform):
             )
         if max_time is not None:
             max_time = float(check_dt(max_time, "max_time"))
+        for name, value in (("min_steps", min_steps), ("max_steps", max_steps)):
+            if value is not None and (
+                isinstance(value, bool) or not isinstance(value, int) or value < 1
+            ):
+                raise ValueError(f"{name} must be a positive integer, got {value!r}.")
+        if min_steps is not None and max_time is None:
+            raise ValueError("min_steps only applies with max_time: pass max_time too.")
+        if min_steps is not None and max_steps is not None and min_steps > max_steps:
+            raise ValueError(f"min_steps={min_steps} must not exceed max_steps={max_steps}.")
         super().__init__(in_keys=[], out_keys=[dt_key])
         self.sampler = sampler
         self._adapter_arg = adapter
         self.adapter: DtAdapter | None = adapter if isinstance(adapter, DtAdapter) else None
         self.per_step = bool(per_step)
         self.max_time = max_time
+        self.min_steps = min_steps
+        self.max_steps = max_steps
+        self._steps: torch.Tensor | None = None
         self.dt_key = dt_key
         self.truncated_key = truncated_key
         self.track_progress = bool(track_progress)
@@ -209,10 +229,12 @@ class VariableDtTransform(Transform):
         if self._dt is None or mask is None:
             self._dt = new_dt
             self._elapsed = torch.zeros(new_dt.shape, dtype=torch.float64, device=new_dt.device)
+            self._steps = torch.zeros(new_dt.shape, dtype=torch.int64, device=new_dt.device)
             mask = None
         else:
             self._dt = torch.where(mask, new_dt, self._dt)
             self._elapsed = torch.where(mask, torch.zeros_like(self._elapsed), self._elapsed)
+            self._steps = torch.where(mask, torch.zeros_like(self._steps), self._steps)
         adapter.apply(self._dt, mask)
         return super()._reset_env_preprocess(tensordict)
 
@@ -225,11 +247,18 @@ class VariableDtTransform(Transform):
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         next_tensordict = self.adapter.step(tensordict, next_tensordict)
         self.num_steps += 1
-        if self.max_time is not None:
-            # The clock is kept only for max_time: it costs a third of this method.
-            self._elapsed = self._elapsed + self._dt.to(torch.float64)
-            # Δt is float32: a relative slack of 1e-6 absorbs its rounding over an episode.
-            over = self._elapsed >= self.max_time * (1 - 1e-6)
+        if self.max_time is not None or self.max_steps is not None:
+            # The clocks are kept only for an episode limit: they cost a third of this method.
+            self._steps = self._steps + 1
+            over = torch.zeros_like(self._steps, dtype=torch.bool)
+            if self.max_time is not None:
+                self._elapsed = self._elapsed + self._dt.to(torch.float64)
+                # Δt is float32: a relative slack of 1e-6 absorbs its rounding over an episode.
+                over = self._elapsed >= self.max_time * (1 - 1e-6)
+                if self.min_steps is not None:
+                    over = over & (self._steps >= self.min_steps)
+            if self.max_steps is not None:
+                over = over | (self._steps >= self.max_steps)
             truncated = next_tensordict.get(self.truncated_key, None)
             shape = next_tensordict.get("done").shape
             over = over.reshape(shape)
@@ -261,7 +290,7 @@ class VariableDtTransform(Transform):
         # Specs are computed once the transform sits in its final env: hook set_seed there.
         self._install_seed_hook()
         output_spec = super().transform_output_spec(output_spec)
-        if self.max_time is not None:
+        if self.max_time is not None or self.max_steps is not None:
             done_spec = output_spec["full_done_spec"]
             if self.truncated_key not in done_spec.keys():
                 done_spec[self.truncated_key] = Categorical(
