@@ -11,7 +11,11 @@
    and prints the table and the verdict.
 
 Training logs and checkpoints go to ``--runs``; a killed job continues where it
-stopped when run again with ``--resume``.
+stopped when run again with ``--resume``. The same script runs the studies recorded
+under ``results/``, e.g.
+
+    python examples/main_job.py --variants tawm-euler tawm-rk4 baseline --seeds 0 1 2 \
+        --out results/pendulum_seeds --runs runs/pendulum_seeds
 """
 
 from __future__ import annotations
@@ -35,29 +39,49 @@ def _last_line(path: Path) -> str:
     return parts[-1].strip() if parts else ""
 
 
-def _run_parallel(commands: dict[str, list[str]], logs: Path, poll: float = 20.0) -> None:
-    """Run the commands side by side, printing each one's last progress line now and then."""
+def _run_pool(commands: dict[str, list[str]], logs: Path, jobs: int, poll: float = 20.0) -> None:
+    """Run the commands, ``jobs`` at a time, printing each one's last progress line now and then."""
     logs.mkdir(parents=True, exist_ok=True)
-    procs = {}
-    for name, cmd in commands.items():
-        log = logs / f"{name}.log"
-        print(f"[{name}] {shlex.join(cmd)}\n        log: {log}", flush=True)
-        procs[name] = (subprocess.Popen(cmd, stdout=log.open("w"), stderr=subprocess.STDOUT), log)
+    pending = list(commands.items())
+    running: dict[str, tuple[subprocess.Popen, Path]] = {}
+    failed: dict[str, Path] = {}
     try:
-        while any(p.poll() is None for p, _ in procs.values()):
+        while pending or running:
+            while pending and len(running) < jobs:
+                name, cmd = pending.pop(0)
+                log = logs / f"{name}.log"
+                print(f"[{name}] {shlex.join(cmd)}\n        log: {log}", flush=True)
+                running[name] = (
+                    subprocess.Popen(cmd, stdout=log.open("w"), stderr=subprocess.STDOUT),
+                    log,
+                )
             time.sleep(poll)
-            for name, (proc, log) in procs.items():
+            for name, (proc, log) in list(running.items()):
                 state = "running" if proc.poll() is None else f"exit {proc.returncode}"
                 print(f"[{name}] {state}: {_last_line(log)[:150]}", flush=True)
+                if proc.poll() is not None:
+                    del running[name]
+                    if proc.returncode != 0:
+                        failed[name] = log
     except KeyboardInterrupt:
-        for proc, _ in procs.values():
+        for proc, _ in running.values():
             proc.terminate()  # train.py checkpoints on SIGTERM before it exits
-        for proc, _ in procs.values():
+        for proc, _ in running.values():
             proc.wait()
         raise
-    failed = {n: log for n, (p, log) in procs.items() if p.returncode != 0}
     if failed:
         raise RuntimeError("failed: " + ", ".join(f"{n} (see {log})" for n, log in failed.items()))
+
+
+#: The models a study can train, as Hydra overrides of examples/train.py.
+VARIANTS = {
+    "tawm-euler": ["model=tawm", "model.integrator=euler"],
+    "tawm-rk4": ["model=tawm", "model.integrator=rk4"],
+    "baseline": ["model=baseline"],
+    "tawm-euler-simnorm-state": ["model=tawm", "model.simnorm=state"],
+    "tawm-euler-dt-tau": ["model=tawm", "model.dt_encoding=tau"],
+    "tawm-euler-discount-rate": ["model=tawm", "model.discount_dt_ref=0.05"],
+}
 
 
 def verdict(rows: list[dict], train_dt: float, high_dt: float = 0.1) -> list[str]:
@@ -100,10 +124,14 @@ def verdict(rows: list[dict], train_dt: float, high_dt: float = 0.1) -> list[str
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=8000, help="environment steps per model")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--steps", type=int, default=6000, help="environment steps per model")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0])
+    parser.add_argument(
+        "--variants", nargs="+", default=["tawm-euler", "baseline"], choices=sorted(VARIANTS)
+    )
     parser.add_argument("--preset", default="cpu")
     parser.add_argument("--episodes", type=int, default=10, help="episodes per model and Δt")
+    parser.add_argument("--jobs", type=int, default=2, help="processes at a time, one core each")
     parser.add_argument("--out", default="results/pendulum_main")
     parser.add_argument("--runs", default="runs/pendulum_main")
     parser.add_argument("--resume", action="store_true", help="continue killed training runs")
@@ -113,33 +141,32 @@ def main(argv: list[str] | None = None) -> None:
 
     out, runs = Path(args.out), Path(args.runs)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "command.txt").write_text(shlex.join([sys.executable, *sys.argv]) + "\n")
+    command = shlex.join(["python", *[a for a in sys.argv]])
+    (out / "command.txt").write_text(command + "\n")
     started = time.perf_counter()
     run_dirs = {
-        "tawm": runs / f"tawm-euler-seed{args.seed}",
-        "baseline": runs / f"baseline-seed{args.seed}",
+        f"{variant}-seed{seed}": (variant, runs / f"{variant}-seed{seed}")
+        for variant in args.variants
+        for seed in args.seeds
     }
     if not args.skip_training:
-        common = [
-            f"seed={args.seed}",
-            f"total_steps={args.steps}",
-            "threads=1",
-            "progress=true",
-            f"model.preset={args.preset}",
-            *(["resume=true"] if args.resume else []),
-            *args.overrides,
-        ]
         commands = {
             name: [
                 sys.executable,
                 str(HERE / "train.py"),
-                f"model={'tawm' if name == 'tawm' else 'baseline'}",
+                *VARIANTS[variant],
+                f"model.name={variant}",
+                f"seed={name.rsplit('seed', 1)[1]}",
                 f"run_dir={run_dir}",
-                *common,
+                f"total_steps={args.steps}",
+                "threads=1",
+                f"model.preset={args.preset}",
+                *(["resume=true"] if args.resume else []),
+                *args.overrides,
             ]
-            for name, run_dir in run_dirs.items()
+            for name, (variant, run_dir) in run_dirs.items()
         }
-        _run_parallel(commands, runs / "logs")
+        _run_pool(commands, runs / "logs", args.jobs)
         print(f"training done in {time.perf_counter() - started:.0f} s", flush=True)
 
     sweep_commands = {
@@ -148,21 +175,23 @@ def main(argv: list[str] | None = None) -> None:
             str(HERE / "evaluate.py"),
             str(run_dir),
             "--out",
-            str(out),
+            str(out / "runs"),
             "--episodes",
             str(args.episodes),
+            "--num-envs",
+            str(args.episodes),
             "--name",
-            f"sweep-{name}",
+            name,
             "--threads",
             "1",
         ]
-        for name, run_dir in run_dirs.items()
+        for name, (_, run_dir) in run_dirs.items()
     }
-    _run_parallel(sweep_commands, runs / "logs")
+    _run_pool(sweep_commands, runs / "logs", args.jobs)
 
     from torchrl_tawm.evaluation import markdown_table, plot_sweep, read_csv, write_csv
 
-    rows = [row for name in run_dirs for row in read_csv(out / f"sweep-{name}.csv")]
+    rows = [row for name in run_dirs for row in read_csv(out / "runs" / f"{name}.csv")]
     write_csv(rows, out / "sweep.csv")
     plot_sweep(
         rows,
@@ -172,10 +201,13 @@ def main(argv: list[str] | None = None) -> None:
     )
     table = markdown_table(rows)
     lines = verdict(rows, train_dt=0.05)
+    elapsed = time.perf_counter() - started
     (out / "sweep.md").write_text(
-        f"# Pendulum-v1 Δt sweep\n\nCommand: `{shlex.join(sys.argv)}`\n\n"
-        f"{args.steps} environment steps per model, preset `{args.preset}`, seed {args.seed}, "
-        f"{args.episodes} episodes per Δt; time-averaged reward, mean ± 95% CI (n episodes).\n\n"
+        f"# Pendulum-v1 Δt sweep\n\nCommand: `{command}`\n\n"
+        f"{args.steps} environment steps and updates per model, preset `{args.preset}`, seeds "
+        f"{args.seeds}, {args.episodes} episodes per seed and Δt; time-averaged reward, mean ± "
+        f"95% CI (n episodes). TAWM trained with Δt ~ log-uniform [0.01, 0.2] s, the baseline "
+        f"at 0.05 s. Wall time {elapsed:.0f} s.\n\n"
         + table
         + "\n"
         + "\n".join(f"- {line}" for line in lines)
@@ -183,7 +215,7 @@ def main(argv: list[str] | None = None) -> None:
     )
     print(table)
     print("\n".join(lines))
-    print(f"wrote {out}/sweep.csv, sweep.png, sweep.md in {time.perf_counter() - started:.0f} s")
+    print(f"wrote {out}/sweep.csv, sweep.png, sweep.md in {elapsed:.0f} s")
 
 
 if __name__ == "__main__":

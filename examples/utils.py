@@ -8,6 +8,7 @@ sampler, the model set (``make_tawm``), the replay buffer and the optimizers.
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 
 import gymnasium as gym
@@ -40,6 +41,9 @@ from torchrl_tawm.loss import tdmpc2_discount
 
 ENV_KINDS = ("gym", "pde", "metaworld")
 
+# Gymnasium warns at every construction that Pendulum's float64 bounds become float32.
+warnings.filterwarnings("ignore", message=".*precision lowered by casting to float32.*")
+
 
 def make_sampler(cfg: DictConfig, seed: int | None) -> DtSampler:
     """The training Δt sampler: the model's ``fixed_dt`` if it has one, else the ``dt`` group."""
@@ -59,14 +63,32 @@ def make_sampler(cfg: DictConfig, seed: int | None) -> DtSampler:
     return classes[kind](float(cfg.env.dt_min), float(cfg.env.dt_max), seed=seed, schedule=schedule)
 
 
+def episode_limits(env_cfg: DictConfig) -> dict:
+    """``VariableDtTransform``'s episode limits from an ``env`` config.
+
+    ``episode_time`` (seconds) with optional ``episode_min_steps`` / ``episode_max_steps``
+    (TAWM's PDE episodes: ``clip(ceil(T/Δt), min, max)`` decisions).
+    """
+    time = env_cfg.get("episode_time")
+    return {
+        "max_time": None if time is None else float(time),
+        "min_steps": env_cfg.get("episode_min_steps"),
+        "max_steps": env_cfg.get("episode_max_steps"),
+    }
+
+
 def episode_steps(cfg: DictConfig, dt: float) -> int:
     """The number of decisions of one episode at ``dt``."""
     env = cfg.env
     if env.get("episode_decisions") is not None:
         return int(env.episode_decisions)
-    if env.get("max_steps") is not None:
-        return int(env.max_steps)
-    return math.ceil(float(env.episode_time) / dt * (1 - 1e-6))
+    limits = episode_limits(env)
+    steps = math.ceil(limits["max_time"] / dt * (1 - 1e-6))
+    if limits["min_steps"] is not None:
+        steps = max(steps, int(limits["min_steps"]))
+    if limits["max_steps"] is not None:
+        steps = min(steps, int(limits["max_steps"]))
+    return steps
 
 
 def make_base_env(cfg: DictConfig, sampler: DtSampler, seed: int) -> EnvBase:
@@ -80,36 +102,21 @@ def make_base_env(cfg: DictConfig, sampler: DtSampler, seed: int) -> EnvBase:
             gym_env = gym.wrappers.RescaleAction(gym_env, -1.0, 1.0)
         env = TransformedEnv(
             GymWrapper(gym_env, device=cfg.device),
-            VariableDtTransform(
-                sampler, per_step=cfg.dt.per_step, max_time=float(env_cfg.episode_time)
-            ),
+            VariableDtTransform(sampler, per_step=cfg.dt.per_step, **episode_limits(env_cfg)),
         )
     elif env_cfg.kind == "pde":
         from torchrl_tawm.envs.pde import make_pde_env
 
-        return make_pde_env_for_recipe(make_pde_env, cfg, sampler, seed)
+        base = make_pde_env(env_cfg.task, num_envs=int(cfg.num_envs), device=cfg.device, seed=seed)
+        env = TransformedEnv(
+            base, VariableDtTransform(sampler, per_step=cfg.dt.per_step, **episode_limits(env_cfg))
+        )
     elif env_cfg.kind == "metaworld":
         from torchrl_tawm.envs.metaworld import make_metaworld_env
 
         env = make_metaworld_env(env_cfg.task, seed=seed, dt_sampler=sampler)
     else:
         raise ValueError(f"env.kind must be one of {list(ENV_KINDS)}, got {env_cfg.kind!r}.")
-    env.set_seed(seed)
-    return env
-
-
-def make_pde_env_for_recipe(factory, cfg: DictConfig, sampler: DtSampler, seed: int) -> EnvBase:
-    env_cfg = cfg.env
-    base = factory(env_cfg.task, num_envs=int(cfg.num_envs), device=cfg.device, seed=seed)
-    max_time = env_cfg.get("episode_time")
-    env = TransformedEnv(
-        base,
-        VariableDtTransform(
-            sampler,
-            per_step=cfg.dt.per_step,
-            max_time=None if max_time is None else float(max_time),
-        ),
-    )
     env.set_seed(seed)
     return env
 
@@ -135,10 +142,9 @@ def make_env(
                 for i in range(num_envs)
             ],
         )
-    max_steps = None
-    if cfg.env.get("episode_decisions") is not None:
-        max_steps = int(cfg.env.episode_decisions)
-    transforms = [DoubleToFloat(), StepCounter(max_steps=max_steps), InitTracker(), RewardSum()]
+    transforms = [DoubleToFloat(), InitTracker(), RewardSum()]
+    if "step_count" not in base.observation_spec.keys():  # Meta-World's env counts its own
+        transforms.insert(1, StepCounter())
     return TransformedEnv(base, Compose(*transforms))
 
 
