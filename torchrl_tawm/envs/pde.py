@@ -1,0 +1,989 @@
+"""control-gym's PDE control tasks as batched TorchRL environments.
+
+Burgers, Allen-Cahn and Wave on a periodic 1-D domain, with the physics and
+defaults of `control-gym <https://github.com/xiangyuan-zhang/controlgym>`_ 1.0.0
+(8 actuators, 10 noisy sensors, quadratic cost), written in torch:
+
+- batched (``batch_size=[N]``) and on any device;
+- each batch element has its own sample time Δt (:attr:`PDEControlEnv.sample_time`),
+  read at every step;
+- Burgers and Allen-Cahn are integrated with ETDRK4 in Fourier space with 3/2
+  anti-aliasing; a Δt that is not a multiple of the integration step ``h`` is
+  integrated as ``floor(Δt / h)`` steps plus one partial step, and a Δt that is a
+  multiple within rounding takes exactly ``round(Δt / h)`` steps (control-gym's
+  ``int(Δt // h)`` drops a step for, e.g., Δt = 0.01 with h = 1e-4);
+- Wave is advanced with its exact propagator ``expm(L Δt)``, computed per distinct
+  Δt and cached (control-gym computes it once at construction, so a later change of
+  its sample time has no effect on its physics).
+
+The observation is the one after the step and the reward is
+``-((x' - x*)ᵀ Q (x' - x*) + aᵀ R a)`` with ``x'`` the state after the step. With
+``controlgym_compat=True`` the environment instead returns, like control-gym, the
+observation of the state before the step and the cost of the state before the step.
+
+This module does not import the rest of :mod:`torchrl_tawm`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Bounded, Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+__all__ = [
+    "PDEControlEnv",
+    "SpectralPDEEnv",
+    "BurgersEnv",
+    "AllenCahnEnv",
+    "WaveEnv",
+    "make_pde_env",
+    "episode_steps",
+    "PDE_TASKS",
+]
+
+#: Remainders of ``Δt / h`` below this (in units of ``h``) are rounding, not a partial step.
+_SUBSTEP_TOL = 1e-6
+
+
+def episode_steps(
+    dt: float, episode_time: float = 10.0, min_steps: int = 100, max_steps: int = 500
+) -> int:
+    """The episode length (in decisions) TAWM used on the PDE tasks: ``clip(int(T / Δt), lo, hi)``.
+
+    Args:
+        dt (float): the sample time in seconds.
+        episode_time (float, optional): the physical duration ``T``. Defaults to 10 s.
+        min_steps (int, optional): the lower clip. Defaults to 100.
+        max_steps (int, optional): the upper clip. Defaults to 500.
+
+    Examples:
+        >>> from torchrl_tawm.envs import episode_steps
+        >>> episode_steps(0.01), episode_steps(0.05), episode_steps(0.5)
+        (500, 200, 100)
+    """
+    if not (dt > 0 and math.isfinite(dt)):
+        raise ValueError(f"dt must be a finite positive number of seconds, got {dt}.")
+    return int(min(max(int(episode_time / dt), min_steps), max_steps))
+
+
+@dataclass
+class _SubstepPlan:
+    """How one env step integrates each batch element (built once per distinct Δt vector)."""
+
+    order: torch.Tensor | None  # permutation sorting elements by number of full steps (desc.)
+    inverse: torch.Tensor | None
+    segments: list[tuple[int, int]]  # (prefix length k, number of full steps on u[:k])
+    partials: list[tuple[torch.Tensor, tuple[torch.Tensor, ...]]]  # (sorted indices, coeffs)
+
+
+class PDEControlEnv(EnvBase):
+    """Base class of the batched PDE control environments.
+
+    Subclasses define the grid, the actuators' support, the initial state
+    distribution and :meth:`_advance`, the map from the state before a step to
+    the state after it. This class handles specs, sample times, sensors, noise,
+    rewards, resets, blow-ups and validation.
+
+    Keyword Args:
+        batch_size (int or sequence of int, optional): the batch of independent
+            environments. Defaults to ``1`` (i.e. ``[1]``).
+        device (torch.device or str, optional): where the physics runs. Defaults to ``"cpu"``.
+        sample_time (float, optional): the default Δt of every element, in seconds.
+        controlgym_compat (bool, optional): reproduce control-gym's one-step lag (the
+            observation returned by a step is that of the state *before* the step) and its
+            pre-step reward. Defaults to ``False``.
+        sensor_noise (bool, optional): add Gaussian sensor noise of covariance
+            ``sensor_noise_cov * I``. Defaults to ``True``.
+        sensor_noise_cov (float, optional): defaults to control-gym's 0.25.
+        process_noise_cov (float, optional): covariance of a Gaussian disturbance added to
+            the state after each step. Defaults to control-gym's 0.0.
+        seed (int, optional): seed of the environment's own generator.
+        max_steps (int, optional): if given, an episode is truncated after this many steps.
+            ``None`` (default) never truncates: recipes truncate with
+            :class:`~torchrl.envs.StepCounter` or with the Δt transform's physical-time limit
+            (TAWM used ``clip(int(10 / Δt), 100, 500)`` steps, see :func:`episode_steps`).
+            control-gym's ``n_steps`` is :attr:`controlgym_n_steps`.
+        action_limit (float, optional): actions are clipped to ``[-action_limit, action_limit]``
+            and the action spec is bounded accordingly. control-gym's default is ``None``
+            (unbounded); ours is ``1.0``, the range a TD-MPC2 policy produces. ``None``
+            gives an unbounded action spec and no clipping.
+        Q_weight (float, optional): state cost weight (``Q = Q_weight * I``). Defaults to 1.
+        R_weight (float, optional): action cost weight (``R = R_weight * I``). Defaults to 1.
+        target_state (torch.Tensor, optional): the target state ``x*``. Defaults to zeros.
+        return_state (bool, optional): also return the full state under ``"state"``
+            (float64). Defaults to ``False``.
+        write_dt (bool, optional): write the per-element Δt under ``"dt"`` (float32,
+            ``[*batch, 1]``) so the environment can be used without the Δt transform.
+            Leave it ``False`` under the transform, which writes ``"dt"`` itself.
+            Defaults to ``False``.
+        read_dt_on_reset (bool, optional): if the tensordict passed to :meth:`reset`
+            carries ``"dt"``, use it as the sample time of the elements being reset.
+            Defaults to ``True``.
+        blowup_reward (float, optional): the reward of a step whose state stopped being
+            finite; the observation is then zeros and ``terminated`` and ``"blown_up"``
+            are set. Defaults to ``-1e4``.
+        dtype (torch.dtype, optional): dtype of observations, actions and rewards (the
+            physics always runs in float64). Defaults to ``torch.float32``.
+
+    Attributes:
+        sample_time (torch.Tensor): float64, shape ``batch_size``, on ``device``: the Δt of
+            each element, read at every step. It may be written in place
+            (``env.sample_time[mask] = dt``); :meth:`set_sample_time` does the same with
+            validation. Entries outside :attr:`dt_range` raise at the next step or reset.
+        dt_range (tuple of float): the Δt range the environment honours.
+    """
+
+    #: control-gym's episode length for the task.
+    controlgym_n_steps: int = 100
+    _supports_set_state = True
+
+    def __init__(
+        self,
+        *,
+        batch_size: int | Sequence[int] = 1,
+        device: torch.device | str = "cpu",
+        sample_time: float,
+        n_state: int,
+        n_observation: int = 10,
+        n_action: int = 8,
+        domain_length: float,
+        control_sup_width: float = 0.1,
+        controlgym_compat: bool = False,
+        sensor_noise: bool = True,
+        sensor_noise_cov: float = 0.25,
+        process_noise_cov: float = 0.0,
+        seed: int | None = None,
+        max_steps: int | None = None,
+        action_limit: float | None = 1.0,
+        Q_weight: float = 1.0,
+        R_weight: float = 1.0,
+        target_state: torch.Tensor | None = None,
+        return_state: bool = False,
+        write_dt: bool = False,
+        read_dt_on_reset: bool = True,
+        blowup_reward: float = -1e4,
+        dtype: torch.dtype = torch.float32,
+        dt_range: tuple[float, float] = (1e-4, 10.0),
+    ) -> None:
+        if isinstance(batch_size, int):
+            batch_size = [batch_size]
+        batch_size = torch.Size(batch_size)
+        super().__init__(device=device, batch_size=batch_size)
+        if n_state % 2:
+            raise ValueError(f"n_state must be even, got {n_state}.")
+        if control_sup_width * n_action > 1:
+            raise ValueError(
+                f"control_sup_width * n_action must be <= 1, got {control_sup_width} * {n_action}."
+            )
+        if max_steps is not None and max_steps < 1:
+            raise ValueError(f"max_steps must be a positive integer or None, got {max_steps}.")
+        low, high = float(dt_range[0]), float(dt_range[1])
+        if not (0 < low <= high and math.isfinite(high)):
+            raise ValueError(f"dt_range must satisfy 0 < low <= high < inf, got {dt_range}.")
+        self.dt_range = (low, high)
+        self.n_state = n_state
+        self.n_observation = n_observation
+        self.n_action = n_action
+        self.domain_length = float(domain_length)
+        self.control_sup_width = control_sup_width
+        self.controlgym_compat = controlgym_compat
+        self.sensor_noise_cov = float(sensor_noise_cov) if sensor_noise else 0.0
+        self.process_noise_cov = float(process_noise_cov)
+        self.max_steps = max_steps
+        self.action_limit = None if action_limit is None else float(action_limit)
+        self.Q_weight = float(Q_weight)
+        self.R_weight = float(R_weight)
+        self.return_state = return_state
+        self.write_dt = write_dt
+        self.read_dt_on_reset = read_dt_on_reset
+        self.blowup_reward = float(blowup_reward)
+        self.obs_dtype = dtype
+        self._numel = int(batch_size.numel())
+
+        dev = self.device
+        f64 = torch.float64
+        self.target_state = (
+            torch.zeros(n_state, dtype=f64, device=dev)
+            if target_state is None
+            else torch.as_tensor(target_state, dtype=f64, device=dev).reshape(n_state)
+        )
+        # sensors: one grid point each, evenly spaced over the state vector (as control-gym)
+        self.sensor_index = torch.arange(n_observation, device=dev) * (n_state // n_observation)
+        self.control_sup = self._compute_control_sup().to(dev)  # [n_state, n_action]
+
+        self.sample_time = torch.full(batch_size, float(sample_time), dtype=f64, device=dev)
+        self.set_sample_time(float(sample_time))
+        self._plan_dt: torch.Tensor | None = None  # the Δt vector the current plan was made for
+
+        n = self._numel
+        self._state = torch.zeros(n, n_state, dtype=f64, device=dev)
+        self._obs = torch.zeros(n, n_observation, dtype=f64, device=dev)
+        self._step_count = torch.zeros(n, dtype=torch.long, device=dev)
+        self._blown_up = torch.zeros(n, dtype=torch.bool, device=dev)
+        self._make_specs()
+        self._set_seed(seed)
+
+    # ------------------------------------------------------------------ specs
+    def _make_specs(self) -> None:
+        bs, dev, dtype = self.batch_size, self.device, self.obs_dtype
+        obs = {
+            "observation": Unbounded(shape=(*bs, self.n_observation), dtype=dtype, device=dev),
+            "blown_up": Categorical(2, shape=(*bs, 1), dtype=torch.bool, device=dev),
+        }
+        if self.return_state:
+            obs["state"] = Unbounded(shape=(*bs, self.n_state), dtype=torch.float64, device=dev)
+        if self.write_dt:
+            obs["dt"] = Unbounded(shape=(*bs, 1), dtype=torch.float32, device=dev)
+        self.observation_spec = Composite(obs, shape=bs, device=dev)
+        if self.action_limit is None:
+            self.action_spec = Unbounded(shape=(*bs, self.n_action), dtype=dtype, device=dev)
+        else:
+            self.action_spec = Bounded(
+                -self.action_limit,
+                self.action_limit,
+                shape=(*bs, self.n_action),
+                dtype=dtype,
+                device=dev,
+            )
+        self.reward_spec = Unbounded(shape=(*bs, 1), dtype=dtype, device=dev)
+        self.done_spec = Composite(
+            done=Categorical(2, shape=(*bs, 1), dtype=torch.bool, device=dev),
+            terminated=Categorical(2, shape=(*bs, 1), dtype=torch.bool, device=dev),
+            truncated=Categorical(2, shape=(*bs, 1), dtype=torch.bool, device=dev),
+            shape=bs,
+            device=dev,
+        )
+
+    # ------------------------------------------------------------ subclasses
+    def _domain_coordinates(self, n_points: int) -> torch.Tensor:
+        # control-gym: linspace(0, L - L / n, n)
+        return torch.linspace(
+            0.0,
+            self.domain_length - self.domain_length / n_points,
+            n_points,
+            dtype=torch.float64,
+        )
+
+    def _support_block(self, n_points: int, offset: int = 0) -> torch.Tensor:
+        """Indicator supports of the actuators, evenly spaced over ``n_points`` grid points."""
+        sup = torch.zeros(self.n_state, self.n_action, dtype=torch.float64)
+        width = self.control_sup_width * n_points
+        spacing = int(n_points / self.n_action)
+        for i in range(self.n_action):
+            center = int((0.5 + i) * spacing + offset)
+            sup[int(center - 0.5 * width) : int(center + 0.5 * width), i] = 1.0
+        return sup
+
+    def _compute_control_sup(self) -> torch.Tensor:
+        return self._support_block(self.n_state)
+
+    def _sample_init_state(self, n: int) -> torch.Tensor:
+        """``n`` initial states drawn from the task's distribution, float64 ``[n, n_state]``."""
+        raise NotImplementedError
+
+    def _advance(self, state: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """The states after one step of each element's Δt, float64 ``[N, n_state]``."""
+        raise NotImplementedError
+
+    def _build_plan(self, dt: torch.Tensor) -> None:
+        """Precompute what depends on the Δt vector ``dt`` (float64, ``[N]``)."""
+
+    # ------------------------------------------------------------- sample time
+    def _check_dt_values(self, dt: torch.Tensor) -> None:
+        low, high = self.dt_range
+        if dt.numel() == 0:
+            return
+        bad = ~torch.isfinite(dt) | (dt < low * (1 - 1e-12)) | (dt > high * (1 + 1e-12))
+        if bad.any():
+            raise ValueError(
+                f"{type(self).__name__}: got sample time(s) {dt[bad].tolist()[:5]} s; every Δt "
+                f"must be finite and within dt_range={self.dt_range} (Δt <= 0 is never "
+                "valid). Pass a Δt in range, or build the environment with a wider dt_range."
+            )
+
+    def set_sample_time(self, dt: float | torch.Tensor, mask: torch.Tensor | None = None) -> None:
+        """Set the sample time of all elements, or of those selected by ``mask``.
+
+        Args:
+            dt (float or torch.Tensor): seconds; a scalar, or one value per selected element.
+            mask (torch.Tensor, optional): boolean mask of shape ``batch_size`` (a trailing
+                singleton dimension is accepted). Defaults to all elements.
+
+        Raises:
+            ValueError: if a Δt is not finite, is <= 0, or lies outside :attr:`dt_range`.
+
+        Examples:
+            >>> import torch
+            >>> from torchrl_tawm.envs import BurgersEnv
+            >>> env = BurgersEnv(batch_size=2)
+            >>> env.set_sample_time(0.1, mask=torch.tensor([False, True]))
+            >>> env.sample_time
+            tensor([0.0500, 0.1000], dtype=torch.float64)
+        """
+        dt = torch.as_tensor(dt, dtype=torch.float64, device=self.device)
+        self._check_dt_values(dt.reshape(-1))
+        if mask is None:
+            self.sample_time.copy_(dt.expand_as(self.sample_time) if dt.numel() == 1 else dt)
+            return
+        mask = torch.as_tensor(mask, device=self.device).to(torch.bool)
+        if mask.shape != self.sample_time.shape:
+            mask = mask.reshape(self.sample_time.shape)
+        self.sample_time[mask] = dt.reshape(-1) if dt.numel() > 1 else dt.reshape(())
+
+    def _maybe_rebuild_plan(self) -> None:
+        dt = self.sample_time.reshape(-1)
+        if self._plan_dt is not None and torch.equal(dt, self._plan_dt):
+            return
+        self._check_dt_values(dt)
+        self._build_plan(dt)
+        self._plan_dt = dt.clone()
+
+    # ------------------------------------------------------------------ helpers
+    def _observe(self, state: torch.Tensor) -> torch.Tensor:
+        obs = state.index_select(-1, self.sensor_index)
+        if self.sensor_noise_cov > 0:
+            obs = obs + math.sqrt(self.sensor_noise_cov) * torch.randn(
+                obs.shape, dtype=obs.dtype, device=obs.device, generator=self._rng
+            )
+        return obs
+
+    def _uniform(self, n: int, mean: float, width: float) -> torch.Tensor:
+        u = torch.rand(n, dtype=torch.float64, device=self.device, generator=self._rng)
+        return mean + (u - 0.5) * width
+
+    def _cost(self, state: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        err = state - self.target_state
+        return self.Q_weight * err.square().sum(-1) + self.R_weight * action.square().sum(-1)
+
+    def _shape_out(self, x: torch.Tensor, dtype: torch.dtype | None = None) -> torch.Tensor:
+        x = x.reshape(*self.batch_size, *x.shape[1:])
+        return x if dtype is None else x.to(dtype)
+
+    def _fill_out(self, out: dict) -> TensorDict:
+        if self.return_state:
+            out["state"] = self._shape_out(self._state.clone())
+        if self.write_dt:
+            out["dt"] = self.sample_time.to(torch.float32).unsqueeze(-1)
+        return TensorDict(out, batch_size=self.batch_size, device=self.device)
+
+    # ------------------------------------------------------------------- EnvBase
+    def _set_seed(self, seed: int | None) -> None:
+        self._rng = torch.Generator(device=self.device)
+        if seed is None:
+            self._rng.seed()
+        else:
+            self._rng.manual_seed(int(seed))
+
+    def _reset(
+        self, tensordict: TensorDictBase | None = None, set_state: bool = False, **kwargs
+    ) -> TensorDictBase:
+        n = self._numel
+        mask = None
+        if tensordict is not None:
+            mask = tensordict.get("_reset", None)
+        if mask is None:
+            mask = torch.ones(n, dtype=torch.bool, device=self.device)
+        else:
+            mask = mask.reshape(n).to(self.device)
+        if tensordict is not None and self.read_dt_on_reset:
+            dt = tensordict.get("dt", None)
+            if dt is not None:
+                dt = torch.as_tensor(dt, dtype=torch.float64, device=self.device).reshape(n)
+                self.set_sample_time(dt[mask], mask.reshape(self.batch_size))
+        self._check_dt_values(self.sample_time.reshape(-1)[mask])
+
+        idx = mask.nonzero().squeeze(-1)
+        state = None
+        if set_state and tensordict is not None:
+            state = tensordict.get("state", None)
+            if state is None:
+                raise KeyError(
+                    f"{type(self).__name__}.reset(set_state=True) needs the initial states under "
+                    f'"state" (shape [*batch_size, {self.n_state}]).'
+                )
+            state = torch.as_tensor(state, dtype=torch.float64, device=self.device)
+            if state.shape != (*self.batch_size, self.n_state):
+                raise ValueError(
+                    f'"state" must have shape {(*self.batch_size, self.n_state)}, got '
+                    f"{tuple(state.shape)}."
+                )
+            state = state.reshape(n, self.n_state).index_select(0, idx)
+        else:
+            state = self._sample_init_state(idx.numel())
+        self._state.index_copy_(0, idx, state)
+        self._obs.index_copy_(0, idx, self._observe(state))
+        self._step_count.index_fill_(0, idx, 0)
+        self._blown_up.index_fill_(0, idx, False)
+        zeros = torch.zeros((*self.batch_size, 1), dtype=torch.bool, device=self.device)
+        out = {
+            "observation": self._shape_out(self._obs, self.obs_dtype),
+            "blown_up": zeros.clone(),
+            "done": zeros.clone(),
+            "terminated": zeros.clone(),
+            "truncated": zeros,
+        }
+        return self._fill_out(out)
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        action = tensordict.get("action")
+        expected = (*self.batch_size, self.n_action)
+        if action.shape != expected:
+            raise ValueError(
+                f"{type(self).__name__}: expected an action of shape {expected}, got "
+                f"{tuple(action.shape)}."
+            )
+        action = action.to(torch.float64).reshape(self._numel, self.n_action)
+        if not bool(torch.isfinite(action).all()):
+            raise ValueError(
+                f"{type(self).__name__}: the action contains NaN or infinite values: "
+                f"{action[~torch.isfinite(action).all(-1)][:2].tolist()}."
+            )
+        if self.action_limit is not None:
+            action = action.clamp(-self.action_limit, self.action_limit)
+        self._maybe_rebuild_plan()
+
+        prev = self._state
+        nxt = self._advance(prev, action)
+        if self.process_noise_cov > 0:
+            nxt = nxt + math.sqrt(self.process_noise_cov) * torch.randn(
+                nxt.shape, dtype=nxt.dtype, device=nxt.device, generator=self._rng
+            )
+        finite = torch.isfinite(nxt).all(-1)
+        if self.controlgym_compat:
+            obs = self._observe(prev)
+            cost = self._cost(prev, action)
+        else:
+            obs = self._observe(nxt)
+            cost = self._cost(nxt, action)
+        blown = ~finite | self._blown_up
+        reward = torch.where(blown, torch.full_like(cost, self.blowup_reward), -cost)
+        if not bool(finite.all()):
+            obs = torch.where(blown.unsqueeze(-1), torch.zeros_like(obs), obs)
+        self._state = nxt
+        self._obs = obs
+        self._blown_up = blown
+        self._step_count += 1
+        terminated = blown.unsqueeze(-1)
+        if self.max_steps is None:
+            truncated = torch.zeros_like(terminated)
+        else:
+            truncated = (self._step_count >= self.max_steps).unsqueeze(-1)
+        out = {
+            "observation": self._shape_out(obs, self.obs_dtype),
+            "reward": self._shape_out(reward.unsqueeze(-1), self.obs_dtype),
+            "blown_up": self._shape_out(terminated.clone()),
+            "terminated": self._shape_out(terminated),
+            "truncated": self._shape_out(truncated),
+            "done": self._shape_out(terminated | truncated),
+        }
+        return self._fill_out(out)
+
+    @property
+    def state(self) -> torch.Tensor:
+        """The current states, float64, shape ``[*batch_size, n_state]`` (a copy)."""
+        return self._shape_out(self._state.clone())
+
+
+class SpectralPDEEnv(PDEControlEnv):
+    """A PDE ``u_t = L u + N(u) + B a`` integrated by ETDRK4 in Fourier space.
+
+    ``L`` is diagonal in Fourier space (:meth:`_fourier_linear_op`), ``N`` is evaluated
+    pseudo-spectrally on a grid 3/2 times finer (anti-aliasing), and the actuators'
+    forcing ``B a`` is held constant over a step. The ETDRK4 coefficients are computed by
+    the contour-integral method of Kassam & Trefethen (32 points), as control-gym does,
+    and cached per integration step.
+
+    Keyword Args:
+        integration_time (float): the ETDRK4 step ``h``.
+        **kwargs: see :class:`PDEControlEnv`.
+    """
+
+    def __init__(self, *, integration_time: float, **kwargs) -> None:
+        if not integration_time > 0:
+            raise ValueError(f"integration_time must be positive, got {integration_time}.")
+        self.integration_time = float(integration_time)
+        self._coeff_cache: dict[float, tuple[torch.Tensor, ...]] = {}
+        super().__init__(**kwargs)
+        n = self.n_state
+        self._n_fourier = n // 2 + 1
+        self._n_fine = int(n * 3 / 2)
+        dev = self.device
+        self.wavenumbers = (
+            torch.fft.rfftfreq(n, self.domain_length / n, dtype=torch.float64) * 2 * math.pi
+        ).to(dev)
+        # Fourier image of the actuators' supports: forcing = action @ _sup_hat, [n_action, K]
+        self._sup_hat = torch.fft.rfft(self.control_sup.T, dim=-1)
+        self._coeffs = self._etdrk4_coefficients(self.integration_time)
+
+    def _fourier_linear_op(self) -> torch.Tensor:
+        raise NotImplementedError
+
+    def _nonlinear(self, v: torch.Tensor, forcing: torch.Tensor) -> torch.Tensor:
+        """``FFT(N(u)) + forcing`` for Fourier coefficients ``v`` (``[n, K]``)."""
+        raise NotImplementedError
+
+    def _etdrk4_coefficients(self, h: float) -> tuple[torch.Tensor, ...]:
+        key = float(h)
+        if key in self._coeff_cache:
+            return self._coeff_cache[key]
+        lin = self._fourier_linear_op().cpu()
+        m = 32
+        r = torch.exp(1j * math.pi * (torch.arange(1, m + 1, dtype=torch.float64) - 0.5) / m)
+        lr = h * lin[:, None] + r[None, :]
+        el = torch.exp(lr)
+        q = h * torch.mean((torch.exp(lr / 2) - 1) / lr, dim=1).real
+        f1 = h * torch.mean((-4 - lr + el * (4 - 3 * lr + lr**2)) / lr**3, dim=1).real
+        f2 = h * torch.mean((2 + lr + el * (-2 + lr)) / lr**3, dim=1).real
+        f3 = h * torch.mean((-4 - 3 * lr - lr**2 + el * (4 - lr)) / lr**3, dim=1).real
+        coeffs = tuple(
+            c.to(self.device)
+            for c in (
+                torch.exp(h * lin),  # E
+                torch.exp(h * lin / 2),  # E2
+                q,
+                2 * q,
+                f1,
+                2 * f2,
+                f3,
+            )
+        )
+        self._coeff_cache[key] = coeffs
+        return coeffs
+
+    def _etdrk4_step(
+        self, u: torch.Tensor, forcing: torch.Tensor, coeffs: tuple[torch.Tensor, ...]
+    ) -> torch.Tensor:
+        e, e2, q, q2, f1, f2x2, f3 = coeffs
+        nl = self._nonlinear
+        nu = nl(u, forcing)
+        e2u = e2 * u
+        a = torch.addcmul(e2u, q, nu)
+        na = nl(a, forcing)
+        b = torch.addcmul(e2u, q, na)
+        nb = nl(b, forcing)
+        c = (e2 * a).addcmul_(q2, nb).addcmul_(q, nu, value=-1)
+        nc = nl(c, forcing)
+        out = (e * u).addcmul_(f1, nu).addcmul_(f2x2, na.add_(nb)).addcmul_(f3, nc)
+        return out
+
+    def _build_plan(self, dt: torch.Tensor) -> None:
+        h = self.integration_time
+        dt_cpu = dt.detach().cpu().tolist()
+        n_full, rem = [], []
+        for d in dt_cpu:
+            q = d / h
+            k = round(q)
+            if abs(q - k) <= _SUBSTEP_TOL:
+                n_full.append(int(k))
+                rem.append(0.0)
+            else:
+                k = math.floor(q)
+                n_full.append(int(k))
+                rem.append(d - k * h)
+        n_t = torch.tensor(n_full)
+        order = torch.argsort(n_t, descending=True, stable=True)
+        sorted_n = n_t[order].tolist()
+        identity = bool((order == torch.arange(len(order))).all())
+        # segments: run (n_i - n_{i+1}) steps on the prefix of elements with >= n_i steps
+        segments = []
+        distinct = sorted(set(sorted_n), reverse=True)
+        for j, level in enumerate(distinct):
+            nxt = distinct[j + 1] if j + 1 < len(distinct) else 0
+            k = sum(1 for s in sorted_n if s >= level)
+            if level - nxt > 0:
+                segments.append((k, level - nxt))
+        segments.reverse()  # widest prefix first: all elements step together first
+        partials = []
+        rem_sorted = [rem[i] for i in order.tolist()]
+        groups: dict[float, list[int]] = {}
+        for pos, r in enumerate(rem_sorted):
+            if r > 0:
+                groups.setdefault(r, []).append(pos)
+        for r, pos in groups.items():
+            partials.append(
+                (
+                    torch.tensor(pos, dtype=torch.long, device=self.device),
+                    self._etdrk4_coefficients(r),
+                )
+            )
+        order_d = None if identity else order.to(self.device)
+        inverse = None if identity else torch.argsort(order).to(self.device)
+        self._plan = _SubstepPlan(order_d, inverse, segments, partials)
+
+    def _advance(self, state: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        plan = self._plan
+        forcing = action.to(self._sup_hat.dtype) @ self._sup_hat  # [N, K]
+        u = torch.fft.rfft(state, dim=-1)
+        if plan.order is not None:
+            u = u.index_select(0, plan.order)
+            forcing = forcing.index_select(0, plan.order)
+        coeffs = self._coeffs
+        step = self._etdrk4_step
+        for k, n_steps in plan.segments:
+            if k == u.shape[0]:
+                for _ in range(n_steps):
+                    u = step(u, forcing, coeffs)
+            else:
+                uk, fk = u[:k], forcing[:k]
+                for _ in range(n_steps):
+                    uk = step(uk, fk, coeffs)
+                u = torch.cat([uk, u[k:]], 0)
+        for pos, c in plan.partials:
+            u = u.index_copy(0, pos, step(u.index_select(0, pos), forcing.index_select(0, pos), c))
+        if plan.order is not None:
+            u = u.index_select(0, plan.inverse)
+        return torch.fft.irfft(u, n=self.n_state, dim=-1)
+
+
+class BurgersEnv(SpectralPDEEnv):
+    """Viscous Burgers' equation ``u_t = ν u_xx - u u_x + B a`` (control-gym's ``burgers``).
+
+    Periodic domain of length 1 on 256 points, ν = 1e-3, sech-shaped initial pulse of
+    amplitude ``U(0.9, 1.1)`` and spread ``U(0.04, 0.06)`` centred in the domain, ETDRK4
+    with step 1e-4 (TAWM's; control-gym's default is 1e-3), default Δt 0.05 s.
+
+    Keyword Args:
+        integration_time (float, optional): the ETDRK4 step. Defaults to 1e-4.
+        diffusivity_constant (float, optional): ν. Defaults to 1e-3.
+        init_amplitude_mean, init_amplitude_width, init_spread_mean, init_spread_width
+            (float, optional): the initial pulse's distribution. Default to 1.0, 0.2, 0.05, 0.02.
+        **kwargs: see :class:`PDEControlEnv` (``batch_size``, ``device``, ``sample_time``, ...).
+
+    Examples:
+        >>> import torch
+        >>> from torchrl.envs.utils import check_env_specs
+        >>> from torchrl_tawm.envs import BurgersEnv
+        >>> env = BurgersEnv(batch_size=4, seed=0, integration_time=1e-3)
+        >>> check_env_specs(env)
+        >>> env.set_sample_time(torch.tensor([0.01, 0.05, 0.1, 0.2]))
+        >>> td = env.rollout(3)
+        >>> td["next", "observation"].shape
+        torch.Size([4, 3, 10])
+    """
+
+    controlgym_n_steps = 100
+
+    def __init__(
+        self,
+        *,
+        batch_size: int | Sequence[int] = 1,
+        device: torch.device | str = "cpu",
+        sample_time: float = 0.05,
+        integration_time: float = 1e-4,
+        domain_length: float = 1.0,
+        diffusivity_constant: float = 1e-3,
+        init_amplitude_mean: float = 1.0,
+        init_amplitude_width: float = 0.2,
+        init_spread_mean: float = 0.05,
+        init_spread_width: float = 0.02,
+        n_state: int = 256,
+        **kwargs,
+    ) -> None:
+        self.diffusivity_constant = float(diffusivity_constant)
+        self.init_amplitude_mean = init_amplitude_mean
+        self.init_amplitude_width = init_amplitude_width
+        self.init_spread_mean = init_spread_mean
+        self.init_spread_width = init_spread_width
+        super().__init__(
+            batch_size=batch_size,
+            device=device,
+            sample_time=sample_time,
+            integration_time=integration_time,
+            domain_length=domain_length,
+            n_state=n_state,
+            **kwargs,
+        )
+        self.coordinates = self._domain_coordinates(n_state).to(self.device)
+        self._nl_coef = (-0.75j * self.wavenumbers).to(torch.complex128)
+
+    def _fourier_linear_op(self) -> torch.Tensor:
+        return -self.diffusivity_constant * self.wavenumbers**2
+
+    def _nonlinear(self, v: torch.Tensor, forcing: torch.Tensor) -> torch.Tensor:
+        # -1/2 d/dx (u^2), the square taken on the 3/2 grid (control-gym's scaling folded in)
+        fine = torch.fft.irfft(v, n=self._n_fine, dim=-1)
+        sq = torch.fft.rfft(fine.square_(), dim=-1)[..., : self._n_fourier]
+        return torch.addcmul(forcing, self._nl_coef, sq)
+
+    def initial_state(self, amplitude: torch.Tensor, spread: torch.Tensor) -> torch.Tensor:
+        """The initial pulses for given amplitudes and spreads (``[n]`` each) -> ``[n, n_state]``."""
+        x = self.coordinates - 0.5 * self.domain_length
+        return amplitude[:, None] / torch.cosh(x[None, :] / spread[:, None])
+
+    def _sample_init_state(self, n: int) -> torch.Tensor:
+        amp = self._uniform(n, self.init_amplitude_mean, self.init_amplitude_width)
+        spread = self._uniform(n, self.init_spread_mean, self.init_spread_width)
+        return self.initial_state(amp, spread)
+
+
+class AllenCahnEnv(SpectralPDEEnv):
+    """Allen-Cahn equation ``u_t = ν² u_xx - V (u³ - u) + B a`` (control-gym's ``allen_cahn``).
+
+    Periodic domain of length 2 on 256 points, ν = 1e-4, V = 5, initial state
+    ``c + x² cos(π x)`` (``x`` centred) with offset ``c ~ U(-0.1, 0.1)``, ETDRK4 with
+    step 1e-3, default Δt 0.01 s.
+
+    Keyword Args:
+        integration_time (float, optional): the ETDRK4 step. Defaults to 1e-3.
+        diffusivity_constant (float, optional): ν. Defaults to 1e-4.
+        potential_constant (float, optional): V. Defaults to 5.
+        init_offset_mean, init_offset_width (float, optional): default to 0.0 and 0.2.
+        **kwargs: see :class:`PDEControlEnv`.
+
+    Examples:
+        >>> from torchrl.envs.utils import check_env_specs
+        >>> from torchrl_tawm.envs import AllenCahnEnv
+        >>> env = AllenCahnEnv(batch_size=[2], seed=0)
+        >>> check_env_specs(env)
+        >>> env.rollout(5)["next", "reward"].shape
+        torch.Size([2, 5, 1])
+    """
+
+    controlgym_n_steps = 100
+
+    def __init__(
+        self,
+        *,
+        batch_size: int | Sequence[int] = 1,
+        device: torch.device | str = "cpu",
+        sample_time: float = 0.01,
+        integration_time: float = 1e-3,
+        domain_length: float = 2.0,
+        diffusivity_constant: float = 1e-4,
+        potential_constant: float = 5.0,
+        init_offset_mean: float = 0.0,
+        init_offset_width: float = 0.2,
+        n_state: int = 256,
+        **kwargs,
+    ) -> None:
+        self.diffusivity_constant = float(diffusivity_constant)
+        self.potential_constant = float(potential_constant)
+        self.init_offset_mean = init_offset_mean
+        self.init_offset_width = init_offset_width
+        super().__init__(
+            batch_size=batch_size,
+            device=device,
+            sample_time=sample_time,
+            integration_time=integration_time,
+            domain_length=domain_length,
+            n_state=n_state,
+            **kwargs,
+        )
+        self.coordinates = self._domain_coordinates(n_state).to(self.device)
+        # control-gym: -V / (3/2) * rfft((3/2 * irfft(v))^3) = -(9/4) V * rfft(irfft(v)^3)
+        self._nl_scale = -2.25 * self.potential_constant
+
+    def _fourier_linear_op(self) -> torch.Tensor:
+        return self.potential_constant - self.diffusivity_constant**2 * self.wavenumbers**2
+
+    def _nonlinear(self, v: torch.Tensor, forcing: torch.Tensor) -> torch.Tensor:
+        fine = torch.fft.irfft(v, n=self._n_fine, dim=-1)
+        cube = torch.fft.rfft(fine.pow_(3), dim=-1)[..., : self._n_fourier]
+        return torch.add(forcing, cube, alpha=self._nl_scale)
+
+    def initial_state(self, offset: torch.Tensor) -> torch.Tensor:
+        """The initial states for given offsets (``[n]``) -> ``[n, n_state]``."""
+        x = self.coordinates - 0.5 * self.domain_length
+        profile = x**2 * torch.cos(2 * math.pi * x / self.domain_length)
+        return offset[:, None] + profile[None, :]
+
+    def _sample_init_state(self, n: int) -> torch.Tensor:
+        return self.initial_state(self._uniform(n, self.init_offset_mean, self.init_offset_width))
+
+
+class WaveEnv(PDEControlEnv):
+    """The 1-D wave equation ``u_tt = c² u_xx`` (control-gym's ``wave``).
+
+    The state is ``[u, u_t]`` on 100 points each (200 in all) over a periodic domain of
+    length 1, c = 0.1, initial displacement a sech pulse (amplitude ``U(0.9, 1.1)``,
+    spread ``U(0.04, 0.06)``) at rest. A step is ``x' = A(Δt) x + B a`` with ``A(Δt)``
+    the exact propagator (per Fourier mode a rotation of ``(û, û_t)`` at frequency
+    ``c |k|``), computed for each distinct Δt and cached; as in control-gym the actuators
+    act on ``u_t`` only and ``B`` (their supports) does not scale with Δt. Default Δt 0.1 s.
+
+    Keyword Args:
+        wave_speed (float, optional): c. Defaults to 0.1.
+        init_amplitude_mean, init_amplitude_width, init_spread_mean, init_spread_width
+            (float, optional): default to 1.0, 0.2, 0.05, 0.02.
+        **kwargs: see :class:`PDEControlEnv`.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl.envs.utils import check_env_specs
+        >>> from torchrl_tawm.envs import WaveEnv
+        >>> env = WaveEnv(batch_size=3, seed=0)
+        >>> check_env_specs(env)
+        >>> env.sample_time[:] = torch.tensor([0.01, 0.1, 1.0], dtype=torch.float64)
+        >>> env.rollout(4)["next", "observation"].shape
+        torch.Size([3, 4, 10])
+    """
+
+    controlgym_n_steps = 200
+
+    def __init__(
+        self,
+        *,
+        batch_size: int | Sequence[int] = 1,
+        device: torch.device | str = "cpu",
+        sample_time: float = 0.1,
+        domain_length: float = 1.0,
+        wave_speed: float = 0.1,
+        init_amplitude_mean: float = 1.0,
+        init_amplitude_width: float = 0.2,
+        init_spread_mean: float = 0.05,
+        init_spread_width: float = 0.02,
+        n_state: int = 200,
+        **kwargs,
+    ) -> None:
+        if wave_speed < 0:
+            raise ValueError(f"wave_speed must be non-negative, got {wave_speed}.")
+        self.wave_speed = float(wave_speed)
+        self.n_half = n_state // 2
+        self.init_amplitude_mean = init_amplitude_mean
+        self.init_amplitude_width = init_amplitude_width
+        self.init_spread_mean = init_spread_mean
+        self.init_spread_width = init_spread_width
+        self._propagators: dict[float, torch.Tensor] = {}
+        super().__init__(
+            batch_size=batch_size,
+            device=device,
+            sample_time=sample_time,
+            domain_length=domain_length,
+            n_state=n_state,
+            **kwargs,
+        )
+        self.coordinates = self._domain_coordinates(self.n_half).to(self.device)
+        self._sup_t = self.control_sup.T.contiguous()  # [n_action, n_state]
+
+    def _compute_control_sup(self) -> torch.Tensor:
+        # actuators act on the velocity half of the state
+        return self._support_block(self.n_state // 2, offset=self.n_state // 2)
+
+    def propagator(self, dt: float) -> torch.Tensor:
+        """The exact transition matrix ``A(Δt)`` (float64, ``[n_state, n_state]``), cached."""
+        key = float(dt)
+        a = self._propagators.get(key)
+        if a is not None:
+            return a
+        n = self.n_half
+        k = torch.fft.fftfreq(n, self.domain_length / n, dtype=torch.float64) * 2 * math.pi
+        w = self.wave_speed * k.abs()
+        cos = torch.cos(w * key)
+        nz = w > 0
+        sinc = torch.where(nz, torch.sin(w * key) / torch.where(nz, w, 1.0), key)  # sin(wt)/w
+        msin = -w * torch.sin(w * key)
+        eye = torch.eye(n, dtype=torch.complex128)
+        dft = torch.fft.fft(eye, dim=0)
+
+        def circulant(symbol: torch.Tensor) -> torch.Tensor:
+            return torch.fft.ifft(symbol[:, None] * dft, dim=0).real
+
+        a = torch.cat(
+            [
+                torch.cat([circulant(cos), circulant(sinc)], 1),
+                torch.cat([circulant(msin), circulant(cos)], 1),
+            ],
+            0,
+        ).to(self.device)
+        self._propagators[key] = a
+        return a
+
+    def _build_plan(self, dt: torch.Tensor) -> None:
+        values = dt.detach().cpu().tolist()
+        distinct = sorted(set(values))
+        if len(distinct) == 1:
+            self._plan = ("shared", self.propagator(distinct[0]).T.contiguous())
+        else:
+            mats = torch.stack([self.propagator(v).T for v in values])  # [N, n, n]
+            self._plan = ("batched", mats)
+
+    def _advance(self, state: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        kind, a_t = self._plan
+        if kind == "shared":
+            return torch.addmm(action @ self._sup_t, state, a_t)
+        return torch.baddbmm((action @ self._sup_t).unsqueeze(1), state.unsqueeze(1), a_t).squeeze(
+            1
+        )
+
+    def initial_state(self, amplitude: torch.Tensor, spread: torch.Tensor) -> torch.Tensor:
+        """Pulses at rest for given amplitudes and spreads (``[n]`` each) -> ``[n, n_state]``."""
+        x = self.coordinates - 0.5 * self.domain_length
+        u = amplitude[:, None] / torch.cosh(x[None, :] / spread[:, None])
+        return torch.cat([u, torch.zeros_like(u)], -1)
+
+    def _sample_init_state(self, n: int) -> torch.Tensor:
+        amp = self._uniform(n, self.init_amplitude_mean, self.init_amplitude_width)
+        spread = self._uniform(n, self.init_spread_mean, self.init_spread_width)
+        return self.initial_state(amp, spread)
+
+
+#: Task names accepted by :func:`make_pde_env` and the classes they build.
+PDE_TASKS: dict[str, type[PDEControlEnv]] = {
+    "burgers": BurgersEnv,
+    "allen_cahn": AllenCahnEnv,
+    "wave": WaveEnv,
+}
+
+# recipe-level fields of ``examples/config/env/pde-*.yaml`` that are not env arguments
+_RECIPE_FIELDS = (
+    "name",
+    "kind",
+    "task",
+    "dt_min",
+    "dt_max",
+    "eval_dts",
+    "episode_time",
+    "episode_min_steps",
+    "episode_max_steps",
+    "num_envs",
+)
+
+
+def make_pde_env(
+    task: str,
+    num_envs: int = 1,
+    device: torch.device | str = "cpu",
+    *,
+    default_dt: float | None = None,
+    **kwargs,
+) -> PDEControlEnv:
+    """Build a batched PDE control environment by task name.
+
+    Args:
+        task (str): ``"burgers"``, ``"allen_cahn"`` (or ``"allen-cahn"``) or ``"wave"``;
+            a ``"pde-"`` prefix is accepted.
+        num_envs (int, optional): the batch size. Defaults to 1.
+        device (torch.device or str, optional): defaults to ``"cpu"``.
+
+    Keyword Args:
+        default_dt (float, optional): the initial sample time of every element
+            (the ``sample_time`` argument). Defaults to the task's default.
+        **kwargs: passed to the environment's constructor. The recipe-only fields of the
+            ``env=pde-*`` configs (``name``, ``kind``, ``dt_min``, ``dt_max``, ``eval_dts``,
+            ``episode_time``, ``episode_min_steps``, ``episode_max_steps``) are accepted and
+            ignored, except that ``dt_min``/``dt_max`` must lie within the environment's
+            ``dt_range``.
+
+    Examples:
+        >>> from torchrl_tawm.envs import make_pde_env
+        >>> env = make_pde_env("pde-wave", num_envs=8)
+        >>> env.batch_size, float(env.sample_time[0])
+        (torch.Size([8]), 0.1)
+    """
+    key = task.lower().removeprefix("pde-").replace("-", "_")
+    if key not in PDE_TASKS:
+        raise ValueError(f"Unknown PDE task {task!r}; expected one of {sorted(PDE_TASKS)}.")
+    recipe = {k: kwargs.pop(k) for k in _RECIPE_FIELDS if k in kwargs}
+    if default_dt is not None:
+        kwargs["sample_time"] = default_dt
+    env = PDE_TASKS[key](batch_size=num_envs, device=device, **kwargs)
+    for field in ("dt_min", "dt_max"):
+        value = recipe.get(field)
+        if value is not None:
+            env._check_dt_values(torch.tensor([float(value)], dtype=torch.float64))
+    return env
