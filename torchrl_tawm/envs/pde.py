@@ -10,7 +10,8 @@ defaults of `control-gym <https://github.com/xiangyuan-zhang/controlgym>`_ 1.0.0
 - Burgers and Allen-Cahn are integrated with ETDRK4 in Fourier space with 3/2
   anti-aliasing; a Δt that is not a multiple of the integration step ``h`` is
   integrated as ``floor(Δt / h)`` steps plus one partial step, and a Δt that is a
-  multiple within rounding takes exactly ``round(Δt / h)`` steps (control-gym's
+  multiple within rounding (relative 1e-6, which covers float32-rounded values) takes
+  exactly ``round(Δt / h)`` steps (control-gym's
   ``int(Δt // h)`` drops a step for, e.g., Δt = 0.01 with h = 1e-4);
 - Wave is advanced with its exact propagator ``expm(L Δt)``, computed per distinct
   Δt and cached (control-gym computes it once at construction, so a later change of
@@ -46,7 +47,8 @@ __all__ = [
     "PDE_TASKS",
 ]
 
-#: Remainders of ``Δt / h`` below this (in units of ``h``) are rounding, not a partial step.
+#: A Δt within this relative distance of a multiple of ``h`` is that multiple (rounding, as
+#: in a float32 "dt" entry, or 0.05 / 1e-4 = 499.99999999999994), not a partial step.
 _SUBSTEP_TOL = 1e-6
 
 
@@ -125,7 +127,7 @@ class PDEControlEnv(EnvBase):
             carries ``"dt"``, use it as the sample time of the elements being reset.
             Defaults to ``True``.
         blowup_reward (float, optional): the reward of a step whose state stopped being
-            finite; the observation is then zeros and ``terminated`` and ``"blown_up"``
+            finite (or whose cost overflows the reward dtype); the observation is then zeros and ``terminated`` and ``"blown_up"``
             are set. Defaults to ``-1e4``.
         dtype (torch.dtype, optional): dtype of observations, actions and rewards (the
             physics always runs in float64). Defaults to ``torch.float32``.
@@ -448,18 +450,21 @@ class PDEControlEnv(EnvBase):
         self._maybe_rebuild_plan()
 
         prev = self._state
-        nxt = self._advance(prev, action)
+        with torch.inference_mode():  # skips autograd bookkeeping: ~15% on small batches
+            nxt = self._advance(prev, action)
+        nxt = nxt.clone()  # a normal tensor again, so that resets may write into it
         if self.process_noise_cov > 0:
             nxt = nxt + math.sqrt(self.process_noise_cov) * torch.randn(
                 nxt.shape, dtype=nxt.dtype, device=nxt.device, generator=self._rng
             )
-        finite = torch.isfinite(nxt).all(-1)
         if self.controlgym_compat:
             obs = self._observe(prev)
             cost = self._cost(prev, action)
         else:
             obs = self._observe(nxt)
             cost = self._cost(nxt, action)
+        # blown up: a non-finite state, or a cost beyond the reward dtype's range
+        finite = torch.isfinite(nxt).all(-1) & torch.isfinite(cost.to(self.obs_dtype))
         blown = ~finite | self._blown_up
         reward = torch.where(blown, torch.full_like(cost, self.blowup_reward), -cost)
         if not bool(finite.all()):
@@ -578,7 +583,7 @@ class SpectralPDEEnv(PDEControlEnv):
         for d in dt_cpu:
             q = d / h
             k = round(q)
-            if abs(q - k) <= _SUBSTEP_TOL:
+            if k >= 1 and abs(q - k) <= _SUBSTEP_TOL * q:
                 n_full.append(int(k))
                 rem.append(0.0)
             else:

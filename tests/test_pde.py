@@ -1,0 +1,389 @@
+"""Tests of the batched PDE control environments (torchrl_tawm.envs.pde).
+
+The parity tests need control-gym 1.0.0, installed without its (outdated) pins:
+``pip install --no-deps controlgym==1.0.0``.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import check_env_specs
+
+from torchrl_tawm.envs import (
+    AllenCahnEnv,
+    BurgersEnv,
+    WaveEnv,
+    episode_steps,
+    make_pde_env,
+)
+
+ENVS = {"burgers": BurgersEnv, "allen_cahn": AllenCahnEnv, "wave": WaveEnv}
+# Burgers at control-gym's own integration step (1e-3) keeps the fast tests fast
+FAST_KW = {"burgers": {"integration_time": 1e-3}, "allen_cahn": {}, "wave": {}}
+
+
+def _actions(n_steps: int, n: int = 1, seed: int = 1) -> np.ndarray:
+    # float32-representable, so that both sides see exactly the same action
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-1, 1, (n_steps, n, 8)).astype(np.float32).astype(np.float64)
+
+
+def _run_ours(env, x0: np.ndarray, actions: np.ndarray) -> np.ndarray:
+    n = env.batch_size[0]
+    env.reset(
+        TensorDict({"state": torch.as_tensor(x0).reshape(n, -1)}, [n]),
+        set_state=True,
+    )
+    states = []
+    for a in actions:
+        env.step(TensorDict({"action": torch.as_tensor(a, dtype=torch.float32)}, [n]))
+        states.append(env.state.numpy().copy())
+    return np.stack(states)  # [T, n, n_state]
+
+
+def _run_controlgym(cg, actions: np.ndarray) -> np.ndarray:
+    states = []
+    for a in actions:
+        cg.step(a[0])
+        states.append(cg.state.copy())
+    return np.stack(states)[:, None]
+
+
+def _rel_err(ours: np.ndarray, ref: np.ndarray) -> float:
+    return float((np.linalg.norm(ours - ref, axis=-1) / np.linalg.norm(ref, axis=-1)).max())
+
+
+def _parity(task, dt, n_steps=50, cg_dt=None, **kw):
+    controlgym = pytest.importorskip("controlgym")
+    cg = controlgym.make(task, sample_time=cg_dt or dt, sensor_noise_cov=0.0, seed=0, **kw)
+    cg.reset(seed=0)
+    x0 = cg.state.copy()
+    actions = _actions(n_steps)
+    ref = _run_controlgym(cg, actions)
+    env = ENVS[task](batch_size=1, sample_time=dt, sensor_noise=False, seed=0, **kw)
+    ours = _run_ours(env, x0, actions)
+    return _rel_err(ours, ref)
+
+
+# ---------------------------------------------------------------- parity
+class TestParity:
+    @pytest.mark.parametrize("dt", [0.1, 0.05, 0.2])
+    def test_wave(self, dt):
+        # at a non-default Δt, against a control-gym env *constructed* with that Δt
+        assert _parity("wave", dt) < 1e-6
+
+    def test_wave_controlgym_ignores_later_dt(self):
+        """control-gym's bug: setting sample_time after construction keeps the old physics."""
+        controlgym = pytest.importorskip("controlgym")
+        cg = controlgym.make("wave", sensor_noise_cov=0.0, seed=0)
+        cg.reset(seed=0)
+        cg.sample_time = 0.05
+        x0 = cg.state.copy()
+        actions = _actions(10)
+        ref = _run_controlgym(cg, actions)
+        at_default = _run_ours(WaveEnv(sample_time=0.1, sensor_noise=False), x0, actions)
+        at_new = _run_ours(WaveEnv(sample_time=0.05, sensor_noise=False), x0, actions)
+        assert _rel_err(at_default, ref) < 1e-6  # control-gym still runs at Δt = 0.1
+        assert _rel_err(at_new, ref) > 1e-2  # ours follows the Δt asked for
+
+    @pytest.mark.parametrize("dt", [0.01, 0.02])
+    def test_allen_cahn(self, dt):
+        assert _parity("allen_cahn", dt) < 1e-6
+
+    @pytest.mark.slow
+    def test_allen_cahn_slow(self):
+        assert _parity("allen_cahn", 0.05) < 1e-6
+
+    @pytest.mark.parametrize("dt", [0.05, 0.1, 0.2])
+    def test_burgers_coarse_step(self, dt):
+        # control-gym's default integration step
+        assert _parity("burgers", dt, integration_time=1e-3) < 1e-6
+
+    def test_burgers(self):
+        # TAWM's integration step, the default: 500 ETDRK4 steps per decision
+        assert _parity("burgers", 0.05, integration_time=1e-4) < 1e-6
+
+    @pytest.mark.slow
+    @pytest.mark.parametrize("dt", [0.1, 0.2])
+    def test_burgers_slow(self, dt):
+        assert _parity("burgers", dt, integration_time=1e-4) < 1e-6
+
+    def test_floor_division_fixed(self):
+        """control-gym takes int(0.03 // 1e-3) = 29 steps; we take 30."""
+        assert 0.03 // 1e-3 == 29
+        # ours at 0.03 == control-gym at a sample time that floors to 30
+        assert _parity("allen_cahn", 0.03, n_steps=10, cg_dt=0.03 + 1e-12) < 1e-6
+        assert _parity("allen_cahn", 0.03, n_steps=10) > 1e-4
+
+    def test_compat_observation_and_reward(self):
+        """controlgym_compat=True returns control-gym's lagged observation and reward."""
+        controlgym = pytest.importorskip("controlgym")
+        cg = controlgym.make("wave", sensor_noise_cov=0.0, seed=0)
+        obs0, _ = cg.reset(seed=0)
+        env = WaveEnv(sensor_noise=False, controlgym_compat=True)
+        td = env.reset(TensorDict({"state": torch.as_tensor(cg.state)[None]}, [1]), set_state=True)
+        np.testing.assert_allclose(td["observation"][0].numpy(), obs0, rtol=1e-6, atol=1e-6)
+        for a in _actions(5):
+            obs, rew, *_ = cg.step(a[0])
+            out = env.step(TensorDict({"action": torch.as_tensor(a, dtype=torch.float32)}, [1]))
+            nxt = out["next"]
+            np.testing.assert_allclose(nxt["observation"][0].numpy(), obs, rtol=1e-5, atol=1e-5)
+            assert nxt["reward"].item() == pytest.approx(rew, rel=1e-6)
+
+
+# --------------------------------------------------------------- numerics
+class TestSubsteps:
+    def test_partial_step(self):
+        """A Δt that is not a multiple of h ends with a partial step, not a dropped one."""
+        x0 = AllenCahnEnv().initial_state(torch.tensor([0.05])).numpy()
+        actions = _actions(5)
+        coarse = AllenCahnEnv(sample_time=0.0125, sensor_noise=False)  # 12 steps + 0.5e-3
+        fine = AllenCahnEnv(sample_time=0.0125, integration_time=2.5e-4, sensor_noise=False)
+        assert coarse._plan_dt is None
+        a, b = _run_ours(coarse, x0, actions), _run_ours(fine, x0, actions)
+        assert len(coarse._plan.partials) == 1
+        assert not fine._plan.partials
+        assert _rel_err(a, b) < 1e-6
+        # dropping the partial step would lose 4% of the interval
+        dropped = _run_ours(AllenCahnEnv(sample_time=0.012, sensor_noise=False), x0, actions)
+        assert _rel_err(dropped, b) > 1e-3
+
+    @pytest.mark.parametrize("task", ["burgers", "allen_cahn", "wave"])
+    def test_per_element_dt(self, task):
+        """A batch with one Δt per element equals the elements run one by one."""
+        cls, kw = ENVS[task], FAST_KW[task]
+        dts = [0.02, 0.05, 0.01, 0.0125]
+        env = cls(batch_size=len(dts), sensor_noise=False, seed=0, **kw)
+        env.reset()
+        x0 = env.state.numpy()
+        env.set_sample_time(torch.tensor(dts, dtype=torch.float64))
+        actions = _actions(4, len(dts))
+        batched = _run_ours(env, x0, actions)
+        for i, dt in enumerate(dts):
+            single = cls(batch_size=1, sample_time=dt, sensor_noise=False, **kw)
+            ours = _run_ours(single, x0[i : i + 1], actions[:, i : i + 1])
+            np.testing.assert_allclose(batched[:, i], ours[:, 0], rtol=1e-10, atol=1e-12)
+
+    def test_sample_time_read_at_every_step(self):
+        env = WaveEnv(batch_size=2, sensor_noise=False, seed=0)
+        env.reset()
+        env.sample_time[1] = 0.5  # the attribute adapter writes in place
+        env.rand_step()
+        assert set(env._propagators) == {0.1, 0.5}
+        env.sample_time[:] = 0.5
+        env.rand_step()
+        assert env._plan[0] == "shared"
+
+    def test_wave_propagator_semigroup(self):
+        env = WaveEnv()
+        a = env.propagator(0.3) @ env.propagator(0.2)
+        torch.testing.assert_close(a, env.propagator(0.5), rtol=0, atol=1e-10)
+        assert set(env._propagators) == {0.2, 0.3, 0.5}
+
+    def test_substep_counts(self):
+        env = BurgersEnv(batch_size=3, integration_time=1e-4)
+        # float32 values (as a "dt" entry holds them) are multiples within rounding
+        env.set_sample_time(torch.tensor([0.01, 0.02, 0.5], dtype=torch.float32))
+        env.reset()
+        env.rand_step()
+        # control-gym's floor division would give 99, 199, 4999
+        assert [s for _, s in env._plan.segments] == [100, 100, 4800]
+        assert not env._plan.partials
+        env.set_sample_time(torch.tensor([0.01, 0.02, 0.5], dtype=torch.float64))
+        env.rand_step()
+        assert [s for _, s in env._plan.segments] == [100, 100, 4800]
+        assert not env._plan.partials
+
+
+# ----------------------------------------------------- specs and interface
+class TestInterface:
+    @pytest.mark.parametrize("task", ["burgers", "allen_cahn", "wave"])
+    @pytest.mark.parametrize("batch_size", [1, [4], [2, 3]])
+    def test_specs(self, task, batch_size):
+        env = ENVS[task](batch_size=batch_size, seed=0, **FAST_KW[task])
+        check_env_specs(env, seed=0)
+
+    @pytest.mark.parametrize("task", ["burgers", "allen_cahn", "wave"])
+    def test_specs_options(self, task):
+        env = ENVS[task](
+            batch_size=2,
+            seed=0,
+            return_state=True,
+            write_dt=True,
+            action_limit=None,
+            max_steps=3,
+            controlgym_compat=True,
+            **FAST_KW[task],
+        )
+        check_env_specs(env, seed=0)
+        td = env.rollout(5, break_when_any_done=False)
+        assert td["next", "truncated"][:, 2].all() and not td["next", "truncated"][:, 1].any()
+        assert td["dt"].dtype == torch.float32
+
+    def test_seed_determinism(self):
+        def run():
+            env = AllenCahnEnv(batch_size=3, seed=123)
+            torch.manual_seed(0)
+            return env.rollout(4)
+
+        a, b = run(), run()
+        torch.testing.assert_close(a["next", "observation"], b["next", "observation"])
+        torch.testing.assert_close(a["observation"], b["observation"])
+
+    def test_initial_state_distribution(self):
+        env = BurgersEnv(batch_size=512, seed=0)
+        env.reset()
+        x = env.state
+        amp = x.max(-1).values
+        assert 0.9 <= amp.min() and amp.max() <= 1.1
+        assert x.argmax(-1).eq(128).all()  # centred pulse
+        wave = WaveEnv(batch_size=16, seed=0)
+        wave.reset()
+        assert wave.state[:, 100:].abs().max() == 0  # at rest
+        ac = AllenCahnEnv(batch_size=512, seed=0)
+        ac.reset()
+        offset = ac.state[:, 128]  # x = 0 at the centre
+        assert -0.1 <= offset.min() and offset.max() <= 0.1
+
+    def test_sensor_noise(self):
+        env = WaveEnv(batch_size=4096, seed=0)
+        td = env.reset()
+        noise = td["observation"].double() - env.state[:, env.sensor_index]
+        assert noise.var().item() == pytest.approx(0.25, rel=0.05)
+        quiet = WaveEnv(batch_size=2, seed=0, sensor_noise=False)
+        td = quiet.reset()
+        torch.testing.assert_close(
+            td["observation"].double(), quiet.state[:, quiet.sensor_index], rtol=0, atol=1e-6
+        )
+
+    def test_reward_post_step(self):
+        env = WaveEnv(batch_size=2, sensor_noise=False, seed=0)
+        env.reset()
+        td = env.rand_step()
+        x = env.state
+        a = td["action"].double()
+        expected = -(x.square().sum(-1) + a.square().sum(-1))
+        torch.testing.assert_close(
+            td["next", "reward"].squeeze(-1).double(), expected, rtol=1e-6, atol=1e-4
+        )
+        torch.testing.assert_close(
+            td["next", "observation"].double(), x[:, env.sensor_index], rtol=0, atol=1e-5
+        )
+
+    def test_partial_reset(self):
+        env = AllenCahnEnv(batch_size=3, seed=0)
+        td = env.reset()
+        td = env.rand_step(td)
+        before = env.state
+        td = td["next"].clone()
+        td["_reset"] = torch.tensor([[False], [True], [False]])
+        env.reset(td)
+        after = env.state
+        torch.testing.assert_close(after[[0, 2]], before[[0, 2]])
+        assert not torch.equal(after[1], before[1])
+        assert env._step_count.tolist() == [1, 0, 1]
+
+    def test_reset_dt_argument(self):
+        env = BurgersEnv(batch_size=3, integration_time=1e-3)
+        env.reset(TensorDict({"dt": torch.tensor([[0.01], [0.2], [0.5]])}, [3]))
+        torch.testing.assert_close(
+            env.sample_time, torch.tensor([0.01, 0.2, 0.5], dtype=torch.float64)
+        )
+        td = TensorDict(
+            {"dt": torch.full((3, 1), 0.1), "_reset": torch.tensor([[True], [False], [False]])},
+            [3],
+        )
+        td.update(env.reset())
+        env.reset(td)
+        assert env.sample_time.tolist() == pytest.approx([0.1, 0.2, 0.5])
+
+    def test_set_sample_time_mask(self):
+        env = WaveEnv(batch_size=3)
+        env.set_sample_time(0.5, mask=torch.tensor([True, False, True]))
+        assert env.sample_time.tolist() == pytest.approx([0.5, 0.1, 0.5])
+        env.set_sample_time(torch.tensor([0.2, 0.3]), mask=torch.tensor([[False], [True], [True]]))
+        assert env.sample_time.tolist() == pytest.approx([0.5, 0.2, 0.3])
+        assert env.sample_time.dtype == torch.float64
+
+    def test_make_pde_env_and_configs(self):
+        yaml = pytest.importorskip("yaml")
+        root = Path(__file__).resolve().parents[1] / "examples" / "config" / "env"
+        for task in ["burgers", "allen-cahn", "wave"]:
+            cfg = yaml.safe_load((root / f"pde-{task}.yaml").read_text())
+            assert cfg["kind"] == "pde"
+            assert cfg["dt_min"] == 0.01 and cfg["dt_max"] == 1.0
+            assert cfg["default_dt"] in cfg["eval_dts"]
+            kwargs = {k: v for k, v in cfg.items() if k not in ("task", "num_envs")}
+            env = make_pde_env(cfg["task"], num_envs=2, **kwargs)
+            assert type(env) is ENVS[cfg["task"]]
+            assert env.sample_time.tolist() == pytest.approx([cfg["default_dt"]] * 2)
+            lo, hi = env.dt_range
+            assert lo <= cfg["dt_min"] and cfg["dt_max"] <= hi
+        with pytest.raises(ValueError, match="Unknown PDE task"):
+            make_pde_env("heat")
+
+    def test_episode_steps(self):
+        assert [episode_steps(dt) for dt in (0.01, 0.02, 0.05, 0.1, 1.0)] == [
+            500,
+            500,
+            200,
+            100,
+            100,
+        ]
+
+
+# -------------------------------------------------------------- bad input
+class TestErrors:
+    @pytest.mark.parametrize("task", ["burgers", "allen_cahn", "wave"])
+    def test_bad_actions(self, task):
+        env = ENVS[task](batch_size=2, **FAST_KW[task])
+        env.reset()
+        with pytest.raises(ValueError, match="shape"):
+            env.step(TensorDict({"action": torch.zeros(2, 7)}, [2]))
+        for bad in (math.nan, math.inf, -math.inf):
+            a = torch.zeros(2, 8)
+            a[1, 3] = bad
+            with pytest.raises(ValueError, match="NaN or infinite"):
+                env.step(TensorDict({"action": a}, [2]))
+
+    @pytest.mark.parametrize("dt", [0.0, -0.1, math.nan, math.inf, 1e-7, 100.0])
+    def test_bad_dt(self, dt):
+        env = AllenCahnEnv(batch_size=2)
+        with pytest.raises(ValueError, match="dt_range"):
+            env.set_sample_time(dt)
+        with pytest.raises(ValueError, match="dt_range"):
+            env.set_sample_time(torch.tensor([0.01, dt]))
+        with pytest.raises(ValueError, match="dt_range"):
+            AllenCahnEnv(sample_time=dt)
+        env.reset()
+        env.sample_time[0] = dt  # written in place, bypassing set_sample_time
+        with pytest.raises(ValueError, match="dt_range"):
+            env.rand_step()
+        with pytest.raises(ValueError, match="dt_range"):
+            env.reset(TensorDict({"dt": torch.full((2, 1), dt)}, [2]))
+
+    def test_set_state_needs_state(self):
+        env = WaveEnv()
+        with pytest.raises(KeyError, match="state"):
+            env.reset(TensorDict({}, [1]), set_state=True)
+
+    @pytest.mark.parametrize("task", ["burgers", "allen_cahn", "wave"])
+    def test_blow_up_terminates(self, task):
+        env = ENVS[task](batch_size=2, action_limit=None, seed=0, **FAST_KW[task])
+        td = env.reset()
+        state = env.state
+        state[1] = 1e300  # overflows on the next step
+        env.reset(TensorDict({"state": state}, [2]), set_state=True)
+        td = env.step(TensorDict({"action": torch.zeros(2, 8)}, [2]))["next"]
+        assert td["terminated"].tolist() == [[False], [True]]
+        assert td["done"].tolist() == [[False], [True]]
+        assert td["blown_up"].tolist() == [[False], [True]]
+        assert torch.isfinite(td["observation"]).all()
+        assert td["reward"][1].item() == env.blowup_reward
+        assert torch.isfinite(td["reward"]).all()
