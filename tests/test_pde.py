@@ -59,10 +59,31 @@ def _rel_err(ours: np.ndarray, ref: np.ndarray) -> float:
     return float((np.linalg.norm(ours - ref, axis=-1) / np.linalg.norm(ref, axis=-1)).max())
 
 
-def _parity(task, dt, n_steps=50, cg_dt=None, **kw):
+class _ZeroNoise:
+    """control-gym draws its zero-covariance noises with ``multivariate_normal``, an SVD per
+    draw (most of its step time on Allen-Cahn); with the covariances at 0 they are zeros."""
+
+    def __init__(self, rng):
+        self._rng = rng
+
+    def multivariate_normal(self, mean, cov):
+        assert not np.any(cov)
+        return np.zeros_like(mean)
+
+    def __getattr__(self, name):
+        return getattr(self._rng, name)
+
+
+def _controlgym(task, **kw):
     controlgym = pytest.importorskip("controlgym")
-    cg = controlgym.make(task, sample_time=cg_dt or dt, sensor_noise_cov=0.0, seed=0, **kw)
+    cg = controlgym.make(task, sensor_noise_cov=0.0, seed=0, **kw)
     cg.reset(seed=0)
+    cg.rng = _ZeroNoise(cg.rng)
+    return cg
+
+
+def _parity(task, dt, n_steps=50, cg_dt=None, **kw):
+    cg = _controlgym(task, sample_time=cg_dt or dt, **kw)
     x0 = cg.state.copy()
     actions = _actions(n_steps)
     ref = _run_controlgym(cg, actions)
@@ -80,9 +101,7 @@ class TestParity:
 
     def test_wave_controlgym_ignores_later_dt(self):
         """control-gym's bug: setting sample_time after construction keeps the old physics."""
-        controlgym = pytest.importorskip("controlgym")
-        cg = controlgym.make("wave", sensor_noise_cov=0.0, seed=0)
-        cg.reset(seed=0)
+        cg = _controlgym("wave")
         cg.sample_time = 0.05
         x0 = cg.state.copy()
         actions = _actions(10)
@@ -123,8 +142,7 @@ class TestParity:
 
     def test_compat_observation_and_reward(self):
         """controlgym_compat=True returns control-gym's lagged observation and reward."""
-        controlgym = pytest.importorskip("controlgym")
-        cg = controlgym.make("wave", sensor_noise_cov=0.0, seed=0)
+        cg = _controlgym("wave")
         obs0, _ = cg.reset(seed=0)
         env = WaveEnv(sensor_noise=False, controlgym_compat=True)
         td = env.reset(TensorDict({"state": torch.as_tensor(cg.state)[None]}, [1]), set_state=True)

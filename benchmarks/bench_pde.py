@@ -1,0 +1,93 @@
+"""Steps per second of the torch PDE environments against control-gym, measured in one run.
+
+For each task this times control-gym 1.0.0's single numpy environment and ours at
+batch 1 and batch 64 (environment steps per second summed over the batch), with the
+same physics (Burgers at integration step 1e-4, as TAWM) and each task's default Δt,
+sensor noise on. It prints the ratios; the targets are ``>= 1x`` at batch 1 and
+``>= 100x`` at batch 64.
+
+Needs ``pip install --no-deps controlgym==1.0.0``.
+
+Usage::
+
+    python benchmarks/bench_pde.py                      # all tasks, one thread
+    python benchmarks/bench_pde.py --tasks wave --seconds 1 --threads 2
+"""
+
+from __future__ import annotations
+
+import os
+
+# one core for both sides: numpy's BLAS (control-gym's noise sampling) would otherwise
+# spread over every core; set before numpy is imported
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+from tensordict import TensorDict  # noqa: E402
+
+from torchrl_tawm.envs import make_pde_env  # noqa: E402
+
+CG_KWARGS = {"burgers": {"integration_time": 1e-4}, "allen_cahn": {}, "wave": {}}
+
+
+def _rate(step, seconds: float, min_steps: int = 2) -> float:
+    step()  # warm-up (plans, caches)
+    n, t0 = 0, time.perf_counter()
+    while n < min_steps or time.perf_counter() - t0 < seconds:
+        step()
+        n += 1
+    return n / (time.perf_counter() - t0)
+
+
+def bench_controlgym(task: str, seconds: float) -> float:
+    import controlgym
+
+    env = controlgym.make(task, seed=0, **CG_KWARGS[task])
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    return _rate(lambda: env.step(rng.uniform(-1, 1, 8)), seconds)
+
+
+def bench_ours(task: str, batch: int, seconds: float, device: str) -> float:
+    env = make_pde_env(task, num_envs=batch, device=device, seed=0)
+    env.reset()
+    td = TensorDict({"action": torch.rand(batch, 8, device=device) * 2 - 1}, [batch], device=device)
+
+    def step():
+        env.step(td)
+        if device != "cpu":
+            torch.cuda.synchronize()
+
+    return batch * _rate(step, seconds)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--tasks", nargs="+", default=["burgers", "allen_cahn", "wave"])
+    parser.add_argument("--batches", nargs="+", type=int, default=[1, 64])
+    parser.add_argument("--seconds", type=float, default=2.0, help="per measurement")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads")
+    parser.add_argument("--device", default="cpu")
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    print(f"torch {torch.__version__}, {args.threads} thread(s), device {args.device}")
+    header = f"{'task':<11} {'control-gym':>12}"
+    for b in args.batches:
+        header += f" {'ours b' + str(b):>12} {'ratio':>8}"
+    print(header + "   (environment steps per second)")
+    for task in args.tasks:
+        cg = bench_controlgym(task, args.seconds)
+        line = f"{task:<11} {cg:>12.1f}"
+        for b in args.batches:
+            ours = bench_ours(task, b, args.seconds, args.device)
+            line += f" {ours:>12.1f} {ours / cg:>7.1f}x"
+        print(line, flush=True)
+
+
+if __name__ == "__main__":
+    main()
