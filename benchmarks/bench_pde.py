@@ -71,21 +71,29 @@ def main() -> None:
     parser.add_argument("--tasks", nargs="+", default=["burgers", "allen_cahn", "wave"])
     parser.add_argument("--batches", nargs="+", type=int, default=[1, 64])
     parser.add_argument("--seconds", type=float, default=2.0, help="per measurement")
+    parser.add_argument("--rounds", type=int, default=2, help="interleaved rounds, best kept")
     parser.add_argument("--threads", type=int, default=1, help="torch threads")
     parser.add_argument("--device", default="cpu")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    print(f"torch {torch.__version__}, {args.threads} thread(s), device {args.device}")
+    print(
+        f"torch {torch.__version__}, {args.threads} thread(s), device {args.device}, "
+        f"best of {args.rounds} interleaved rounds of {args.seconds} s"
+    )
     header = f"{'task':<11} {'control-gym':>12}"
     for b in args.batches:
         header += f" {'ours b' + str(b):>12} {'ratio':>8}"
     print(header + "   (environment steps per second)")
     for task in args.tasks:
-        cg = bench_controlgym(task, args.seconds)
+        # interleaved rounds, best of each: the machine may be shared
+        cg, ours = 0.0, dict.fromkeys(args.batches, 0.0)
+        for _ in range(args.rounds):
+            cg = max(cg, bench_controlgym(task, args.seconds))
+            for b in args.batches:
+                ours[b] = max(ours[b], bench_ours(task, b, args.seconds, args.device))
         line = f"{task:<11} {cg:>12.1f}"
         for b in args.batches:
-            ours = bench_ours(task, b, args.seconds, args.device)
-            line += f" {ours:>12.1f} {ours / cg:>7.1f}x"
+            line += f" {ours[b]:>12.1f} {ours[b] / cg:>7.1f}x"
         print(line, flush=True)
 
 

@@ -513,6 +513,7 @@ class SpectralPDEEnv(PDEControlEnv):
             raise ValueError(f"integration_time must be positive, got {integration_time}.")
         self.integration_time = float(integration_time)
         self._coeff_cache: dict[float, tuple[torch.Tensor, ...]] = {}
+        self._pad_buffers: dict[int, torch.Tensor] = {}
         super().__init__(**kwargs)
         n = self.n_state
         self._n_fourier = n // 2 + 1
@@ -527,6 +528,23 @@ class SpectralPDEEnv(PDEControlEnv):
 
     def _fourier_linear_op(self) -> torch.Tensor:
         raise NotImplementedError
+
+    def _to_fine_grid(self, v: torch.Tensor) -> torch.Tensor:
+        """``irfft(v, n=3/2 n_state)``, zero-padding into a cached buffer.
+
+        (``irfft``'s own padding costs about a third more at batch 64; below a batch of 8
+        the extra copy is not worth it.)
+        """
+        n = v.shape[0]
+        if n < 8:
+            return torch.fft.irfft(v, n=self._n_fine, dim=-1)
+        buf = self._pad_buffers.get(n)
+        if buf is None:
+            with torch.inference_mode(False):
+                buf = torch.zeros(n, self._n_fine // 2 + 1, dtype=v.dtype, device=v.device)
+            self._pad_buffers[n] = buf
+        buf[:, : self._n_fourier] = v
+        return torch.fft.irfft(buf, n=self._n_fine, dim=-1)
 
     def _nonlinear(self, v: torch.Tensor, forcing: torch.Tensor) -> torch.Tensor:
         """``FFT(N(u)) + forcing`` for Fourier coefficients ``v`` (``[n, K]``)."""
@@ -545,8 +563,10 @@ class SpectralPDEEnv(PDEControlEnv):
         f1 = h * torch.mean((-4 - lr + el * (4 - 3 * lr + lr**2)) / lr**3, dim=1).real
         f2 = h * torch.mean((2 + lr + el * (-2 + lr)) / lr**3, dim=1).real
         f3 = h * torch.mean((-4 - 3 * lr - lr**2 + el * (4 - lr)) / lr**3, dim=1).real
+        # each real coefficient repeated for the real and imaginary parts: the combinations
+        # below run on real views of the complex coefficients (2-4x faster on CPU)
         coeffs = tuple(
-            c.to(self.device)
+            c.repeat_interleave(2).to(self.device)
             for c in (
                 torch.exp(h * lin),  # E
                 torch.exp(h * lin / 2),  # E2
@@ -564,17 +584,26 @@ class SpectralPDEEnv(PDEControlEnv):
         self, u: torch.Tensor, forcing: torch.Tensor, coeffs: tuple[torch.Tensor, ...]
     ) -> torch.Tensor:
         e, e2, q, q2, f1, f2x2, f3 = coeffs
+        n, k = u.shape
+
+        def real(z: torch.Tensor) -> torch.Tensor:
+            return torch.view_as_real(z).view(n, 2 * k)
+
+        def cplx(r: torch.Tensor) -> torch.Tensor:
+            return torch.view_as_complex(r.view(n, k, 2))
+
         nl = self._nonlinear
-        nu = nl(u, forcing)
-        e2u = e2 * u
+        ur = real(u)
+        nu = real(nl(u, forcing))
+        e2u = e2 * ur
         a = torch.addcmul(e2u, q, nu)
-        na = nl(a, forcing)
+        na = real(nl(cplx(a), forcing))
         b = torch.addcmul(e2u, q, na)
-        nb = nl(b, forcing)
+        nb = real(nl(cplx(b), forcing))
         c = (e2 * a).addcmul_(q2, nb).addcmul_(q, nu, value=-1)
-        nc = nl(c, forcing)
-        out = (e * u).addcmul_(f1, nu).addcmul_(f2x2, na.add_(nb)).addcmul_(f3, nc)
-        return out
+        nc = real(nl(cplx(c), forcing))
+        out = (e * ur).addcmul_(f1, nu).addcmul_(f2x2, na.add_(nb)).addcmul_(f3, nc)
+        return cplx(out)
 
     def _build_plan(self, dt: torch.Tensor) -> None:
         h = self.integration_time
@@ -711,7 +740,7 @@ class BurgersEnv(SpectralPDEEnv):
 
     def _nonlinear(self, v: torch.Tensor, forcing: torch.Tensor) -> torch.Tensor:
         # -1/2 d/dx (u^2), the square taken on the 3/2 grid (control-gym's scaling folded in)
-        fine = torch.fft.irfft(v, n=self._n_fine, dim=-1)
+        fine = self._to_fine_grid(v)
         sq = torch.fft.rfft(fine.square_(), dim=-1)[..., : self._n_fourier]
         return torch.addcmul(forcing, self._nl_coef, sq)
 
@@ -787,7 +816,7 @@ class AllenCahnEnv(SpectralPDEEnv):
         return self.potential_constant - self.diffusivity_constant**2 * self.wavenumbers**2
 
     def _nonlinear(self, v: torch.Tensor, forcing: torch.Tensor) -> torch.Tensor:
-        fine = torch.fft.irfft(v, n=self._n_fine, dim=-1)
+        fine = self._to_fine_grid(v)
         cube = torch.fft.rfft(fine.pow_(3), dim=-1)[..., : self._n_fourier]
         return torch.add(forcing, cube, alpha=self._nl_scale)
 
