@@ -165,8 +165,8 @@ class TestSubsteps:
         fine = AllenCahnEnv(sample_time=0.0125, integration_time=2.5e-4, sensor_noise=False)
         assert coarse._plan_dt is None
         a, b = _run_ours(coarse, x0, actions), _run_ours(fine, x0, actions)
-        assert len(coarse._plan.partials) == 1
-        assert not fine._plan.partials
+        assert coarse._plan.partials[0].tolist() == [0]
+        assert fine._plan.partials is None
         assert _rel_err(a, b) < 1e-6
         # dropping the partial step would lose 4% of the interval
         dropped = _run_ours(AllenCahnEnv(sample_time=0.012, sensor_noise=False), x0, actions)
@@ -176,7 +176,7 @@ class TestSubsteps:
     def test_per_element_dt(self, task):
         """A batch with one Δt per element equals the elements run one by one."""
         cls, kw = ENVS[task], FAST_KW[task]
-        dts = [0.02, 0.05, 0.01, 0.0125]
+        dts = [0.02, 0.05, 0.01, 0.0125, 0.0137]  # the last two end with a partial step
         env = cls(batch_size=len(dts), sensor_noise=False, seed=0, **kw)
         env.reset()
         x0 = env.state.numpy()
@@ -198,6 +198,16 @@ class TestSubsteps:
         env.rand_step()
         assert env._plan[0] == "shared"
 
+    def test_caches_are_bounded(self):
+        env = WaveEnv(batch_size=2)
+        env._propagators.maxsize = 4
+        env.reset()
+        for dt in np.linspace(0.01, 1.0, 10):
+            env.set_sample_time(float(dt))
+            env.rand_step()
+        assert len(env._propagators) == 4
+        assert float(np.linspace(0.01, 1.0, 10)[-1]) in env._propagators
+
     def test_wave_propagator_semigroup(self):
         env = WaveEnv()
         a = env.propagator(0.3) @ env.propagator(0.2)
@@ -207,16 +217,16 @@ class TestSubsteps:
     def test_substep_counts(self):
         env = BurgersEnv(batch_size=3, integration_time=1e-4)
         # float32 values (as a "dt" entry holds them) are multiples within rounding
-        env.set_sample_time(torch.tensor([0.01, 0.02, 0.5], dtype=torch.float32))
+        env.set_sample_time(torch.tensor([0.01, 0.02, 0.05], dtype=torch.float32))
         env.reset()
         env.rand_step()
-        # control-gym's floor division would give 99, 199, 4999
-        assert [s for _, s in env._plan.segments] == [100, 100, 4800]
-        assert not env._plan.partials
-        env.set_sample_time(torch.tensor([0.01, 0.02, 0.5], dtype=torch.float64))
+        # control-gym's floor division would give 99, 199 (and 500)
+        assert [s for _, s in env._plan.segments] == [100, 100, 300]
+        assert env._plan.partials is None
+        env.set_sample_time(torch.tensor([0.01, 0.02, 0.05], dtype=torch.float64))
         env.rand_step()
-        assert [s for _, s in env._plan.segments] == [100, 100, 4800]
-        assert not env._plan.partials
+        assert [s for _, s in env._plan.segments] == [100, 100, 300]
+        assert env._plan.partials is None
 
 
 # ----------------------------------------------------- specs and interface

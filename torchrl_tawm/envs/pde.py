@@ -28,6 +28,7 @@ This module does not import the rest of :mod:`torchrl_tawm`.
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -73,6 +74,30 @@ def episode_steps(
     return int(min(max(int(episode_time / dt), min_steps), max_steps))
 
 
+class _LRUCache(OrderedDict):
+    """A dict keeping the ``maxsize`` most recently used entries.
+
+    Δt drawn from a continuous distribution gives a new key per episode: an unbounded
+    cache of Wave propagators (320 kB each) would grow without end.
+    """
+
+    def __init__(self, maxsize: int = 256) -> None:
+        super().__init__()
+        self.maxsize = maxsize
+
+    def get(self, key, default=None):
+        if key in self:
+            self.move_to_end(key)
+            return self[key]
+        return default
+
+    def put(self, key, value) -> None:
+        self[key] = value
+        self.move_to_end(key)
+        while len(self) > self.maxsize:
+            self.popitem(last=False)
+
+
 @dataclass
 class _SubstepPlan:
     """How one env step integrates each batch element (built once per distinct Δt vector)."""
@@ -80,7 +105,9 @@ class _SubstepPlan:
     order: torch.Tensor | None  # permutation sorting elements by number of full steps (desc.)
     inverse: torch.Tensor | None
     segments: list[tuple[int, int]]  # (prefix length k, number of full steps on u[:k])
-    partials: list[tuple[torch.Tensor, tuple[torch.Tensor, ...]]]  # (sorted indices, coeffs)
+    # the elements that end with a partial step (sorted positions), and their ETDRK4
+    # coefficients stacked per element ([P, 2K] each); None if there are none
+    partials: tuple[torch.Tensor, tuple[torch.Tensor, ...]] | None
 
 
 class PDEControlEnv(EnvBase):
@@ -512,7 +539,7 @@ class SpectralPDEEnv(PDEControlEnv):
         if not integration_time > 0:
             raise ValueError(f"integration_time must be positive, got {integration_time}.")
         self.integration_time = float(integration_time)
-        self._coeff_cache: dict[float, tuple[torch.Tensor, ...]] = {}
+        self._coeff_cache = _LRUCache()
         self._pad_buffers: dict[int, torch.Tensor] = {}
         super().__init__(**kwargs)
         n = self.n_state
@@ -552,8 +579,9 @@ class SpectralPDEEnv(PDEControlEnv):
 
     def _etdrk4_coefficients(self, h: float) -> tuple[torch.Tensor, ...]:
         key = float(h)
-        if key in self._coeff_cache:
-            return self._coeff_cache[key]
+        cached = self._coeff_cache.get(key)
+        if cached is not None:
+            return cached
         lin = self._fourier_linear_op().cpu()
         m = 32
         r = torch.exp(1j * math.pi * (torch.arange(1, m + 1, dtype=torch.float64) - 0.5) / m)
@@ -577,7 +605,7 @@ class SpectralPDEEnv(PDEControlEnv):
                 f3,
             )
         )
-        self._coeff_cache[key] = coeffs
+        self._coeff_cache.put(key, coeffs)
         return coeffs
 
     def _etdrk4_step(
@@ -632,19 +660,13 @@ class SpectralPDEEnv(PDEControlEnv):
             if level - nxt > 0:
                 segments.append((k, level - nxt))
         segments.reverse()  # widest prefix first: all elements step together first
-        partials = []
         rem_sorted = [rem[i] for i in order.tolist()]
-        groups: dict[float, list[int]] = {}
-        for pos, r in enumerate(rem_sorted):
-            if r > 0:
-                groups.setdefault(r, []).append(pos)
-        for r, pos in groups.items():
-            partials.append(
-                (
-                    torch.tensor(pos, dtype=torch.long, device=self.device),
-                    self._etdrk4_coefficients(r),
-                )
-            )
+        pos = [p for p, r in enumerate(rem_sorted) if r > 0]
+        partials = None
+        if pos:
+            per_elem = [self._etdrk4_coefficients(rem_sorted[p]) for p in pos]
+            stacked = tuple(torch.stack(cs) for cs in zip(*per_elem, strict=True))
+            partials = (torch.tensor(pos, dtype=torch.long, device=self.device), stacked)
         order_d = None if identity else order.to(self.device)
         inverse = None if identity else torch.argsort(order).to(self.device)
         self._plan = _SubstepPlan(order_d, inverse, segments, partials)
@@ -667,7 +689,8 @@ class SpectralPDEEnv(PDEControlEnv):
                 for _ in range(n_steps):
                     uk = step(uk, fk, coeffs)
                 u = torch.cat([uk, u[k:]], 0)
-        for pos, c in plan.partials:
+        if plan.partials is not None:
+            pos, c = plan.partials
             u = u.index_copy(0, pos, step(u.index_select(0, pos), forcing.index_select(0, pos), c))
         if plan.order is not None:
             u = u.index_select(0, plan.inverse)
@@ -882,7 +905,7 @@ class WaveEnv(PDEControlEnv):
         self.init_amplitude_width = init_amplitude_width
         self.init_spread_mean = init_spread_mean
         self.init_spread_width = init_spread_width
-        self._propagators: dict[float, torch.Tensor] = {}
+        self._propagators = _LRUCache()
         super().__init__(
             batch_size=batch_size,
             device=device,
@@ -924,7 +947,7 @@ class WaveEnv(PDEControlEnv):
             ],
             0,
         ).to(self.device)
-        self._propagators[key] = a
+        self._propagators.put(key, a)
         return a
 
     def _build_plan(self, dt: torch.Tensor) -> None:
