@@ -158,13 +158,22 @@ class PDEControlEnv(EnvBase):
             are set. Defaults to ``-1e4``.
         dtype (torch.dtype, optional): dtype of observations, actions and rewards (the
             physics always runs in float64). Defaults to ``torch.float32``.
+        dt_range (tuple of float, optional): see :attr:`dt_range`. Defaults to ``(1e-4, 10.0)``.
 
     Attributes:
         sample_time (torch.Tensor): float64, shape ``batch_size``, on ``device``: the Δt of
             each element, read at every step. It may be written in place
             (``env.sample_time[mask] = dt``); :meth:`set_sample_time` does the same with
             validation. Entries outside :attr:`dt_range` raise at the next step or reset.
-        dt_range (tuple of float): the Δt range the environment honours.
+        dt_range (tuple of float): the Δt range the environment honours, by default
+            ``(1e-4, 10.0)`` s (the paper's [0.01, 1] lies well inside). Every Δt > 0 is
+            integrated soundly (ETDRK4 with a partial last step, or Wave's exact
+            propagator); the bounds are practical. Below 1e-4 s (Burgers' integration step)
+            a decision changes the state by far less than the sensor noise and TAWM's
+            ``tau(Δt) = log10(Δt) + 5`` falls to 1 and then 0 (identity dynamics). Above 10 s a
+            Burgers decision costs 1e5 ETDRK4 steps, Allen-Cahn has long saturated
+            (growth rate V = 5 /s) and a Wave crosses the periodic domain. Pass ``dt_range``
+            to change it.
     """
 
     #: control-gym's episode length for the task.
