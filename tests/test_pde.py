@@ -198,6 +198,24 @@ class TestSubsteps:
         env.rand_step()
         assert env._plan[0] == "shared"
 
+    @pytest.mark.parametrize("task", ["burgers", "allen_cahn"])
+    def test_matmul_path_matches_fft_path(self, task):
+        """Small batches may evaluate the nonlinearity by matrix products instead of FFTs."""
+        env = ENVS[task](batch_size=2, sensor_noise=False, seed=0, **FAST_KW[task])
+        env.reset()
+        x0 = env.state.numpy()
+        actions = _actions(3, 2)
+        threads = torch.get_num_threads()
+        try:
+            torch.set_num_threads(1)
+            env.matmul_max_batch = 2
+            by_matmul = _run_ours(env, x0, actions)
+            env.matmul_max_batch = 0
+            by_fft = _run_ours(env, x0, actions)
+        finally:
+            torch.set_num_threads(threads)
+        assert _rel_err(by_matmul, by_fft) < 1e-12
+
     def test_caches_are_bounded(self):
         env = WaveEnv(batch_size=2)
         env._propagators.maxsize = 4

@@ -544,6 +544,12 @@ class SpectralPDEEnv(PDEControlEnv):
         **kwargs: see :class:`PDEControlEnv`.
     """
 
+    #: batches up to this size evaluate the nonlinearity with dense matrix products
+    #: instead of FFT calls when torch runs single-threaded (cheaper when the per-call
+    #: overhead dominates: about 25% faster on Burgers at batch 1); 0 disables it
+    matmul_max_batch: int = 2
+    _matmul_rows: int = 0
+
     def __init__(self, *, integration_time: float, **kwargs) -> None:
         if not integration_time > 0:
             raise ValueError(f"integration_time must be positive, got {integration_time}.")
@@ -561,6 +567,7 @@ class SpectralPDEEnv(PDEControlEnv):
         # Fourier image of the actuators' supports: forcing = action @ _sup_hat, [n_action, K]
         self._sup_hat = torch.fft.rfft(self.control_sup.T, dim=-1)
         self._coeffs = self._etdrk4_coefficients(self.integration_time)
+        self._setup_nonlinear()
 
     def _fourier_linear_op(self) -> torch.Tensor:
         raise NotImplementedError
@@ -582,9 +589,37 @@ class SpectralPDEEnv(PDEControlEnv):
         buf[:, : self._n_fourier] = v
         return torch.fft.irfft(buf, n=self._n_fine, dim=-1)
 
-    def _nonlinear(self, v: torch.Tensor, forcing: torch.Tensor) -> torch.Tensor:
-        """``FFT(N(u)) + forcing`` for Fourier coefficients ``v`` (``[n, K]``)."""
+    def _pointwise_(self, fine: torch.Tensor) -> torch.Tensor:
+        """The nonlinearity on the fine grid, in place (``u²`` for Burgers, ``u³`` for Allen-Cahn)."""
         raise NotImplementedError
+
+    def _nonlinear_factor(self) -> torch.Tensor:
+        """``g`` (complex, ``[K]``) in ``FFT(N(u)) = g · rfft(pointwise(irfft(û, 3n/2)))[:K]``."""
+        raise NotImplementedError
+
+    def _setup_nonlinear(self) -> None:
+        k, m = self._n_fourier, self._n_fine
+        self._nl_factor = self._nonlinear_factor().to(torch.complex128).to(self.device)
+        # the same maps as dense matrices on real views (re, im interleaved), for small
+        # batches where a matrix product costs less than an FFT call
+        basis = torch.view_as_complex(torch.eye(2 * k, dtype=torch.float64).view(2 * k, k, 2))
+        self._to_fine_mat = torch.fft.irfft(basis, n=m, dim=-1).to(self.device)  # [2K, M]
+        back = torch.fft.rfft(torch.eye(m, dtype=torch.float64), dim=-1)[:, :k]
+        back = back * self._nl_factor.cpu()
+        self._from_fine_mat = torch.view_as_real(back).reshape(m, 2 * k).to(self.device)
+
+    def _nonlinear(self, vr: torch.Tensor, fr: torch.Tensor) -> torch.Tensor:
+        """``FFT(N(u)) + forcing`` on real views (``[n, 2K]``) of Fourier coefficients."""
+        n = vr.shape[0]
+        if n <= self._matmul_rows:
+            fine = self._pointwise_(vr @ self._to_fine_mat)
+            return torch.addmm(fr, fine, self._from_fine_mat)
+        k = self._n_fourier
+        v = torch.view_as_complex(vr.view(n, k, 2))
+        fine = self._pointwise_(self._to_fine_grid(v))
+        x = torch.fft.rfft(fine, dim=-1)[..., :k]
+        out = torch.addcmul(torch.view_as_complex(fr.view(n, k, 2)), self._nl_factor, x)
+        return torch.view_as_real(out).view(n, 2 * k)
 
     def _etdrk4_coefficients(self, h: float) -> tuple[torch.Tensor, ...]:
         key = float(h)
@@ -620,27 +655,18 @@ class SpectralPDEEnv(PDEControlEnv):
     def _etdrk4_step(
         self, u: torch.Tensor, forcing: torch.Tensor, coeffs: tuple[torch.Tensor, ...]
     ) -> torch.Tensor:
+        """One ETDRK4 step of real views ``u``, ``forcing`` (``[n, 2K]``)."""
         e, e2, q, q2, f1, f2x2, f3 = coeffs
-        n, k = u.shape
-
-        def real(z: torch.Tensor) -> torch.Tensor:
-            return torch.view_as_real(z).view(n, 2 * k)
-
-        def cplx(r: torch.Tensor) -> torch.Tensor:
-            return torch.view_as_complex(r.view(n, k, 2))
-
         nl = self._nonlinear
-        ur = real(u)
-        nu = real(nl(u, forcing))
-        e2u = e2 * ur
+        nu = nl(u, forcing)
+        e2u = e2 * u
         a = torch.addcmul(e2u, q, nu)
-        na = real(nl(cplx(a), forcing))
+        na = nl(a, forcing)
         b = torch.addcmul(e2u, q, na)
-        nb = real(nl(cplx(b), forcing))
+        nb = nl(b, forcing)
         c = (e2 * a).addcmul_(q2, nb).addcmul_(q, nu, value=-1)
-        nc = real(nl(cplx(c), forcing))
-        out = (e * ur).addcmul_(f1, nu).addcmul_(f2x2, na.add_(nb)).addcmul_(f3, nc)
-        return cplx(out)
+        nc = nl(c, forcing)
+        return (e * u).addcmul_(f1, nu).addcmul_(f2x2, na.add_(nb)).addcmul_(f3, nc)
 
     def _build_plan(self, dt: torch.Tensor) -> None:
         h = self.integration_time
@@ -682,28 +708,33 @@ class SpectralPDEEnv(PDEControlEnv):
 
     def _advance(self, state: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         plan = self._plan
-        forcing = action.to(self._sup_hat.dtype) @ self._sup_hat  # [N, K]
-        u = torch.fft.rfft(state, dim=-1)
+        n, k = state.shape[0], self._n_fourier
+        # tiny matrix products only single-threaded: a multi-threaded GEMM of one row can
+        # stall for a scheduler slice on every call when the cores are shared
+        self._matmul_rows = self.matmul_max_batch if torch.get_num_threads() == 1 else 0
+        # real views (re, im interleaved) of the Fourier coefficients: [N, 2K]
+        forcing = torch.view_as_real(action.to(self._sup_hat.dtype) @ self._sup_hat).view(n, 2 * k)
+        u = torch.view_as_real(torch.fft.rfft(state, dim=-1)).view(n, 2 * k)
         if plan.order is not None:
             u = u.index_select(0, plan.order)
             forcing = forcing.index_select(0, plan.order)
         coeffs = self._coeffs
         step = self._etdrk4_step
-        for k, n_steps in plan.segments:
-            if k == u.shape[0]:
+        for rows, n_steps in plan.segments:
+            if rows == u.shape[0]:
                 for _ in range(n_steps):
                     u = step(u, forcing, coeffs)
             else:
-                uk, fk = u[:k], forcing[:k]
+                head, f_head = u[:rows], forcing[:rows]
                 for _ in range(n_steps):
-                    uk = step(uk, fk, coeffs)
-                u = torch.cat([uk, u[k:]], 0)
+                    head = step(head, f_head, coeffs)
+                u = torch.cat([head, u[rows:]], 0)
         if plan.partials is not None:
             pos, c = plan.partials
             u = u.index_copy(0, pos, step(u.index_select(0, pos), forcing.index_select(0, pos), c))
         if plan.order is not None:
             u = u.index_select(0, plan.inverse)
-        return torch.fft.irfft(u, n=self.n_state, dim=-1)
+        return torch.fft.irfft(torch.view_as_complex(u.view(n, k, 2)), n=self.n_state, dim=-1)
 
 
 class BurgersEnv(SpectralPDEEnv):
@@ -765,16 +796,16 @@ class BurgersEnv(SpectralPDEEnv):
             **kwargs,
         )
         self.coordinates = self._domain_coordinates(n_state).to(self.device)
-        self._nl_coef = (-0.75j * self.wavenumbers).to(torch.complex128)
 
     def _fourier_linear_op(self) -> torch.Tensor:
         return -self.diffusivity_constant * self.wavenumbers**2
 
-    def _nonlinear(self, v: torch.Tensor, forcing: torch.Tensor) -> torch.Tensor:
-        # -1/2 d/dx (u^2), the square taken on the 3/2 grid (control-gym's scaling folded in)
-        fine = self._to_fine_grid(v)
-        sq = torch.fft.rfft(fine.square_(), dim=-1)[..., : self._n_fourier]
-        return torch.addcmul(forcing, self._nl_coef, sq)
+    def _nonlinear_factor(self) -> torch.Tensor:
+        # -1/2 d/dx (u^2) with control-gym's 3/2 scalings folded in: -0.75 i k
+        return -0.75j * self.wavenumbers.cpu()
+
+    def _pointwise_(self, fine: torch.Tensor) -> torch.Tensor:
+        return fine.square_()
 
     def initial_state(self, amplitude: torch.Tensor, spread: torch.Tensor) -> torch.Tensor:
         """The initial pulses for given amplitudes and spreads (``[n]`` each) -> ``[n, n_state]``."""
@@ -841,16 +872,18 @@ class AllenCahnEnv(SpectralPDEEnv):
             **kwargs,
         )
         self.coordinates = self._domain_coordinates(n_state).to(self.device)
-        # control-gym: -V / (3/2) * rfft((3/2 * irfft(v))^3) = -(9/4) V * rfft(irfft(v)^3)
-        self._nl_scale = -2.25 * self.potential_constant
 
     def _fourier_linear_op(self) -> torch.Tensor:
         return self.potential_constant - self.diffusivity_constant**2 * self.wavenumbers**2
 
-    def _nonlinear(self, v: torch.Tensor, forcing: torch.Tensor) -> torch.Tensor:
-        fine = self._to_fine_grid(v)
-        cube = torch.fft.rfft(fine.pow_(3), dim=-1)[..., : self._n_fourier]
-        return torch.add(forcing, cube, alpha=self._nl_scale)
+    def _nonlinear_factor(self) -> torch.Tensor:
+        # control-gym: -V / (3/2) * rfft((3/2 * irfft(v))^3) = -(9/4) V * rfft(irfft(v)^3)
+        return torch.full(
+            (self._n_fourier,), -2.25 * self.potential_constant, dtype=torch.complex128
+        )
+
+    def _pointwise_(self, fine: torch.Tensor) -> torch.Tensor:
+        return fine.pow_(3)
 
     def initial_state(self, offset: torch.Tensor) -> torch.Tensor:
         """The initial states for given offsets (``[n]``) -> ``[n, n_state]``."""
