@@ -216,6 +216,18 @@ class TestSubsteps:
             torch.set_num_threads(threads)
         assert _rel_err(by_matmul, by_fft) < 1e-12
 
+    @pytest.mark.parametrize("task", ["burgers", "allen_cahn", "wave"])
+    def test_float32_physics(self, task):
+        cls, kw = ENVS[task], FAST_KW[task]
+        ref = cls(batch_size=2, sensor_noise=False, seed=0, **kw)
+        ref.reset()
+        x0 = ref.state.numpy()
+        actions = _actions(50, 2)
+        fast = cls(batch_size=2, sensor_noise=False, physics_dtype=torch.float32, **kw)
+        check_env_specs(fast, seed=0)
+        assert _rel_err(_run_ours(fast, x0, actions), _run_ours(ref, x0, actions)) < 1e-4
+        assert fast.state.dtype == torch.float32
+
     def test_caches_are_bounded(self):
         env = WaveEnv(batch_size=2)
         env._propagators.maxsize = 4

@@ -156,8 +156,12 @@ class PDEControlEnv(EnvBase):
         blowup_reward (float, optional): the reward of a step whose state stopped being
             finite (or whose cost overflows the reward dtype); the observation is then zeros and ``terminated`` and ``"blown_up"``
             are set. Defaults to ``-1e4``.
-        dtype (torch.dtype, optional): dtype of observations, actions and rewards (the
-            physics always runs in float64). Defaults to ``torch.float32``.
+        dtype (torch.dtype, optional): dtype of observations, actions and rewards.
+            Defaults to ``torch.float32``.
+        physics_dtype (torch.dtype, optional): dtype of the state and the integration.
+            Defaults to ``torch.float64``, which the control-gym parity needs;
+            ``torch.float32`` is about 1.7x faster at batch 64 on CPU (more on GPUs with
+            slow float64) and drifts from float64 by about 1e-5 (relative) over 50 steps.
         dt_range (tuple of float, optional): see :attr:`dt_range`. Defaults to ``(1e-4, 10.0)``.
 
     Attributes:
@@ -206,6 +210,7 @@ class PDEControlEnv(EnvBase):
         read_dt_on_reset: bool = True,
         blowup_reward: float = -1e4,
         dtype: torch.dtype = torch.float32,
+        physics_dtype: torch.dtype = torch.float64,
         dt_range: tuple[float, float] = (1e-4, 10.0),
     ) -> None:
         if isinstance(batch_size, int):
@@ -241,26 +246,29 @@ class PDEControlEnv(EnvBase):
         self.read_dt_on_reset = read_dt_on_reset
         self.blowup_reward = float(blowup_reward)
         self.obs_dtype = dtype
+        if physics_dtype not in (torch.float32, torch.float64):
+            raise ValueError(f"physics_dtype must be float32 or float64, got {physics_dtype}.")
+        self.physics_dtype = physics_dtype
         self._numel = int(batch_size.numel())
 
         dev = self.device
-        f64 = torch.float64
+        f64, pdt = torch.float64, physics_dtype
         self.target_state = (
-            torch.zeros(n_state, dtype=f64, device=dev)
+            torch.zeros(n_state, dtype=pdt, device=dev)
             if target_state is None
-            else torch.as_tensor(target_state, dtype=f64, device=dev).reshape(n_state)
+            else torch.as_tensor(target_state, dtype=pdt, device=dev).reshape(n_state)
         )
         # sensors: one grid point each, evenly spaced over the state vector (as control-gym)
         self.sensor_index = torch.arange(n_observation, device=dev) * (n_state // n_observation)
-        self.control_sup = self._compute_control_sup().to(dev)  # [n_state, n_action]
+        self.control_sup = self._compute_control_sup().to(dev, pdt)  # [n_state, n_action]
 
         self.sample_time = torch.full(batch_size, float(sample_time), dtype=f64, device=dev)
         self.set_sample_time(float(sample_time))
         self._plan_dt: torch.Tensor | None = None  # the Δt vector the current plan was made for
 
         n = self._numel
-        self._state = torch.zeros(n, n_state, dtype=f64, device=dev)
-        self._obs = torch.zeros(n, n_observation, dtype=f64, device=dev)
+        self._state = torch.zeros(n, n_state, dtype=pdt, device=dev)
+        self._obs = torch.zeros(n, n_observation, dtype=pdt, device=dev)
         self._step_count = torch.zeros(n, dtype=torch.long, device=dev)
         self._blown_up = torch.zeros(n, dtype=torch.bool, device=dev)
         self._make_specs()
@@ -274,7 +282,9 @@ class PDEControlEnv(EnvBase):
             "blown_up": Categorical(2, shape=(*bs, 1), dtype=torch.bool, device=dev),
         }
         if self.return_state:
-            obs["state"] = Unbounded(shape=(*bs, self.n_state), dtype=torch.float64, device=dev)
+            obs["state"] = Unbounded(
+                shape=(*bs, self.n_state), dtype=self.physics_dtype, device=dev
+            )
         if self.write_dt:
             obs["dt"] = Unbounded(shape=(*bs, 1), dtype=torch.float32, device=dev)
         self.observation_spec = Composite(obs, shape=bs, device=dev)
@@ -444,7 +454,7 @@ class PDEControlEnv(EnvBase):
                     f"{type(self).__name__}.reset(set_state=True) needs the initial states under "
                     f'"state" (shape [*batch_size, {self.n_state}]).'
                 )
-            state = torch.as_tensor(state, dtype=torch.float64, device=self.device)
+            state = torch.as_tensor(state, dtype=self.physics_dtype, device=self.device)
             if state.shape != (*self.batch_size, self.n_state):
                 raise ValueError(
                     f'"state" must have shape {(*self.batch_size, self.n_state)}, got '
@@ -452,7 +462,7 @@ class PDEControlEnv(EnvBase):
                 )
             state = state.reshape(n, self.n_state).index_select(0, idx)
         else:
-            state = self._sample_init_state(idx.numel())
+            state = self._sample_init_state(idx.numel()).to(self.physics_dtype)
         self._state.index_copy_(0, idx, state)
         self._obs.index_copy_(0, idx, self._observe(state))
         self._step_count.index_fill_(0, idx, 0)
@@ -475,7 +485,7 @@ class PDEControlEnv(EnvBase):
                 f"{type(self).__name__}: expected an action of shape {expected}, got "
                 f"{tuple(action.shape)}."
             )
-        action = action.to(torch.float64).reshape(self._numel, self.n_action)
+        action = action.to(self.physics_dtype).reshape(self._numel, self.n_action)
         if not bool(torch.isfinite(action).all()):
             raise ValueError(
                 f"{type(self).__name__}: the action contains NaN or infinite values: "
@@ -526,7 +536,7 @@ class PDEControlEnv(EnvBase):
 
     @property
     def state(self) -> torch.Tensor:
-        """The current states, float64, shape ``[*batch_size, n_state]`` (a copy)."""
+        """The current states (``physics_dtype``), shape ``[*batch_size, n_state]`` (a copy)."""
         return self._shape_out(self._state.clone())
 
 
@@ -599,14 +609,16 @@ class SpectralPDEEnv(PDEControlEnv):
 
     def _setup_nonlinear(self) -> None:
         k, m = self._n_fourier, self._n_fine
-        self._nl_factor = self._nonlinear_factor().to(torch.complex128).to(self.device)
+        pdt = self.physics_dtype
+        cdt = torch.complex64 if pdt == torch.float32 else torch.complex128
+        self._nl_factor = self._nonlinear_factor().to(cdt).to(self.device)
         # the same maps as dense matrices on real views (re, im interleaved), for small
         # batches where a matrix product costs less than an FFT call
         basis = torch.view_as_complex(torch.eye(2 * k, dtype=torch.float64).view(2 * k, k, 2))
-        self._to_fine_mat = torch.fft.irfft(basis, n=m, dim=-1).to(self.device)  # [2K, M]
+        self._to_fine_mat = torch.fft.irfft(basis, n=m, dim=-1).to(self.device, pdt)  # [2K, M]
         back = torch.fft.rfft(torch.eye(m, dtype=torch.float64), dim=-1)[:, :k]
-        back = back * self._nl_factor.cpu()
-        self._from_fine_mat = torch.view_as_real(back).reshape(m, 2 * k).to(self.device)
+        back = back * self._nonlinear_factor().to(torch.complex128)
+        self._from_fine_mat = torch.view_as_real(back).reshape(m, 2 * k).to(self.device, pdt)
 
     def _nonlinear(self, vr: torch.Tensor, fr: torch.Tensor) -> torch.Tensor:
         """``FFT(N(u)) + forcing`` on real views (``[n, 2K]``) of Fourier coefficients."""
@@ -638,7 +650,7 @@ class SpectralPDEEnv(PDEControlEnv):
         # each real coefficient repeated for the real and imaginary parts: the combinations
         # below run on real views of the complex coefficients (2-4x faster on CPU)
         coeffs = tuple(
-            c.repeat_interleave(2).to(self.device)
+            c.repeat_interleave(2).to(self.device, self.physics_dtype)
             for c in (
                 torch.exp(h * lin),  # E
                 torch.exp(h * lin / 2),  # E2
@@ -988,7 +1000,7 @@ class WaveEnv(PDEControlEnv):
                 torch.cat([circulant(msin), circulant(cos)], 1),
             ],
             0,
-        ).to(self.device)
+        ).to(self.device, self.physics_dtype)
         self._propagators.put(key, a)
         return a
 
