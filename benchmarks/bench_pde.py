@@ -53,8 +53,10 @@ def bench_controlgym(task: str, seconds: float) -> float:
     return _rate(lambda: env.step(rng.uniform(-1, 1, 8)), seconds)
 
 
-def bench_ours(task: str, batch: int, seconds: float, device: str) -> float:
-    env = make_pde_env(task, num_envs=batch, device=device, seed=0)
+def bench_ours(
+    task: str, batch: int, seconds: float, device: str, physics_dtype: torch.dtype
+) -> float:
+    env = make_pde_env(task, num_envs=batch, device=device, seed=0, physics_dtype=physics_dtype)
     env.reset()
     td = TensorDict({"action": torch.rand(batch, 8, device=device) * 2 - 1}, [batch], device=device)
 
@@ -74,10 +76,13 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=2, help="interleaved rounds, best kept")
     parser.add_argument("--threads", type=int, default=1, help="torch threads")
     parser.add_argument("--device", default="cpu")
+    parser.add_argument("--physics-dtype", default="float64", choices=["float64", "float32"])
     args = parser.parse_args()
+    physics_dtype = getattr(torch, args.physics_dtype)
     torch.set_num_threads(args.threads)
     print(
         f"torch {torch.__version__}, {args.threads} thread(s), device {args.device}, "
+        f"physics {args.physics_dtype}, "
         f"best of {args.rounds} interleaved rounds of {args.seconds} s"
     )
     header = f"{'task':<11} {'control-gym':>12}"
@@ -90,7 +95,8 @@ def main() -> None:
         for _ in range(args.rounds):
             cg = max(cg, bench_controlgym(task, args.seconds))
             for b in args.batches:
-                ours[b] = max(ours[b], bench_ours(task, b, args.seconds, args.device))
+                rate = bench_ours(task, b, args.seconds, args.device, physics_dtype)
+                ours[b] = max(ours[b], rate)
         line = f"{task:<11} {cg:>12.1f}"
         for b in args.batches:
             line += f" {ours[b]:>12.1f} {ours[b] / cg:>7.1f}x"

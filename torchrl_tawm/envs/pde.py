@@ -161,7 +161,8 @@ class PDEControlEnv(EnvBase):
         physics_dtype (torch.dtype, optional): dtype of the state and the integration.
             Defaults to ``torch.float64``, which the control-gym parity needs;
             ``torch.float32`` is about 1.7x faster at batch 64 on CPU (more on GPUs with
-            slow float64) and drifts from float64 by about 1e-5 (relative) over 50 steps.
+            slow float64) and drifts from float64 by 1e-6 to 1e-4 (relative) over 10 to 50
+            steps (Burgers at h = 1e-4 drifts most).
         dt_range (tuple of float, optional): see :attr:`dt_range`. Defaults to ``(1e-4, 10.0)``.
 
     Attributes:
