@@ -1,12 +1,15 @@
 """Tests of the batched PDE control environments (torchrl_tawm.envs.pde).
 
 The parity tests need control-gym 1.0.0, installed without its (outdated) pins:
-``pip install --no-deps controlgym==1.0.0``.
+``pip install --no-deps controlgym==1.0.0`` (it imports numpy, scipy, gymnasium,
+matplotlib and torch, all in the ``test`` extra). They are skipped without it, unless
+``TAWM_REQUIRE_CONTROLGYM=1`` is set, in which case a missing control-gym fails them.
 """
 
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -74,8 +77,16 @@ class _ZeroNoise:
         return getattr(self._rng, name)
 
 
+def _import_controlgym():
+    if os.environ.get("TAWM_REQUIRE_CONTROLGYM", "0") not in ("", "0"):
+        import controlgym  # must be there: fail loudly rather than skip
+
+        return controlgym
+    return pytest.importorskip("controlgym")
+
+
 def _controlgym(task, **kw):
-    controlgym = pytest.importorskip("controlgym")
+    controlgym = _import_controlgym()
     cg = controlgym.make(task, sensor_noise_cov=0.0, seed=0, **kw)
     cg.reset(seed=0)
     cg.rng = _ZeroNoise(cg.rng)
