@@ -215,6 +215,11 @@ class TrainingRun:
             resume_path=resume_path,
         )
         self.resume_path = resume_path
+        # With several environments, each collector batch holds collect_chunk steps of each,
+        # stored env by env: the SliceSampler finds trajectories as contiguous runs, which
+        # one step per batch would interleave. Updates keep one per environment step.
+        num_envs = int(self.env.batch_size.numel()) if len(self.env.batch_size) else 1
+        self.frames_per_batch = num_envs if num_envs == 1 else num_envs * int(cfg.collect_chunk)
         # Updates wait until the buffer can serve a full batch: after a resume whose
         # checkpoint left the buffer out, it refills first.
         self.min_buffer = self.replay_buffer.batch_size
@@ -230,11 +235,10 @@ class TrainingRun:
         if collected >= total:
             print(f"Run {self.run_dir} already reached {collected} >= total_steps={total} steps.")
             return dict(run_state)
-        batch_size = self.env.batch_size
         collector = Collector(
             self.env,
             self.planner,
-            frames_per_batch=int(batch_size.numel()) if len(batch_size) else 1,
+            frames_per_batch=self.frames_per_batch,
             total_frames=total - collected,
             init_random_frames=max(0, int(cfg.seed_steps) - collected),
             # the planner's modules are the learner's: there are no weights to copy

@@ -22,19 +22,26 @@ TINY = [
     "batch_size=16",
     "log=csv",
     "progress=false",
-    "env.episode_time=2.0",
     "log_interval=50",
 ]
+# Pendulum episodes of 2 s, unless a test picks another environment
+SHORT_EPISODES = "env.episode_time=2.0"
+
+
+def with_env(overrides):
+    if any(o.startswith("env=") for o in overrides):
+        return [*TINY, *overrides]
+    return [*TINY, SHORT_EPISODES, *overrides]
 
 
 def compose_cfg(*overrides):
     with initialize_config_dir(config_dir=str(EXAMPLES / "config"), version_base="1.3"):
-        return compose(config_name="config", overrides=[*TINY, *overrides])
+        return compose(config_name="config", overrides=with_env(overrides))
 
 
 def run_train(*overrides, cwd):
     return subprocess.run(
-        [sys.executable, str(EXAMPLES / "train.py"), *TINY, *overrides],
+        [sys.executable, str(EXAMPLES / "train.py"), *with_env(overrides)],
         cwd=cwd,
         capture_output=True,
         text=True,
@@ -65,10 +72,7 @@ def test_killed_run_resumes(tmp_path):
     cmd = [
         sys.executable,
         str(EXAMPLES / "train.py"),
-        *TINY,
-        "total_steps=200",
-        "checkpoint.interval=60",
-        f"run_dir={run_dir}",
+        *with_env(["total_steps=200", "checkpoint.interval=60", f"run_dir={run_dir}"]),
     ]
     proc = subprocess.Popen(
         cmd,
@@ -157,3 +161,27 @@ def test_sweep_errors(tmp_path):
     with pytest.raises(ValueError, match="outside the range"):
         evaluate.sweep([str(tmp_path / "run")], tmp_path / "out", eval_dts=[5.0], episodes=1)
     assert not (tmp_path / "out" / "sweep.csv").exists()
+
+
+@pytest.mark.parametrize(
+    "env_overrides",
+    [
+        ["env=pde-wave", "num_envs=2"],
+        ["env=metaworld", "env.task=assembly"],
+    ],
+    ids=["pde-wave", "metaworld"],
+)
+def test_recipe_runs_on_other_environments(tmp_path, env_overrides):
+    result = run_train(
+        *env_overrides,
+        "total_steps=60",
+        "seed_steps=40",
+        "seed_updates=2",
+        "run_dir=run",
+        cwd=tmp_path,
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    state = Checkpoint.read_component(
+        resolve_checkpoint_path(tmp_path / "run" / "checkpoints"), "run_state"
+    )
+    assert state["collected_frames"] >= 60 and state["updates"] > 0

@@ -236,6 +236,9 @@ class VariableDtTransform(Transform):
             self._elapsed = torch.where(mask, torch.zeros_like(self._elapsed), self._elapsed)
             self._steps = torch.where(mask, torch.zeros_like(self._steps), self._steps)
         adapter.apply(self._dt, mask)
+        if tensordict is not None and self.dt_key in tensordict.keys():
+            # A stale "dt" in the reset input must not override the Δt just applied.
+            tensordict = tensordict.exclude(self.dt_key)
         return super()._reset_env_preprocess(tensordict)
 
     def _reset(

@@ -16,6 +16,7 @@ seed_steps: 1000         # random-action steps before learning starts
 seed_updates: ${seed_steps}  # updates run in one burst when the seed phase ends (TD-MPC2's)
 updates_per_step: 1
 num_envs: 1
+collect_chunk: 16        # steps per environment per collector batch when num_envs > 1
 batch_size: null         # sub-trajectories per update; null: the preset's
 buffer_size: ${total_steps}  # TD-MPC2 keeps every transition of the run
 collect_with: planner    # planner | prior (act from the policy prior alone)
