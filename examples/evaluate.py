@@ -146,7 +146,13 @@ def sweep(
             )
     rows = read_csv(csv_path)
     train_range = (float(cfg0.env.dt_min), float(cfg0.env.dt_max))
-    plot_sweep(rows, out / f"{name}.png", title=f"{cfg0.env.name}: Δt sweep", train_dt=train_range)
+    plot_sweep(
+        rows,
+        out / f"{name}.png",
+        title=f"{cfg0.env.name}: Δt sweep",
+        train_dt=train_range,
+        train_label="time-aware training Δt range",
+    )
     (out / f"{name}.md").write_text(markdown_table(rows))
     return rows
 

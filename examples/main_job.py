@@ -198,6 +198,7 @@ def main(argv: list[str] | None = None) -> None:
         out / "sweep.png",
         title="Pendulum-v1: time-averaged reward vs Δt",
         train_dt=(0.01, 0.2),
+        train_label="TAWM training Δt range (baseline: 0.05 s)",
     )
     table = markdown_table(rows)
     lines = verdict(rows, train_dt=0.05)

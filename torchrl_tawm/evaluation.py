@@ -302,6 +302,7 @@ def plot_sweep(
     metric: str = "time_avg_reward",
     title: str | None = None,
     train_dt: float | Sequence[float] | None = None,
+    train_label: str = "training Δt",
 ) -> Path:
     """Plot ``metric`` against evaluation Δt: one line per model, mean and 95% interval.
 
@@ -312,6 +313,7 @@ def plot_sweep(
         title (str, optional): the figure's title.
         train_dt (float or pair of floats, optional): marks the training Δt (a
             line) or range (a band).
+        train_label (str, optional): the legend entry of that mark.
     """
     import matplotlib
 
@@ -322,9 +324,9 @@ def plot_sweep(
     fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=120)
     if train_dt is not None:
         if isinstance(train_dt, (int, float)):
-            ax.axvline(train_dt, color="0.6", ls="--", lw=1, label="training Δt")
+            ax.axvline(train_dt, color="0.6", ls="--", lw=1, label=train_label)
         else:
-            ax.axvspan(train_dt[0], train_dt[1], color="0.9", label="training Δt range")
+            ax.axvspan(train_dt[0], train_dt[1], color="0.9", label=train_label)
     for model in sorted({s["model"] for s in summary}):
         rows = [s for s in summary if s["model"] == model]
         x = [s["dt"] for s in rows]
