@@ -2,7 +2,8 @@
 
     python examples/main_job.py                     # ~20 minutes on two CPU cores
 
-1. trains TAWM-Euler (Δt ~ log-uniform in [0.01, 0.2] s) and the TD-MPC2 baseline
+1. trains TAWM-Euler (Δt ~ uniform in [0.01, 0.2] s per 10-s episode, so that its
+   transitions are log-uniform in Δt) and the TD-MPC2 baseline
    (Δt = 0.05 s) at the ``cpu`` preset, side by side, one core each, with the same
    number of environment steps and updates;
 2. runs the Δt sweep (0.01 … 0.2 s) for TAWM and for both baseline variants
@@ -73,14 +74,19 @@ def _run_pool(commands: dict[str, list[str]], logs: Path, jobs: int, poll: float
         raise RuntimeError("failed: " + ", ".join(f"{n} (see {log})" for n, log in failed.items()))
 
 
-#: The models a study can train, as Hydra overrides of examples/train.py.
+#: The models a study can train, as Hydra overrides of examples/train.py. TAWM draws Δt
+#: uniformly per episode here: Pendulum's episodes last 10 s, so an episode at Δt holds
+#: 10/Δt transitions, and uniform episodes make the *transitions* log-uniform in Δt
+#: (results/pendulum_dt_sampler_seed0: at Δt = 0.2 s, -1.05 ± 0.29 against -5.09 ± 0.59
+#: with log-uniform episodes).
 VARIANTS = {
-    "tawm-euler": ["model=tawm", "model.integrator=euler"],
-    "tawm-rk4": ["model=tawm", "model.integrator=rk4"],
+    "tawm-euler": ["model=tawm", "model.integrator=euler", "dt=uniform"],
+    "tawm-rk4": ["model=tawm", "model.integrator=rk4", "dt=uniform"],
     "baseline": ["model=baseline"],
-    "tawm-euler-simnorm-state": ["model=tawm", "model.simnorm=state"],
-    "tawm-euler-dt-tau": ["model=tawm", "model.dt_encoding=tau"],
-    "tawm-euler-discount-rate": ["model=tawm", "model.discount_dt_ref=0.05"],
+    "tawm-euler-loguniform": ["model=tawm", "dt=loguniform"],
+    "tawm-euler-simnorm-state": ["model=tawm", "model.simnorm=state", "dt=uniform"],
+    "tawm-euler-dt-tau": ["model=tawm", "model.dt_encoding=tau", "dt=uniform"],
+    "tawm-euler-discount-rate": ["model=tawm", "model.discount_dt_ref=0.05", "dt=uniform"],
 }
 
 
@@ -207,7 +213,7 @@ def main(argv: list[str] | None = None) -> None:
         f"# Pendulum-v1 Δt sweep\n\nCommand: `{command}`\n\n"
         f"{args.steps} environment steps and updates per model, preset `{args.preset}`, seeds "
         f"{args.seeds}, {args.episodes} episodes per seed and Δt; time-averaged reward, mean ± "
-        f"95% CI (n episodes). TAWM trained with Δt ~ log-uniform [0.01, 0.2] s, the baseline "
+        f"95% CI (n episodes). TAWM trained with Δt ~ uniform [0.01, 0.2] s per episode, the baseline "
         f"at 0.05 s. Wall time {elapsed:.0f} s.\n\n"
         + table
         + "\n"
