@@ -20,6 +20,7 @@ This module knows nothing of models.
 
 from __future__ import annotations
 
+import abc
 import math
 from typing import Any, Literal
 
@@ -70,7 +71,7 @@ def _is_mujoco(sim: Any) -> bool:
     return isinstance(getattr(sim, "model", None), mujoco.MjModel) and hasattr(sim, "data")
 
 
-class DtAdapter:
+class DtAdapter(abc.ABC):
     """Base class: how a Δt reaches one simulator.
 
     Subclasses set :attr:`name`, implement :meth:`bind`, :meth:`apply` and the
@@ -99,14 +100,14 @@ class DtAdapter:
         return self.env is not None
 
     @property
+    @abc.abstractmethod
     def low(self) -> float:
         """The smallest Δt this adapter honours, in seconds."""
-        raise NotImplementedError
 
     @property
+    @abc.abstractmethod
     def high(self) -> float:
         """The largest Δt this adapter honours, in seconds."""
-        raise NotImplementedError
 
     def check_range(self, dt: torch.Tensor) -> None:
         """Raise a ``ValueError`` if some Δt lies outside ``[low, high]``."""
@@ -121,6 +122,7 @@ class DtAdapter:
                 "range, or pass another adapter (see torchrl_tawm.adapters)."
             )
 
+    @abc.abstractmethod
     def apply(self, dt: torch.Tensor, mask: torch.Tensor | None = None) -> None:
         """Make the next decisions span ``dt`` seconds.
 
@@ -129,7 +131,6 @@ class DtAdapter:
             mask (torch.Tensor, optional): boolean mask of shape ``[*batch_size, 1]``:
                 only the masked elements take their new Δt.
         """
-        raise NotImplementedError
 
     def step(
         self, tensordict_in: TensorDictBase, next_tensordict: TensorDictBase

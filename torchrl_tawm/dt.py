@@ -6,6 +6,7 @@ builds on it.
 
 from __future__ import annotations
 
+import abc
 import math
 import os
 from collections.abc import Callable, Mapping, Sequence
@@ -126,7 +127,7 @@ class PiecewiseConstantSchedule:
         return f"{type(self).__name__}({dict(self.milestones)})"
 
 
-class DtSampler:
+class DtSampler(abc.ABC):
     """Base class of the Δt samplers: a seeded source of time steps in seconds.
 
     Each sampler owns a :class:`torch.Generator`. With ``seed=None`` it is seeded
@@ -174,14 +175,14 @@ class DtSampler:
 
     # -- range and progress -------------------------------------------------------
     @property
+    @abc.abstractmethod
     def low(self) -> float:
         """The smallest Δt the sampler can draw."""
-        raise NotImplementedError
 
     @property
+    @abc.abstractmethod
     def high(self) -> float:
         """The largest Δt the sampler can draw (at the current progress)."""
-        raise NotImplementedError
 
     def set_progress(self, progress: int) -> None:
         """Tell the sampler how far training has gone (environment steps)."""
@@ -201,8 +202,9 @@ class DtSampler:
         """
         return self._sample(torch.Size(shape)).to(torch.float32)
 
+    @abc.abstractmethod
     def _sample(self, shape: torch.Size) -> torch.Tensor:
-        raise NotImplementedError
+        """Draw float64 time steps of ``shape``."""
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(low={self.low}, high={self.high})"
