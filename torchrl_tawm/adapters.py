@@ -36,6 +36,7 @@ __all__ = [
     "MuJoCoSubstepAdapter",
     "find_simulator",
     "make_adapter",
+    "check_adapter_name",
     "ADAPTERS",
 ]
 
@@ -450,13 +451,20 @@ def make_adapter(adapter: str | DtAdapter, env: EnvBase) -> DtAdapter:
             "(implement bind, apply, low and high) and pass VariableDtTransform(sampler, "
             "adapter=YourAdapter())."
         )
+    check_adapter_name(adapter)
+    return ADAPTERS[adapter]()
+
+
+def check_adapter_name(adapter: str) -> None:
+    """Raise a ``ValueError`` unless ``adapter`` is ``"auto"`` or names an adapter built without arguments."""
+    if adapter == "auto":
+        return
     if adapter == AttributeAdapter.name:
         raise ValueError(
             "adapter='attribute' needs the attribute's name: pass AttributeAdapter('dt') instead."
         )
-    if adapter in ADAPTERS:
-        return ADAPTERS[adapter]()
-    raise ValueError(
-        f"Unknown adapter {adapter!r}; expected 'auto', one of {sorted(ADAPTERS)}, "
-        "or a DtAdapter instance."
-    )
+    if adapter not in ADAPTERS:
+        raise ValueError(
+            f"Unknown adapter {adapter!r}; expected 'auto', one of {sorted(ADAPTERS)}, "
+            "or a DtAdapter instance."
+        )

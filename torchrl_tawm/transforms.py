@@ -7,7 +7,7 @@ from tensordict import TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite
 from torchrl.envs import Transform
 
-from torchrl_tawm.adapters import DtAdapter, make_adapter
+from torchrl_tawm.adapters import DtAdapter, check_adapter_name, make_adapter
 from torchrl_tawm.dt import DtSampler, FixedDt, check_dt
 
 __all__ = ["VariableDtTransform"]
@@ -119,13 +119,7 @@ class VariableDtTransform(Transform):
         self._elapsed: torch.Tensor | None = None
         if isinstance(adapter, str):
             # validate the name now; the adapter itself is resolved once a parent exists.
-            from torchrl_tawm.adapters import ADAPTERS
-
-            if adapter != "auto" and adapter not in ADAPTERS:
-                raise ValueError(
-                    f"Unknown adapter {adapter!r}; expected 'auto', one of {sorted(ADAPTERS)}, "
-                    "or a DtAdapter instance."
-                )
+            check_adapter_name(adapter)
 
     # ------------------------------------------------------------------ helpers
     @property

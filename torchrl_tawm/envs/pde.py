@@ -27,6 +27,7 @@ This module does not import the rest of :mod:`torchrl_tawm`.
 
 from __future__ import annotations
 
+import abc
 import math
 from collections import OrderedDict
 from collections.abc import Sequence
@@ -331,13 +332,13 @@ class PDEControlEnv(EnvBase):
     def _compute_control_sup(self) -> torch.Tensor:
         return self._support_block(self.n_state)
 
+    @abc.abstractmethod
     def _sample_init_state(self, n: int) -> torch.Tensor:
         """``n`` initial states drawn from the task's distribution, float64 ``[n, n_state]``."""
-        raise NotImplementedError
 
+    @abc.abstractmethod
     def _advance(self, state: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """The states after one step of each element's Δt, float64 ``[N, n_state]``."""
-        raise NotImplementedError
 
     def _build_plan(self, dt: torch.Tensor) -> None:
         """Precompute what depends on the Δt vector ``dt`` (float64, ``[N]``)."""
@@ -580,8 +581,9 @@ class SpectralPDEEnv(PDEControlEnv):
         self._coeffs = self._etdrk4_coefficients(self.integration_time)
         self._setup_nonlinear()
 
+    @abc.abstractmethod
     def _fourier_linear_op(self) -> torch.Tensor:
-        raise NotImplementedError
+        """The linear operator's symbol ``L(k)`` (``[K]``) in ``û_t = L û + N(u)``."""
 
     def _to_fine_grid(self, v: torch.Tensor) -> torch.Tensor:
         """``irfft(v, n=3/2 n_state)``, zero-padding into a cached buffer.
@@ -600,13 +602,13 @@ class SpectralPDEEnv(PDEControlEnv):
         buf[:, : self._n_fourier] = v
         return torch.fft.irfft(buf, n=self._n_fine, dim=-1)
 
+    @abc.abstractmethod
     def _pointwise_(self, fine: torch.Tensor) -> torch.Tensor:
         """The nonlinearity on the fine grid, in place (``u²`` for Burgers, ``u³`` for Allen-Cahn)."""
-        raise NotImplementedError
 
+    @abc.abstractmethod
     def _nonlinear_factor(self) -> torch.Tensor:
         """``g`` (complex, ``[K]``) in ``FFT(N(u)) = g · rfft(pointwise(irfft(û, 3n/2)))[:K]``."""
-        raise NotImplementedError
 
     def _setup_nonlinear(self) -> None:
         k, m = self._n_fourier, self._n_fine
