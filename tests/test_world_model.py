@@ -155,3 +155,73 @@ def test_fast_q_path_matches_upstream_vmap():
     assert not torch.allclose(
         q._q_logits(latent, action, "online"), q._q_logits(latent, action, "online")
     )
+
+
+def test_mish_closed_form_matches_torch():
+    from torchrl_tawm.world_model import Mish, mish
+
+    for dtype in (torch.float32, torch.float64):
+        x = torch.cat(
+            [
+                torch.linspace(-120, 120, 24001, dtype=dtype),
+                torch.tensor([0.0, -0.0, 1e-30], dtype=dtype),
+            ]
+        ).to(dtype)
+        with torch.no_grad():
+            ours = mish(x)
+        torch.testing.assert_close(ours, torch.nn.functional.mish(x), rtol=1e-6, atol=1e-12)
+    special = torch.tensor([float("inf"), float("nan")]).repeat(8192)
+    with torch.no_grad():
+        assert (mish(special)[0::2] == float("inf")).all() and mish(special)[1::2].isnan().all()
+    # with autograd recording, it is torch's own kernel, gradient included
+    x = torch.randn(64, requires_grad=True)
+    y = Mish()(x)
+    assert torch.equal(y, torch.nn.functional.mish(x))
+    y.sum().backward()
+    assert x.grad is not None and torch.isfinite(x.grad).all()
+
+
+def test_time_aware_networks_use_fast_mish_and_baseline_keeps_upstreams():
+    from torchrl_tawm.world_model import Mish
+
+    def activations(module):
+        return {type(m) for m in module.modules() if isinstance(m, torch.nn.Mish)}
+
+    assert activations(TAWMWorldModel(OBS, ACT, LATENT, mlp_dim=MLP)) == {Mish}
+    assert activations(make_q_ensemble(LATENT, ACT, mlp_dim=MLP, num_q=2)._q_template) == {Mish}
+    assert activations(make_policy_prior(LATENT, ACT, mlp_dim=MLP)) == {Mish}
+    baseline = TAWMWorldModel(OBS, ACT, LATENT, mlp_dim=MLP, time_aware=False)
+    assert activations(baseline) == {torch.nn.Mish}
+    upstream_q = make_q_ensemble(LATENT, ACT, mlp_dim=MLP, time_aware=False)
+    assert activations(upstream_q._q_template) == {torch.nn.Mish}
+
+
+@pytest.mark.parametrize("training", [False, True])
+def test_q_reduce_equals_upstream_with_only_the_drawn_qs(training, monkeypatch):
+    from torchrl.modules.models.tdmpc2 import TdMpc2QEnsemble
+
+    torch.manual_seed(0)
+    q = make_q_ensemble(LATENT, ACT, mlp_dim=MLP, num_q=5)
+    q.q_params.data.apply_(lambda x: x.normal_(0, 0.3))
+    q.target_q_params.data.apply_(lambda x: x.normal_(0, 0.3))
+    q.train(training)
+    td = make_td(batch=6).set("latent", torch.randn(6, LATENT))
+    heads = []
+    fast = q._q_logits
+    monkeypatch.setattr(
+        q, "_q_logits", lambda *a, **k: heads.append(fast(*a, **k).shape[0]) or fast(*a, **k)
+    )
+    for reduction in ("min", "avg"):
+        for source in ("online", "detached", "target"):
+            torch.manual_seed(3)
+            ours = q.reduce(td.clone(), reduction=reduction, source=source)["q_value"]
+            torch.manual_seed(3)
+            theirs = TdMpc2QEnsemble.reduce(q, td.clone(), reduction=reduction, source=source)
+            assert torch.equal(ours, theirs["q_value"])
+    # with dropout on (online Qs in training mode) every head is evaluated, as upstream
+    expected = [
+        5 if training and source != "target" else 2 for source in ("online", "detached", "target")
+    ]
+    assert heads[0::2] == expected * 2
+    with pytest.raises(ValueError, match="reduction must be"):
+        q.reduce(td.clone(), reduction="max")

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Literal
 
 import torch
 import torch.nn as nn
@@ -23,6 +24,7 @@ from torchrl.modules.models.tdmpc2 import (
     SimplicialNormalization,
     TdMpc2QEnsemble,
     _TdMpc2PolicyPrior,
+    symlog_two_hot_decode,
 )
 from torchrl.trainers.algorithms.configs.modules import (
     _make_tdmpc2_mlp,
@@ -98,6 +100,64 @@ def _broadcast_dt(dt: torch.Tensor, reference: torch.Tensor, name: str = "dt") -
             f"{name} of shape {tuple(dt.shape)} does not broadcast to the batch shape "
             f"{tuple(reference.shape[:-1])} of its inputs."
         ) from None
+
+
+#: below this size the closed form's six kernel launches cost more than torch's one
+_MISH_MIN_NUMEL = 8192
+
+
+def mish(input: torch.Tensor) -> torch.Tensor:
+    """Mish, ``x * tanh(softplus(x))``; on CPU without autograd, in closed form.
+
+    torch's CPU mish kernel is slow (about 3.5 ns per element on this project's
+    2-core machine, 2.8x the closed form ``x * n / (n + 2)`` with
+    ``n = e^x (e^x + 2)``, which equals ``x * tanh(softplus(x))`` within 4e-7
+    relative) and takes about 40% of a plan at the ``1M`` preset. When autograd
+    records the call, off CPU, or below 8192 elements (where launching six
+    kernels costs more), this is :func:`torch.nn.functional.mish`.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_tawm.world_model import mish
+        >>> x = torch.linspace(-30, 30, 601)
+        >>> torch.allclose(mish(x), torch.nn.functional.mish(x), rtol=1e-6, atol=1e-7)
+        True
+    """
+    if (
+        input.device.type != "cpu"
+        or input.numel() < _MISH_MIN_NUMEL
+        or (torch.is_grad_enabled() and input.requires_grad)
+    ):
+        return F.mish(input)
+    exp = input.clamp(max=20.0).exp_()  # beyond 20, n / (n + 2) rounds to 1
+    n = exp.add(2.0).mul_(exp)
+    return n.div_(n + 2.0).mul_(input)
+
+
+class Mish(nn.Mish):
+    """:class:`torch.nn.Mish` computed by :func:`mish` (faster planning on CPU).
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_tawm.world_model import Mish
+        >>> with torch.no_grad():
+        ...     Mish()(torch.zeros(2))
+        tensor([0., 0.])
+    """
+
+    def forward(self, input: torch.Tensor) -> torch.Tensor:
+        return mish(input)
+
+
+def _make_mlp(time_aware: bool, **kwargs) -> nn.Module:
+    """Upstream's TD-MPC2 MLP; time-aware networks get :class:`Mish` (plain TD-MPC2 stays upstream's)."""
+    network = _make_tdmpc2_mlp(**kwargs)
+    if time_aware:
+        for module in list(network.modules()):
+            for name, child in module.named_children():
+                if type(child) is nn.Mish:
+                    setattr(module, name, Mish())
+    return network
 
 
 class DtConditioned(nn.Module):
@@ -276,16 +336,60 @@ class TAWMQEnsemble(TdMpc2QEnsemble):
         """The key of the Δt input."""
         return self.in_keys[2]
 
+    # Upstream evaluates all num_q heads and keeps two; with dropout off (planning), the other
+    # heads cannot change the result, so evaluate only the two drawn (same randperm draw).
+    def reduce(
+        self,
+        tensordict: TensorDictBase,
+        *,
+        reduction: Literal["min", "avg"],
+        source: Literal["online", "detached", "target"] = "online",
+    ) -> TensorDictBase:
+        """Write TD-MPC2's two-Q reduction (``"min"`` or ``"avg"``) to ``tensordict``.
+
+        As upstream's :meth:`~torchrl.modules.models.tdmpc2.TdMpc2QEnsemble.reduce`
+        (same draw of the two Q functions, same values); when no dropout is active
+        only the two drawn Q networks are evaluated.
+        """
+        if self._dropout_active(source) or reduction not in {"min", "avg"}:
+            return super().reduce(tensordict, reduction=reduction, source=source)
+        latent, action = self._inputs(tensordict)
+        qidx = torch.randperm(self.num_q, device=latent.device)[:2]
+        values = symlog_two_hot_decode(
+            self._q_logits(latent, action, source, qidx), self.vmin, self.vmax, self.num_bins
+        )
+        q_value = values.min(dim=0).values if reduction == "min" else values.sum(dim=0) / 2
+        tensordict.set(self.q_value_key, q_value)
+        return tensordict
+
+    def _dropout_active(self, source: str) -> bool:
+        module = self._source(source)[1]
+        return module.training and any(
+            isinstance(layer, nn.Dropout) and layer.p > 0 for layer in module.modules()
+        )
+
     # Fold the Δt feature into the action input, so upstream's forward/reduce run unchanged.
     # vmap + to_module cost milliseconds per call at small sizes: run the stacked MLP as batched matmuls.
-    def _q_logits(self, latent: torch.Tensor, action: torch.Tensor, source: str) -> torch.Tensor:
+    def _q_logits(
+        self,
+        latent: torch.Tensor,
+        action: torch.Tensor,
+        source: str,
+        index: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        """The logits of every Q network, ``[num_q, *batch, num_bins]``, or of those in ``index``."""
         params, module = self._source(source)
         layers = list(module.named_children())
         if not all(isinstance(layer, _FAST_LAYERS) for _, layer in layers):
-            return super()._q_logits(latent, action, source)
+            logits = super()._q_logits(latent, action, source)
+            return logits if index is None else logits[index]
+        if index is not None:
+            params = params[index]
         x = torch.cat((latent, action), dim=-1)
         batch_shape = x.shape[:-1]
-        x = x.reshape(1, -1, x.shape[-1]).expand(self.num_q, -1, -1)
+        x = x.reshape(1, -1, x.shape[-1]).expand(
+            self.num_q if index is None else len(index), -1, -1
+        )
         for name, layer in layers:
             if isinstance(layer, nn.Linear):
                 weight = params.get((name, "weight"))
@@ -301,10 +405,10 @@ class TAWMQEnsemble(TdMpc2QEnsemble):
                     x = x * params.get((name, "weight")).unsqueeze(1)
                     x = x + params.get((name, "bias")).unsqueeze(1)
             elif isinstance(layer, nn.Mish):
-                x = F.mish(x)
+                x = layer(x)
             else:  # nn.Dropout
                 x = F.dropout(x, layer.p, training=layer.training)
-        return x.reshape(self.num_q, *batch_shape, x.shape[-1])
+        return x.reshape(x.shape[0], *batch_shape, x.shape[-1])
 
     def _inputs(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
         values = tuple(tensordict.get(key, None) for key in self.in_keys)
@@ -423,7 +527,8 @@ class TAWMWorldModel(WorldModel):
             )
 
         encoder = TensorDictModule(
-            _make_tdmpc2_mlp(
+            _make_mlp(
+                time_aware,
                 in_features=observation_dim,
                 out_features=latent_dim,
                 depth=encoder_depth,
@@ -436,7 +541,8 @@ class TAWMWorldModel(WorldModel):
         )
         extra = 1 if time_aware else 0
         normalize_increment = integrator == "none" or simnorm == "increment"
-        dynamics_net = _make_tdmpc2_mlp(
+        dynamics_net = _make_mlp(
+            time_aware,
             in_features=latent_dim + action_dim + extra,
             out_features=latent_dim,
             depth=2,
@@ -446,7 +552,8 @@ class TAWMWorldModel(WorldModel):
             ),
             device=device,
         )
-        reward_net = _make_tdmpc2_mlp(
+        reward_net = _make_mlp(
+            time_aware,
             in_features=latent_dim + action_dim + extra,
             out_features=num_bins,
             depth=2,
@@ -536,7 +643,8 @@ def make_q_ensemble(
     if not 0 <= dropout <= 1:
         raise ValueError(f"dropout must be in [0, 1], got {dropout}.")
     q_networks = [
-        _make_tdmpc2_mlp(
+        _make_mlp(
+            True,
             in_features=latent_dim + action_dim + 1,
             out_features=num_bins,
             depth=2,
@@ -611,7 +719,8 @@ def make_policy_prior(
         raise ValueError(
             f"log_std_max must be greater than log_std_min, got {log_std_min}, {log_std_max}."
         )
-    network = _make_tdmpc2_mlp(
+    network = _make_mlp(
+        True,
         in_features=latent_dim + 1,
         out_features=2 * action_dim,
         depth=2,
