@@ -86,10 +86,10 @@ def _stepper(parts) -> tuple[TdMpc2OptimizationStepper, SimpleNamespace]:
     model = list(parts.world_model.parameters()) + list(
         parts.q_ensemble.q_params.values(True, True)
     )
-    stepper = TdMpc2OptimizationStepper(
+    stepper = TdMpc2OptimizationStepper(  # the same Adam (fused, as TAWMParts.optimizers) for both
         parts.loss,
-        torch.optim.Adam(model, lr=3e-4),
-        torch.optim.Adam(parts.policy_prior.parameters(), lr=3e-4),
+        torch.optim.Adam(model, lr=3e-4, fused=True),
+        torch.optim.Adam(parts.policy_prior.parameters(), lr=3e-4, fused=True),
     )
     trainer = SimpleNamespace(loss_module=parts.loss, clip_grad_norm=True, clip_norm=20.0)
     return stepper, trainer
@@ -181,7 +181,8 @@ def bench_training_loop(preset: str = "cpu", steps: int = 40) -> tuple[float, fl
 
     torch.manual_seed(0)
     parts = make_tawm(_specs(), preset=preset, integrator="euler", episode_length=200)
-    stepper, trainer = _stepper(parts)
+    stepper = TdMpc2OptimizationStepper(parts.loss, *parts.optimizers())  # the recipe's
+    trainer = SimpleNamespace(loss_module=parts.loss, clip_grad_norm=True, clip_norm=20.0)
     batch = _batch(PRESETS[preset]["batch_size"])
     env = GymEnv("Pendulum-v1")
     td = env.reset()

@@ -112,14 +112,26 @@ class TAWMParts:
     def optimizers(
         self, lr: float = 3e-4, encoder_lr_scale: float = 0.3
     ) -> tuple[torch.optim.Adam, torch.optim.Adam]:
-        """TD-MPC2's optimizers (model with encoder lr × 0.3; actor), for ``TdMpc2OptimizationStepper``."""
+        """TD-MPC2's optimizers (model with encoder lr × 0.3; actor), for ``TdMpc2OptimizationStepper``.
+
+        Both are :class:`torch.optim.Adam` with ``fused=True`` on CPU and CUDA
+        (the same update as the default for-loop Adam, in one kernel: on CPU the
+        default loops over parameters in Python, 2 ms a step at the ``cpu`` preset).
+        """
         encoder = list(self.world_model.encoder.parameters())
         encoder_ids = {id(p) for p in encoder}
         rest = [p for p in self.model_parameters() if id(p) not in encoder_ids]
-        model = torch.optim.Adam(
-            [{"params": encoder, "lr": lr * encoder_lr_scale}, {"params": rest}], lr=lr
+        actor_parameters = list(self.policy_prior.parameters())
+        fused = all(
+            p.device.type in ("cpu", "cuda") and p.dtype in (torch.float32, torch.float64)
+            for p in [*encoder, *rest, *actor_parameters]
         )
-        actor = torch.optim.Adam(self.policy_prior.parameters(), lr=lr, eps=1e-5)
+        model = torch.optim.Adam(
+            [{"params": encoder, "lr": lr * encoder_lr_scale}, {"params": rest}],
+            lr=lr,
+            fused=fused or None,
+        )
+        actor = torch.optim.Adam(actor_parameters, lr=lr, eps=1e-5, fused=fused or None)
         return model, actor
 
 

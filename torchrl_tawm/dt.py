@@ -70,8 +70,11 @@ def check_dt(dt: torch.Tensor | float, name: str = "dt") -> torch.Tensor:
     dt = torch.as_tensor(dt)
     if not dt.is_floating_point():
         dt = dt.to(torch.get_default_dtype())
-    bad = ~torch.isfinite(dt) | (dt <= 0)
-    if bad.any():
+    if dt.numel() == 0:
+        return dt
+    low, high = torch.aminmax(dt)  # NaN propagates to both; one kernel on the common path
+    if not (low.item() > 0 and high.item() < math.inf):
+        bad = ~torch.isfinite(dt) | (dt <= 0)
         value = dt[bad].flatten()[0].item()
         raise ValueError(
             f"{name} must be finite and positive (in seconds), got {value!r}"

@@ -156,6 +156,24 @@ class TAWMLoss(TdMpc2Loss):
         """The loss keys written by ``forward``."""
         return [*super().out_keys, "loss_pi"]
 
+    # TdMpc2OptimizationStepper calls .train() twice per update, each a recursive walk of every
+    # module (about 1.3 ms at the cpu preset): skip the walk when no flag would change.
+    def train(self, mode: bool = True) -> TAWMLoss:
+        """As :meth:`torch.nn.Module.train`; a no-op when every module already has that mode."""
+        cache = self.__dict__.get("_train_flags")
+        if cache is not None and cache[0] == mode:
+            if all(module.training == flag for module, flag in cache[1]):
+                return self
+        super().train(mode)
+        modules = list(self.modules())
+        # the Q ensemble's templates are not submodules; its train() sets them
+        for name in ("_q_template", "_target_q_template"):
+            template = getattr(self.q_ensemble, name, None)
+            if isinstance(template, torch.nn.Module):
+                modules.extend(template.modules())
+        self.__dict__["_train_flags"] = (mode, [(module, module.training) for module in modules])
+        return self
+
     # -- Δt of the sample ---------------------------------------------------------------
     def _read_dt(self, sample: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor] | None:
         """The sample's Δt ``[B, H, 1]`` and the next states' Δt (``("next", dt)`` or the same)."""
