@@ -91,41 +91,43 @@ VARIANTS = {
 
 
 def verdict(rows: list[dict], train_dt: float, high_dt: float = 0.1) -> list[str]:
-    """The claims of the main job, checked on the sweep's rows."""
-    from torchrl_tawm.evaluation import summarize
+    """The claims of the main job, checked on the sweep's rows.
 
-    summary = summarize(rows)
-    by = {(s["model"], s["dt"]): s for s in summary}
-    models = sorted({s["model"] for s in summary})
+    Every model meets the same initial states (episode ``i`` of a Δt is seeded alike),
+    so the test is the paired one: TAWM is *clearly above* a baseline at a Δt when the
+    95% interval of the per-episode difference lies above zero, and *within noise*
+    when it contains zero. Each line also gives both models' own intervals.
+    """
+    from torchrl_tawm.evaluation import paired_difference, summarize
+
+    by = {(s["model"], s["dt"]): s for s in summarize(rows)}
+    models = sorted({model for model, _ in by})
+    dts = sorted({dt for _, dt in by})
     tawm = [m for m in models if m.startswith("tawm")]
     baselines = [m for m in models if m.startswith("baseline")]
+
+    def line(t: str, b: str, dt: float, label: str) -> str | None:
+        a, s, d = by.get((t, dt)), by.get((b, dt)), paired_difference(rows, t, b, dt)
+        if a is None or s is None or d is None:
+            return None
+        low, high = d["mean"] - d["ci95"], d["mean"] + d["ci95"]
+        if label == "high":
+            word = "clearly above" if low > 0 else "NOT clearly above"
+        else:
+            word = "within noise" if low <= 0 <= high else ("above" if low > 0 else "BELOW")
+        return (
+            f"Δt={dt:g}{' (training)' if label == 'train' else ''}: {t} "
+            f"{a['mean']:.3f}±{a['ci95']:.3f} vs {b} {s['mean']:.3f}±{s['ci95']:.3f}; "
+            f"paired difference {d['mean']:+.3f}±{d['ci95']:.3f} (n={d['n']}): {word}"
+        )
+
     lines = []
     for t in tawm:
-        for dt in sorted({s["dt"] for s in summary}):
-            if dt < high_dt:
-                continue
-            a = by[(t, dt)]
-            for b in baselines:
-                s = by[(b, dt)]
-                gap = a["mean"] - s["mean"]
-                clear = gap > a["ci95"] + s["ci95"]
-                lines.append(
-                    f"Δt={dt:g}: {t} {a['mean']:.3f}±{a['ci95']:.3f} vs {b} "
-                    f"{s['mean']:.3f}±{s['ci95']:.3f}: "
-                    + ("clearly above" if clear else "NOT clearly above")
-                )
-        a = by.get((t, train_dt))
-        for b in baselines:
-            s = by.get((b, train_dt))
-            if a is None or s is None:
-                continue
-            within = abs(a["mean"] - s["mean"]) <= a["ci95"] + s["ci95"]
-            lines.append(
-                f"Δt={train_dt:g} (training): {t} {a['mean']:.3f}±{a['ci95']:.3f} vs {b} "
-                f"{s['mean']:.3f}±{s['ci95']:.3f}: "
-                + ("within noise" if within else ("above" if a["mean"] > s["mean"] else "BELOW"))
-            )
-    return lines
+        for dt in dts:
+            if dt >= high_dt:
+                lines += [line(t, b, dt, "high") for b in baselines]
+        lines += [line(t, b, train_dt, "train") for b in baselines]
+    return [x for x in lines if x is not None]
 
 
 def main(argv: list[str] | None = None) -> None:

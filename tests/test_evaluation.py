@@ -11,6 +11,7 @@ from torchrl_tawm.evaluation import (
     confidence_interval,
     dt_sweep,
     markdown_table,
+    paired_difference,
     plot_sweep,
     read_csv,
     run_episodes,
@@ -84,3 +85,31 @@ def test_bad_sweep_arguments():
         dt_sweep(make_env, [], [0.05], episodes=0, max_steps=10)
     with pytest.raises(ValueError, match="eval_dts must hold"):
         dt_sweep(make_env, [], [], episodes=1, max_steps=10)
+
+
+def test_paired_difference_matches_episodes_and_uses_their_n():
+    rows = []
+    for seed in (0, 1):
+        for episode in range(4):
+            start = -0.1 * episode - seed  # the initial state's share, common to both models
+            rows.append(
+                dict(
+                    model="tawm",
+                    seed=seed,
+                    dt=0.1,
+                    episode=episode,
+                    time_avg_reward=start + 0.02 * episode,
+                )
+            )
+            rows.append(
+                dict(model="base", seed=seed, dt=0.1, episode=episode, time_avg_reward=start)
+            )
+    rows.append(dict(model="tawm", seed=2, dt=0.1, episode=0, time_avg_reward=5.0))  # unmatched
+    rows.append(dict(model="base", seed=0, dt=0.2, episode=0, time_avg_reward=-9.0))  # other Δt
+    d = paired_difference(rows, "tawm", "base", 0.1)
+    diffs = [0.02 * e for _ in (0, 1) for e in range(4)]
+    mean = sum(diffs) / 8
+    half = stats.t.ppf(0.975, 7) * stats.tstd(diffs) / math.sqrt(8)
+    assert d["n"] == 8
+    assert d["mean"] == pytest.approx(mean) and d["ci95"] == pytest.approx(half)
+    assert paired_difference(rows, "tawm", "base", 0.05) is None

@@ -249,6 +249,50 @@ def summarize(
     return out
 
 
+def paired_difference(
+    records: Iterable[EpisodeRecord | Mapping],
+    model: str,
+    reference: str,
+    dt: float,
+    metric: str = "time_avg_reward",
+) -> dict | None:
+    """``model`` minus ``reference`` at ``dt``, episode by episode: mean, 95% interval, n.
+
+    The sweep seeds episode ``i`` of a Δt identically for every model (same
+    initial state), so the per-episode difference removes the spread of initial
+    states that dominates each model's own interval. Episodes are matched on
+    (training seed, episode); ``None`` when no episode is in both.
+
+    Examples:
+        >>> rows = [
+        ...     {"model": m, "seed": 0, "dt": 0.1, "episode": i, "time_avg_reward": r + i}
+        ...     for m, r in (("a", -0.5), ("b", -0.6)) for i in range(3)
+        ... ]
+        >>> d = paired_difference(rows, "a", "b", 0.1)
+        >>> round(d["mean"], 6), d["n"]
+        (0.1, 3)
+    """
+    values: dict[str, dict[tuple[int, int], float]] = {model: {}, reference: {}}
+    for row in _rows(records):
+        if row["model"] in values and float(row["dt"]) == float(dt):
+            value = row.get(metric)
+            if value is not None and value != "":
+                key = (int(row.get("seed", 0)), int(row["episode"]))
+                values[row["model"]][key] = float(value)
+    common = sorted(values[model].keys() & values[reference].keys())
+    if not common:
+        return None
+    mean, half, n = confidence_interval([values[model][k] - values[reference][k] for k in common])
+    return {
+        "model": model,
+        "reference": reference,
+        "dt": float(dt),
+        "mean": mean,
+        "ci95": half,
+        "n": n,
+    }
+
+
 def write_csv(records: Iterable[EpisodeRecord | Mapping], path: str | Path) -> Path:
     """Write the records as CSV (columns :data:`FIELDS`) atomically."""
     path = Path(path)
