@@ -138,7 +138,7 @@ def main(argv: list[str] | None = None) -> None:
         "--variants", nargs="+", default=["tawm-euler", "baseline"], choices=sorted(VARIANTS)
     )
     parser.add_argument("--preset", default="cpu")
-    parser.add_argument("--episodes", type=int, default=10, help="episodes per model and Δt")
+    parser.add_argument("--episodes", type=int, default=20, help="episodes per model and Δt")
     parser.add_argument("--jobs", type=int, default=2, help="processes at a time, one core each")
     parser.add_argument("--out", default="results/pendulum_main")
     parser.add_argument("--runs", default="runs/pendulum_main")
