@@ -225,3 +225,35 @@ def test_q_reduce_equals_upstream_with_only_the_drawn_qs(training, monkeypatch):
     assert heads[0::2] == expected * 2
     with pytest.raises(ValueError, match="reduction must be"):
         q.reduce(td.clone(), reduction="max")
+
+
+def test_call_module_on_tensors_equals_the_tensordict_call():
+    from tensordict.nn import TensorDictModule, TensorDictSequential
+
+    from torchrl_tawm.world_model import call_module
+
+    torch.manual_seed(0)
+    wm = TAWMWorldModel(OBS, ACT, LATENT, mlp_dim=MLP)
+    td = make_td().set("latent", torch.randn(4, LATENT))
+    entries = [("latent", td["latent"]), ("action", td["action"]), ("dt", td["dt"])]
+    expected = wm.step(td.clone())
+    direct = call_module(wm.step_module, entries, [4])
+    assert isinstance(direct, dict)  # called on the tensors, no TensorDict built
+    for key in (("next", "latent"), ("next", "reward_logits")):
+        assert torch.equal(direct.get(key), expected.get(key))
+    # a hook, or a module that is not a plain TensorDictModule, gets a TensorDict
+    calls = []
+    handle = wm.dynamics.register_forward_hook(lambda *args: calls.append(1))
+    hooked = call_module(wm.step_module, entries, [4])
+    handle.remove()
+    assert calls == [1] and torch.equal(hooked.get(("next", "latent")), expected["next", "latent"])
+
+    class Doubling(TensorDictModule):
+        def forward(self, tensordict, *args, **kwargs):
+            return super().forward(tensordict, *args, **kwargs).apply(lambda x: 2 * x)
+
+    seq = TensorDictSequential(
+        Doubling(torch.nn.Identity(), in_keys=["x"], out_keys=["y"]),
+    )
+    out = call_module(seq, [("x", torch.ones(2, 1))], [2])
+    assert not isinstance(out, dict) and torch.equal(out["y"], torch.full((2, 1), 2.0))

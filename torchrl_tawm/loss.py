@@ -11,12 +11,14 @@ from typing import Literal
 import torch
 from tensordict import NestedKey, TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase, dispatch
+from torchrl.modules import WorldModel
 from torchrl.modules.models.tdmpc2 import TdMpc2QEnsemble
 from torchrl.objectives import TdMpc2Loss
 from torchrl.objectives.tdmpc2 import _tdmpc2_next_key
 
 from torchrl_tawm.dt import check_dt
 from torchrl_tawm.planner import missing_dt_error
+from torchrl_tawm.world_model import call_module
 
 __all__ = ["TAWMLoss", "tdmpc2_discount"]
 
@@ -219,9 +221,18 @@ class TAWMLoss(TdMpc2Loss):
         return entries
 
     # -- module calls (upstream's, with Δt) ----------------------------------------------
+    # TensorDicts cost as much as the cpu preset's networks: plain modules are called on tensors.
+    def _encode(self, observation: torch.Tensor) -> torch.Tensor:
+        entries = [(self.world_model_observation_key, observation)]
+        if type(self.world_model).encode is not WorldModel.encode:  # its own encode
+            td = self._make_td(torch.Size(observation.shape[:-1]), entries)
+            return self.world_model.encode(td).get(self.latent_key)
+        out = call_module(self.world_model.encoder, entries, observation.shape[:-1])
+        return out.get(self.latent_key)
+
     def _policy(self, latent: torch.Tensor, dt: torch.Tensor | None = None) -> TensorDictBase:
         entries = self._entries([(self.policy_latent_key, latent)], self._policy_dt, dt, latent)
-        return self.policy_prior(self._make_td(torch.Size(latent.shape[:-1]), entries))
+        return call_module(self.policy_prior, entries, latent.shape[:-1])
 
     def _q_td(self, latent, action, dt) -> TensorDict:
         entries = [(self.q_ensemble.in_keys[0], latent), (self.q_ensemble.in_keys[1], action)]
@@ -286,7 +297,10 @@ class TAWMLoss(TdMpc2Loss):
             entries = self._entries(
                 entries, step_dt_key, None if dt is None else dt.select(-2, index), z
             )
-            step_td = self.world_model.step(self._make_td(torch.Size(z.shape[:-1]), entries))
+            if type(self.world_model).step is WorldModel.step:
+                step_td = call_module(self.world_model.step_module, entries, z.shape[:-1])
+            else:  # a world model with its own step
+                step_td = self.world_model.step(self._make_td(torch.Size(z.shape[:-1]), entries))
             z = step_td.get(self.next_latent_key)
             zs.append(z)
             reward_predictions.append(step_td.get(self.next_reward_logits_key))

@@ -10,11 +10,12 @@ import torch
 from tensordict import NestedKey, TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, exploration_type
-from torchrl.modules import TdMpc2Planner
+from torchrl.modules import TdMpc2Planner, WorldModel
 from torchrl.modules.models.tdmpc2 import TdMpc2QEnsemble, symlog_two_hot_decode
 from torchrl.modules.planners.tdmpc2 import _tdmpc2_next_key
 
 from torchrl_tawm.dt import check_dt
+from torchrl_tawm.world_model import call_module
 
 __all__ = ["TimeAwarePlanner", "missing_dt_error"]
 
@@ -173,6 +174,14 @@ class TimeAwarePlanner(TdMpc2Planner):
             td.set(key, value)
         return td
 
+    @staticmethod
+    def _call(
+        module: TensorDictModuleBase,
+        entries: Sequence[tuple[NestedKey, torch.Tensor]],
+        reference: torch.Tensor,
+    ) -> TensorDictBase:
+        return call_module(module, entries, reference.shape[:-1], reference.device)
+
     def _with_dt(
         self, entries: list, reads: bool, dt: torch.Tensor | None, latent: torch.Tensor
     ) -> list:
@@ -182,7 +191,7 @@ class TimeAwarePlanner(TdMpc2Planner):
 
     def _policy_outputs(self, latent: torch.Tensor, dt: torch.Tensor | None) -> TensorDictBase:
         entries = self._with_dt([(self.policy_latent_key, latent)], self._policy_dt, dt, latent)
-        return self.policy_prior(self._td(latent, entries))
+        return self._call(self.policy_prior, entries, latent)
 
     def _policy_action(self, latent: torch.Tensor, dt: torch.Tensor | None = None) -> torch.Tensor:
         return self._policy_outputs(latent, dt).get(self.policy_action_key)
@@ -191,19 +200,19 @@ class TimeAwarePlanner(TdMpc2Planner):
         self, latent: torch.Tensor, action: torch.Tensor, dt: torch.Tensor | None = None
     ) -> tuple[torch.Tensor, torch.Tensor]:
         entries = [(self.latent_key, latent), (self.world_model_action_key, action)]
-        td = self._td(
-            latent, self._with_dt(entries, self._dynamics_dt or self._reward_dt, dt, latent)
-        )
-        self.world_model.step(td)
-        return td.get(self.next_latent_key), td.get(_tdmpc2_next_key(self.reward_logits_key))
+        entries = self._with_dt(entries, self._dynamics_dt or self._reward_dt, dt, latent)
+        if type(self.world_model).step is WorldModel.step:
+            out = self._call(self.world_model.step_module, entries, latent)
+        else:  # a world model with its own step
+            out = self.world_model.step(self._td(latent, entries))
+        return out.get(self.next_latent_key), out.get(_tdmpc2_next_key(self.reward_logits_key))
 
     def _next_latent(
         self, latent: torch.Tensor, action: torch.Tensor, dt: torch.Tensor | None = None
     ) -> torch.Tensor:
         entries = [(self.latent_key, latent), (self.world_model_action_key, action)]
-        td = self._td(latent, self._with_dt(entries, self._dynamics_dt, dt, latent))
-        self.world_model.dynamics(td)
-        return td.get(self.next_latent_key)
+        entries = self._with_dt(entries, self._dynamics_dt, dt, latent)
+        return self._call(self.world_model.dynamics, entries, latent).get(self.next_latent_key)
 
     def _q_value(
         self, latent: torch.Tensor, action: torch.Tensor, dt: torch.Tensor | None = None
@@ -365,10 +374,13 @@ class TimeAwarePlanner(TdMpc2Planner):
         else:
             is_init = is_init.reshape(-1).to(torch.bool)
 
-        encode_td = TensorDict({}, batch_size=[num_envs], device=observation.device)
-        encode_td.set(self.world_model_observation_key, flat_observation)
+        entries = [(self.world_model_observation_key, flat_observation)]
         with self._inference_components():
-            latent = self.world_model.encode(encode_td).get(self.latent_key)
+            if type(self.world_model).encode is WorldModel.encode:
+                encoded = self._call(self.world_model.encoder, entries, flat_observation)
+            else:  # a world model with its own encode
+                encoded = self.world_model.encode(self._td(flat_observation, entries))
+            latent = encoded.get(self.latent_key)
             if self.mpc:
                 action, fitted_mean = self._plan(latent, dt, previous_mean, is_init)
             else:

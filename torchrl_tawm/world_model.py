@@ -11,14 +11,14 @@ nothing reads ``"dt"`` and every piece is built exactly as TorchRL's TD-MPC2
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from typing import Literal
 
 import torch
 import torch.nn as nn
 import torch.nn.functional as F
-from tensordict import NestedKey, TensorDictBase
-from tensordict.nn import TensorDictModule
+from tensordict import NestedKey, TensorDict, TensorDictBase, unravel_key
+from tensordict.nn import TensorDictModule, TensorDictSequential
 from torchrl.modules import WorldModel
 from torchrl.modules.models.tdmpc2 import (
     SimplicialNormalization,
@@ -43,6 +43,7 @@ __all__ = [
     "TAWMWorldModel",
     "TimeAwareDynamics",
     "TimeAwarePolicyPrior",
+    "call_module",
     "encode_dt",
     "make_policy_prior",
     "make_q_ensemble",
@@ -102,36 +103,139 @@ def _broadcast_dt(dt: torch.Tensor, reference: torch.Tensor, name: str = "dt") -
         ) from None
 
 
+class _Outputs(dict):
+    """Tensors by unravelled key, read with ``.get(key)`` as a TensorDict's."""
+
+    def get(self, key: NestedKey, default: torch.Tensor | None = None) -> torch.Tensor | None:
+        return dict.get(self, unravel_key(key), default)
+
+
+def _plain_parts(module: nn.Module) -> tuple[TensorDictModule, ...] | None:
+    """The TensorDictModules of ``module`` when calling them on tensors is what its forward does."""
+    parts = None
+    if type(module) is TensorDictModule:
+        parts = (module,)
+    elif type(module) is TensorDictSequential and not (
+        module.partial_tolerant or module._select_before_return or module.inplace is False
+    ):
+        children = module.module
+        parts = tuple(children.values() if isinstance(children, nn.ModuleDict) else children)
+    if parts is not None and not all(
+        type(part) is TensorDictModule
+        and part._kwargs is None
+        and part.method is None
+        and not part.method_kwargs
+        and part.inplace is True
+        and list(part.out_keys) == list(part.out_keys_source)
+        and "_" not in part.out_keys
+        for part in parts
+    ):
+        parts = None
+    return parts
+
+
+def _hooked(modules: Iterable[nn.Module]) -> bool:
+    from torch.nn.modules import module as _module
+
+    if getattr(_module, "_global_forward_hooks", None) or getattr(
+        _module, "_global_forward_pre_hooks", None
+    ):
+        return True
+    return any(m._forward_hooks or m._forward_pre_hooks for m in modules)
+
+
+def call_module(
+    module: nn.Module,
+    entries: Sequence[tuple[NestedKey, torch.Tensor]],
+    batch_size: Sequence[int],
+    device: torch.device | str | None = None,
+) -> TensorDictBase | _Outputs:
+    """Run a TensorDict module on ``entries`` and return what it wrote, readable with ``.get``.
+
+    A :class:`~tensordict.nn.TensorDictModule`, or a
+    :class:`~tensordict.nn.TensorDictSequential` of them, without hooks, keyword
+    inputs or methods, is called on the tensors directly: its forward would read
+    the same tensors and write the same outputs, but building and dispatching
+    through a TensorDict costs about as much as the small networks of the ``cpu``
+    preset (about 12% of a plan). Any other module gets a TensorDict.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict.nn import TensorDictModule
+        >>> from torchrl_tawm.world_model import call_module
+        >>> linear = TensorDictModule(torch.nn.Linear(3, 2), in_keys=["x"], out_keys=[("next", "y")])
+        >>> call_module(linear, [("x", torch.ones(4, 3))], [4]).get(("next", "y")).shape
+        torch.Size([4, 2])
+    """
+    parts = _plain_parts(module)
+    if parts is None or _hooked((module, *parts)):
+        td = TensorDict({}, batch_size=batch_size, device=device)
+        for key, value in entries:
+            td.set(key, value)
+        return module(td)
+    values = _Outputs((unravel_key(key), value) for key, value in entries)
+    for part in parts:
+        out = part.module(*[values[key] for key in part.in_keys])
+        values.update(zip(part.out_keys, out if type(out) is tuple else (out,), strict=True))
+    return values
+
+
 #: below this size the closed form's six kernel launches cost more than torch's one
 _MISH_MIN_NUMEL = 8192
 
 
-def mish(input: torch.Tensor) -> torch.Tensor:
-    """Mish, ``x * tanh(softplus(x))``; on CPU without autograd, in closed form.
+class _ClosedFormMish(torch.autograd.Function):
+    """Mish and its derivative in closed form: ``t = n / (n + 2)``, ``n = e^x (e^x + 2)``.
 
-    torch's CPU mish kernel is slow (about 3.5 ns per element on this project's
-    2-core machine, 2.8x the closed form ``x * n / (n + 2)`` with
-    ``n = e^x (e^x + 2)``, which equals ``x * tanh(softplus(x))`` within 4e-7
-    relative) and takes about 40% of a plan at the ``1M`` preset. When autograd
-    records the call, off CPU, or below 8192 elements (where launching six
-    kernels costs more), this is :func:`torch.nn.functional.mish`.
+    ``mish(x) = x t`` and ``mish'(x) = t + x · 4 e^x (e^x + 1) / (n + 2)²``; beyond
+    ``x = 20``, ``t`` rounds to 1 and the second term to 0, so ``x`` is clamped there
+    before the exponential.
+    """
+
+    @staticmethod
+    def forward(ctx, input: torch.Tensor) -> torch.Tensor:
+        exp = input.clamp(max=20.0).exp_()
+        n = exp.add(2.0).mul_(exp)
+        denominator = n + 2.0
+        t = n.div_(denominator)
+        if ctx.needs_input_grad[0]:
+            slope = exp.add(1.0).mul_(exp).mul_(4.0).div_(denominator.square_())
+            ctx.save_for_backward(slope.mul_(input).add_(t))
+        return t.mul(input)
+
+    @staticmethod
+    def backward(ctx, grad_output: torch.Tensor) -> torch.Tensor:
+        (derivative,) = ctx.saved_tensors
+        return grad_output * derivative
+
+
+def mish(input: torch.Tensor) -> torch.Tensor:
+    """Mish, ``x * tanh(softplus(x))``, in closed form on CPU tensors of 8192 elements or more.
+
+    torch's CPU mish kernel is slow (about 3.5 ns per element forward and as much
+    backward on this project's 2-core machine, 2-3x the closed form
+    ``x * n / (n + 2)`` with ``n = e^x (e^x + 2)``, which equals
+    ``x * tanh(softplus(x))`` within 4e-7 relative); it takes about 40% of a plan
+    at the ``1M`` preset. Off CPU, or below 8192 elements (where launching the
+    closed form's kernels costs more than the one kernel saves), this is
+    :func:`torch.nn.functional.mish`. Gradients are exact for the closed form.
 
     Examples:
         >>> import torch
         >>> from torchrl_tawm.world_model import mish
-        >>> x = torch.linspace(-30, 30, 601)
+        >>> x = torch.linspace(-30, 30, 10001)
         >>> torch.allclose(mish(x), torch.nn.functional.mish(x), rtol=1e-6, atol=1e-7)
         True
     """
-    if (
-        input.device.type != "cpu"
-        or input.numel() < _MISH_MIN_NUMEL
-        or (torch.is_grad_enabled() and input.requires_grad)
-    ):
+    if input.device.type != "cpu" or input.numel() < _MISH_MIN_NUMEL:
         return F.mish(input)
-    exp = input.clamp(max=20.0).exp_()  # beyond 20, n / (n + 2) rounds to 1
-    n = exp.add(2.0).mul_(exp)
-    return n.div_(n + 2.0).mul_(input)
+    if torch.is_grad_enabled() and input.requires_grad:
+        return _ClosedFormMish.apply(input)
+    return _ClosedFormMish.forward(_NoGradContext, input)
+
+
+class _NoGradContext:
+    needs_input_grad = (False,)
 
 
 class Mish(nn.Mish):
