@@ -87,6 +87,9 @@ VARIANTS = {
     "tawm-euler-simnorm-state": ["model=tawm", "model.simnorm=state", "dt=uniform"],
     "tawm-euler-dt-tau": ["model=tawm", "model.dt_encoding=tau", "dt=uniform"],
     "tawm-euler-discount-rate": ["model=tawm", "model.discount_dt_ref=0.05", "dt=uniform"],
+    # a reference, not a competitor: TD-MPC2 trained at 0.1 s, the best a fixed-rate model
+    # does there (named so that the verdict leaves it out)
+    "oracle-dt0.1": ["model=baseline", "model.fixed_dt=0.1"],
 }
 
 
@@ -130,6 +133,11 @@ def verdict(rows: list[dict], train_dt: float, high_dt: float = 0.1) -> list[str
     return [x for x in lines if x is not None]
 
 
+def _has_checkpoints(run_dir: Path) -> bool:
+    directory = run_dir / "checkpoints"
+    return directory.is_dir() and any(directory.iterdir())
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=6000, help="environment steps per model")
@@ -142,7 +150,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--jobs", type=int, default=2, help="processes at a time, one core each")
     parser.add_argument("--out", default="results/pendulum_main")
     parser.add_argument("--runs", default="runs/pendulum_main")
-    parser.add_argument("--resume", action="store_true", help="continue killed training runs")
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the runs that have checkpoints (killed or finished); start the others",
+    )
     parser.add_argument("--skip-training", action="store_true", help="evaluate existing runs")
     parser.add_argument("overrides", nargs="*", help="extra Hydra overrides for train.py")
     args = parser.parse_args(argv)
@@ -169,7 +181,7 @@ def main(argv: list[str] | None = None) -> None:
                 f"total_steps={args.steps}",
                 "threads=1",
                 f"model.preset={args.preset}",
-                *(["resume=true"] if args.resume else []),
+                *(["resume=true"] if args.resume and _has_checkpoints(run_dir) else []),
                 *args.overrides,
             ]
             for name, (variant, run_dir) in run_dirs.items()
