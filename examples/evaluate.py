@@ -24,7 +24,14 @@ from torchrl.checkpoint import Checkpoint, CheckpointError, resolve_checkpoint_p
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from utils import episode_steps, make_env, make_model, make_sampler, train_dt  # noqa: E402
+from utils import (  # noqa: E402
+    configure_torch,
+    episode_steps,
+    make_env,
+    make_model,
+    make_sampler,
+    train_dt,
+)
 
 from torchrl_tawm import FixedDt  # noqa: E402
 from torchrl_tawm.evaluation import (  # noqa: E402
@@ -168,8 +175,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--name", default="sweep")
     parser.add_argument("--threads", type=int, default=None)
     args = parser.parse_args(argv)
-    if args.threads:
-        torch.set_num_threads(args.threads)
+    configure_torch(args.threads)
     sweep(
         args.runs,
         args.out,

@@ -45,6 +45,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from utils import (  # noqa: E402
     ClipSettings,
     checkpoint_dir,
+    configure_torch,
     make_env,
     make_model,
     make_optimization_stepper,
@@ -161,8 +162,7 @@ class TrainingRun:
     def __init__(self, cfg: DictConfig) -> None:
         self.cfg = cfg
         resume_path = resolve_resume(cfg)
-        if cfg.threads:
-            torch.set_num_threads(int(cfg.threads))
+        configure_torch(cfg.threads)
         self.seed = int(cfg.seed)
         seed_everything(self.seed)
         self.run_dir = Path(cfg.run_dir)

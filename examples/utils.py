@@ -12,6 +12,7 @@ import warnings
 from pathlib import Path
 
 import gymnasium as gym
+import torch
 from omegaconf import DictConfig, OmegaConf
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.data.replay_buffers.samplers import SliceSampler
@@ -43,6 +44,18 @@ ENV_KINDS = ("gym", "pde", "metaworld")
 
 # Gymnasium warns at every construction that Pendulum's float64 bounds become float32.
 warnings.filterwarnings("ignore", message=".*precision lowered by casting to float32.*")
+
+
+def configure_torch(threads: int | None) -> None:
+    """Threads per process, and denormal floats flushed to zero.
+
+    A model whose pre-activations reach about -87 makes ``exp`` underflow to denormals
+    (Mish and softmax compute it), and x86 arithmetic on denormals is 15-30x slower:
+    a Δt sweep was seen to stall on them. Flushing them changes values below 1e-38 only.
+    """
+    if threads:
+        torch.set_num_threads(int(threads))
+    torch.set_flush_denormal(True)
 
 
 def make_sampler(cfg: DictConfig, seed: int | None) -> DtSampler:

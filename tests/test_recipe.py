@@ -185,3 +185,15 @@ def test_recipe_runs_on_other_environments(tmp_path, env_overrides):
         resolve_checkpoint_path(tmp_path / "run" / "checkpoints"), "run_state"
     )
     assert state["collected_frames"] >= 60 and state["updates"] > 0
+
+
+def test_configure_torch_flushes_denormals():
+    from utils import configure_torch
+
+    denormal = torch.tensor([1e-39])
+    try:
+        configure_torch(None)
+        assert (denormal * 1.0).item() == 0.0
+    finally:
+        torch.set_flush_denormal(False)
+    assert (denormal * 1.0).item() > 0.0

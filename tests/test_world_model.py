@@ -257,3 +257,16 @@ def test_call_module_on_tensors_equals_the_tensordict_call():
     )
     out = call_module(seq, [("x", torch.ones(2, 1))], [2])
     assert not isinstance(out, dict) and torch.equal(out["y"], torch.full((2, 1), 2.0))
+
+
+def test_mish_closed_form_makes_no_denormals():
+    from torchrl_tawm.world_model import mish
+
+    # below about -87, exp(x) is a denormal float32, and CPU arithmetic on those is 15-30x slower
+    x = torch.linspace(-200, -60, 20000, requires_grad=True)
+    y = mish(x)
+    y.sum().backward()
+    tiny = torch.finfo(torch.float32).tiny
+    for values in (y.detach(), x.grad):
+        assert ((values == 0) | (values.abs() >= tiny)).all()
+    torch.testing.assert_close(y.detach(), torch.nn.functional.mish(x.detach()), rtol=0, atol=1e-12)

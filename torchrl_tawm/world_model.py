@@ -187,14 +187,15 @@ _MISH_MIN_NUMEL = 8192
 class _ClosedFormMish(torch.autograd.Function):
     """Mish and its derivative in closed form: ``t = n / (n + 2)``, ``n = e^x (e^x + 2)``.
 
-    ``mish(x) = x t`` and ``mish'(x) = t + x · 4 e^x (e^x + 1) / (n + 2)²``; beyond
-    ``x = 20``, ``t`` rounds to 1 and the second term to 0, so ``x`` is clamped there
-    before the exponential.
+    ``mish(x) = x t`` and ``mish'(x) = t + x · 4 e^x (e^x + 1) / (n + 2)²``. Beyond
+    ``x = 20``, ``t`` rounds to 1 and the second term to 0; below ``x = -80`` both are
+    below 1e-33. ``x`` is clamped to ``[-80, 20]`` before the exponential: below about
+    -87, ``e^x`` is a denormal float, and CPU arithmetic on denormals is 15-30x slower.
     """
 
     @staticmethod
     def forward(ctx, input: torch.Tensor) -> torch.Tensor:
-        exp = input.clamp(max=20.0).exp_()
+        exp = input.clamp(min=-80.0, max=20.0).exp_()
         n = exp.add(2.0).mul_(exp)
         denominator = n + 2.0
         t = n.div_(denominator)
