@@ -36,6 +36,7 @@ from utils import (  # noqa: E402
 from torchrl_tawm import FixedDt  # noqa: E402
 from torchrl_tawm.evaluation import (  # noqa: E402
     SweepAgent,
+    closing,
     dt_sweep,
     markdown_table,
     plot_sweep,
@@ -120,11 +121,8 @@ def sweep(
         eval_dts = [float(dt) for dt in cfg0.env.eval_dts]
     # Refuse an evaluation Δt the environment cannot honour before anything runs.
     for dt in eval_dts:
-        probe = make_env(cfg0, FixedDt(dt), env_seed, num_envs=1)
-        try:
+        with closing(make_env(cfg0, FixedDt(dt), env_seed, num_envs=1)) as probe:
             probe.reset()
-        finally:
-            probe.close()
     csv_path = out / f"{name}.csv"
     records: list = []
 

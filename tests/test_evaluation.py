@@ -1,6 +1,7 @@
 import math
 
 import pytest
+import torch
 from scipy import stats
 from torchrl.collectors import RandomPolicy
 from torchrl.envs import GymEnv, SerialEnv, TransformedEnv
@@ -113,3 +114,19 @@ def test_paired_difference_matches_episodes_and_uses_their_n():
     assert d["n"] == 8
     assert d["mean"] == pytest.approx(mean) and d["ci95"] == pytest.approx(half)
     assert paired_difference(rows, "tawm", "base", 0.05) is None
+
+
+def test_sweep_keeps_the_thread_count():
+    # TorchRL's batched envs raise the thread count when they close; the sweep must not
+    threads = torch.get_num_threads()
+
+    def make_env(dt, seed):
+        env = SerialEnv(
+            2, lambda: TransformedEnv(GymEnv("Pendulum-v1"), VariableDtTransform(FixedDt(dt)))
+        )
+        env.set_seed(seed)
+        return env
+
+    agent = SweepAgent("random", lambda dt: RandomPolicy(make_env(dt, 0).full_action_spec), "none")
+    dt_sweep(make_env, [agent], [0.1, 0.2], episodes=2, max_steps=3, progress=False)
+    assert torch.get_num_threads() == threads

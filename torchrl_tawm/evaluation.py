@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import csv
 import math
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -128,6 +129,33 @@ def run_episodes(
     return results
 
 
+@contextmanager
+def closing(env: EnvBase) -> Iterator[EnvBase]:
+    """Close ``env`` on exit and keep this process's torch thread count.
+
+    TorchRL's batched environments raise the thread count by their number of
+    workers when they close (undoing what a ParallelEnv takes at start, even for a
+    SerialEnv, which took nothing): a sweep that opens and closes an environment per
+    Δt would otherwise run on more threads than asked from its second Δt on.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl.envs import GymEnv, SerialEnv
+        >>> from torchrl_tawm.evaluation import closing
+        >>> threads = torch.get_num_threads()
+        >>> with closing(SerialEnv(2, lambda: GymEnv("Pendulum-v1"))) as env:
+        ...     _ = env.reset()
+        >>> torch.get_num_threads() == threads
+        True
+    """
+    threads = torch.get_num_threads()
+    try:
+        yield env
+    finally:
+        env.close()
+        torch.set_num_threads(threads)
+
+
 def dt_sweep(
     make_env: Callable[[float, int], EnvBase],
     agents: Sequence[SweepAgent],
@@ -179,11 +207,8 @@ def dt_sweep(
         done_episodes = 0
         batch_index = 0
         while done_episodes < episodes:
-            env = make_env(dt, env_seed + 1000 * eval_dts.index(dt) + batch_index)
-            try:
+            with closing(make_env(dt, env_seed + 1000 * eval_dts.index(dt) + batch_index)) as env:
                 results = run_episodes(env, agent.policy_for(dt), max_steps=steps)
-            finally:
-                env.close()
             batch_index += 1
             for result in results[: episodes - done_episodes]:
                 record = EpisodeRecord(
