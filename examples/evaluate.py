@@ -111,6 +111,7 @@ def sweep(
     env_seed: int = 12345,
     progress: bool = True,
     name: str = "sweep",
+    baseline_variants: tuple[str, ...] = ("repeat", "adjusted"),
 ) -> list[dict]:
     """Evaluate ``runs`` over ``eval_dts``; write ``<out>/<name>.csv``, ``.png`` and ``.md``."""
     out = Path(out)
@@ -131,7 +132,7 @@ def sweep(
         write_csv(records, csv_path)
 
     for cfg, parts, _ in loaded:
-        agents = agents_for(cfg, parts)
+        agents = agents_for(cfg, parts, tuple(baseline_variants))
 
         def make_eval_env(dt: float, seed: int, cfg=cfg, parts=parts):
             env = make_env(cfg, FixedDt(dt), seed, num_envs=min(num_envs, episodes))
@@ -172,6 +173,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--env-seed", type=int, default=12345)
     parser.add_argument("--name", default="sweep")
     parser.add_argument("--threads", type=int, default=None)
+    parser.add_argument(
+        "--baseline-variants",
+        nargs="+",
+        default=["repeat", "adjusted"],
+        choices=["repeat", "adjusted"],
+        help="how a fixed-Δt baseline is run at another Δt",
+    )
     args = parser.parse_args(argv)
     configure_torch(args.threads)
     sweep(
@@ -182,6 +190,7 @@ def main(argv: list[str] | None = None) -> None:
         num_envs=args.num_envs,
         env_seed=args.env_seed,
         name=args.name,
+        baseline_variants=tuple(args.baseline_variants),
     )
     print((Path(args.out) / f"{args.name}.md").read_text())
 

@@ -93,6 +93,10 @@ VARIANTS = {
 }
 
 
+#: a fixed-Δt baseline is swept twice: its action held (repeat), ceil(Δt/Δt_train) model steps
+BASELINE_RUNS = ("adjusted", "repeat")
+
+
 def verdict(rows: list[dict], train_dt: float, high_dt: float = 0.1) -> list[str]:
     """The claims of the main job, checked on the sweep's rows.
 
@@ -189,6 +193,15 @@ def main(argv: list[str] | None = None) -> None:
         _run_pool(commands, runs / "logs", args.jobs)
         print(f"training done in {time.perf_counter() - started:.0f} s", flush=True)
 
+    # one sweep per TAWM run and per baseline variant (repeat, adjusted), longest first, so
+    # that the pool keeps both cores busy to the end
+    sweeps = []
+    for name, (variant, run_dir) in run_dirs.items():
+        if "model=baseline" in VARIANTS[variant]:
+            sweeps += [(f"{name}-{v}", run_dir, ["--baseline-variants", v]) for v in BASELINE_RUNS]
+        else:
+            sweeps.append((name, run_dir, []))
+    sweeps.sort(key=lambda job: not job[0].endswith("-adjusted"))
     sweep_commands = {
         f"sweep-{name}": [
             sys.executable,
@@ -204,14 +217,15 @@ def main(argv: list[str] | None = None) -> None:
             name,
             "--threads",
             "1",
+            *extra,
         ]
-        for name, (_, run_dir) in run_dirs.items()
+        for name, run_dir, extra in sweeps
     }
     _run_pool(sweep_commands, runs / "logs", args.jobs)
 
     from torchrl_tawm.evaluation import markdown_table, plot_sweep, read_csv, write_csv
 
-    rows = [row for name in run_dirs for row in read_csv(out / "runs" / f"{name}.csv")]
+    rows = [row for name, _, _ in sweeps for row in read_csv(out / "runs" / f"{name}.csv")]
     write_csv(rows, out / "sweep.csv")
     plot_sweep(
         rows,

@@ -197,3 +197,28 @@ def test_configure_torch_flushes_denormals():
     finally:
         torch.set_flush_denormal(False)
     assert (denormal * 1.0).item() > 0.0
+
+
+def test_main_job_trains_sweeps_and_writes_the_verdict(tmp_path):
+    import csv
+
+    cmd = [
+        sys.executable,
+        str(EXAMPLES / "main_job.py"),
+        "--steps", "120",
+        "--preset", "tiny",
+        "--episodes", "2",
+        "--out", str(tmp_path / "out"),
+        "--runs", str(tmp_path / "runs"),
+        "seed_steps=50", "seed_updates=10", "batch_size=16", "env.episode_time=1.0",
+        "progress=false",
+    ]  # fmt: skip
+    subprocess.run(cmd, check=True, capture_output=True, timeout=600)
+    with (tmp_path / "out" / "sweep.csv").open() as file:
+        rows = list(csv.DictReader(file))
+    models = {"tawm-euler", "baseline-repeat", "baseline-adjusted"}
+    assert {r["model"] for r in rows} == models
+    assert len(rows) == len(models) * 5 * 2  # five evaluation Δt, two episodes each
+    report = (tmp_path / "out" / "sweep.md").read_text()
+    assert "paired difference" in report and "Δt=0.05 (training)" in report
+    assert (tmp_path / "out" / "sweep.png").stat().st_size > 0
