@@ -68,6 +68,31 @@ def bench_ours(
     return batch * _rate(step, seconds)
 
 
+def fft_floor(task: str, batch: int, seconds: float, physics_dtype: torch.dtype) -> float | None:
+    """Environment steps per second if a step did nothing but its FFTs (spectral tasks).
+
+    One ETDRK4 step evaluates the nonlinearity 4 times, each an inverse and a forward real
+    FFT on the 3/2 grid; a step at the default Δt takes ``Δt / h`` of them. No
+    implementation of that scheme steps faster than this on the machine.
+    """
+    env = make_pde_env(task, num_envs=1, physics_dtype=physics_dtype)
+    if not hasattr(env, "_n_fine"):
+        return None
+    n_sub = round(float(env.sample_time.flatten()[0]) / env.integration_time)
+    k, m = env._n_fourier, env._n_fine
+    cdtype = torch.complex64 if physics_dtype == torch.float32 else torch.complex128
+    spectrum = torch.randn(batch, m // 2 + 1, dtype=cdtype)
+    spectrum[:, k:] = 0
+    fine = torch.empty(batch, m, dtype=physics_dtype)
+
+    def ffts():
+        for _ in range(4):
+            torch.fft.irfft(spectrum, n=m, dim=-1, out=fine)
+            torch.fft.rfft(fine, dim=-1)
+
+    return batch / (n_sub / _rate(ffts, seconds, min_steps=20))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--tasks", nargs="+", default=["burgers", "allen_cahn", "wave"])
@@ -101,6 +126,12 @@ def main() -> None:
         for b in args.batches:
             line += f" {ours[b]:>12.1f} {ours[b] / cg:>7.1f}x"
         print(line, flush=True)
+        floor = fft_floor(task, max(args.batches), args.seconds, physics_dtype)
+        if floor is not None and args.device == "cpu":
+            print(
+                f"{'':<11} FFTs alone at batch {max(args.batches)}: {floor:.1f} steps/s = "
+                f"{floor / cg:.1f}x control-gym (the ceiling of an ETDRK4 at this h here)"
+            )
 
 
 if __name__ == "__main__":
