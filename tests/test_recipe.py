@@ -222,3 +222,27 @@ def test_main_job_trains_sweeps_and_writes_the_verdict(tmp_path):
     report = (tmp_path / "out" / "sweep.md").read_text()
     assert "paired difference" in report and "Δt=0.05 (training)" in report
     assert (tmp_path / "out" / "sweep.png").stat().st_size > 0
+
+
+def test_merge_sweeps_joins_studies_and_refuses_duplicates(tmp_path):
+    import merge_sweeps
+
+    from torchrl_tawm.evaluation import write_csv
+
+    def rows(model, offset):
+        return [
+            dict(model=model, integrator="none", seed=0, dt=dt, episode=e, return_=0.0,
+                 time_avg_reward=-1.0 + offset + 0.01 * e, steps=10)
+            for dt in (0.05, 0.1) for e in range(3)
+        ]  # fmt: skip
+
+    write_csv(rows("tawm-euler", 0.2), tmp_path / "a.csv")
+    write_csv(rows("baseline-adjusted", 0.0), tmp_path / "b.csv")
+    merge_sweeps.main(
+        [str(tmp_path / "a.csv"), str(tmp_path / "b.csv"), "--out", str(tmp_path / "m")]
+    )
+    report = (tmp_path / "m" / "sweep.md").read_text()
+    assert "paired difference +0.200" in report and "clearly above" in report
+    assert (tmp_path / "m" / "sweep.png").stat().st_size > 0
+    with pytest.raises(ValueError, match="is in both"):
+        merge_sweeps.merge([tmp_path / "a.csv", tmp_path / "a.csv"])
