@@ -190,13 +190,14 @@ def test_recipe_runs_on_other_environments(tmp_path, env_overrides):
 def test_configure_torch_flushes_denormals():
     from utils import configure_torch
 
-    denormal = torch.tensor([1e-39])
+    torch.set_flush_denormal(False)  # a TrainingRun built earlier in this process set it
+    denormal = torch.tensor([1e-39])  # stored as 0 if made while flushing
+    assert (denormal * 1.0).item() > 0.0
     try:
         configure_torch(None)
         assert (denormal * 1.0).item() == 0.0
     finally:
         torch.set_flush_denormal(False)
-    assert (denormal * 1.0).item() > 0.0
 
 
 def test_main_job_trains_sweeps_and_writes_the_verdict(tmp_path):
