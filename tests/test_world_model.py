@@ -181,17 +181,62 @@ def test_mish_closed_form_matches_torch():
     assert x.grad is not None and torch.isfinite(x.grad).all()
 
 
-def test_time_aware_networks_use_fast_mish_and_baseline_keeps_upstreams():
-    from torchrl_tawm.world_model import Mish
+def test_mish_closed_form_over_chunks_matches_torch():
+    from torchrl_tawm.world_model import _MISH_CHUNK_NUMEL, mish
+
+    torch.manual_seed(0)
+    # more than two chunks, the last one partial, from a non-contiguous input
+    base = torch.randn(2 * _MISH_CHUNK_NUMEL + 1001, 2, dtype=torch.float64) * 10
+    x = base[:, 1].requires_grad_()
+    assert not x.is_contiguous()
+    y = mish(x)
+    torch.testing.assert_close(y, torch.nn.functional.mish(x), rtol=1e-12, atol=1e-15)
+    grad = torch.randn_like(y)
+    (ours,) = torch.autograd.grad(y, x, grad)
+    (theirs,) = torch.autograd.grad(torch.nn.functional.mish(x), x, grad)
+    torch.testing.assert_close(ours, theirs, rtol=1e-10, atol=1e-12)
+    with torch.no_grad():
+        torch.testing.assert_close(mish(x), y.detach(), rtol=0, atol=0)
+
+
+def test_simnorm_matches_upstream():
+    from torchrl.modules.models.tdmpc2 import SimplicialNormalization
+
+    from torchrl_tawm.world_model import SimNorm
+
+    torch.manual_seed(0)
+    for shape in [(32,), (5, 32), (3, 7, 64)]:
+        x = (torch.randn(*shape, dtype=torch.float64) * 20).requires_grad_()
+        ours, theirs = SimNorm(8)(x), SimplicialNormalization(8)(x)
+        torch.testing.assert_close(ours, theirs, rtol=1e-12, atol=1e-14)
+        assert ours.shape == x.shape and ours.is_contiguous()
+        torch.testing.assert_close(
+            ours.view(*shape[:-1], -1, 8).sum(-1), torch.ones(*shape[:-1], shape[-1] // 8).double()
+        )
+        grad = torch.randn_like(ours)
+        torch.testing.assert_close(
+            torch.autograd.grad(ours, x, grad)[0], torch.autograd.grad(theirs, x, grad)[0]
+        )
+    with pytest.raises(ValueError, match="divisible by dim=8"):
+        SimNorm(8)(torch.randn(4, 12))
+
+
+def test_time_aware_networks_use_fast_mish_simnorm_and_baseline_keeps_upstreams():
+    from torchrl.modules.models.tdmpc2 import SimplicialNormalization
+
+    from torchrl_tawm.world_model import Mish, SimNorm
 
     def activations(module):
-        return {type(m) for m in module.modules() if isinstance(m, torch.nn.Mish)}
+        kinds = (torch.nn.Mish, SimplicialNormalization)
+        return {type(m) for m in module.modules() if isinstance(m, kinds)}
 
-    assert activations(TAWMWorldModel(OBS, ACT, LATENT, mlp_dim=MLP)) == {Mish}
+    assert activations(TAWMWorldModel(OBS, ACT, LATENT, mlp_dim=MLP)) == {Mish, SimNorm}
+    state = TAWMWorldModel(OBS, ACT, LATENT, mlp_dim=MLP, simnorm="state")
+    assert activations(state) == {Mish, SimNorm}
     assert activations(make_q_ensemble(LATENT, ACT, mlp_dim=MLP, num_q=2)._q_template) == {Mish}
     assert activations(make_policy_prior(LATENT, ACT, mlp_dim=MLP)) == {Mish}
     baseline = TAWMWorldModel(OBS, ACT, LATENT, mlp_dim=MLP, time_aware=False)
-    assert activations(baseline) == {torch.nn.Mish}
+    assert activations(baseline) == {torch.nn.Mish, SimplicialNormalization}
     upstream_q = make_q_ensemble(LATENT, ACT, mlp_dim=MLP, time_aware=False)
     assert activations(upstream_q._q_template) == {torch.nn.Mish}
 

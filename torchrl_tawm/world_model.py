@@ -182,6 +182,22 @@ def call_module(
 
 #: below this size the closed form's six kernel launches cost more than torch's one
 _MISH_MIN_NUMEL = 8192
+#: the closed form runs over chunks of this many elements (1 MiB of float32), so
+#: that its temporaries stay in cache; on a whole ``1M``-preset plan activation
+#: (4096 x 384) it is about 1.7x slower than chunked
+_MISH_CHUNK_NUMEL = 1 << 18
+
+
+def _mish_into(input: torch.Tensor, out: torch.Tensor, derivative: torch.Tensor | None) -> None:
+    """Closed-form Mish of a contiguous chunk into ``out`` (and its derivative)."""
+    exp = input.clamp(min=-80.0, max=20.0).exp_()
+    n = exp.add(2.0).mul_(exp)
+    denominator = n + 2.0
+    t = n.div_(denominator)
+    if derivative is not None:
+        slope = exp.add(1.0).mul_(exp).mul_(4.0).div_(denominator.square_())
+        torch.mul(slope, input, out=derivative).add_(t)
+    torch.mul(t, input, out=out)
 
 
 class _ClosedFormMish(torch.autograd.Function):
@@ -195,14 +211,20 @@ class _ClosedFormMish(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, input: torch.Tensor) -> torch.Tensor:
-        exp = input.clamp(min=-80.0, max=20.0).exp_()
-        n = exp.add(2.0).mul_(exp)
-        denominator = n + 2.0
-        t = n.div_(denominator)
-        if ctx.needs_input_grad[0]:
-            slope = exp.add(1.0).mul_(exp).mul_(4.0).div_(denominator.square_())
-            ctx.save_for_backward(slope.mul_(input).add_(t))
-        return t.mul(input)
+        input = input.contiguous()
+        out = torch.empty_like(input)
+        derivative = torch.empty_like(input) if ctx.needs_input_grad[0] else None
+        flat = [t.view(-1).split(_MISH_CHUNK_NUMEL) for t in (input, out)]
+        if derivative is None:
+            for chunk, out_chunk in zip(*flat, strict=True):
+                _mish_into(chunk, out_chunk, None)
+        else:
+            for chunk, out_chunk, derivative_chunk in zip(
+                *flat, derivative.view(-1).split(_MISH_CHUNK_NUMEL), strict=True
+            ):
+                _mish_into(chunk, out_chunk, derivative_chunk)
+            ctx.save_for_backward(derivative)
+        return out
 
     @staticmethod
     def backward(ctx, grad_output: torch.Tensor) -> torch.Tensor:
@@ -254,14 +276,44 @@ class Mish(nn.Mish):
         return mish(input)
 
 
+class SimNorm(SimplicialNormalization):
+    """:class:`~torchrl.modules.models.tdmpc2.SimplicialNormalization`, 5-7x faster on CPU.
+
+    Overridden because torch's CPU softmax over a last dimension as short as a
+    simplex (8) is not vectorized: on CPU the softmax runs over the simplex
+    dimension of a transposed view, which gives the same values within 1e-7.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl.modules.models.tdmpc2 import SimplicialNormalization
+        >>> from torchrl_tawm.world_model import SimNorm
+        >>> x = torch.randn(4, 32)
+        >>> torch.allclose(SimNorm(8)(x), SimplicialNormalization(8)(x), atol=1e-7)
+        True
+    """
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if x.device.type != "cpu" or x.ndim == 0 or x.shape[-1] % self.dim:
+            return super().forward(x)  # off CPU, and upstream's error for a bad shape
+        shape = x.shape
+        groups = x.reshape(*shape[:-1], -1, self.dim).transpose(-1, -2)
+        return groups.softmax(dim=-2).transpose(-1, -2).reshape(shape)
+
+
 def _make_mlp(time_aware: bool, **kwargs) -> nn.Module:
-    """Upstream's TD-MPC2 MLP; time-aware networks get :class:`Mish` (plain TD-MPC2 stays upstream's)."""
+    """Upstream's TD-MPC2 MLP; time-aware networks get :class:`Mish` and :class:`SimNorm`.
+
+    Plain TD-MPC2 (``time_aware=False``) keeps upstream's modules, so that it is
+    TorchRL's TD-MPC2 exactly.
+    """
     network = _make_tdmpc2_mlp(**kwargs)
     if time_aware:
         for module in list(network.modules()):
             for name, child in module.named_children():
                 if type(child) is nn.Mish:
                     setattr(module, name, Mish())
+                elif type(child) is SimplicialNormalization:
+                    setattr(module, name, SimNorm(child.dim))
     return network
 
 
@@ -334,9 +386,7 @@ class TimeAwareDynamics(nn.Module):
         self._integrate = get_integrator(integrator)
         self.simnorm = _check_choice("simnorm", simnorm, SIMNORM_MODES)
         self.state_norm = (
-            SimplicialNormalization(simnorm_dim)
-            if simnorm == "state" and integrator != "none"
-            else None
+            SimNorm(simnorm_dim) if simnorm == "state" and integrator != "none" else None
         )
 
     def forward(self, latent: torch.Tensor, action: torch.Tensor, dt: torch.Tensor) -> torch.Tensor:
