@@ -84,7 +84,7 @@ VARIANTS = {
     "tawm-rk4": ["model=tawm", "model.integrator=rk4", "dt=uniform"],
     "baseline": ["model=baseline"],
     "tawm-euler-loguniform": ["model=tawm", "dt=loguniform"],
-    "tawm-euler-simnorm-state": ["model=tawm", "model.simnorm=state", "dt=uniform"],
+    "tawm-euler-simnorm-increment": ["model=tawm", "model.simnorm=increment", "dt=uniform"],
     "tawm-euler-dt-tau": ["model=tawm", "model.dt_encoding=tau", "dt=uniform"],
     "tawm-euler-discount-rate": ["model=tawm", "model.discount_dt_ref=0.05", "dt=uniform"],
     # a reference, not a competitor: TD-MPC2 trained at 0.1 s, the best a fixed-rate model

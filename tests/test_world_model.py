@@ -77,9 +77,15 @@ def test_dynamics_reads_dt(integrator):
 
 @pytest.mark.parametrize("integrator", ["euler", "rk4", "rk4_classic"])
 def test_tiny_dt_is_identity(integrator):
-    wm = TAWMWorldModel(OBS, ACT, LATENT, encoder_dim=MLP, mlp_dim=MLP, integrator=integrator)
-    td = wm(make_td(dt=1e-6))
+    # tau(1e-6) = 0: the integrated state is the input; with SimNorm on the state, the next
+    # latent is SimNorm of it (a softmax, so not the input itself: see TimeAwareDynamics)
+    from torchrl_tawm.world_model import SimNorm
+
+    kwargs = dict(encoder_dim=MLP, mlp_dim=MLP, integrator=integrator)
+    td = TAWMWorldModel(OBS, ACT, LATENT, simnorm="increment", **kwargs)(make_td(dt=1e-6))
     assert torch.equal(td["next", "latent"], td["latent"])
+    td = TAWMWorldModel(OBS, ACT, LATENT, simnorm="state", **kwargs)(make_td(dt=1e-6))
+    assert torch.equal(td["next", "latent"], SimNorm(8)(td["latent"]))
 
 
 def test_simnorm_modes():

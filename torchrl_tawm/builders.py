@@ -38,9 +38,10 @@ PRESETS: dict[str, dict[str, Any]] = {
     # shared with other jobs, CPU time per training-loop step = one plan for
     # one environment + one update): latent 64 / MLP 128 / 128 samples x 4
     # iterations: 87 ms; latent 64 / MLP 128 / 64 x 3: 70 ms; latent 32 /
-    # MLP 64 / 64 x 3 (this preset): 51-52 ms, about 19.5 steps/s. The cost
-    # there is mostly per-call overhead (batch 32 and 64 cost the same), so
-    # the model is kept small and the search short.
+    # MLP 64 / 64 x 3: 51-52 ms. The cost there is mostly per-call overhead
+    # (batch 32 and 64 cost the same), so the model is kept small and the
+    # search short: examples/train.py on Pendulum, one thread, idle machine,
+    # ran 18.6 steps/s with 3 iterations and 23.2 with 2 (this preset).
     "cpu": dict(
         latent_dim=32,
         mlp_dim=64,
@@ -49,7 +50,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         num_samples=64,
         num_elites=8,
         num_pi_trajs=8,
-        iterations=3,
+        iterations=2,
         batch_size=64,
     ),
     # TD-MPC2's 1M model (num_q=2; official num_enc_layers=2 is encoder_depth=1 here)
@@ -73,7 +74,7 @@ _OPTIONS: dict[str, Any] = dict(
     log_std_min=-10.0,
     log_std_max=2.0,
     dt_encoding="raw",
-    simnorm="increment",
+    simnorm="state",
     horizon=3,
     min_std=0.05,
     max_std=2.0,

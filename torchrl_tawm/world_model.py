@@ -350,18 +350,17 @@ class TimeAwareDynamics(nn.Module):
     """TAWM latent dynamics: ``z' = integrator(d, z, a, dt)`` with ``d`` a Δt-conditioned MLP.
 
     Args:
-        network (nn.Module): the increment MLP over ``cat(z, a, dt feature)``;
-            with ``simnorm="increment"`` it ends in SimNorm (as in the published
-            code).
+        network (nn.Module): the increment MLP over ``cat(z, a, dt feature)``.
         integrator (str, optional): one of ``"euler"``, ``"rk4"``,
             ``"rk4_classic"``, ``"none"`` (the network's output is ``z'``).
             Defaults to ``"euler"``.
         dt_encoding (str, optional): see :func:`encode_dt`. Defaults to ``"raw"``.
-        simnorm (str, optional): ``"increment"`` or ``"state"``; with
+        simnorm (str, optional): ``"state"`` (default) or ``"increment"``; with
             ``"state"``, SimNorm is applied to the integrated latent, which then
             lies on the simplex product like the encoder's (note that
             ``SimNorm(z)`` is not ``z``, so the map is not the identity at
-            ``tau = 0``). Ignored with ``integrator="none"``.
+            ``tau = 0``); with ``"increment"`` (the published code) the network
+            ends in SimNorm. Ignored with ``integrator="none"``.
         simnorm_dim (int, optional): SimNorm group size. Defaults to ``8``.
 
     Examples:
@@ -377,7 +376,7 @@ class TimeAwareDynamics(nn.Module):
         network: nn.Module,
         integrator: str = "euler",
         dt_encoding: str = "raw",
-        simnorm: str = "increment",
+        simnorm: str = "state",
         simnorm_dim: int = 8,
     ) -> None:
         super().__init__()
@@ -615,8 +614,9 @@ class TAWMWorldModel(WorldModel):
             ``"none"`` (the only one, and the default, without ``time_aware``).
         dt_encoding (str, optional): ``"raw"`` (default, as the published
             code), ``"log10"`` or ``"tau"``.
-        simnorm (str, optional): ``"increment"`` (default, as the published
-            code) or ``"state"``; see :class:`TimeAwareDynamics`.
+        simnorm (str, optional): ``"state"`` (default: better on Pendulum at
+            Δt above the training range, docs/recipes.md) or ``"increment"`` (the
+            published code); see :class:`TimeAwareDynamics`.
         observation_key, action_key, latent_key, reward_logits_key, dt_key
             (NestedKey, optional): the keys read and written.
         device (torch.device, optional): where to build the networks.
@@ -648,7 +648,7 @@ class TAWMWorldModel(WorldModel):
         time_aware: bool = True,
         integrator: str | None = None,
         dt_encoding: str = "raw",
-        simnorm: str = "increment",
+        simnorm: str = "state",
         observation_key: NestedKey = "observation",
         action_key: NestedKey = "action",
         latent_key: NestedKey = "latent",
