@@ -197,3 +197,53 @@ def test_planning_runs_in_eval_mode_and_restores_modes():
     assert modes and all(mode == (False, False, False) for mode in modes)
     assert wm.training and q._q_template.training and q._q_template[1].training
     assert not q._target_q_template.training
+
+
+def test_world_model_with_its_own_step_and_encode_is_called():
+    from torchrl_tawm import TAWMLoss
+
+    class Counting(TAWMWorldModel):
+        calls = {"step": 0, "encode": 0}
+
+        def step(self, tensordict):
+            self.calls["step"] += 1
+            return super().step(tensordict)
+
+        def encode(self, tensordict):
+            self.calls["encode"] += 1
+            return super().encode(tensordict)
+
+    wm, pi, q = parts()
+    counting = Counting(OBS, ACT, LATENT, encoder_dim=MLP, mlp_dim=MLP)
+    counting.load_state_dict(wm.state_dict())
+    td = obs_td(3, [0.01, 0.05, 0.2])
+    actions = []
+    for model in (wm, counting):
+        torch.manual_seed(3)
+        with set_exploration_type(ExplorationType.RANDOM):
+            actions.append(TimeAwarePlanner(model, pi, q, **SEARCH)(td.clone())["action"])
+    torch.testing.assert_close(actions[0], actions[1], rtol=0, atol=0)
+    assert Counting.calls == {"step": 3 * 3, "encode": 1}  # iterations x horizon, one encoding
+
+    Counting.calls.update(step=0, encode=0)
+    batch = TensorDict(
+        {
+            "observation": torch.randn(4, 3, OBS),
+            "action": torch.rand(4, 3, ACT) * 2 - 1,
+            "dt": torch.full((4, 3, 1), 0.05),
+            "next": {
+                "observation": torch.randn(4, 3, OBS),
+                "reward": torch.randn(4, 3, 1),
+                "terminated": torch.zeros(4, 3, 1, dtype=torch.bool),
+                "dt": torch.full((4, 3, 1), 0.05),
+            },
+        },
+        batch_size=[4, 3],
+    )
+    losses = []
+    for model in (wm, counting):
+        torch.manual_seed(5)  # the Q ensemble's dropout and draw of two Qs
+        losses.append(TAWMLoss(model, pi, q, horizon=3)(batch.clone()))
+    for key in ("loss_consistency", "loss_reward", "loss_value"):
+        torch.testing.assert_close(losses[0][key], losses[1][key])
+    assert Counting.calls["step"] == 3 and Counting.calls["encode"] >= 1

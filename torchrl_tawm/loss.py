@@ -11,14 +11,13 @@ from typing import Literal
 import torch
 from tensordict import NestedKey, TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase, dispatch
-from torchrl.modules import WorldModel
 from torchrl.modules.models.tdmpc2 import TdMpc2QEnsemble
 from torchrl.objectives import TdMpc2Loss
 from torchrl.objectives.tdmpc2 import _tdmpc2_next_key
 
 from torchrl_tawm.dt import check_dt
 from torchrl_tawm.planner import missing_dt_error
-from torchrl_tawm.world_model import call_module
+from torchrl_tawm.world_model import call_module, model_encode, model_step
 
 __all__ = ["TAWMLoss", "tdmpc2_discount"]
 
@@ -224,11 +223,7 @@ class TAWMLoss(TdMpc2Loss):
     # TensorDicts cost as much as the cpu preset's networks: plain modules are called on tensors.
     def _encode(self, observation: torch.Tensor) -> torch.Tensor:
         entries = [(self.world_model_observation_key, observation)]
-        if type(self.world_model).encode is not WorldModel.encode:  # its own encode
-            td = self._make_td(torch.Size(observation.shape[:-1]), entries)
-            return self.world_model.encode(td).get(self.latent_key)
-        out = call_module(self.world_model.encoder, entries, observation.shape[:-1])
-        return out.get(self.latent_key)
+        return model_encode(self.world_model, entries, observation.shape[:-1]).get(self.latent_key)
 
     def _policy(self, latent: torch.Tensor, dt: torch.Tensor | None = None) -> TensorDictBase:
         entries = self._entries([(self.policy_latent_key, latent)], self._policy_dt, dt, latent)
@@ -297,10 +292,7 @@ class TAWMLoss(TdMpc2Loss):
             entries = self._entries(
                 entries, step_dt_key, None if dt is None else dt.select(-2, index), z
             )
-            if type(self.world_model).step is WorldModel.step:
-                step_td = call_module(self.world_model.step_module, entries, z.shape[:-1])
-            else:  # a world model with its own step
-                step_td = self.world_model.step(self._make_td(torch.Size(z.shape[:-1]), entries))
+            step_td = model_step(self.world_model, entries, z.shape[:-1])
             z = step_td.get(self.next_latent_key)
             zs.append(z)
             reward_predictions.append(step_td.get(self.next_reward_logits_key))

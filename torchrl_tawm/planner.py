@@ -7,15 +7,15 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 
 import torch
-from tensordict import NestedKey, TensorDict, TensorDictBase
+from tensordict import NestedKey, TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, exploration_type
-from torchrl.modules import TdMpc2Planner, WorldModel
+from torchrl.modules import TdMpc2Planner
 from torchrl.modules.models.tdmpc2 import TdMpc2QEnsemble, symlog_two_hot_decode
 from torchrl.modules.planners.tdmpc2 import _tdmpc2_next_key
 
 from torchrl_tawm.dt import check_dt
-from torchrl_tawm.world_model import call_module
+from torchrl_tawm.world_model import call_module, make_tensordict, model_encode, model_step
 
 __all__ = ["TimeAwarePlanner", "missing_dt_error"]
 
@@ -166,15 +166,6 @@ class TimeAwarePlanner(TdMpc2Planner):
 
     # -- model calls (upstream's, with Δt) ------------------------------------------
     @staticmethod
-    def _td(
-        reference: torch.Tensor, entries: Sequence[tuple[NestedKey, torch.Tensor]]
-    ) -> TensorDict:
-        td = TensorDict({}, batch_size=reference.shape[:-1], device=reference.device)
-        for key, value in entries:
-            td.set(key, value)
-        return td
-
-    @staticmethod
     def _call(
         module: TensorDictModuleBase,
         entries: Sequence[tuple[NestedKey, torch.Tensor]],
@@ -201,10 +192,7 @@ class TimeAwarePlanner(TdMpc2Planner):
     ) -> tuple[torch.Tensor, torch.Tensor]:
         entries = [(self.latent_key, latent), (self.world_model_action_key, action)]
         entries = self._with_dt(entries, self._dynamics_dt or self._reward_dt, dt, latent)
-        if type(self.world_model).step is WorldModel.step:
-            out = self._call(self.world_model.step_module, entries, latent)
-        else:  # a world model with its own step
-            out = self.world_model.step(self._td(latent, entries))
+        out = model_step(self.world_model, entries, latent.shape[:-1], latent.device)
         return out.get(self.next_latent_key), out.get(_tdmpc2_next_key(self.reward_logits_key))
 
     def _next_latent(
@@ -218,7 +206,8 @@ class TimeAwarePlanner(TdMpc2Planner):
         self, latent: torch.Tensor, action: torch.Tensor, dt: torch.Tensor | None = None
     ) -> torch.Tensor:
         entries = [(self.q_latent_key, latent), (self.q_action_key, action)]
-        td = self._td(latent, self._with_dt(entries, self._q_dt, dt, latent))
+        entries = self._with_dt(entries, self._q_dt, dt, latent)
+        td = make_tensordict(entries, latent.shape[:-1], latent.device)
         self.q_ensemble.reduce(td, reduction="avg", source="online")
         return td.get(self.q_ensemble.q_value_key)
 
@@ -376,10 +365,9 @@ class TimeAwarePlanner(TdMpc2Planner):
 
         entries = [(self.world_model_observation_key, flat_observation)]
         with self._inference_components():
-            if type(self.world_model).encode is WorldModel.encode:
-                encoded = self._call(self.world_model.encoder, entries, flat_observation)
-            else:  # a world model with its own encode
-                encoded = self.world_model.encode(self._td(flat_observation, entries))
+            encoded = model_encode(
+                self.world_model, entries, flat_observation.shape[:-1], flat_observation.device
+            )
             latent = encoded.get(self.latent_key)
             if self.mpc:
                 action, fitted_mean = self._plan(latent, dt, previous_mean, is_init)

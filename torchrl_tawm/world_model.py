@@ -44,6 +44,9 @@ __all__ = [
     "TimeAwareDynamics",
     "TimeAwarePolicyPrior",
     "call_module",
+    "make_tensordict",
+    "model_encode",
+    "model_step",
     "encode_dt",
     "make_policy_prior",
     "make_q_ensemble",
@@ -144,6 +147,25 @@ def _hooked(modules: Iterable[nn.Module]) -> bool:
     return any(m._forward_hooks or m._forward_pre_hooks for m in modules)
 
 
+def make_tensordict(
+    entries: Sequence[tuple[NestedKey, torch.Tensor]],
+    batch_size: Sequence[int],
+    device: torch.device | str | None = None,
+) -> TensorDict:
+    """A TensorDict holding ``entries``, ``(key, tensor)`` pairs.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_tawm.world_model import make_tensordict
+        >>> make_tensordict([("x", torch.ones(4, 3))], [4])["x"].shape
+        torch.Size([4, 3])
+    """
+    td = TensorDict({}, batch_size=batch_size, device=device)
+    for key, value in entries:
+        td.set(key, value)
+    return td
+
+
 def call_module(
     module: nn.Module,
     entries: Sequence[tuple[NestedKey, torch.Tensor]],
@@ -169,15 +191,44 @@ def call_module(
     """
     parts = _plain_parts(module)
     if parts is None or _hooked((module, *parts)):
-        td = TensorDict({}, batch_size=batch_size, device=device)
-        for key, value in entries:
-            td.set(key, value)
-        return module(td)
+        return module(make_tensordict(entries, batch_size, device))
     values = _Outputs((unravel_key(key), value) for key, value in entries)
     for part in parts:
         out = part.module(*[values[key] for key in part.in_keys])
         values.update(zip(part.out_keys, out if type(out) is tuple else (out,), strict=True))
     return values
+
+
+def model_step(
+    world_model: WorldModel,
+    entries: Sequence[tuple[NestedKey, torch.Tensor]],
+    batch_size: Sequence[int],
+    device: torch.device | str | None = None,
+) -> TensorDictBase | _Outputs:
+    """``world_model.step`` on ``entries``: its step module through :func:`call_module`.
+
+    A world model that overrides :meth:`~torchrl.modules.WorldModel.step` gets a
+    TensorDict and its own ``step``.
+    """
+    if type(world_model).step is WorldModel.step:
+        return call_module(world_model.step_module, entries, batch_size, device)
+    return world_model.step(make_tensordict(entries, batch_size, device))
+
+
+def model_encode(
+    world_model: WorldModel,
+    entries: Sequence[tuple[NestedKey, torch.Tensor]],
+    batch_size: Sequence[int],
+    device: torch.device | str | None = None,
+) -> TensorDictBase | _Outputs:
+    """``world_model.encode`` on ``entries``: its encoder through :func:`call_module`.
+
+    A world model that overrides :meth:`~torchrl.modules.WorldModel.encode` gets a
+    TensorDict and its own ``encode``.
+    """
+    if type(world_model).encode is WorldModel.encode:
+        return call_module(world_model.encoder, entries, batch_size, device)
+    return world_model.encode(make_tensordict(entries, batch_size, device))
 
 
 #: below this size the closed form's six kernel launches cost more than torch's one
