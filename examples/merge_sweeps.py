@@ -2,8 +2,9 @@
 
 Studies run at different times (other variants, other seeds) are compared in one table::
 
-    python examples/merge_sweeps.py results/pendulum_seeds/runs/*-seed0*.csv \\
-        results/pendulum_options/runs/*.csv --out results/pendulum_options/with_defaults
+    python examples/merge_sweeps.py results/pendulum_seeds/runs/tawm-euler-seed*.csv \\
+        results/pendulum_options/runs/*.csv --out results/pendulum_options/three_seeds \\
+        --reference tawm-euler
 
 writes ``sweep.csv``, ``sweep.png``, ``sweep.md`` (table, verdict) and ``command.txt``
 under ``--out``. Rows are kept as they are; a (model, seed, Δt, episode) found in two
@@ -45,14 +46,26 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", required=True, help="output directory")
     parser.add_argument("--train-dt", type=float, default=0.05, help="the baseline's training Δt")
     parser.add_argument("--title", default="Pendulum-v1: time-averaged reward vs Δt")
+    parser.add_argument(
+        "--reference",
+        help="a model: also tabulate every other model's per-episode difference from it",
+    )
     args = parser.parse_args(argv)
     rows = merge(args.csvs)
+    models = sorted({row["model"] for row in rows})
+    if args.reference is not None and args.reference not in models:
+        parser.error(f"--reference {args.reference!r} is not among the models {models}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     write_csv(rows, out / "sweep.csv")
     plot_sweep(rows, out / "sweep.png", title=args.title, train_dt=args.train_dt)
     lines = verdict(rows, train_dt=args.train_dt)
     table = markdown_table(rows)
+    if args.reference is not None:
+        table += (
+            f"\nPer-episode difference from {args.reference} (same training seed and episode):"
+            f"\n\n{markdown_table(rows, reference=args.reference)}"
+        )
     (out / "sweep.md").write_text(
         f"# Merged Δt sweep\n\nFrom: {', '.join(args.csvs)}\n\n"
         + table

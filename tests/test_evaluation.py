@@ -130,3 +130,22 @@ def test_sweep_keeps_the_thread_count():
     agent = SweepAgent("random", lambda dt: RandomPolicy(make_env(dt, 0).full_action_spec), "none")
     dt_sweep(make_env, [agent], [0.1, 0.2], episodes=2, max_steps=3, progress=False)
     assert torch.get_num_threads() == threads
+
+
+def test_markdown_table_of_differences_from_a_reference():
+    from torchrl_tawm.evaluation import markdown_table
+
+    rows = [
+        dict(model=m, seed=0, dt=dt, episode=e, time_avg_reward=-1.0 * e + bonus)
+        for m, bonus in (("ref", 0.0), ("better", 0.25), ("worse", -0.5))
+        for dt in (0.05, 0.1)
+        for e in range(3)
+    ]
+    rows.append(dict(model="only-005", seed=0, dt=0.05, episode=0, time_avg_reward=0.0))
+    table = markdown_table(rows, reference="ref")
+    lines = table.splitlines()
+    assert lines[0] == "| Δt [s] | better | only-005 | worse |"
+    assert lines[2] == "| 0.05 | +0.250 ± 0.000 (n=3) | +0.000 (n=1) | -0.500 ± 0.000 (n=3) |"
+    assert lines[3] == "| 0.1 | +0.250 ± 0.000 (n=3) |  | -0.500 ± 0.000 (n=3) |"
+    with pytest.raises(ValueError, match="reference='nope' is not among the models"):
+        markdown_table(rows, reference="nope")

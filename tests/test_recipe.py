@@ -247,3 +247,15 @@ def test_merge_sweeps_joins_studies_and_refuses_duplicates(tmp_path):
     assert (tmp_path / "m" / "sweep.png").stat().st_size > 0
     with pytest.raises(ValueError, match="is in both"):
         merge_sweeps.merge([tmp_path / "a.csv", tmp_path / "a.csv"])
+    merge_sweeps.main(
+        [str(tmp_path / "a.csv"), str(tmp_path / "b.csv"), "--out", str(tmp_path / "r")]
+        + ["--reference", "baseline-adjusted"]
+    )
+    report = (tmp_path / "r" / "sweep.md").read_text()
+    assert "Per-episode difference from baseline-adjusted" in report
+    assert "| 0.1 | +0.200 ± 0.000 (n=3) |" in report
+    with pytest.raises(SystemExit):
+        merge_sweeps.main(
+            [str(tmp_path / "a.csv"), "--out", str(tmp_path / "x"), "--reference", "nope"]
+        )
+    assert not (tmp_path / "x").exists()  # nothing written for a bad reference

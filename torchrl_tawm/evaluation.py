@@ -339,11 +339,34 @@ def read_csv(path: str | Path) -> list[dict]:
 
 
 def markdown_table(
-    records: Iterable[EpisodeRecord | Mapping], metric: str = "time_avg_reward"
+    records: Iterable[EpisodeRecord | Mapping],
+    metric: str = "time_avg_reward",
+    reference: str | None = None,
 ) -> str:
-    """A markdown table: one row per Δt, one column per model, ``mean ± ci95 (n)``."""
+    """A markdown table: one row per Δt, one column per model, ``mean ± ci95 (n)``.
+
+    With ``reference``, a cell is instead that model's :func:`paired_difference`
+    from ``reference`` (per-episode, at the same training seed and episode), and
+    ``reference`` has no column of its own.
+
+    Examples:
+        >>> rows = [
+        ...     {"model": m, "seed": 0, "dt": 0.1, "episode": i, "time_avg_reward": r + i}
+        ...     for m, r in (("a", -0.5), ("b", -0.6)) for i in range(3)
+        ... ]
+        >>> print(markdown_table(rows, reference="b"))
+        | Δt [s] | a |
+        |---|---|
+        | 0.1 | +0.100 ± 0.000 (n=3) |
+        <BLANKLINE>
+    """
+    records = list(_rows(records))
     summary = summarize(records, metric)
     models = sorted({s["model"] for s in summary})
+    if reference is not None:
+        if reference not in models:
+            raise ValueError(f"reference={reference!r} is not among the models {models}.")
+        models.remove(reference)
     dts = sorted({s["dt"] for s in summary})
     cell = {(s["model"], s["dt"]): s for s in summary}
     lines = [
@@ -353,13 +376,16 @@ def markdown_table(
     for dt in dts:
         cells = []
         for model in models:
-            s = cell.get((model, dt))
+            if reference is None:
+                s, sign = cell.get((model, dt)), ""
+            else:
+                s, sign = paired_difference(records, model, reference, dt, metric), "+"
             if s is None:
                 cells.append("")
             elif math.isnan(s["ci95"]):
-                cells.append(f"{s['mean']:.3f} (n={s['n']})")
+                cells.append(f"{s['mean']:{sign}.3f} (n={s['n']})")
             else:
-                cells.append(f"{s['mean']:.3f} ± {s['ci95']:.3f} (n={s['n']})")
+                cells.append(f"{s['mean']:{sign}.3f} ± {s['ci95']:.3f} (n={s['n']})")
         lines.append(f"| {dt:g} | {' | '.join(cells)} |")
     return "\n".join(lines) + "\n"
 
