@@ -40,8 +40,9 @@ PRESETS: dict[str, dict[str, Any]] = {
     # iterations: 87 ms; latent 64 / MLP 128 / 64 x 3: 70 ms; latent 32 /
     # MLP 64 / 64 x 3: 51-52 ms. The cost there is mostly per-call overhead
     # (batch 32 and 64 cost the same), so the model is kept small and the
-    # search short: examples/train.py on Pendulum, one thread, idle machine,
-    # ran 18.6 steps/s with 3 iterations and 23.2 with 2 (this preset).
+    # search short. With 2 iterations examples/train.py ran 23.2 steps/s instead
+    # of 18.6 (Pendulum, one thread, idle machine), but TAWM then lost its lead
+    # at 0.2 s over 3 seeds (results/rejected_cpu_iterations2), so this keeps 3.
     "cpu": dict(
         latent_dim=32,
         mlp_dim=64,
@@ -50,7 +51,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         num_samples=64,
         num_elites=8,
         num_pi_trajs=8,
-        iterations=2,
+        iterations=3,
         batch_size=64,
     ),
     # TD-MPC2's 1M model (num_q=2; official num_enc_layers=2 is encoder_depth=1 here)
