@@ -162,7 +162,7 @@ class TrainingRun:
     def __init__(self, cfg: DictConfig) -> None:
         self.cfg = cfg
         resume_path = resolve_resume(cfg)
-        configure_torch(cfg.threads)
+        configure_torch(cfg.threads, cfg.model.preset)
         self.seed = int(cfg.seed)
         seed_everything(self.seed)
         self.run_dir = Path(cfg.run_dir)

@@ -200,6 +200,23 @@ def test_configure_torch_flushes_denormals():
         torch.set_flush_denormal(False)
 
 
+def test_configure_torch_threads_by_preset():
+    from utils import configure_torch
+
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(2)
+        configure_torch(None, "1M")  # torch's default is kept for the large presets
+        assert torch.get_num_threads() == 2
+        configure_torch(None, "cpu")  # one thread is faster for the small ones
+        assert torch.get_num_threads() == 1
+        configure_torch(2, "cpu")  # an explicit count wins
+        assert torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)
+        torch.set_flush_denormal(False)
+
+
 def test_main_job_trains_sweeps_and_writes_the_verdict(tmp_path):
     import csv
 

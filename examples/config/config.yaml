@@ -10,7 +10,7 @@ defaults:
 
 seed: 0
 device: cpu
-threads: null            # torch threads; null keeps torch's default
+threads: null            # torch threads; null: 1 for the tiny and cpu presets (faster), else torch's default
 total_steps: 6000        # environment steps (decisions)
 seed_steps: 1000         # random-action steps before learning starts
 seed_updates: ${seed_steps}  # updates run in one burst when the seed phase ends (TD-MPC2's)
