@@ -9,7 +9,8 @@ count (2 by default):
   ``TdMpc2Planner``;
 - one plan for 8 environments at once against ``TdMpc2Planner`` (which loops);
 - environment steps per second of a training loop at the ``cpu`` preset:
-  Pendulum-v1 step + one single-environment plan + one update per step.
+  Pendulum-v1 step + one single-environment plan + one update per step, on one
+  thread as the recipe runs this preset (``examples/utils.SINGLE_THREAD_PRESETS``).
 
 Measurements of the compared pieces are interleaved and the median is kept,
 which damps the noise of a shared machine. Run from the repository root::
@@ -173,10 +174,19 @@ def bench_preset(preset: str, reps: int) -> list[tuple[str, float, float, str]]:
 def bench_training_loop(preset: str = "cpu", steps: int = 40) -> tuple[float, float]:
     """Environment steps per second: Pendulum step + one plan + one update per step.
 
-    Returns the rate by wall-clock time and by this process's CPU time (the
-    latter discounts other jobs on a shared machine; with several threads it
-    sums their time, so it is a lower bound of the rate on free cores).
+    Runs on one thread, as the recipe runs the ``tiny`` and ``cpu`` presets, and
+    returns the rate by wall-clock time and by this process's CPU time (the latter
+    discounts other jobs on a shared machine).
     """
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # the recipe's default for this preset: faster than two
+    try:
+        return _training_loop(preset, steps)
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _training_loop(preset: str, steps: int) -> tuple[float, float]:
     from torchrl.envs import GymEnv
 
     torch.manual_seed(0)
@@ -226,8 +236,8 @@ def main() -> None:
     if "cpu" in args.presets:
         wall, cpu = bench_training_loop("cpu")
         print(
-            f"cpu preset training loop (env step + plan + update): {wall:.1f} steps/s wall, "
-            f"{cpu:.1f} steps/s of process CPU time  (>= 20)"
+            f"cpu preset training loop (env step + plan + update, 1 thread): {wall:.1f} steps/s "
+            f"wall, {cpu:.1f} steps/s of process CPU time  (>= 20)"
         )
 
 
