@@ -17,7 +17,7 @@ from torchrl.objectives.tdmpc2 import _tdmpc2_next_key
 
 from torchrl_tawm.dt import check_dt
 from torchrl_tawm.planner import missing_dt_error
-from torchrl_tawm.world_model import call_module, model_encode, model_step
+from torchrl_tawm.world_model import call_module, call_world_model
 
 __all__ = ["TAWMLoss", "tdmpc2_discount"]
 
@@ -223,7 +223,8 @@ class TAWMLoss(TdMpc2Loss):
     # TensorDicts cost as much as the cpu preset's networks: plain modules are called on tensors.
     def _encode(self, observation: torch.Tensor) -> torch.Tensor:
         entries = [(self.world_model_observation_key, observation)]
-        return model_encode(self.world_model, entries, observation.shape[:-1]).get(self.latent_key)
+        encoded = call_world_model(self.world_model, "encode", entries, observation.shape[:-1])
+        return encoded.get(self.latent_key)
 
     def _policy(self, latent: torch.Tensor, dt: torch.Tensor | None = None) -> TensorDictBase:
         entries = self._entries([(self.policy_latent_key, latent)], self._policy_dt, dt, latent)
@@ -292,7 +293,7 @@ class TAWMLoss(TdMpc2Loss):
             entries = self._entries(
                 entries, step_dt_key, None if dt is None else dt.select(-2, index), z
             )
-            step_td = model_step(self.world_model, entries, z.shape[:-1])
+            step_td = call_world_model(self.world_model, "step", entries, z.shape[:-1])
             z = step_td.get(self.next_latent_key)
             zs.append(z)
             reward_predictions.append(step_td.get(self.next_reward_logits_key))

@@ -15,7 +15,7 @@ from torchrl.modules.models.tdmpc2 import TdMpc2QEnsemble, symlog_two_hot_decode
 from torchrl.modules.planners.tdmpc2 import _tdmpc2_next_key
 
 from torchrl_tawm.dt import check_dt
-from torchrl_tawm.world_model import call_module, make_tensordict, model_encode, model_step
+from torchrl_tawm.world_model import call_module, call_world_model, make_tensordict
 
 __all__ = ["TimeAwarePlanner", "missing_dt_error"]
 
@@ -192,7 +192,7 @@ class TimeAwarePlanner(TdMpc2Planner):
     ) -> tuple[torch.Tensor, torch.Tensor]:
         entries = [(self.latent_key, latent), (self.world_model_action_key, action)]
         entries = self._with_dt(entries, self._dynamics_dt or self._reward_dt, dt, latent)
-        out = model_step(self.world_model, entries, latent.shape[:-1], latent.device)
+        out = call_world_model(self.world_model, "step", entries, latent.shape[:-1], latent.device)
         return out.get(self.next_latent_key), out.get(_tdmpc2_next_key(self.reward_logits_key))
 
     def _next_latent(
@@ -365,8 +365,12 @@ class TimeAwarePlanner(TdMpc2Planner):
 
         entries = [(self.world_model_observation_key, flat_observation)]
         with self._inference_components():
-            encoded = model_encode(
-                self.world_model, entries, flat_observation.shape[:-1], flat_observation.device
+            encoded = call_world_model(
+                self.world_model,
+                "encode",
+                entries,
+                flat_observation.shape[:-1],
+                flat_observation.device,
             )
             latent = encoded.get(self.latent_key)
             if self.mpc:

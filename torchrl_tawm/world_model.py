@@ -45,8 +45,7 @@ __all__ = [
     "TimeAwarePolicyPrior",
     "call_module",
     "make_tensordict",
-    "model_encode",
-    "model_step",
+    "call_world_model",
     "encode_dt",
     "make_policy_prior",
     "make_q_ensemble",
@@ -199,36 +198,27 @@ def call_module(
     return values
 
 
-def model_step(
+#: the WorldModel methods that planner and loss call, with the module each runs
+_WORLD_MODEL_CALLS = {"step": "step_module", "encode": "encoder"}
+
+
+def call_world_model(
     world_model: WorldModel,
+    method: Literal["step", "encode"],
     entries: Sequence[tuple[NestedKey, torch.Tensor]],
     batch_size: Sequence[int],
     device: torch.device | str | None = None,
 ) -> TensorDictBase | _Outputs:
-    """``world_model.step`` on ``entries``: its step module through :func:`call_module`.
+    """``world_model.step`` or ``.encode`` on ``entries``, through :func:`call_module`.
 
-    A world model that overrides :meth:`~torchrl.modules.WorldModel.step` gets a
-    TensorDict and its own ``step``.
+    The step module (or the encoder) is called on the tensors; a world model that
+    overrides :meth:`~torchrl.modules.WorldModel.step` (or ``encode``) gets a
+    TensorDict and its own method.
     """
-    if type(world_model).step is WorldModel.step:
-        return call_module(world_model.step_module, entries, batch_size, device)
-    return world_model.step(make_tensordict(entries, batch_size, device))
-
-
-def model_encode(
-    world_model: WorldModel,
-    entries: Sequence[tuple[NestedKey, torch.Tensor]],
-    batch_size: Sequence[int],
-    device: torch.device | str | None = None,
-) -> TensorDictBase | _Outputs:
-    """``world_model.encode`` on ``entries``: its encoder through :func:`call_module`.
-
-    A world model that overrides :meth:`~torchrl.modules.WorldModel.encode` gets a
-    TensorDict and its own ``encode``.
-    """
-    if type(world_model).encode is WorldModel.encode:
-        return call_module(world_model.encoder, entries, batch_size, device)
-    return world_model.encode(make_tensordict(entries, batch_size, device))
+    if getattr(type(world_model), method) is getattr(WorldModel, method):
+        module = getattr(world_model, _WORLD_MODEL_CALLS[method])
+        return call_module(module, entries, batch_size, device)
+    return getattr(world_model, method)(make_tensordict(entries, batch_size, device))
 
 
 #: below this size the closed form's six kernel launches cost more than torch's one
