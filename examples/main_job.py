@@ -77,8 +77,8 @@ def _run_pool(commands: dict[str, list[str]], logs: Path, jobs: int, poll: float
 #: The models a study can train, as Hydra overrides of examples/train.py. TAWM draws Δt
 #: uniformly per episode here: Pendulum's episodes last 10 s, so an episode at Δt holds
 #: 10/Δt transitions, and uniform episodes make the *transitions* log-uniform in Δt
-#: (results/previous_defaults/pendulum_dt_sampler_seed0: at Δt = 0.2 s, -1.05 ± 0.29 against -5.09 ± 0.59
-#: with log-uniform episodes).
+#: (results/previous_defaults/pendulum_dt_sampler_seed0: at Δt = 0.2 s, -1.05 ± 0.29
+#: against -5.09 ± 0.59 with log-uniform episodes).
 VARIANTS = {
     "tawm-euler": ["model=tawm", "model.integrator=euler", "dt=uniform"],
     "tawm-rk4": ["model=tawm", "model.integrator=rk4", "dt=uniform"],

@@ -255,15 +255,18 @@ class _ClosedFormMish(torch.autograd.Function):
         input = input.contiguous()
         out = torch.empty_like(input)
         derivative = torch.empty_like(input) if ctx.needs_input_grad[0] else None
-        flat = [t.view(-1).split(_MISH_CHUNK_NUMEL) for t in (input, out)]
-        if derivative is None:
-            for chunk, out_chunk in zip(*flat, strict=True):
-                _mish_into(chunk, out_chunk, None)
-        else:
-            for chunk, out_chunk, derivative_chunk in zip(
-                *flat, derivative.view(-1).split(_MISH_CHUNK_NUMEL), strict=True
-            ):
-                _mish_into(chunk, out_chunk, derivative_chunk)
+        chunks = input.view(-1).split(_MISH_CHUNK_NUMEL)
+        out_chunks = out.view(-1).split(_MISH_CHUNK_NUMEL)
+        derivative_chunks = (
+            [None] * len(chunks)
+            if derivative is None
+            else derivative.view(-1).split(_MISH_CHUNK_NUMEL)
+        )
+        for chunk, out_chunk, derivative_chunk in zip(
+            chunks, out_chunks, derivative_chunks, strict=True
+        ):
+            _mish_into(chunk, out_chunk, derivative_chunk)
+        if derivative is not None:
             ctx.save_for_backward(derivative)
         return out
 
@@ -656,7 +659,7 @@ class TAWMWorldModel(WorldModel):
         dt_encoding (str, optional): ``"raw"`` (default, as the published
             code), ``"log10"`` or ``"tau"``.
         simnorm (str, optional): ``"state"`` (default: better on Pendulum at
-            Δt above the training range, docs/recipes.md) or ``"increment"`` (the
+            0.2 s over 3 seeds, docs/recipes.md) or ``"increment"`` (the
             published code); see :class:`TimeAwareDynamics`.
         observation_key, action_key, latent_key, reward_logits_key, dt_key
             (NestedKey, optional): the keys read and written.
