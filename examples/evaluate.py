@@ -7,8 +7,10 @@ Each run is loaded from its last checkpoint (or a checkpoint path). A time-aware
 model is told the Δt (it reads ``"dt"``). A fixed-Δt baseline is evaluated twice:
 ``baseline-repeat`` holds its action for the whole decision (one model step per
 decision, as if Δt were its training Δt) and ``baseline-adjusted`` applies its
-dynamics ``ceil(Δt/Δt_train)`` times per planning step. Results are appended to
-the CSV as episodes finish, so an interrupted sweep keeps what it ran.
+dynamics ``ceil(Δt/Δt_train)`` times per planning step; at or below the training
+Δt both take one model step per decision, so those episodes are run once and
+recorded under both names. Results are appended to the CSV as episodes finish,
+so an interrupted sweep keeps what it ran.
 """
 
 from __future__ import annotations
@@ -90,13 +92,22 @@ def agents_for(cfg, parts, variants: tuple[str, ...] = ("repeat", "adjusted")) -
         if variant not in ("repeat", "adjusted"):
             raise ValueError(f"baseline variants are 'repeat' and 'adjusted', got {variant!r}.")
 
-        def baseline_policy(dt: float, variant=variant):
-            k = 1 if variant == "repeat" else max(1, math.ceil(dt / dt_train * (1 - 1e-6)))
-            planner.model_steps_per_action = k
+        def model_steps(dt: float, variant=variant) -> int:
+            return 1 if variant == "repeat" else max(1, math.ceil(dt / dt_train * (1 - 1e-6)))
+
+        def baseline_policy(dt: float, model_steps=model_steps):
+            planner.model_steps_per_action = model_steps(dt)
             return planner
 
         agents.append(
-            SweepAgent(f"{cfg.model.name}-{variant}", baseline_policy, "none", int(cfg.seed))
+            SweepAgent(
+                f"{cfg.model.name}-{variant}",
+                baseline_policy,
+                "none",
+                int(cfg.seed),
+                # the same planner with as many model steps per decision is the same policy
+                policy_key=lambda dt, model_steps=model_steps: (id(planner), model_steps(dt)),
+            )
         )
     return agents
 

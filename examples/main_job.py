@@ -193,15 +193,17 @@ def main(argv: list[str] | None = None) -> None:
         _run_pool(commands, runs / "logs", args.jobs)
         print(f"training done in {time.perf_counter() - started:.0f} s", flush=True)
 
-    # one sweep per TAWM run and per baseline variant (repeat, adjusted), longest first, so
-    # that the pool keeps both cores busy to the end
+    # one sweep per run; a baseline's sweeps both variants (repeat, adjusted) and runs the
+    # Δt at or below its training Δt once for both, where they are the same policy. Baselines
+    # first: they take longest (the adjusted variant plans with more model steps), so the
+    # pool keeps both cores busy to the end.
     sweeps = []
     for name, (variant, run_dir) in run_dirs.items():
         if "model=baseline" in VARIANTS[variant]:
-            sweeps += [(f"{name}-{v}", run_dir, ["--baseline-variants", v]) for v in BASELINE_RUNS]
+            sweeps.append((name, run_dir, ["--baseline-variants", *BASELINE_RUNS]))
         else:
             sweeps.append((name, run_dir, []))
-    sweeps.sort(key=lambda job: not job[0].endswith("-adjusted"))
+    sweeps.sort(key=lambda job: not job[2])
     sweep_commands = {
         f"sweep-{name}": [
             sys.executable,

@@ -116,6 +116,35 @@ def test_paired_difference_matches_episodes_and_uses_their_n():
     assert paired_difference(rows, "tawm", "base", 0.05) is None
 
 
+def test_agents_sharing_a_policy_at_a_dt_run_it_once():
+    made = []
+
+    def counting_env(dt, seed):
+        made.append(dt)
+        return make_env(dt, seed)
+
+    env0 = make_env(0.05, 0)
+    policy = RandomPolicy(env0.full_action_spec)
+    env0.close()
+    # "b" runs a's policy at 0.05 s only; "c" has no key and always runs
+    a = SweepAgent("a", lambda dt: policy, policy_key=lambda dt: "one")
+    b = SweepAgent("b", lambda dt: policy, policy_key=lambda dt: "one" if dt < 0.1 else "two")
+    c = SweepAgent("c", lambda dt: policy)
+    records = dt_sweep(
+        counting_env, [a, b, c], [0.05, 0.1], episodes=3, max_steps=100, progress=False
+    )
+    assert len(records) == 3 * 2 * 3
+    # two batches of two per (agent, Δt) actually run: a at both, b at 0.1, c at both
+    assert sorted(made) == [0.05] * 4 + [0.1] * 6
+
+    def returns(name, dt):
+        return [r.return_ for r in records if r.model == name and r.dt == dt]
+
+    assert returns("b", 0.05) == returns("a", 0.05)
+    assert [r.episode for r in records if r.model == "b" and r.dt == 0.05] == [0, 1, 2]
+    assert returns("c", 0.05) != returns("a", 0.05)  # its own random actions
+
+
 def test_sweep_keeps_the_thread_count():
     # TorchRL's batched envs raise the thread count when they close; the sweep must not
     threads = torch.get_num_threads()

@@ -150,6 +150,12 @@ def test_sweep_writes_csv_and_plot(tmp_path):
     steps = {(r["model"], float(r["dt"])): int(r["steps"]) for r in rows}
     assert steps[("tawm-euler", 0.05)] == 40 and steps[("tawm-euler", 0.2)] == 10
 
+    # at the training Δt both baseline variants are one policy, run once for both
+    def returns(model, dt):
+        return [r["return"] for r in rows if r["model"] == model and float(r["dt"]) == dt]
+
+    assert returns("baseline-repeat", 0.05) == returns("baseline-adjusted", 0.05)
+
 
 def test_sweep_errors(tmp_path):
     import evaluate

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import csv
 import math
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Hashable, Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -60,12 +60,20 @@ class SweepAgent:
             evaluation time step ``dt``.
         integrator (str, optional): recorded as is. Defaults to ``""``.
         seed (int, optional): the training seed, recorded as is. Defaults to ``0``.
+        policy_key (callable, optional): ``policy_key(dt)`` names the policy that
+            ``policy_for(dt)`` runs. Agents of one sweep whose keys at a Δt are equal
+            (and not ``None``) run the same policy there, so :func:`dt_sweep` runs
+            those episodes once and records them under each agent, e.g. a fixed-Δt
+            baseline's ``repeat`` and ``adjusted`` variants at or below its training
+            Δt, where both take one model step per decision. Defaults to ``None``
+            (always run).
     """
 
     name: str
     policy_for: Callable[[float], Callable[[TensorDictBase], TensorDictBase]]
     integrator: str = ""
     seed: int = 0
+    policy_key: Callable[[float], Hashable | None] | None = None
 
 
 @dataclass
@@ -188,7 +196,8 @@ def dt_sweep(
             writing results incrementally, so an interrupted sweep loses nothing).
 
     Returns:
-        The records, one per episode actually run.
+        The records, one per agent and episode; the episodes of agents that share a
+        policy at a Δt (see :attr:`SweepAgent.policy_key`) are run once.
     """
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}.")
@@ -201,37 +210,71 @@ def dt_sweep(
         from tqdm.auto import tqdm
 
         bar = tqdm(total=len(jobs) * episodes, desc="Δt sweep", unit="episode")
+    ran: dict[tuple[Hashable, float], list[dict]] = {}
     for agent, dt in jobs:
         dt = float(dt)
-        steps = max_steps(dt) if callable(max_steps) else int(max_steps)
-        done_episodes = 0
-        batch_index = 0
-        while done_episodes < episodes:
-            with closing(make_env(dt, env_seed + 1000 * eval_dts.index(dt) + batch_index)) as env:
-                results = run_episodes(env, agent.policy_for(dt), max_steps=steps)
-            batch_index += 1
-            for result in results[: episodes - done_episodes]:
-                record = EpisodeRecord(
-                    model=agent.name,
-                    integrator=agent.integrator,
-                    seed=agent.seed,
-                    dt=dt,
-                    episode=done_episodes,
-                    return_=result["return"],
-                    time_avg_reward=result["time_avg_reward"],
-                    success=result.get("success"),
-                    steps=result["steps"],
-                )
-                records.append(record)
-                if on_record is not None:
-                    on_record(record)
-                done_episodes += 1
-                if bar is not None:
-                    bar.update(1)
-                    bar.set_postfix(model=agent.name, dt=f"{dt:g}", ret=f"{record.return_:.1f}")
+        key = agent.policy_key(dt) if agent.policy_key is not None else None
+        if key is not None and (key, dt) in ran:
+            results: Iterable[dict] = ran[(key, dt)]
+        else:
+            results = _episodes(
+                make_env,
+                agent.policy_for(dt),
+                dt,
+                episodes,
+                max_steps,
+                env_seed,
+                eval_dts.index(dt),
+            )
+        kept = []
+        for episode, result in enumerate(results):
+            kept.append(result)
+            record = EpisodeRecord(
+                model=agent.name,
+                integrator=agent.integrator,
+                seed=agent.seed,
+                dt=dt,
+                episode=episode,
+                return_=result["return"],
+                time_avg_reward=result["time_avg_reward"],
+                success=result.get("success"),
+                steps=result["steps"],
+            )
+            records.append(record)
+            if on_record is not None:
+                on_record(record)
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(model=agent.name, dt=f"{dt:g}", ret=f"{record.return_:.1f}")
+        if key is not None:
+            ran[(key, dt)] = kept
     if bar is not None:
         bar.close()
     return records
+
+
+def _episodes(
+    make_env: Callable[[float, int], EnvBase],
+    policy: Callable[[TensorDictBase], TensorDictBase],
+    dt: float,
+    episodes: int,
+    max_steps: Callable[[float], int] | int,
+    env_seed: int,
+    dt_index: int,
+) -> Iterator[dict]:
+    """``episodes`` episodes of ``policy`` at ``dt``, yielded as each batch of ``make_env`` ends.
+
+    Batch ``b`` is seeded ``env_seed + 1000 * dt_index + b``, the same for every agent.
+    """
+    steps = max_steps(dt) if callable(max_steps) else int(max_steps)
+    done, batch_index = 0, 0
+    while done < episodes:
+        with closing(make_env(dt, env_seed + 1000 * dt_index + batch_index)) as env:
+            results = run_episodes(env, policy, max_steps=steps)
+        batch_index += 1
+        for result in results[: episodes - done]:
+            done += 1
+            yield result
 
 
 def confidence_interval(values: Sequence[float], level: float = 0.95) -> tuple[float, float, int]:
