@@ -144,13 +144,13 @@ def _has_checkpoints(run_dir: Path) -> bool:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=6000, help="environment steps per model")
+    parser.add_argument("--steps", type=int, default=8000, help="environment steps per model")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument(
         "--variants", nargs="+", default=["tawm-euler", "baseline"], choices=sorted(VARIANTS)
     )
     parser.add_argument("--preset", default="cpu")
-    parser.add_argument("--episodes", type=int, default=20, help="episodes per model and Δt")
+    parser.add_argument("--episodes", type=int, default=30, help="episodes per model and Δt")
     parser.add_argument("--jobs", type=int, default=2, help="processes at a time, one core each")
     parser.add_argument("--out", default="results/pendulum_main")
     parser.add_argument("--runs", default="runs/pendulum_main")
