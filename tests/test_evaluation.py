@@ -142,7 +142,30 @@ def test_agents_sharing_a_policy_at_a_dt_run_it_once():
 
     assert returns("b", 0.05) == returns("a", 0.05)
     assert [r.episode for r in records if r.model == "b" and r.dt == 0.05] == [0, 1, 2]
-    assert returns("c", 0.05) != returns("a", 0.05)  # its own random actions
+    # c ran its own episodes, from the same seeds: the same random actions
+    assert returns("c", 0.05) == returns("a", 0.05)
+
+
+def test_sweep_is_seeded_and_leaves_the_global_generator_alone():
+    env0 = make_env(0.05, 0)
+    policy = RandomPolicy(env0.full_action_spec)  # draws from torch's global generator
+    env0.close()
+    agent = SweepAgent("random", lambda dt: policy)
+
+    def sweep(env_seed):
+        records = dt_sweep(
+            make_env, [agent], [0.05, 0.1], episodes=3, max_steps=100, env_seed=env_seed,
+            progress=False,
+        )  # fmt: skip
+        return [r.return_ for r in records]
+
+    torch.manual_seed(1)
+    state = torch.get_rng_state()
+    first = sweep(0)
+    assert torch.equal(torch.get_rng_state(), state)
+    torch.manual_seed(2)  # another global state: the same records
+    assert sweep(0) == first
+    assert sweep(1) != first
 
 
 def test_sweep_keeps_the_thread_count():

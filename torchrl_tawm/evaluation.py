@@ -188,9 +188,12 @@ def dt_sweep(
         episodes (int): episodes per agent and Δt.
         max_steps (int or callable): the longest episode, in decisions, or a
             function of Δt giving it.
-        env_seed (int, optional): the base seed of the evaluation environments; each
-            Δt and batch of episodes gets its own seed from it, the same for every
-            agent, so agents meet the same initial states. Defaults to ``0``.
+        env_seed (int, optional): the base seed of the evaluation; each Δt and batch
+            of episodes gets its own seed from it, the same for every agent, which seeds
+            the environment and torch's random number generator while the batch runs
+            (restored after it): agents meet the same initial states and the same
+            random draws (e.g. a planner's action noise), and a sweep run again gives
+            the same records. Defaults to ``0``.
         progress (bool, optional): show a progress bar. Defaults to ``True``.
         on_record (callable, optional): called with each record as it is made (for
             writing results incrementally, so an interrupted sweep loses nothing).
@@ -264,12 +267,15 @@ def _episodes(
 ) -> Iterator[dict]:
     """``episodes`` episodes of ``policy`` at ``dt``, yielded as each batch of ``make_env`` ends.
 
-    Batch ``b`` is seeded ``env_seed + 1000 * dt_index + b``, the same for every agent.
+    Batch ``b`` (its environment and torch's generator) is seeded
+    ``env_seed + 1000 * dt_index + b``, the same for every agent.
     """
     steps = max_steps(dt) if callable(max_steps) else int(max_steps)
     done, batch_index = 0, 0
     while done < episodes:
-        with closing(make_env(dt, env_seed + 1000 * dt_index + batch_index)) as env:
+        seed = env_seed + 1000 * dt_index + batch_index
+        with torch.random.fork_rng(), closing(make_env(dt, seed)) as env:
+            torch.manual_seed(seed)
             results = run_episodes(env, policy, max_steps=steps)
         batch_index += 1
         for result in results[: episodes - done]:
