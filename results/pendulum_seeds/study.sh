@@ -1,5 +1,6 @@
 #!/bin/bash
-# The Pendulum study at the current defaults (SimNorm on the state, `cpu` preset): 3 seeds of
+# The Pendulum study at the current defaults (SimNorm on the state, `cpu` preset, the main job's
+# 8000 steps and updates per model): 3 seeds of
 # TAWM-Euler, TAWM-RK4 and TD-MPC2, 10 episodes per seed and Δt. Run from the repository root
 # in the environment of the README's commands. Seed 0 of tawm-euler and baseline are the main
 # job's runs (copied from runs/pendulum_main; --resume keeps finished runs).
