@@ -238,6 +238,12 @@ def main(argv: list[str] | None = None) -> None:
     )
     table = markdown_table(rows)
     lines = verdict(rows, train_dt=0.05)
+    failed = [line for line in lines if line.endswith(("NOT clearly above", "BELOW"))]
+    lines.append(
+        f"{len(failed)} of {len(lines)} claims not shown"
+        if failed
+        else f"every claim shown ({len(lines)} comparisons)"
+    )
     elapsed = time.perf_counter() - started
     (out / "sweep.md").write_text(
         f"# Pendulum-v1 Δt sweep\n\nCommand: `{command}`\n\n"
