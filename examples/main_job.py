@@ -1,11 +1,11 @@
 """The main job: TAWM against TD-MPC2 on Pendulum when the control rate changes.
 
-    python examples/main_job.py                     # ~20 minutes on two CPU cores
+    python examples/main_job.py                     # ~16 minutes on two idle CPU cores
 
 1. trains TAWM-Euler (Δt ~ uniform in [0.01, 0.2] s per 10-s episode, so that its
    transitions are log-uniform in Δt) and the TD-MPC2 baseline
    (Δt = 0.05 s) at the ``cpu`` preset, side by side, one core each, with the same
-   number of environment steps and updates;
+   number of environment steps and updates (8000);
 2. runs the Δt sweep (0.01 … 0.2 s) for TAWM and for both baseline variants
    (``repeat`` and ``adjusted``);
 3. writes ``sweep.csv``, ``sweep.png``, ``sweep.md`` and ``command.txt`` under ``--out``
