@@ -164,15 +164,23 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
 
     out, runs = Path(args.out), Path(args.runs)
-    out.mkdir(parents=True, exist_ok=True)
-    command = shlex.join(["python", *[a for a in sys.argv]])
-    (out / "command.txt").write_text(command + "\n")
-    started = time.perf_counter()
     run_dirs = {
         f"{variant}-seed{seed}": (variant, runs / f"{variant}-seed{seed}")
         for variant in args.variants
         for seed in args.seeds
     }
+    untrained = [str(d) for _, d in run_dirs.values() if not _has_checkpoints(d)]
+    if args.skip_training and untrained:
+        # before anything under --out is written
+        raise FileNotFoundError(
+            f"--skip-training evaluates trained runs, but these hold no checkpoints: "
+            f"{', '.join(untrained)}. Train them first (drop --skip-training) or pass the "
+            f"--runs directory that holds them."
+        )
+    out.mkdir(parents=True, exist_ok=True)
+    command = shlex.join(["python", *[a for a in sys.argv]])
+    (out / "command.txt").write_text(command + "\n")
+    started = time.perf_counter()
     if not args.skip_training:
         commands = {
             name: [

@@ -253,6 +253,19 @@ def test_main_job_trains_sweeps_and_writes_the_verdict(tmp_path):
     assert (tmp_path / "out" / "sweep.png").stat().st_size > 0
 
 
+def test_main_job_skip_training_without_runs_writes_nothing(tmp_path):
+    import main_job
+
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "command.txt").write_text("the study's command\n")
+    with pytest.raises(FileNotFoundError, match="hold no checkpoints: .*baseline-seed0"):
+        main_job.main(
+            ["--skip-training", "--out", str(tmp_path / "out"), "--runs", str(tmp_path / "no")]
+        )
+    assert (tmp_path / "out" / "command.txt").read_text() == "the study's command\n"
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["command.txt"]
+
+
 def test_merge_sweeps_joins_studies_and_refuses_duplicates(tmp_path):
     import merge_sweeps
 
