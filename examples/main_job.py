@@ -97,6 +97,10 @@ VARIANTS = {
 BASELINE_RUNS = ("adjusted", "repeat")
 
 
+#: the words a verdict line ends with when its claim is not shown
+NOT_SHOWN = ("NOT clearly above", "BELOW")
+
+
 def verdict(rows: list[dict], train_dt: float, high_dt: float = 0.1) -> list[str]:
     """The claims of the main job, checked on the sweep's rows.
 
@@ -119,9 +123,9 @@ def verdict(rows: list[dict], train_dt: float, high_dt: float = 0.1) -> list[str
             return None
         low, high = d["mean"] - d["ci95"], d["mean"] + d["ci95"]
         if label == "high":
-            word = "clearly above" if low > 0 else "NOT clearly above"
+            word = "clearly above" if low > 0 else NOT_SHOWN[0]
         else:
-            word = "within noise" if low <= 0 <= high else ("above" if low > 0 else "BELOW")
+            word = "within noise" if low <= 0 <= high else ("above" if low > 0 else NOT_SHOWN[1])
         return (
             f"Δt={dt:g}{' (training)' if label == 'train' else ''}: {t} "
             f"{a['mean']:.3f}±{a['ci95']:.3f} vs {b} {s['mean']:.3f}±{s['ci95']:.3f}; "
@@ -170,8 +174,7 @@ def main(argv: list[str] | None = None) -> None:
         for seed in args.seeds
     }
     untrained = [str(d) for _, d in run_dirs.values() if not _has_checkpoints(d)]
-    if args.skip_training and untrained:
-        # before anything under --out is written
+    if args.skip_training and untrained:  # refused before anything under --out is written
         raise FileNotFoundError(
             f"--skip-training evaluates trained runs, but these hold no checkpoints: "
             f"{', '.join(untrained)}. Train them first (drop --skip-training) or pass the "
@@ -246,7 +249,7 @@ def main(argv: list[str] | None = None) -> None:
     )
     table = markdown_table(rows)
     lines = verdict(rows, train_dt=0.05)
-    failed = [line for line in lines if line.endswith(("NOT clearly above", "BELOW"))]
+    failed = [line for line in lines if line.endswith(NOT_SHOWN)]
     lines.append(
         f"{len(failed)} of {len(lines)} claims not shown"
         if failed

@@ -248,6 +248,9 @@ def test_main_job_trains_sweeps_and_writes_the_verdict(tmp_path):
     # the last line counts the claims that the verdict lines above it did not show
     verdict = [line for line in report.splitlines() if line.startswith("- ")]
     failed = sum(line.endswith(("NOT clearly above", "BELOW")) for line in verdict[:-1])
+    from main_job import NOT_SHOWN
+
+    assert NOT_SHOWN == ("NOT clearly above", "BELOW")
     expected = f"{failed} of 6 claims not shown" if failed else "every claim shown (6 comparisons)"
     assert verdict[-1] == f"- {expected}"
     assert (tmp_path / "out" / "sweep.png").stat().st_size > 0
