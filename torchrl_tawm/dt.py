@@ -23,7 +23,14 @@ __all__ = [
     "PiecewiseConstantSchedule",
     "tau",
     "check_dt",
+    "DT_RTOL",
+    "episode_steps",
 ]
+
+#: Relative slack for comparing a float32 Δt with a boundary or a multiple of a step:
+#: float32 rounds to 6e-8 relative, and an episode's sum of Δt drifts further, so
+#: 1e-6 tells a rounded value from a genuinely different one.
+DT_RTOL = 1e-6
 
 #: The offset of the log-time map: ``tau(dt) = max(0, log10(dt) + TAU_OFFSET)``.
 TAU_OFFSET = 5.0
@@ -81,6 +88,39 @@ def check_dt(dt: torch.Tensor | float, name: str = "dt") -> torch.Tensor:
             f"{' among ' + str(int(bad.sum())) + ' bad entries' if bad.sum() > 1 else ''}."
         )
     return dt
+
+
+def episode_steps(
+    dt: float,
+    max_time: float,
+    min_steps: int | None = None,
+    max_steps: int | None = None,
+) -> int:
+    """The decisions of an episode of ``max_time`` seconds at ``dt``: ``clip(ceil(T/Δt), min, max)``.
+
+    This is the count :class:`~torchrl_tawm.VariableDtTransform` truncates at
+    (the episode ends at the first decision whose elapsed time reaches
+    ``max_time`` within :data:`DT_RTOL`), so a Δt that divides ``max_time`` up
+    to rounding gives ``T/Δt`` decisions and any other one rounds up.
+
+    Args:
+        dt (float): the time step in seconds.
+        max_time (float): the episode's physical duration in seconds.
+        min_steps (int, optional): the least number of decisions. Defaults to ``None``.
+        max_steps (int, optional): the most. Defaults to ``None``.
+
+    Examples:
+        >>> from torchrl_tawm.dt import episode_steps
+        >>> episode_steps(0.05, 10.0), episode_steps(0.03, 10.0), episode_steps(0.5, 10.0, 100, 500)
+        (200, 334, 100)
+    """
+    dt = float(check_dt(dt))
+    steps = math.ceil(float(max_time) / dt * (1 - DT_RTOL))
+    if min_steps is not None:
+        steps = max(steps, int(min_steps))
+    if max_steps is not None:
+        steps = min(steps, int(max_steps))
+    return steps
 
 
 def _check_bound(name: str, value: float) -> float:
