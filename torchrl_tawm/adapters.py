@@ -13,7 +13,10 @@ environment span Δt seconds of simulated time. Three ship with the package:
 
 To drive another simulator, subclass :class:`DtAdapter` and implement
 :meth:`~DtAdapter.bind`, :meth:`~DtAdapter.apply` and the ``low``/``high``
-range; pass an instance as ``VariableDtTransform(sampler, adapter=...)``.
+range; pass an instance as ``VariableDtTransform(sampler, adapter=...)``, or
+give the subclass an :attr:`~DtAdapter.auto_priority` and a
+:meth:`~DtAdapter.detect` so that ``adapter="auto"`` picks it (environment
+families of :mod:`torchrl_tawm.envs` register theirs this way).
 
 This module knows nothing of models.
 """
@@ -22,12 +25,14 @@ from __future__ import annotations
 
 import abc
 import math
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 import torch
 from tensordict import TensorDictBase
 from torchrl.envs import EnvBase
 from torchrl.envs.batched_envs import BatchedEnvBase
+
+from torchrl_tawm.dt import DT_RTOL
 
 __all__ = [
     "DtAdapter",
@@ -78,9 +83,24 @@ class DtAdapter(abc.ABC):
     Subclasses set :attr:`name`, implement :meth:`bind`, :meth:`apply` and the
     :attr:`low` / :attr:`high` range they honour, and may override :meth:`step`
     to run extra simulator steps within one decision.
+
+    A subclass with an :attr:`auto_priority` takes part in ``adapter="auto"``:
+    :func:`make_adapter` asks the registered adapters, highest priority first,
+    whether they :meth:`detect` the environment, and builds the first that does
+    with :meth:`for_env`.
     """
 
     name: str = "base"
+    #: Rank in ``adapter="auto"`` (higher is asked first); ``None``: never chosen automatically.
+    auto_priority: ClassVar[int | None] = None
+    #: The adapters ``adapter="auto"`` chooses from, filled as their classes are defined.
+    _auto_adapters: ClassVar[list[type[DtAdapter]]] = []
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if cls.__dict__.get("auto_priority") is not None:
+            DtAdapter._auto_adapters.append(cls)
+            DtAdapter._auto_adapters.sort(key=lambda adapter: -adapter.auto_priority)
 
     def __init__(self) -> None:
         self.sim: Any = None
@@ -88,8 +108,13 @@ class DtAdapter(abc.ABC):
 
     @classmethod
     def detect(cls, env: EnvBase) -> bool:
-        """Whether this adapter can drive ``env`` (used by ``adapter="auto"``)."""
+        """Whether this adapter can drive ``env`` (asked by ``adapter="auto"``)."""
         return False
+
+    @classmethod
+    def for_env(cls, env: EnvBase) -> DtAdapter:
+        """The adapter ``adapter="auto"`` builds for an environment it :meth:`detect`-ed."""
+        return cls()
 
     def bind(self, env: EnvBase) -> None:
         """Attach to the base environment ``env``."""
@@ -113,8 +138,7 @@ class DtAdapter(abc.ABC):
     def check_range(self, dt: torch.Tensor) -> None:
         """Raise a ``ValueError`` if some Δt lies outside ``[low, high]``."""
         low, high = self.low, self.high
-        # float32 Δt are compared with a relative tolerance of one float32 ulp.
-        outside = (dt < low * (1 - 1e-6)) | (dt > high * (1 + 1e-6))
+        outside = (dt < low * (1 - DT_RTOL)) | (dt > high * (1 + DT_RTOL))
         if outside.any():
             value = dt[outside].flatten()[0].item()
             raise ValueError(
@@ -187,6 +211,7 @@ class AttributeAdapter(DtAdapter):
     """
 
     name = "attribute"
+    auto_priority = 0
 
     def __init__(
         self,
@@ -206,6 +231,10 @@ class AttributeAdapter(DtAdapter):
     def detect(cls, env: EnvBase) -> bool:
         sim = find_simulator(env)
         return not _is_mujoco(sim) and cls._detect_attribute(sim) is not None
+
+    @classmethod
+    def for_env(cls, env: EnvBase) -> AttributeAdapter:
+        return cls(cls._detect_attribute(find_simulator(env)))
 
     @staticmethod
     def _detect_attribute(sim: Any) -> str | None:
@@ -348,6 +377,7 @@ class MuJoCoSubstepAdapter(_MuJoCoAdapter):
     """
 
     name = "mujoco-substep"
+    auto_priority = 10
     _reductions = ("last", "sum", "mean")
 
     def __init__(
@@ -386,7 +416,7 @@ class MuJoCoSubstepAdapter(_MuJoCoAdapter):
         """The timesteps of the base steps that make up one decision of ``dt`` seconds."""
         span = self.stable_timestep * self.frame_skip
         # Tolerate float32 rounding of Δt so that, e.g., 0.1 s is 5 steps, not 4 and a sliver.
-        n = math.floor(dt / span * (1 + 1e-6))
+        n = math.floor(dt / span * (1 + DT_RTOL))
         remainder = dt - n * span
         timesteps = [self.stable_timestep] * n
         if remainder > span * 1e-5:
@@ -437,15 +467,14 @@ def make_adapter(adapter: str | DtAdapter, env: EnvBase) -> DtAdapter:
     if isinstance(adapter, DtAdapter):
         return adapter
     if adapter == "auto":
+        for candidate in DtAdapter._auto_adapters:
+            if candidate.detect(env):
+                return candidate.for_env(env)
         sim = find_simulator(env)
-        if _is_mujoco(sim):
-            return MuJoCoSubstepAdapter()
-        attribute = AttributeAdapter._detect_attribute(sim)
-        if attribute is not None:
-            return AttributeAdapter(attribute)
         raise TypeError(
             f"No Δt adapter understands {type(sim).__name__} (from {type(env).__name__}). "
-            f"The adapters are: {', '.join(ADAPTERS)}: an AttributeAdapter(name) sets a float "
+            f"The adapters are: {', '.join(ADAPTERS)}; 'auto' asked "
+            f"{', '.join(a.__name__ for a in DtAdapter._auto_adapters)}. An AttributeAdapter(name) sets a float "
             "or tensor attribute of the simulator, the MuJoCo adapters need an mujoco.MjModel "
             "`model`. To drive another simulator, subclass torchrl_tawm.adapters.DtAdapter "
             "(implement bind, apply, low and high) and pass VariableDtTransform(sampler, "

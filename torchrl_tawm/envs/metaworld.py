@@ -143,6 +143,7 @@ class MetaWorldDtAdapter(DtAdapter):
     """
 
     name = "metaworld"
+    auto_priority = 20  # before MuJoCoSubstepAdapter: a Meta-World env is MuJoCo too
 
     def __init__(self, low: float = DT_RANGE[0], high: float = DT_RANGE[1]) -> None:
         super().__init__()
