@@ -8,7 +8,7 @@ from torchrl.envs import GymEnv
 from torchrl.trainers.algorithms import TdMpc2OptimizationStepper
 from torchrl.trainers.algorithms.tdmpc2 import _validate_tdmpc2_planner
 
-from torchrl_tawm import PRESETS, TAWMLoss, TimeAwarePlanner, make_tawm
+from torchrl_tawm import PRESETS, TAWMLoss, TAWMPlanner, make_tawm
 
 
 def specs(dt=True, low=-1.0, high=1.0):
@@ -23,7 +23,7 @@ def specs(dt=True, low=-1.0, high=1.0):
 
 def test_make_tawm_builds_a_consistent_set():
     parts = make_tawm(specs(), preset="tiny", integrator="rk4", episode_length=100)
-    assert isinstance(parts.planner, TimeAwarePlanner) and isinstance(parts.loss, TAWMLoss)
+    assert isinstance(parts.planner, TAWMPlanner) and isinstance(parts.loss, TAWMLoss)
     assert parts.world_model.integrator == "rk4"
     assert parts.planner.discount == pytest.approx(0.95)
     _validate_tdmpc2_planner(parts.planner, parts.loss)  # what TdMpc2Trainer checks

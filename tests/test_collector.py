@@ -3,13 +3,13 @@ from torchrl.collectors import Collector
 from torchrl.data import Unbounded
 from torchrl.envs import Compose, GymEnv, InitTracker, TensorDictPrimer, TransformedEnv
 
-from torchrl_tawm import TAWMWorldModel, TimeAwarePlanner, make_policy_prior, make_q_ensemble
+from torchrl_tawm import TAWMPlanner, TAWMWorldModel, make_policy_prior, make_q_ensemble
 
 
 def test_planner_as_collector_policy():
     torch.manual_seed(0)
     wm = TAWMWorldModel(3, 1, 16, encoder_dim=32, mlp_dim=32)
-    planner = TimeAwarePlanner(
+    planner = TAWMPlanner(
         wm,
         make_policy_prior(16, 1, mlp_dim=32),
         make_q_ensemble(16, 1, mlp_dim=32, num_q=2),

@@ -3,7 +3,7 @@ import math
 import pytest
 import torch
 
-from torchrl_tawm import tau
+from torchrl_tawm import log_time
 from torchrl_tawm.integrators import INTEGRATORS, euler, get_integrator, none, rk4, rk4_classic
 
 A = torch.tensor([[-0.5, 1.0], [-1.0, -0.5]], dtype=torch.float64)
@@ -64,7 +64,7 @@ def test_paper_rk4_with_log_time_span_and_its_evaluations():
         calls.append(float(dt))
         return lam * z
 
-    out = rk4(d, z, a, dt, tau=tau)
+    out = rk4(d, z, a, dt, tau=log_time)
     # closed form of the paper's scheme for d = lam * z
     big, half = 3.0, 3.0 - math.log10(2.0)
     k1 = lam
@@ -75,7 +75,7 @@ def test_paper_rk4_with_log_time_span_and_its_evaluations():
     assert out.item() == pytest.approx(expected, rel=1e-12)
     assert calls == pytest.approx([0.01, 0.005, 0.01, 0.005, 0.01, 0.01])
     calls.clear()
-    classic = rk4_classic(d, z, a, dt, tau=tau)
+    classic = rk4_classic(d, z, a, dt, tau=log_time)
     assert calls == pytest.approx([0.01] * 4)
     assert abs(classic.item() - out.item()) > 1e-3  # they are different methods
 
@@ -84,15 +84,15 @@ def test_paper_rk4_with_log_time_span_and_its_evaluations():
 def test_zero_span_returns_the_state(state, name):
     z, a = state
     dt = torch.full((2, 1), 1e-6, dtype=torch.float64)  # tau(1e-6) = 0
-    assert (tau(dt) == 0).all()
-    out = get_integrator(name)(linear_d, z, a, dt, tau=tau)
+    assert (log_time(dt) == 0).all()
+    out = get_integrator(name)(linear_d, z, a, dt, tau=log_time)
     assert torch.equal(out, z)
 
 
 def test_none_returns_the_network_output(state):
     z, a = state
     dt = torch.full((2, 1), 0.1, dtype=torch.float64)
-    torch.testing.assert_close(none(linear_d, z, a, dt, tau=tau), linear_d(z, a, dt))
+    torch.testing.assert_close(none(linear_d, z, a, dt, tau=log_time), linear_d(z, a, dt))
 
 
 def test_unknown_integrator_lists_the_valid_ones():

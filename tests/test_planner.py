@@ -5,7 +5,7 @@ from tensordict.nn import TensorDictModule
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.modules import TdMpc2Planner
 
-from torchrl_tawm import TAWMWorldModel, TimeAwarePlanner, make_policy_prior, make_q_ensemble
+from torchrl_tawm import TAWMPlanner, TAWMWorldModel, make_policy_prior, make_q_ensemble
 
 OBS, ACT, LATENT, MLP = 5, 2, 16, 32
 SEARCH = dict(num_samples=48, num_elites=6, num_pi_trajs=6, iterations=3, horizon=3)
@@ -48,7 +48,7 @@ def obs_td(num_envs, dts, seed=1):
 
 def test_single_env_matches_torchrl_planner():
     wm, pi, q = parts(time_aware=False)
-    ours = TimeAwarePlanner(wm, pi, q, **SEARCH)
+    ours = TAWMPlanner(wm, pi, q, **SEARCH)
     upstream = TdMpc2Planner(wm, pi, q, **SEARCH)
     assert not ours.reads_dt
     for explore in (ExplorationType.DETERMINISTIC, ExplorationType.RANDOM):
@@ -65,7 +65,7 @@ def test_single_env_matches_torchrl_planner():
         )
 
 
-class ReplayPlanner(TimeAwarePlanner):
+class ReplayPlanner(TAWMPlanner):
     """Records the planner's random draws, or replays the slice of one environment."""
 
     def __init__(self, *args, **kwargs):
@@ -112,7 +112,7 @@ def test_batched_plan_equals_single_plans(k):
 
 def test_each_env_dt_reaches_every_call():
     wm, pi, q = parts()
-    planner = TimeAwarePlanner(wm, pi, q, **SEARCH)
+    planner = TAWMPlanner(wm, pi, q, **SEARCH)
     seen = []
     for module in (wm.dynamics, wm.reward_head, pi, q):
         module.register_forward_pre_hook(
@@ -145,12 +145,12 @@ def test_model_steps_per_action_and_prior_only():
     wm.dynamics.register_forward_pre_hook(lambda *_: calls.append(1))
     for k in (1, 3):
         calls.clear()
-        TimeAwarePlanner(wm, pi, q, model_steps_per_action=k, **SEARCH)(obs_td(2, [0.05, 0.05]))
+        TAWMPlanner(wm, pi, q, model_steps_per_action=k, **SEARCH)(obs_td(2, [0.05, 0.05]))
         n = len(calls)
         if k == 1:
             n1 = n
     assert n == 3 * n1
-    planner = TimeAwarePlanner(wm, pi, q, mpc=False, **SEARCH)
+    planner = TAWMPlanner(wm, pi, q, mpc=False, **SEARCH)
     td = obs_td(2, [0.05, 0.05])
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         a = planner(td.clone())["action"]
@@ -165,7 +165,7 @@ def test_model_steps_per_action_and_prior_only():
 
 def test_primer_and_bad_inputs():
     wm, pi, q = parts()
-    planner = TimeAwarePlanner(wm, pi, q, **SEARCH)
+    planner = TAWMPlanner(wm, pi, q, **SEARCH)
     assert planner.in_keys[:2] == ["observation", "dt"]
     primer = planner.make_tensordict_primer()
     assert "_tdmpc2_prev_mean" in primer.primers.keys()
@@ -181,12 +181,12 @@ def test_primer_and_bad_inputs():
     with pytest.raises(ValueError, match=r"shape \[\*batch, 1\]"):
         planner(td)
     with pytest.raises(ValueError, match="model_steps_per_action"):
-        TimeAwarePlanner(wm, pi, q, model_steps_per_action=0)
+        TAWMPlanner(wm, pi, q, model_steps_per_action=0)
 
 
 def test_planning_runs_in_eval_mode_and_restores_modes():
     wm, pi, q = parts()
-    planner = TimeAwarePlanner(wm, pi, q, **SEARCH)
+    planner = TAWMPlanner(wm, pi, q, **SEARCH)
     for module in (wm, pi, q):
         module.train()
     modes = []
@@ -221,7 +221,7 @@ def test_world_model_with_its_own_step_and_encode_is_called():
     for model in (wm, counting):
         torch.manual_seed(3)
         with set_exploration_type(ExplorationType.RANDOM):
-            actions.append(TimeAwarePlanner(model, pi, q, **SEARCH)(td.clone())["action"])
+            actions.append(TAWMPlanner(model, pi, q, **SEARCH)(td.clone())["action"])
     torch.testing.assert_close(actions[0], actions[1], rtol=0, atol=0)
     assert Counting.calls == {"step": 3 * 3, "encode": 1}  # iterations x horizon, one encoding
 

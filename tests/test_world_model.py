@@ -7,8 +7,7 @@ from torchrl.trainers.algorithms.configs.modules import (
     _make_tdmpc2_world_model,
 )
 
-from torchrl_tawm import TAWMWorldModel, tau
-from torchrl_tawm.world_model import make_policy_prior, make_q_ensemble
+from torchrl_tawm import TAWMWorldModel, log_time, make_policy_prior, make_q_ensemble
 
 OBS, ACT, LATENT, MLP = 5, 2, 16, 32
 
@@ -79,7 +78,7 @@ def test_dynamics_reads_dt(integrator):
 def test_tiny_dt_is_identity(integrator):
     # tau(1e-6) = 0: the integrated state is the input; with SimNorm on the state, the next
     # latent is SimNorm of it (a softmax, so not the input itself: see TimeAwareDynamics)
-    from torchrl_tawm.world_model import SimNorm
+    from torchrl_tawm.layers import SimNorm
 
     kwargs = dict(encoder_dim=MLP, mlp_dim=MLP, integrator=integrator)
     td = TAWMWorldModel(OBS, ACT, LATENT, simnorm="increment", **kwargs)(make_td(dt=1e-6))
@@ -94,7 +93,7 @@ def test_simnorm_modes():
     wm = TAWMWorldModel(OBS, ACT, LATENT, encoder_dim=MLP, mlp_dim=MLP, simnorm="increment")
     td = wm(make_td(dt=dt))
     increment_sums = (td["next", "latent"] - td["latent"]).reshape(4, -1, 8).sum(-1)
-    torch.testing.assert_close(increment_sums, torch.full_like(increment_sums, tau(dt).item()))
+    torch.testing.assert_close(increment_sums, torch.full_like(increment_sums, log_time(dt).item()))
     wm = TAWMWorldModel(OBS, ACT, LATENT, encoder_dim=MLP, mlp_dim=MLP, simnorm="state")
     td = wm(make_td(dt=dt))
     state_sums = td["next", "latent"].reshape(4, -1, 8).sum(-1)
@@ -164,7 +163,7 @@ def test_fast_q_path_matches_upstream_vmap():
 
 
 def test_mish_closed_form_matches_torch():
-    from torchrl_tawm.world_model import Mish, mish
+    from torchrl_tawm.layers import Mish, mish
 
     for dtype in (torch.float32, torch.float64):
         x = torch.cat(
@@ -188,7 +187,7 @@ def test_mish_closed_form_matches_torch():
 
 
 def test_mish_closed_form_over_chunks_matches_torch():
-    from torchrl_tawm.world_model import _MISH_CHUNK_NUMEL, mish
+    from torchrl_tawm.layers import _MISH_CHUNK_NUMEL, mish
 
     torch.manual_seed(0)
     # more than two chunks, the last one partial, from a non-contiguous input
@@ -208,7 +207,7 @@ def test_mish_closed_form_over_chunks_matches_torch():
 def test_simnorm_matches_upstream():
     from torchrl.modules.models.tdmpc2 import SimplicialNormalization
 
-    from torchrl_tawm.world_model import SimNorm
+    from torchrl_tawm.layers import SimNorm
 
     torch.manual_seed(0)
     for shape in [(32,), (5, 32), (3, 7, 64)]:
@@ -230,7 +229,7 @@ def test_simnorm_matches_upstream():
 def test_time_aware_networks_use_fast_mish_simnorm_and_baseline_keeps_upstreams():
     from torchrl.modules.models.tdmpc2 import SimplicialNormalization
 
-    from torchrl_tawm.world_model import Mish, SimNorm
+    from torchrl_tawm.layers import Mish, SimNorm
 
     def activations(module):
         kinds = (torch.nn.Mish, SimplicialNormalization)
@@ -281,7 +280,7 @@ def test_q_reduce_equals_upstream_with_only_the_drawn_qs(training, monkeypatch):
 def test_call_module_on_tensors_equals_the_tensordict_call():
     from tensordict.nn import TensorDictModule, TensorDictSequential
 
-    from torchrl_tawm.world_model import call_module
+    from torchrl_tawm._dispatch import call_module
 
     torch.manual_seed(0)
     wm = TAWMWorldModel(OBS, ACT, LATENT, mlp_dim=MLP)
@@ -311,7 +310,7 @@ def test_call_module_on_tensors_equals_the_tensordict_call():
 
 
 def test_mish_closed_form_makes_no_denormals():
-    from torchrl_tawm.world_model import mish
+    from torchrl_tawm.layers import mish
 
     # below about -87, exp(x) is a denormal float32, and CPU arithmetic on those is 15-30x slower
     x = torch.linspace(-200, -60, 20000, requires_grad=True)

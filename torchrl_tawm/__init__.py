@@ -3,9 +3,28 @@
 TD-MPC2 whose dynamics, reward, value and policy prior take the time step Δt,
 a transform that varies Δt per episode and records it under ``"dt"``, and the
 planner and loss that use it.
+
+The integrators (chosen by name: ``make_tawm(..., integrator="rk4")``) live in
+:mod:`torchrl_tawm.integrators`, the layers in :mod:`torchrl_tawm.layers`, the
+environments in :mod:`torchrl_tawm.envs`.
 """
 
-from torchrl_tawm.builders import PRESETS, TAWMParts, make_tawm
+import importlib
+import warnings
+
+from torchrl_tawm.adapters import (
+    AttributeAdapter,
+    DtAdapter,
+    MuJoCoSubstepAdapter,
+    MuJoCoTimestepAdapter,
+)
+from torchrl_tawm.builders import (
+    PRESETS,
+    TAWMParts,
+    make_policy_prior,
+    make_q_ensemble,
+    make_tawm,
+)
 from torchrl_tawm.dt import (
     ChoiceDt,
     DtSampler,
@@ -14,44 +33,73 @@ from torchrl_tawm.dt import (
     PiecewiseConstantSchedule,
     UniformDt,
     check_dt,
+    log_time,
     tau,
 )
-from torchrl_tawm.integrators import INTEGRATORS, euler, get_integrator, rk4, rk4_classic
 from torchrl_tawm.loss import TAWMLoss, tdmpc2_discount
-from torchrl_tawm.planner import TimeAwarePlanner
+from torchrl_tawm.planner import TAWMPlanner, TimeAwarePlanner
 from torchrl_tawm.transforms import VariableDtTransform
 from torchrl_tawm.world_model import (
+    TAWMDynamics,
+    TAWMPolicyPrior,
     TAWMQEnsemble,
     TAWMWorldModel,
-    make_policy_prior,
-    make_q_ensemble,
 )
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "ChoiceDt",
+    # Δt: samplers, the log-time map, checks
     "DtSampler",
-    "FixedDt",
     "LogUniformDt",
-    "PiecewiseConstantSchedule",
     "UniformDt",
-    "check_dt",
+    "FixedDt",
+    "ChoiceDt",
+    "PiecewiseConstantSchedule",
+    "log_time",
     "tau",
+    "check_dt",
+    # environments: the transform and the adapters a user subclasses or picks
     "VariableDtTransform",
-    "INTEGRATORS",
-    "euler",
-    "get_integrator",
-    "rk4",
-    "rk4_classic",
-    "TAWMLoss",
+    "DtAdapter",
+    "AttributeAdapter",
+    "MuJoCoSubstepAdapter",
+    "MuJoCoTimestepAdapter",
+    # the model
+    "TAWMWorldModel",
+    "TAWMDynamics",
     "TAWMQEnsemble",
+    "TAWMPolicyPrior",
+    # planning and training
+    "TAWMPlanner",
+    "TimeAwarePlanner",
+    "TAWMLoss",
+    "tdmpc2_discount",
+    # building
+    "make_tawm",
     "TAWMParts",
     "PRESETS",
-    "make_tawm",
-    "TAWMWorldModel",
-    "TimeAwarePlanner",
-    "make_policy_prior",
     "make_q_ensemble",
-    "tdmpc2_discount",
+    "make_policy_prior",
 ]
+
+#: Names that left the top level, and the module that holds each now.
+_MOVED = {
+    "INTEGRATORS": "torchrl_tawm.integrators",
+    "euler": "torchrl_tawm.integrators",
+    "get_integrator": "torchrl_tawm.integrators",
+    "rk4": "torchrl_tawm.integrators",
+    "rk4_classic": "torchrl_tawm.integrators",
+}
+
+
+def __getattr__(name: str):
+    module = _MOVED.get(name)
+    if module is None:
+        raise AttributeError(f"module 'torchrl_tawm' has no attribute {name!r}")
+    warnings.warn(
+        f"torchrl_tawm.{name} moved to {module}.{name}; import it from there.",
+        FutureWarning,
+        stacklevel=2,
+    )
+    return getattr(importlib.import_module(module), name)

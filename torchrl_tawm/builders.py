@@ -1,20 +1,170 @@
-"""make_tawm: the world model, policy prior, Q ensemble, planner and loss from an environment's specs."""
+"""Builders: the Q ensemble, the policy prior, and make_tawm with its presets.
+
+:func:`make_tawm` builds the world model, policy prior, Q ensemble, planner and
+loss from an environment's specs. Its defaults have one source: the model
+sizes and planning budgets are the :data:`PRESETS` table, every other option
+takes the default of the class or builder it is passed to (read from their
+signatures, upstream's included), so a default changed there is the default
+here.
+"""
 
 from __future__ import annotations
 
+import inspect
+import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import torch
+import torch.nn as nn
+from tensordict import NestedKey
 from tensordict.nn import TensorDictModule
 from torchrl.data import Bounded
-from torchrl.modules.models.tdmpc2 import TdMpc2QEnsemble
+from torchrl.modules import TdMpc2Planner
+from torchrl.modules.models.tdmpc2 import TdMpc2QEnsemble, _TdMpc2PolicyPrior
+from torchrl.objectives import TdMpc2Loss
 
-from torchrl_tawm.loss import TAWMLoss, tdmpc2_discount
-from torchrl_tawm.planner import TimeAwarePlanner
-from torchrl_tawm.world_model import TAWMWorldModel, make_policy_prior, make_q_ensemble
+from torchrl_tawm.layers import Mish, tdmpc2_mlp
+from torchrl_tawm.loss import TAWMLoss, resolve_discount
+from torchrl_tawm.planner import TAWMPlanner
+from torchrl_tawm.world_model import TAWMPolicyPrior, TAWMQEnsemble, TAWMWorldModel
 
-__all__ = ["PRESETS", "TAWMParts", "make_tawm"]
+__all__ = ["PRESETS", "TAWMParts", "make_policy_prior", "make_q_ensemble", "make_tawm"]
+
+
+def make_q_ensemble(
+    latent_dim: int,
+    action_dim: int,
+    *,
+    mlp_dim: int = 512,
+    num_q: int = 5,
+    num_bins: int = 101,
+    vmin: float = -10.0,
+    vmax: float = 10.0,
+    dropout: float = 0.01,
+    time_aware: bool = True,
+    dt_encoding: str = "raw",
+    latent_key: NestedKey = "latent",
+    action_key: NestedKey = "action",
+    dt_key: NestedKey = "dt",
+    q_value_key: NestedKey = "q_value",
+    device: torch.device | str | None = None,
+) -> TdMpc2QEnsemble:
+    """Build the Q ensemble: a :class:`TAWMQEnsemble`, or upstream's with ``time_aware=False``.
+
+    Networks as TorchRL's TD-MPC2 (two hidden layers, LayerNorm, Mish, dropout
+    after the first layer, zero-initialized output).
+
+    Examples:
+        >>> from torchrl_tawm.builders import make_q_ensemble
+        >>> make_q_ensemble(16, 2, mlp_dim=32, num_q=2).in_keys
+        ['latent', 'action', 'dt']
+    """
+    if latent_dim <= 0 or action_dim <= 0 or mlp_dim <= 0:
+        raise ValueError("latent_dim, action_dim, and mlp_dim must be positive")
+    if num_bins <= 1:
+        raise ValueError("num_bins must be greater than 1")
+    if not 0 <= dropout <= 1:
+        raise ValueError(f"dropout must be in [0, 1], got {dropout}.")
+    q_networks = [
+        tdmpc2_mlp(
+            in_features=latent_dim + action_dim + (1 if time_aware else 0),
+            out_features=num_bins,
+            depth=2,
+            num_cells=mlp_dim,
+            dropout=dropout,
+            activation_class=Mish if time_aware else nn.Mish,
+            device=device,
+        )
+        for _ in range(num_q)
+    ]
+    with torch.no_grad():
+        for network in q_networks:
+            network[-1].weight.zero_()
+    if not time_aware:
+        return TdMpc2QEnsemble(
+            q_networks,
+            num_bins=num_bins,
+            vmin=vmin,
+            vmax=vmax,
+            in_keys=[latent_key, action_key],
+            out_keys=["q_logits"],
+            q_value_key=q_value_key,
+        )
+    return TAWMQEnsemble(
+        q_networks,
+        num_bins=num_bins,
+        vmin=vmin,
+        vmax=vmax,
+        in_keys=[latent_key, action_key, dt_key],
+        q_value_key=q_value_key,
+        dt_encoding=dt_encoding,
+    )
+
+
+def make_policy_prior(
+    latent_dim: int,
+    action_dim: int,
+    *,
+    mlp_dim: int = 512,
+    log_std_min: float = -10.0,
+    log_std_max: float = 2.0,
+    time_aware: bool = True,
+    dt_encoding: str = "raw",
+    latent_key: NestedKey = "latent",
+    dt_key: NestedKey = "dt",
+    out_keys: Sequence[NestedKey] = ("action", "mean", "log_std", "entropy", "scaled_entropy"),
+    device: torch.device | str | None = None,
+) -> TensorDictModule:
+    """Build the policy prior ``(latent, dt) -> (action, mean, log_std, entropy, scaled_entropy)``.
+
+    With ``time_aware=False`` this is upstream's policy prior over the latent only.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from torchrl_tawm.builders import make_policy_prior
+        >>> prior = make_policy_prior(16, 2, mlp_dim=32)
+        >>> td = TensorDict({"latent": torch.randn(3, 16), "dt": torch.full((3, 1), 0.05)}, [3])
+        >>> prior(td)["action"].shape
+        torch.Size([3, 2])
+    """
+    out_keys = list(out_keys)
+    if latent_dim <= 0 or action_dim <= 0 or mlp_dim <= 0:
+        raise ValueError("latent_dim, action_dim, and mlp_dim must be positive")
+    if len(out_keys) != 5:
+        raise ValueError(
+            "The policy prior requires five output keys: action, mean, log_std, entropy "
+            f"and scaled_entropy, got {out_keys}."
+        )
+    if (
+        not (math.isfinite(log_std_min) and math.isfinite(log_std_max))
+        or log_std_max <= log_std_min
+    ):
+        raise ValueError(
+            f"log_std_max must be greater than log_std_min, got {log_std_min}, {log_std_max}."
+        )
+    network = tdmpc2_mlp(
+        in_features=latent_dim + (1 if time_aware else 0),
+        out_features=2 * action_dim,
+        depth=2,
+        num_cells=mlp_dim,
+        activation_class=Mish if time_aware else nn.Mish,
+        device=device,
+    )
+    if not time_aware:
+        return TensorDictModule(
+            _TdMpc2PolicyPrior(network, log_std_min, log_std_max, device=device),
+            in_keys=[latent_key],
+            out_keys=out_keys,
+        )
+    return TensorDictModule(
+        TAWMPolicyPrior(network, log_std_min, log_std_max, device=device, dt_encoding=dt_encoding),
+        in_keys=[latent_key, dt_key],
+        out_keys=out_keys,
+    )
+
 
 _PLANNING_1M = dict(num_samples=512, num_elites=64, num_pi_trajs=24, iterations=6)
 
@@ -64,36 +214,30 @@ PRESETS: dict[str, dict[str, Any]] = {
     ),
 }
 
-#: Options of :func:`make_tawm` beyond the preset's sizes, with their defaults.
-_OPTIONS: dict[str, Any] = dict(
-    encoder_depth=1,
-    simnorm_dim=8,
-    num_bins=101,
-    vmin=-10.0,
-    vmax=10.0,
-    dropout=0.01,
-    log_std_min=-10.0,
-    log_std_max=2.0,
-    dt_encoding="raw",
-    simnorm="state",
-    horizon=3,
-    min_std=0.05,
-    max_std=2.0,
-    temperature=0.5,
-    model_steps_per_action=1,
-    mpc=True,
-    discount=None,
-    episode_length=None,
-    discount_dt_ref=None,
-    rho=0.5,
-    consistency_coef=20.0,
-    reward_coef=0.1,
-    value_coef=0.1,
-    entropy_coef=1e-4,
-    observation_key="observation",
-    dt_key="dt",
-    device=None,
-)
+
+def _defaults(function: Callable, names: Sequence[str]) -> dict[str, Any]:
+    """The signature defaults of ``function`` for ``names``."""
+    parameters = inspect.signature(function).parameters
+    return {name: parameters[name].default for name in names}
+
+
+#: Options of :func:`make_tawm` beyond the preset's sizes, with their defaults: those of
+#: the class or builder each is passed to.
+_OPTIONS: dict[str, Any] = {
+    **_defaults(
+        TAWMWorldModel,
+        ("encoder_depth", "simnorm_dim", "num_bins", "dt_encoding", "simnorm"),
+    ),
+    **_defaults(make_q_ensemble, ("vmin", "vmax", "dropout")),
+    **_defaults(make_policy_prior, ("log_std_min", "log_std_max")),
+    **_defaults(TdMpc2Planner, ("horizon", "min_std", "max_std", "temperature")),
+    **_defaults(TAWMPlanner, ("model_steps_per_action", "mpc", "discount_dt_ref")),
+    **_defaults(TAWMLoss, ("discount", "episode_length")),
+    **_defaults(
+        TdMpc2Loss, ("rho", "consistency_coef", "reward_coef", "value_coef", "entropy_coef")
+    ),
+    **_defaults(TAWMWorldModel, ("observation_key", "dt_key", "device")),
+}
 
 
 @dataclass
@@ -103,7 +247,7 @@ class TAWMParts:
     world_model: TAWMWorldModel
     policy_prior: TensorDictModule
     q_ensemble: TdMpc2QEnsemble
-    planner: TimeAwarePlanner
+    planner: TAWMPlanner
     loss: TAWMLoss
     config: dict[str, Any] = field(default_factory=dict)
 
@@ -166,8 +310,8 @@ def _spec_dims(env: Any, observation_key: Any, dt_key: Any, time_aware: bool) ->
         )
         raise ValueError(
             f"TD-MPC2 plans actions in [-1, 1], but the environment's action spec is {bounds}. "
-            "Rescale the actions to [-1, 1] first (for example with a transform that maps "
-            "[-1, 1] to the environment's bounds)."
+            "Rescale the actions to [-1, 1] first: append torchrl.envs.ActionScaling() to the "
+            "environment (it maps the policy's [-1, 1] to the environment's bounds)."
         )
     return int(observation_dim), int(action_spec.shape[-1])
 
@@ -226,16 +370,9 @@ def make_tawm(
         )
     cfg = {**_OPTIONS, **PRESETS[preset], **overrides}
     cfg.update(preset=preset, time_aware=time_aware)
-    if integrator is None:
-        integrator = "euler" if time_aware else "none"
-    cfg["integrator"] = integrator
     observation_dim, action_dim = _spec_dims(env, cfg["observation_key"], cfg["dt_key"], time_aware)
     cfg.update(observation_dim=observation_dim, action_dim=action_dim)
-    if cfg["discount"] is None:
-        episode_length = cfg["episode_length"]
-        cfg["discount"] = 0.99 if episode_length is None else tdmpc2_discount(episode_length)
-    elif cfg["episode_length"] is not None:
-        raise ValueError("Pass either discount or episode_length, not both.")
+    cfg["discount"] = resolve_discount(cfg["discount"], cfg["episode_length"])
     common = dict(time_aware=time_aware, dt_encoding=cfg["dt_encoding"], device=cfg["device"])
 
     world_model = TAWMWorldModel(
@@ -274,6 +411,7 @@ def make_tawm(
         dt_key=cfg["dt_key"],
         **common,
     )
+    cfg["integrator"] = world_model.integrator
     loss = TAWMLoss(
         world_model,
         policy_prior,
@@ -289,7 +427,7 @@ def make_tawm(
         entropy_coef=cfg["entropy_coef"],
         observation_key=cfg["observation_key"],
     )
-    planner = TimeAwarePlanner(
+    planner = TAWMPlanner(
         world_model,
         policy_prior,
         q_ensemble,

@@ -1,4 +1,4 @@
-"""Time-step (Δt) samplers, the log-time map ``tau`` and Δt validation.
+"""Time-step (Δt) samplers, the log-time map and Δt validation.
 
 This module imports nothing else from :mod:`torchrl_tawm`: every other piece
 builds on it.
@@ -21,8 +21,10 @@ __all__ = [
     "FixedDt",
     "ChoiceDt",
     "PiecewiseConstantSchedule",
+    "log_time",
     "tau",
     "check_dt",
+    "check_seconds",
     "DT_RTOL",
     "episode_steps",
 ]
@@ -32,15 +34,17 @@ __all__ = [
 #: 1e-6 tells a rounded value from a genuinely different one.
 DT_RTOL = 1e-6
 
-#: The offset of the log-time map: ``tau(dt) = max(0, log10(dt) + TAU_OFFSET)``.
-TAU_OFFSET = 5.0
+#: The offset of the log-time map: ``log_time(dt) = max(0, log10(dt) + LOG_TIME_OFFSET)``.
+LOG_TIME_OFFSET = 5.0
 
 
-def tau(dt: torch.Tensor | float) -> torch.Tensor:
-    """The integration span of the TAWM dynamics, ``max(0, log10(dt) + 5)``.
+def log_time(dt: torch.Tensor | float) -> torch.Tensor:
+    """The paper's log-time map ``τ(Δt) = max(0, log10(Δt) + 5)``: the span of one dynamics step.
 
-    ``tau`` is zero for ``dt <= 1e-5`` s (the dynamics is the identity there)
-    and grows by one per decade of ``dt``.
+    The TAWM dynamics advances the latent by ``τ(Δt) · d(z, a, Δt)`` (Euler), so
+    ``τ`` is zero for ``dt <= 1e-5`` s (the dynamics is the identity there) and
+    grows by one per decade of ``dt``. (The paper writes it ``τ``; it is named
+    for what it is here, since TorchRL's ``tau`` is the Polyak coefficient.)
 
     Args:
         dt (torch.Tensor or float): time steps in seconds, all positive.
@@ -50,14 +54,20 @@ def tau(dt: torch.Tensor | float) -> torch.Tensor:
 
     Examples:
         >>> import torch
-        >>> from torchrl_tawm import tau
-        >>> tau(torch.tensor([1e-6, 1e-5, 0.01, 1.0]))
+        >>> from torchrl_tawm import log_time
+        >>> log_time(torch.tensor([1e-6, 1e-5, 0.01, 1.0]))
         tensor([0., 0., 3., 5.])
     """
     dt = torch.as_tensor(dt)
     if not dt.is_floating_point():
         dt = dt.to(torch.get_default_dtype())
-    return (torch.log10(dt) + TAU_OFFSET).clamp_min(0.0)
+    return (torch.log10(dt) + LOG_TIME_OFFSET).clamp_min(0.0)
+
+
+#: The paper's name of :func:`log_time`, kept as an alias.
+tau = log_time
+#: The former name of :data:`LOG_TIME_OFFSET`, kept as an alias.
+TAU_OFFSET = LOG_TIME_OFFSET
 
 
 def check_dt(dt: torch.Tensor | float, name: str = "dt") -> torch.Tensor:
@@ -123,7 +133,18 @@ def episode_steps(
     return steps
 
 
-def _check_bound(name: str, value: float) -> float:
+def check_seconds(name: str, value: float) -> float:
+    """A scalar duration (a Δt bound, a reference Δt) as a float, checked finite and positive.
+
+    Raises:
+        TypeError: if ``value`` is not a real number (``bool`` included).
+        ValueError: if it is not finite or not positive; the message names it.
+
+    Examples:
+        >>> from torchrl_tawm.dt import check_seconds
+        >>> check_seconds("dt_min", 0.01)
+        0.01
+    """
     if isinstance(value, bool) or not isinstance(value, Real):
         raise TypeError(f"{name} must be a real number of seconds, got {value!r}.")
     value = float(value)
@@ -152,7 +173,9 @@ class PiecewiseConstantSchedule:
     def __init__(self, milestones: Mapping[int, float]) -> None:
         if not milestones:
             raise ValueError("milestones must not be empty.")
-        items = sorted((int(k), _check_bound(f"milestones[{k}]", v)) for k, v in milestones.items())
+        items = sorted(
+            (int(k), check_seconds(f"milestones[{k}]", v)) for k, v in milestones.items()
+        )
         if items[0][0] != 0:
             raise ValueError(
                 f"milestones must start at progress 0, got first milestone {items[0][0]}."
@@ -263,8 +286,8 @@ class _RangeDt(DtSampler):
         schedule: Callable[[int], float] | None = None,
     ) -> None:
         super().__init__(seed)
-        self.dt_min = _check_bound("dt_min", dt_min)
-        self.dt_max = _check_bound("dt_max", dt_max)
+        self.dt_min = check_seconds("dt_min", dt_min)
+        self.dt_max = check_seconds("dt_max", dt_max)
         if self.dt_min > self.dt_max:
             raise ValueError(
                 f"dt_min must not exceed dt_max, got dt_min={self.dt_min!r} > dt_max={self.dt_max!r}."
@@ -276,7 +299,7 @@ class _RangeDt(DtSampler):
     def _scheduled_high(self, progress: int) -> float:
         if self.schedule is None:
             return self.dt_max
-        high = _check_bound("schedule(progress)", self.schedule(progress))
+        high = check_seconds("schedule(progress)", self.schedule(progress))
         if high < self.dt_min:
             raise ValueError(
                 f"schedule({progress}) returned dt_max={high!r}, below dt_min={self.dt_min!r}."
@@ -352,7 +375,7 @@ class FixedDt(DtSampler):
 
     def __init__(self, dt: float) -> None:
         super().__init__(seed=0)
-        self.dt = _check_bound("dt", dt)
+        self.dt = check_seconds("dt", dt)
 
     @property
     def low(self) -> float:
@@ -399,7 +422,7 @@ class ChoiceDt(DtSampler):
         if not values:
             raise ValueError("values must hold at least one time step, got an empty sequence.")
         self.values = torch.tensor(
-            [_check_bound(f"values[{i}]", v) for i, v in enumerate(values)], dtype=torch.float64
+            [check_seconds(f"values[{i}]", v) for i, v in enumerate(values)], dtype=torch.float64
         )
         if probs is None:
             self.probs = torch.full((len(values),), 1.0 / len(values), dtype=torch.float64)

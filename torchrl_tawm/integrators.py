@@ -4,7 +4,7 @@ Each integrator advances a latent state ``z`` under an action ``a`` held fixed
 for a time step ``dt``, given the increment network ``d(z, a, dt)``. The span
 of one step is ``tau(dt)``, passed in as a function so that this module
 imports nothing else of :mod:`torchrl_tawm` (the world model passes
-:func:`torchrl_tawm.tau`; a test may pass ``lambda dt: dt`` to recover the
+:func:`torchrl_tawm.log_time`, the paper's ``τ``; a test may pass ``lambda dt: dt`` to recover the
 ordinary ODE step).
 
 - :func:`euler`: ``z + tau(dt) * d(z, a, dt)``, one evaluation of ``d``.
@@ -21,7 +21,15 @@ from collections.abc import Callable
 
 import torch
 
-__all__ = ["INTEGRATORS", "euler", "get_integrator", "none", "rk4", "rk4_classic"]
+__all__ = [
+    "DEFAULT_INTEGRATOR",
+    "INTEGRATORS",
+    "euler",
+    "get_integrator",
+    "none",
+    "rk4",
+    "rk4_classic",
+]
 
 Increment = Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
 Span = Callable[[torch.Tensor], torch.Tensor]
@@ -133,6 +141,11 @@ INTEGRATORS: dict[str, Callable[..., torch.Tensor]] = {
     "rk4": rk4,
     "rk4_classic": rk4_classic,
 }
+
+
+#: The integrator of a time-aware model unless told otherwise (Euler was the paper's best on
+#: most Meta-World tasks; RK4 on the PDEs).
+DEFAULT_INTEGRATOR = "euler"
 
 
 def get_integrator(name: str) -> Callable[..., torch.Tensor]:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -15,11 +14,10 @@ from torchrl.modules.models.tdmpc2 import TdMpc2QEnsemble
 from torchrl.objectives import TdMpc2Loss
 from torchrl.objectives.tdmpc2 import _tdmpc2_next_key
 
-from torchrl_tawm.dt import check_dt
-from torchrl_tawm.planner import missing_dt_error
-from torchrl_tawm.world_model import call_module, call_world_model
+from torchrl_tawm._dispatch import call_module, call_world_model, missing_dt_error
+from torchrl_tawm.dt import check_dt, check_seconds
 
-__all__ = ["TAWMLoss", "tdmpc2_discount"]
+__all__ = ["TAWMLoss", "resolve_discount", "tdmpc2_discount"]
 
 
 def tdmpc2_discount(episode_length: int) -> float:
@@ -38,6 +36,22 @@ def tdmpc2_discount(episode_length: int) -> float:
         raise ValueError(f"episode_length must be a positive integer, got {episode_length!r}.")
     frac = episode_length / 5
     return float(min(max((frac - 1) / frac, 0.95), 0.995))
+
+
+def resolve_discount(discount: float | None, episode_length: int | None) -> float:
+    """The discount a loss and its planner use: ``discount``, else TD-MPC2's heuristic of
+    ``episode_length`` (:func:`tdmpc2_discount`), else TorchRL's default 0.99.
+
+    Examples:
+        >>> from torchrl_tawm.loss import resolve_discount
+        >>> resolve_discount(None, 200), resolve_discount(0.9, None), resolve_discount(None, None)
+        (0.975, 0.9, 0.99)
+    """
+    if discount is None:
+        return 0.99 if episode_length is None else tdmpc2_discount(episode_length)
+    if episode_length is not None:
+        raise ValueError("Pass either discount or episode_length, not both.")
+    return discount
 
 
 def _extra_key(keys: list, index: int) -> NestedKey | None:
@@ -117,16 +131,9 @@ class TAWMLoss(TdMpc2Loss):
         dt_key: NestedKey = "dt",
         **kwargs,
     ) -> None:
-        if discount is None:
-            discount = 0.99 if episode_length is None else tdmpc2_discount(episode_length)
-        elif episode_length is not None:
-            raise ValueError("Pass either discount or episode_length, not both.")
+        discount = resolve_discount(discount, episode_length)
         if discount_dt_ref is not None:
-            discount_dt_ref = float(discount_dt_ref)
-            if not math.isfinite(discount_dt_ref) or discount_dt_ref <= 0:
-                raise ValueError(
-                    f"discount_dt_ref must be finite and positive (seconds), got {discount_dt_ref!r}."
-                )
+            discount_dt_ref = check_seconds("discount_dt_ref", discount_dt_ref)
         super().__init__(world_model, policy_prior, q_ensemble, discount=discount, **kwargs)
         self.discount_dt_ref = discount_dt_ref
         if dt_key != "dt":

@@ -1,8 +1,7 @@
-"""TimeAwarePlanner: TorchRL's TD-MPC2 MPPI planner at the Δt the environment runs at."""
+"""TAWMPlanner: TorchRL's TD-MPC2 MPPI planner at the Δt the environment runs at."""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 
@@ -14,19 +13,15 @@ from torchrl.modules import TdMpc2Planner
 from torchrl.modules.models.tdmpc2 import TdMpc2QEnsemble, symlog_two_hot_decode
 from torchrl.modules.planners.tdmpc2 import _tdmpc2_next_key
 
-from torchrl_tawm.dt import check_dt
-from torchrl_tawm.world_model import call_module, call_world_model, make_tensordict
+from torchrl_tawm._dispatch import (
+    call_module,
+    call_world_model,
+    make_tensordict,
+    missing_dt_error,
+)
+from torchrl_tawm.dt import check_dt, check_seconds
 
-__all__ = ["TimeAwarePlanner", "missing_dt_error"]
-
-
-def missing_dt_error(key: NestedKey, owner: str) -> KeyError:
-    """The error for a tensordict without the time step."""
-    return KeyError(
-        f"{owner} needs the time step under the key {key!r} (float32, shape [*batch, 1], "
-        "seconds), but the tensordict has none. Add VariableDtTransform to the "
-        "environment (it writes 'dt' at reset and step), or write the key yourself."
-    )
+__all__ = ["TAWMPlanner", "TimeAwarePlanner"]
 
 
 @contextmanager
@@ -40,7 +35,7 @@ def _two_q_input_keys(q_ensemble: TdMpc2QEnsemble) -> Iterator[None]:
         q_ensemble.in_keys = in_keys
 
 
-class TimeAwarePlanner(TdMpc2Planner):
+class TAWMPlanner(TdMpc2Planner):
     """TD-MPC2's MPPI planner with Δt, batched over environments.
 
     The planner reads the observation, the time step ``"dt"``, ``"is_init"``
@@ -85,9 +80,9 @@ class TimeAwarePlanner(TdMpc2Planner):
     Examples:
         >>> import torch
         >>> from tensordict import TensorDict
-        >>> from torchrl_tawm import TAWMWorldModel, TimeAwarePlanner, make_policy_prior, make_q_ensemble
+        >>> from torchrl_tawm import TAWMPlanner, TAWMWorldModel, make_policy_prior, make_q_ensemble
         >>> wm = TAWMWorldModel(3, 1, 16, encoder_dim=32, mlp_dim=32)
-        >>> planner = TimeAwarePlanner(
+        >>> planner = TAWMPlanner(
         ...     wm, make_policy_prior(16, 1, mlp_dim=32), make_q_ensemble(16, 1, mlp_dim=32, num_q=2),
         ...     num_samples=32, num_elites=4, num_pi_trajs=4, iterations=2,
         ... )
@@ -119,11 +114,7 @@ class TimeAwarePlanner(TdMpc2Planner):
                 f"model_steps_per_action must be a positive integer, got {model_steps_per_action!r}."
             )
         if discount_dt_ref is not None:
-            discount_dt_ref = float(discount_dt_ref)
-            if not math.isfinite(discount_dt_ref) or discount_dt_ref <= 0:
-                raise ValueError(
-                    f"discount_dt_ref must be finite and positive (seconds), got {discount_dt_ref!r}."
-                )
+            discount_dt_ref = check_seconds("discount_dt_ref", discount_dt_ref)
         self.dt_key = dt_key
         self.model_steps_per_action = model_steps_per_action
         self.mpc = bool(mpc)
@@ -385,3 +376,7 @@ class TimeAwarePlanner(TdMpc2Planner):
             fitted_mean.reshape(*batch_shape, self.horizon, self.action_dim),
         )
         return tensordict
+
+
+#: The former name of :class:`TAWMPlanner`, kept as an alias.
+TimeAwarePlanner = TAWMPlanner

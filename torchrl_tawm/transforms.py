@@ -8,7 +8,7 @@ from torchrl.data import Bounded, Categorical, Composite
 from torchrl.envs import Transform
 
 from torchrl_tawm.adapters import DtAdapter, check_adapter_name, make_adapter
-from torchrl_tawm.dt import DtSampler, FixedDt, check_dt
+from torchrl_tawm.dt import DT_RTOL, DtSampler, FixedDt, check_dt
 
 __all__ = ["VariableDtTransform"]
 
@@ -250,8 +250,8 @@ class VariableDtTransform(Transform):
             over = torch.zeros_like(self._steps, dtype=torch.bool)
             if self.max_time is not None:
                 self._elapsed = self._elapsed + self._dt.to(torch.float64)
-                # Δt is float32: a relative slack of 1e-6 absorbs its rounding over an episode.
-                over = self._elapsed >= self.max_time * (1 - 1e-6)
+                # Δt is float32: DT_RTOL absorbs its rounding over an episode (dt.episode_steps).
+                over = self._elapsed >= self.max_time * (1 - DT_RTOL)
                 if self.min_steps is not None:
                     over = over & (self._steps >= self.min_steps)
             if self.max_steps is not None:

@@ -1,0 +1,146 @@
+"""Calling TensorDict modules on tensors: the dispatch the planner and the loss share.
+
+The networks of the ``cpu`` preset are so small that building a TensorDict and
+dispatching through it costs about as much as the networks themselves (about
+12% of a plan). :func:`call_module` calls a plain
+:class:`~tensordict.nn.TensorDictModule` (or a sequence of them) on the tensors
+directly and falls back to a TensorDict for anything else;
+:func:`call_world_model` does the same for a world model's ``step`` and
+``encode``. Private to the package: the planner and the loss are its callers.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from typing import Literal
+
+import torch
+import torch.nn as nn
+from tensordict import NestedKey, TensorDict, TensorDictBase, unravel_key
+from tensordict.nn import TensorDictModule, TensorDictSequential
+from torchrl.modules import WorldModel
+
+
+def missing_dt_error(key: NestedKey, owner: str) -> KeyError:
+    """The error for a tensordict without the time step."""
+    return KeyError(
+        f"{owner} needs the time step under the key {key!r} (float32, shape [*batch, 1], "
+        "seconds), but the tensordict has none. Add VariableDtTransform to the "
+        "environment (it writes 'dt' at reset and step), or write the key yourself."
+    )
+
+
+class _Outputs(dict):
+    """Tensors by unravelled key, read with ``.get(key)`` as a TensorDict's."""
+
+    def get(self, key: NestedKey, default: torch.Tensor | None = None) -> torch.Tensor | None:
+        return dict.get(self, unravel_key(key), default)
+
+
+def _plain_parts(module: nn.Module) -> tuple[TensorDictModule, ...] | None:
+    """The TensorDictModules of ``module`` when calling them on tensors is what its forward does."""
+    parts = None
+    if type(module) is TensorDictModule:
+        parts = (module,)
+    elif type(module) is TensorDictSequential and not (
+        module.partial_tolerant or module._select_before_return or module.inplace is False
+    ):
+        children = module.module
+        parts = tuple(children.values() if isinstance(children, nn.ModuleDict) else children)
+    if parts is not None and not all(
+        type(part) is TensorDictModule
+        and part._kwargs is None
+        and part.method is None
+        and not part.method_kwargs
+        and part.inplace is True
+        and list(part.out_keys) == list(part.out_keys_source)
+        and "_" not in part.out_keys
+        for part in parts
+    ):
+        parts = None
+    return parts
+
+
+def _hooked(modules: Iterable[nn.Module]) -> bool:
+    from torch.nn.modules import module as _module
+
+    if getattr(_module, "_global_forward_hooks", None) or getattr(
+        _module, "_global_forward_pre_hooks", None
+    ):
+        return True
+    return any(m._forward_hooks or m._forward_pre_hooks for m in modules)
+
+
+def make_tensordict(
+    entries: Sequence[tuple[NestedKey, torch.Tensor]],
+    batch_size: Sequence[int],
+    device: torch.device | str | None = None,
+) -> TensorDict:
+    """A TensorDict holding ``entries``, ``(key, tensor)`` pairs.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_tawm._dispatch import make_tensordict
+        >>> make_tensordict([("x", torch.ones(4, 3))], [4])["x"].shape
+        torch.Size([4, 3])
+    """
+    td = TensorDict({}, batch_size=batch_size, device=device)
+    for key, value in entries:
+        td.set(key, value)
+    return td
+
+
+def call_module(
+    module: nn.Module,
+    entries: Sequence[tuple[NestedKey, torch.Tensor]],
+    batch_size: Sequence[int],
+    device: torch.device | str | None = None,
+) -> TensorDictBase | _Outputs:
+    """Run a TensorDict module on ``entries`` and return what it wrote, readable with ``.get``.
+
+    A :class:`~tensordict.nn.TensorDictModule`, or a
+    :class:`~tensordict.nn.TensorDictSequential` of them, without hooks, keyword
+    inputs or methods, is called on the tensors directly: its forward would read
+    the same tensors and write the same outputs, but building and dispatching
+    through a TensorDict costs about as much as the small networks of the ``cpu``
+    preset (about 12% of a plan). Any other module gets a TensorDict.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict.nn import TensorDictModule
+        >>> from torchrl_tawm._dispatch import call_module
+        >>> linear = TensorDictModule(torch.nn.Linear(3, 2), in_keys=["x"], out_keys=[("next", "y")])
+        >>> call_module(linear, [("x", torch.ones(4, 3))], [4]).get(("next", "y")).shape
+        torch.Size([4, 2])
+    """
+    parts = _plain_parts(module)
+    if parts is None or _hooked((module, *parts)):
+        return module(make_tensordict(entries, batch_size, device))
+    values = _Outputs((unravel_key(key), value) for key, value in entries)
+    for part in parts:
+        out = part.module(*[values[key] for key in part.in_keys])
+        values.update(zip(part.out_keys, out if type(out) is tuple else (out,), strict=True))
+    return values
+
+
+#: the WorldModel methods that planner and loss call, with the module each runs
+_WORLD_MODEL_CALLS = {"step": "step_module", "encode": "encoder"}
+
+
+def call_world_model(
+    world_model: WorldModel,
+    method: Literal["step", "encode"],
+    entries: Sequence[tuple[NestedKey, torch.Tensor]],
+    batch_size: Sequence[int],
+    device: torch.device | str | None = None,
+) -> TensorDictBase | _Outputs:
+    """``world_model.step`` or ``.encode`` on ``entries``, through :func:`call_module`.
+
+    The step module (or the encoder) is called on the tensors; a world model that
+    overrides :meth:`~torchrl.modules.WorldModel.step` (or ``encode``) gets a
+    TensorDict and its own method.
+    """
+    if getattr(type(world_model), method) is getattr(WorldModel, method):
+        module = getattr(world_model, _WORLD_MODEL_CALLS[method])
+        return call_module(module, entries, batch_size, device)
+    return getattr(world_model, method)(make_tensordict(entries, batch_size, device))
