@@ -2,9 +2,10 @@
 # The Pendulum study at the current defaults (SimNorm on the state, `cpu` preset, the main job's
 # 8000 steps and updates per model): 3 seeds of TAWM-Euler and TD-MPC2, 10 episodes per seed
 # and Δt (TAWM-RK4 at these settings was started and stopped for time; add tawm-rk4 to
-# --variants to run it, results/steps6000/pendulum_seeds has it at 6000 steps). Run from the repository root
-# in the environment of the README's commands. Seed 0 of tawm-euler and baseline are the main
-# job's runs (copied from runs/pendulum_main; --resume keeps finished runs).
+# --variants to run it; docs/decisions.md has it at 6000 steps, from
+# results/steps6000/pendulum_seeds at commit 4c3decf). Run from the repository root in the
+# environment of the README's commands. Seed 0 of tawm-euler and baseline are the main job's
+# runs (copied from runs/pendulum_main; --resume keeps finished runs).
 set -e
 start=$(date +%s)
 if [ -e runs/pendulum_seeds ]; then
