@@ -192,7 +192,8 @@ PRESETS: dict[str, dict[str, Any]] = {
     # (batch 32 and 64 cost the same), so the model is kept small and the
     # search short. With 2 iterations examples/train.py ran 23.2 steps/s instead
     # of 18.6 (Pendulum, one thread, idle machine), but TAWM then lost its lead
-    # at 0.2 s over 3 seeds (results/rejected_cpu_iterations2), so this keeps 3.
+    # at 0.2 s over 3 seeds (docs/decisions.md, "The cpu preset plans with 3 MPPI
+    # iterations"), so this keeps 3.
     "cpu": dict(
         latent_dim=32,
         mlp_dim=64,
