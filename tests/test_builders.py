@@ -55,3 +55,17 @@ def test_environment_checks():
     env = GymEnv("Pendulum-v1")  # actions in [-2, 2]
     with pytest.raises(ValueError, match=r"\[-2.0, 2.0\]"):
         make_tawm(env, preset="tiny", time_aware=False)
+
+
+def test_make_tawm_passes_plan_dt_to_the_planner():
+    from types import SimpleNamespace
+
+    from torchrl.data import Bounded, Composite, Unbounded
+
+    specs = SimpleNamespace(
+        observation_spec=Composite(observation=Unbounded(3), dt=Unbounded(1)),
+        full_action_spec=Composite(action=Bounded(-1.0, 1.0, shape=(1,))),
+    )
+    assert make_tawm(specs, preset="tiny").planner.plan_dt is None
+    parts = make_tawm(specs, preset="tiny", plan_dt=0.05)
+    assert parts.planner.plan_dt == 0.05 and parts.config["plan_dt"] == 0.05

@@ -247,3 +247,64 @@ def test_world_model_with_its_own_step_and_encode_is_called():
     for key in ("loss_consistency", "loss_reward", "loss_value"):
         torch.testing.assert_close(losses[0][key], losses[1][key])
     assert Counting.calls["step"] == 3 and Counting.calls["encode"] >= 1
+
+
+# -- plan_dt: model steps of max(Δt, plan_dt) ------------------------------------------------
+def _plan(planner, td, seed=3):
+    torch.manual_seed(seed)
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        return planner(td.clone())
+
+
+def test_plan_dt_plans_a_fast_control_step_at_plan_dt():
+    wm, pi, q = parts()
+    coarse = TAWMPlanner(wm, pi, q, plan_dt=0.05, **SEARCH)
+    plain = TAWMPlanner(wm, pi, q, **SEARCH)
+    td_fast, td_coarse = obs_td(4, [0.01] * 4), obs_td(4, [0.05] * 4)
+    td_fast["is_init"][:] = True  # no warm start: the searches then draw alike
+    td_coarse["is_init"][:] = True
+    planned = _plan(coarse, td_fast)
+    # the same search as a plain planner told Δt = 0.05, not the one told 0.01
+    torch.testing.assert_close(planned["action"], _plan(plain, td_coarse)["action"], rtol=0, atol=0)
+    assert not torch.equal(planned["action"], _plan(plain, td_fast)["action"])
+
+
+def test_plan_dt_leaves_slower_control_steps_alone():
+    wm, pi, q = parts()
+    coarse = TAWMPlanner(wm, pi, q, plan_dt=0.05, **SEARCH)
+    plain = TAWMPlanner(wm, pi, q, **SEARCH)
+    td = obs_td(4, [0.05, 0.1, 0.2, 0.07])  # warm starts included (odd envs keep their mean)
+    a, b = _plan(coarse, td), _plan(plain, td)
+    torch.testing.assert_close(a["action"], b["action"], rtol=0, atol=0)
+    torch.testing.assert_close(
+        a["next", "_tdmpc2_prev_mean"], b["next", "_tdmpc2_prev_mean"], rtol=0, atol=0
+    )
+
+
+def test_plan_dt_warm_start_moves_on_by_the_fraction_of_a_plan_step():
+    wm, pi, q = parts()
+    planner = TAWMPlanner(wm, pi, q, plan_dt=0.05, **SEARCH)
+    previous = torch.arange(2 * 3 * ACT, dtype=torch.float32).reshape(2, 3, ACT)
+    latent = torch.zeros(2, LATENT)
+    is_init = torch.tensor([False, True])
+    shifted = planner._warm_start(latent, previous, is_init)
+    torch.testing.assert_close(shifted[0, :2], previous[0, 1:])
+    assert (shifted[0, 2] == 0).all() and (shifted[1] == 0).all()
+    # a whole step of advance is the usual shift
+    whole = planner._warm_start(latent, previous, is_init, torch.ones(2, 1, 1))
+    torch.testing.assert_close(whole, shifted)
+    # a fifth of a step (Δt = 0.01 under plan_dt = 0.05)
+    fifth = planner._warm_start(latent, previous, is_init, torch.full((2, 1, 1), 0.2))
+    following = torch.cat([previous[0, 1:], torch.zeros(1, ACT)])
+    torch.testing.assert_close(fifth[0], 0.8 * previous[0] + 0.2 * following)
+    assert (fifth[1] == 0).all()
+
+
+def test_plan_dt_errors():
+    wm, pi, q = parts()
+    for bad in (0.0, -0.05, float("nan")):
+        with pytest.raises(ValueError, match="plan_dt"):
+            TAWMPlanner(wm, pi, q, plan_dt=bad, **SEARCH)
+    wm, pi, q = parts(time_aware=False)
+    with pytest.raises(ValueError, match="plan_dt=0.05 .* needs a model that reads Δt"):
+        TAWMPlanner(wm, pi, q, plan_dt=0.05, **SEARCH)

@@ -232,7 +232,7 @@ _OPTIONS: dict[str, Any] = {
     **_defaults(make_q_ensemble, ("vmin", "vmax", "dropout")),
     **_defaults(make_policy_prior, ("log_std_min", "log_std_max")),
     **_defaults(TdMpc2Planner, ("horizon", "min_std", "max_std", "temperature")),
-    **_defaults(TAWMPlanner, ("model_steps_per_action", "mpc", "discount_dt_ref")),
+    **_defaults(TAWMPlanner, ("model_steps_per_action", "mpc", "discount_dt_ref", "plan_dt")),
     **_defaults(TAWMLoss, ("discount", "episode_length")),
     **_defaults(
         TdMpc2Loss, ("rho", "consistency_coef", "reward_coef", "value_coef", "entropy_coef")
@@ -445,6 +445,7 @@ def make_tawm(
         model_steps_per_action=cfg["model_steps_per_action"],
         mpc=cfg["mpc"],
         discount_dt_ref=cfg["discount_dt_ref"],
+        plan_dt=cfg["plan_dt"],
         action_dim=action_dim,
     )
     return TAWMParts(world_model, policy_prior, q_ensemble, planner, loss, cfg)

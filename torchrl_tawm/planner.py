@@ -57,7 +57,14 @@ class TAWMPlanner(TdMpc2Planner):
       "adjusted" fixed-Δt baseline);
     - ``mpc=False`` acts from the policy prior alone: its mean under
       deterministic exploration, a sample otherwise;
-    - ``discount_dt_ref`` makes the discount of one decision ``γ^(Δt/Δt_ref)``.
+    - ``discount_dt_ref`` makes the discount of one decision ``γ^(Δt/Δt_ref)``;
+    - ``plan_dt`` plans with model steps of ``max(Δt, plan_dt)``: at a control
+      rate faster than ``1/plan_dt`` the search looks ``horizon · plan_dt``
+      ahead instead of ``horizon · Δt``, the first action is applied for one
+      control step of Δt and the plan is made again; the warm start then moves
+      on by ``Δt / max(Δt, plan_dt)`` of a plan step (linear interpolation of
+      the previous mean) instead of one. A fixed-rate model cannot do this: it
+      knows one model step only.
 
     Actions are expected in ``[-1, 1]``.
 
@@ -72,6 +79,10 @@ class TAWMPlanner(TdMpc2Planner):
         mpc (bool, optional): plan (``True``, default) or act from the prior.
         discount_dt_ref (float, optional): reference Δt of ``discount``; when
             set, the discount of a decision is ``discount ** (dt / discount_dt_ref)``.
+        plan_dt (float, optional): the shortest model step the search takes, in
+            seconds; a Δt below it is planned at ``plan_dt``. Needs a model that
+            reads Δt and should lie in its training range. Defaults to ``None``
+            (plan at the control Δt).
         **kwargs: the keyword arguments of :class:`~torchrl.modules.TdMpc2Planner`
             (``horizon``, ``discount``, ``num_samples``, ``num_elites``,
             ``num_pi_trajs``, ``iterations``, ``min_std``, ``max_std``,
@@ -101,6 +112,7 @@ class TAWMPlanner(TdMpc2Planner):
         model_steps_per_action: int = 1,
         mpc: bool = True,
         discount_dt_ref: float | None = None,
+        plan_dt: float | None = None,
         **kwargs,
     ) -> None:
         with _two_q_input_keys(q_ensemble):
@@ -128,6 +140,15 @@ class TAWMPlanner(TdMpc2Planner):
         )
         if self.reads_dt:
             self.in_keys = [self.observation_key, dt_key, self.is_init_key, self.prev_mean_key]
+        if plan_dt is not None:
+            plan_dt = check_seconds("plan_dt", plan_dt)
+            if not self.reads_dt:
+                raise ValueError(
+                    f"plan_dt={plan_dt} plans with another model step than the control Δt, "
+                    "which needs a model that reads Δt; this one reads none (a fixed-Δt "
+                    "TD-MPC2 takes model_steps_per_action instead)."
+                )
+        self.plan_dt = plan_dt
 
     # Upstream calls .train() recursively twice per plan (milliseconds at small sizes): flip flags.
     @contextmanager
@@ -260,10 +281,11 @@ class TAWMPlanner(TdMpc2Planner):
         horizon, action_dim = self.horizon, self.action_dim
         num_pi, num_samples, num_elites = self.num_pi_trajs, self.num_samples, self.num_elites
         dt = None if dt is None else dt.reshape(num_envs, 1, 1)
-        mean = latent.new_zeros(num_envs, horizon, action_dim)
-        if previous_mean is not None:
-            keep = (~is_init).reshape(num_envs, 1, 1)
-            mean[:, :-1] = torch.where(keep, previous_mean[:, 1:], mean[:, :-1])
+        advance = None  # the fraction of a plan step that one decision spans, when not 1
+        if self.plan_dt is not None:
+            control_dt, dt = dt, dt.clamp_min(self.plan_dt)
+            advance = control_dt / dt
+        mean = self._warm_start(latent, previous_mean, is_init, advance)
         std = latent.new_full((num_envs, horizon, action_dim), self.max_std)
 
         actions = latent.new_empty(num_envs, horizon, num_samples, action_dim)
@@ -302,6 +324,31 @@ class TAWMPlanner(TdMpc2Planner):
         if self._use_exploration_noise():
             action = action + std[:, 0] * self._randn((num_envs, action_dim), latent)
         return action.clamp(-1, 1), mean
+
+    def _warm_start(
+        self,
+        latent: torch.Tensor,
+        previous_mean: torch.Tensor | None,
+        is_init: torch.Tensor,
+        advance: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        """The search's initial mean ``[E, horizon, action_dim]``: the previous plan moved on.
+
+        Zero at a reset. Otherwise the previous mean shifted by one plan step (the
+        last step zero), or, with ``advance`` (``[E, 1, 1]``, in ``(0, 1]``), by
+        that fraction of a step: ``(1 - f) · m[t] + f · m[t + 1]`` with ``m[horizon] = 0``.
+        """
+        num_envs = latent.shape[0]
+        mean = latent.new_zeros(num_envs, self.horizon, self.action_dim)
+        if previous_mean is None:
+            return mean
+        keep = (~is_init).reshape(num_envs, 1, 1)
+        if advance is None:
+            mean[:, :-1] = torch.where(keep, previous_mean[:, 1:], mean[:, :-1])
+            return mean
+        following = torch.cat([previous_mean[:, 1:], mean[:, :1]], dim=1)
+        moved = torch.lerp(previous_mean, following, advance.to(previous_mean.dtype))
+        return torch.where(keep, moved, mean)
 
     def _use_exploration_noise(self) -> bool:
         interaction = exploration_type()
