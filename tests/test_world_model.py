@@ -62,7 +62,7 @@ def test_baseline_is_torchrl_tdmpc2():
         assert torch.equal(ours[key], theirs[key]), key
 
 
-@pytest.mark.parametrize("integrator", ["euler", "rk4", "rk4_classic", "none"])
+@pytest.mark.parametrize("integrator", ["euler", "rk4", "rk4_classic"])
 def test_dynamics_reads_dt(integrator):
     torch.manual_seed(0)
     wm = TAWMWorldModel(OBS, ACT, LATENT, encoder_dim=MLP, mlp_dim=MLP, integrator=integrator)
@@ -72,6 +72,14 @@ def test_dynamics_reads_dt(integrator):
     assert torch.equal(a["latent"], b["latent"])  # the encoder ignores dt
     assert not torch.allclose(a["next", "latent"], b["next", "latent"])
     assert a["next", "latent"].shape == (4, LATENT)
+
+
+def test_time_aware_model_refuses_no_integration():
+    # integrator="none" is plain TD-MPC2's next-state network: not a time-aware dynamics
+    with pytest.raises(ValueError, match="integrator='none' is plain TD-MPC2.*time_aware=False"):
+        TAWMWorldModel(OBS, ACT, LATENT, encoder_dim=MLP, mlp_dim=MLP, integrator="none")
+    wm = TAWMWorldModel(OBS, ACT, LATENT, encoder_dim=MLP, mlp_dim=MLP, time_aware=False)
+    assert wm.integrator == "none"
 
 
 @pytest.mark.parametrize("integrator", ["euler", "rk4", "rk4_classic"])

@@ -24,6 +24,7 @@ This module knows nothing of models.
 from __future__ import annotations
 
 import abc
+import copy
 import math
 from typing import Any, ClassVar, Literal
 
@@ -120,6 +121,13 @@ class DtAdapter(abc.ABC):
         """Attach to the base environment ``env``."""
         self.env = env
         self.sim = find_simulator(env)
+
+    def unbound_copy(self) -> DtAdapter:
+        """A copy with the same settings, bound to nothing (for another environment)."""
+        clone = copy.copy(self)
+        clone.env = None
+        clone.sim = None
+        return clone
 
     @property
     def bound(self) -> bool:

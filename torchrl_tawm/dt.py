@@ -81,9 +81,18 @@ def check_dt(dt: torch.Tensor | float, name: str = "dt") -> torch.Tensor:
         ``dt`` as a tensor.
 
     Raises:
+        TypeError: if ``dt`` is a tensor of integers or booleans, or a ``bool``:
+            a time step is a floating-point number of seconds (``True`` is not one
+            second). Python ``int`` values are accepted as seconds.
         ValueError: if an entry is NaN, infinite, zero or negative. The message
             names the offending value.
     """
+    if isinstance(dt, bool) or (isinstance(dt, torch.Tensor) and not dt.is_floating_point()):
+        dtype = type(dt).__name__ if isinstance(dt, bool) else dt.dtype
+        raise TypeError(
+            f"{name} must hold floating-point seconds, got {dtype}; cast it first, e.g. "
+            f"{name}.float()."
+        )
     dt = torch.as_tensor(dt)
     if not dt.is_floating_point():
         dt = dt.to(torch.get_default_dtype())

@@ -78,6 +78,12 @@ def _broadcast_dt(dt: torch.Tensor, reference: torch.Tensor, name: str = "dt") -
             f"{name} must have a trailing singleton dimension ([*batch, 1]), got shape "
             f"{tuple(dt.shape)}."
         )
+    if dt.dtype != reference.dtype:
+        if not dt.is_floating_point():
+            raise TypeError(
+                f"{name} must hold floating-point seconds, got {dt.dtype}; cast it first."
+            )
+        dt = dt.to(reference.dtype)  # a float64 Δt meets float32 networks
     shape = (*reference.shape[:-1], 1)
     if dt.shape == shape:
         return dt

@@ -182,6 +182,22 @@ class TAWMLoss(TdMpc2Loss):
         self.__dict__["_train_flags"] = (mode, [(module, module.training) for module in modules])
         return self
 
+    def _check_finite(self, sample: TensorDictBase) -> None:
+        """Refuse a sample whose observations or rewards hold NaN or inf (one kernel each).
+
+        Upstream's two-hot encoding turns a NaN reward into an index out of bounds.
+        """
+        keys = self.tensor_keys
+        for key in (keys.observation, keys.reward):
+            for candidate in (key, _tdmpc2_next_key(key)):
+                value = sample.get(candidate, None)
+                if value is not None and not torch.isfinite(value).all():
+                    raise ValueError(
+                        f"The sample's {candidate!r} holds non-finite values (NaN or inf): "
+                        f"{int((~torch.isfinite(value)).sum())} of {value.numel()}. Check the "
+                        "environment's outputs before they reach the replay buffer."
+                    )
+
     # -- Δt of the sample ---------------------------------------------------------------
     def _read_dt(self, sample: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor] | None:
         """The sample's Δt ``[B, H, 1]`` and the next states' Δt (``("next", dt)`` or the same)."""
@@ -207,7 +223,10 @@ class TAWMLoss(TdMpc2Loss):
                     f"got {list(value.shape)}."
                 )
             check_dt(value, name=str(name))
-        return dt, dt if next_dt is None else next_dt
+        # a floating Δt of another dtype (float64) is cast to the observations' dtype
+        dtype = sample.get(self.tensor_keys.observation).dtype
+        dt = dt.to(dtype)
+        return dt, dt if next_dt is None else next_dt.to(dtype)
 
     @contextmanager
     def _using_dt(self, dt: torch.Tensor | None) -> Iterator[None]:
@@ -282,7 +301,14 @@ class TAWMLoss(TdMpc2Loss):
             next_latent, next_action, reduction="min", source="target", dt=next_dt
         )
         discount = self._transition_discount(dt)
-        return reward + discount * (1 - terminated.to(reward.dtype)) * next_value
+        target = reward + discount * (1 - terminated.to(reward.dtype)) * next_value
+        if not torch.isfinite(target).all():
+            raise FloatingPointError(
+                "The value targets hold NaN or inf although the sample is finite: the target Q "
+                "or the policy prior produce non-finite values, so their weights do (a damaged "
+                "checkpoint, or a diverged run). Restore a checkpoint from before."
+            )
+        return target
 
     # Upstream's rollout steps the model without Δt: pass Δt of each transition.
     def _rollout(
@@ -311,6 +337,7 @@ class TAWMLoss(TdMpc2Loss):
 
     # Read the sample's Δt for the rollout and targets; hand it to the actor phase in the latents.
     def _model_loss_components(self, sample: TensorDictBase) -> tuple[torch.Tensor, TensorDictBase]:
+        self._check_finite(sample)
         self._sample_dt = self._read_dt(sample)
         try:
             total_loss, metadata = super()._model_loss_components(sample)

@@ -386,6 +386,13 @@ class TAWMPlanner(TdMpc2Planner):
             The input TensorDict with the action and ``("next", prev_mean_key)``.
         """
         observation = tensordict.get(self.observation_key)
+        if not torch.isfinite(observation).all():
+            raise ValueError(
+                f"{self.observation_key!r} holds non-finite values (NaN or inf): "
+                f"{int((~torch.isfinite(observation)).sum())} of {observation.numel()}. A plan "
+                "from it would be meaningless; check the environment (or a transform before "
+                "the planner)."
+            )
         batch_shape = observation.shape[:-1]
         flat_observation = observation.reshape(-1, observation.shape[-1])
         num_envs = flat_observation.shape[0]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import torch
 from tensordict import TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite
@@ -121,6 +123,33 @@ class VariableDtTransform(Transform):
             # validate the name now; the adapter itself is resolved once a parent exists.
             check_adapter_name(adapter)
 
+    # ------------------------------------------------------------------ TorchRL's contract
+    # Upstream's clone copies attributes shallowly: the adapter would keep driving the first
+    # simulator and the sampler (and its generator) would be shared.
+    def clone(self) -> VariableDtTransform:
+        """A copy for another environment: its own sampler, an unbound adapter, no episode state.
+
+        The copy's sampler is a deep copy (same state, its own generator); an adapter given
+        by name is chosen anew for the copy's environment, an adapter instance is copied
+        unbound. The Δt in force and the episode clocks are not copied.
+        """
+        clone = super().clone()
+        clone.sampler = copy.deepcopy(self.sampler)
+        clone.adapter = None if self.adapter is None else self.adapter.unbound_copy()
+        if isinstance(self._adapter_arg, DtAdapter):
+            clone._adapter_arg = clone.adapter
+        clone._dt = clone._elapsed = clone._steps = None
+        return clone
+
+    def get_extra_state(self) -> dict:
+        """The sampler's state (random generator, progress) and the step count, for ``state_dict``."""
+        return {"sampler": self.sampler.state_dict(), "num_steps": self.num_steps}
+
+    def set_extra_state(self, state: dict) -> None:
+        """Restore what :meth:`get_extra_state` saved (the Δt in force is drawn at the next reset)."""
+        self.sampler.load_state_dict(state["sampler"])
+        self.num_steps = int(state["num_steps"])
+
     # ------------------------------------------------------------------ helpers
     @property
     def dt(self) -> torch.Tensor | None:
@@ -158,12 +187,28 @@ class VariableDtTransform(Transform):
     def _bound_adapter(self) -> DtAdapter:
         if self.adapter is None or not self.adapter.bound:
             env = self._base_env()
+            self._check_alone()
             self.adapter = make_adapter(
                 self.adapter if self.adapter is not None else self._adapter_arg, env
             )
             self.adapter.bind(env)
             self._check_sampler_range()
         return self.adapter
+
+    def _check_alone(self) -> None:
+        """Refuse a second VariableDtTransform on the same simulator: they would disagree on Δt."""
+        top = self.container
+        while isinstance(top, Transform):
+            top = top.container
+        transform = getattr(top, "transform", None)
+        transforms = getattr(transform, "transforms", [transform])
+        others = [t for t in transforms if isinstance(t, VariableDtTransform) and t is not self]
+        if others:
+            raise ValueError(
+                f"This environment already has a VariableDtTransform ({others[0]!r}): two would "
+                "each apply their own Δt to one simulator, and the data would say one while the "
+                "simulator runs the other. Use one transform (set_sampler / set_dt change its Δt)."
+            )
 
     def _check_sampler_range(self) -> None:
         adapter = self.adapter
@@ -238,10 +283,15 @@ class VariableDtTransform(Transform):
     def _reset(
         self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase
     ) -> TensorDictBase:
+        if self._dt is None:  # called without _reset_env_preprocess: no parent env drove it
+            self._base_env()
         tensordict_reset.set(self.dt_key, self._dt.clone())
         return tensordict_reset
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        if self._dt is None:
+            self._base_env()  # without a parent env: the error that says where the transform goes
+            raise RuntimeError("VariableDtTransform stepped before its environment was reset.")
         next_tensordict = self.adapter.step(tensordict, next_tensordict)
         self.num_steps += 1
         if self.max_time is not None or self.max_steps is not None:

@@ -365,6 +365,12 @@ class TAWMWorldModel(WorldModel):
         _check_choice("integrator", integrator, tuple(INTEGRATORS))
         _check_choice("dt_encoding", dt_encoding, DT_ENCODINGS)
         _check_choice("simnorm", simnorm, SIMNORM_MODES)
+        if time_aware and integrator == "none":
+            raise ValueError(
+                "integrator='none' is plain TD-MPC2's next-state network, which ignores the "
+                "time step's span: use time_aware=False for it, or an integrator "
+                f"({', '.join(name for name in INTEGRATORS if name != 'none')}) with time_aware=True."
+            )
         if not time_aware and integrator != "none":
             raise ValueError(
                 f"integrator={integrator!r} needs Δt: use time_aware=True, or "

@@ -1,0 +1,232 @@
+"""Bad inputs are refused with a message, and VariableDtTransform keeps TorchRL's transform contract
+(clone, state_dict, one per simulator, an error without a parent)."""
+
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from tensordict import TensorDict
+from torchrl.envs import GymEnv, TransformedEnv
+
+from torchrl_tawm import (
+    FixedDt,
+    LogUniformDt,
+    TAWMLoss,
+    TAWMPlanner,
+    TAWMWorldModel,
+    UniformDt,
+    VariableDtTransform,
+    check_dt,
+    make_policy_prior,
+    make_q_ensemble,
+)
+from torchrl_tawm.dt import episode_steps
+
+OBS, ACT, LATENT, MLP, B, H = 3, 1, 16, 32, 4, 3
+SEARCH = dict(num_samples=16, num_elites=4, num_pi_trajs=2, iterations=2, horizon=H)
+
+
+def pendulum(sampler, **kwargs):
+    return TransformedEnv(
+        GymEnv("Pendulum-v1", max_episode_steps=10_000), VariableDtTransform(sampler, **kwargs)
+    )
+
+
+def sim_dt(env):
+    return env.base_env._env.unwrapped.dt
+
+
+def modules(seed=0):
+    torch.manual_seed(seed)
+    wm = TAWMWorldModel(OBS, ACT, LATENT, encoder_dim=MLP, mlp_dim=MLP)
+    return (
+        wm,
+        make_policy_prior(LATENT, ACT, mlp_dim=MLP),
+        make_q_ensemble(LATENT, ACT, mlp_dim=MLP, num_q=2),
+    )
+
+
+def observation(dt, n=B):
+    return TensorDict(
+        {"observation": torch.randn(n, OBS, generator=torch.Generator().manual_seed(1)), "dt": dt},
+        [n],
+    )
+
+
+def sample(dt, reward=None):
+    g = torch.Generator().manual_seed(2)
+    return TensorDict(
+        {
+            "observation": torch.randn(B, H, OBS, generator=g),
+            "action": torch.rand(B, H, ACT, generator=g) * 2 - 1,
+            "dt": dt,
+            "next": {
+                "observation": torch.randn(B, H, OBS, generator=g),
+                "reward": torch.randn(B, H, 1, generator=g) if reward is None else reward,
+                "terminated": torch.zeros(B, H, 1, dtype=torch.bool),
+                "dt": dt,
+            },
+        },
+        [B, H],
+    )
+
+
+# -- the transform contract -----------------------------------------------------------------
+def test_clone_drives_its_own_simulator_with_its_own_sampler():
+    first = pendulum(FixedDt(0.05))
+    first.reset()
+    clone = first.transform.clone()
+    second = TransformedEnv(GymEnv("Pendulum-v1", max_episode_steps=10_000), clone)
+    clone.set_dt(0.15)
+    td = second.reset()
+    assert td["dt"].item() == pytest.approx(0.15)
+    assert sim_dt(second) == pytest.approx(0.15)  # the clone drives the new simulator
+    assert sim_dt(first) == pytest.approx(0.05)  # and leaves the first one alone
+    first.reset()
+    assert sim_dt(first) == pytest.approx(0.05)
+
+
+def test_clone_owns_its_sampler_and_generator():
+    sampler = LogUniformDt(0.01, 0.2, seed=3)
+    env = pendulum(sampler)
+    env.reset()
+    clone = env.transform.clone()
+    assert clone.sampler is not env.transform.sampler
+    assert clone.sampler.generator is not env.transform.sampler.generator
+    # same state at the copy, then independent streams
+    a = env.transform.sampler.sample((5,))
+    b = clone.sampler.sample((5,))
+    torch.testing.assert_close(a, b)
+    # a shared generator would hand the clone the values after the original's
+    c = env.transform.sampler.sample((3,))
+    torch.testing.assert_close(clone.sampler.sample((3,)), c)
+
+
+def test_state_dict_holds_the_sampler_and_restores_its_draws():
+    env = pendulum(UniformDt(0.01, 0.2, seed=4), max_time=0.2)
+    for _ in range(3):
+        env.rollout(100)
+    state, steps_at_save = env.state_dict(), env.transform.num_steps
+    assert any(key.endswith("_extra_state") for key in state)
+    later = [env.rollout(100)["dt"][0].item() for _ in range(3)]
+    fresh = pendulum(UniformDt(0.01, 0.2, seed=99), max_time=0.2)
+    fresh.load_state_dict(state)
+    assert fresh.transform.num_steps == steps_at_save > 0
+    assert [fresh.rollout(100)["dt"][0].item() for _ in range(3)] == later
+
+
+def test_a_second_transform_on_one_simulator_is_refused():
+    env = TransformedEnv(pendulum(FixedDt(0.1)), VariableDtTransform(FixedDt(0.02)))
+    with pytest.raises(ValueError, match="already has a VariableDtTransform"):
+        env.reset()
+
+
+def test_without_a_parent_the_error_says_where_the_transform_goes():
+    transform = VariableDtTransform(FixedDt(0.1))
+    td = TensorDict({"observation": torch.zeros(3)}, [])
+    with pytest.raises(RuntimeError, match="must be appended to a TransformedEnv"):
+        transform._step(td, td.clone())
+    with pytest.raises(RuntimeError, match="must be appended to a TransformedEnv"):
+        transform._reset(td, td.clone())
+
+
+# -- one rule for the dtype of "dt" ----------------------------------------------------------
+@pytest.mark.parametrize("bad", [torch.tensor([1]), torch.tensor([True]), True])
+def test_check_dt_refuses_integers_and_booleans(bad):
+    with pytest.raises(TypeError, match="floating-point seconds"):
+        check_dt(bad)
+
+
+def test_planner_casts_float64_dt_and_refuses_integer_dt():
+    planner = TAWMPlanner(*modules(), **SEARCH)
+    torch.manual_seed(5)
+    a = planner(observation(torch.full((B, 1), 0.05)))["action"]
+    torch.manual_seed(5)
+    b = planner(observation(torch.full((B, 1), 0.05, dtype=torch.float64)))["action"]
+    torch.testing.assert_close(a, b)
+    for bad in (torch.ones(B, 1, dtype=torch.int64), torch.ones(B, 1, dtype=torch.bool)):
+        with pytest.raises(
+            TypeError, match=r"dt must hold floating-point seconds, got torch\.(int64|bool)"
+        ):
+            planner(observation(bad))
+
+
+def test_loss_casts_float64_dt_and_refuses_integer_dt():
+    loss = TAWMLoss(*modules(), discount=0.97)
+    torch.manual_seed(6)
+    a = loss(sample(torch.full((B, H, 1), 0.05)))
+    torch.manual_seed(6)
+    b = loss(sample(torch.full((B, H, 1), 0.05, dtype=torch.float64)))
+    for key in a.keys():
+        torch.testing.assert_close(a[key], b[key])
+    with pytest.raises(
+        TypeError, match=r"dt must hold floating-point seconds, got torch\.(int64|bool)"
+    ):
+        loss(sample(torch.ones(B, H, 1, dtype=torch.int64)))
+
+
+# -- non-finite inputs -------------------------------------------------------------------------
+def test_planner_refuses_a_nan_observation():
+    planner = TAWMPlanner(*modules(), **SEARCH)
+    td = observation(torch.full((B, 1), 0.05))
+    td["observation"][1, 0] = float("nan")
+    with pytest.raises(ValueError, match="'observation' holds non-finite values .*1 of"):
+        planner(td)
+
+
+def test_loss_refuses_a_nan_reward_and_names_nan_weights():
+    loss = TAWMLoss(*modules(), discount=0.97)
+    reward = torch.zeros(B, H, 1)
+    reward[0, 1] = float("nan")
+    with pytest.raises(ValueError, match=r"\('next', 'reward'\) holds non-finite values"):
+        loss(sample(torch.full((B, H, 1), 0.05), reward=reward))
+    with torch.no_grad():
+        loss.q_ensemble.target_q_params.apply_(lambda p: p.fill_(float("nan")))
+    with pytest.raises(FloatingPointError, match="value targets hold NaN"):
+        loss(sample(torch.full((B, H, 1), 0.05)))
+
+
+# -- property-based ------------------------------------------------------------------------
+positive = st.floats(min_value=1e-4, max_value=10.0, allow_nan=False)
+
+
+@settings(max_examples=50, deadline=None)
+@given(low=positive, ratio=st.floats(1.0, 100.0), seed=st.integers(0, 2**31 - 1))
+def test_range_samplers_stay_in_range_and_replay_by_seed(low, ratio, seed):
+    high = low * ratio
+    for cls in (LogUniformDt, UniformDt):
+        draws = cls(low, high, seed=seed).sample((64,))
+        assert draws.dtype == torch.float32
+        assert (draws >= low * (1 - 1e-6)).all() and (draws <= high * (1 + 1e-6)).all()
+        torch.testing.assert_close(draws, cls(low, high, seed=seed).sample((64,)), rtol=0, atol=0)
+
+
+@settings(max_examples=30, deadline=None)
+@given(value=st.one_of(st.floats(width=32), st.integers(-5, 5)))
+def test_check_dt_accepts_exactly_the_finite_positive_numbers(value):
+    if value > 0 and value != float("inf"):
+        assert check_dt(value).item() == pytest.approx(value)
+    else:
+        with pytest.raises(ValueError, match="must be finite and positive"):
+            check_dt(value)
+
+
+@settings(max_examples=20, deadline=None)
+@given(dt=st.floats(1e-3, 5.0), bad=st.sampled_from(["nan", "inf", "zero", "negative"]))
+def test_planner_refuses_every_bad_dt(dt, bad):
+    planner = TAWMPlanner(*modules(), **SEARCH)
+    values = torch.full((B, 1), dt)
+    values[2, 0] = {"nan": float("nan"), "inf": float("inf"), "zero": 0.0, "negative": -dt}[bad]
+    with pytest.raises(ValueError, match="dt must be finite and positive"):
+        planner(observation(values))
+
+
+@settings(max_examples=15, deadline=None)
+@given(dt=st.floats(0.01, 0.5))
+def test_transform_writes_the_dt_the_pendulum_runs_at(dt):
+    env = pendulum(FixedDt(dt), max_time=1.0)
+    td = env.rollout(1000)
+    assert sim_dt(env) == pytest.approx(dt, rel=1e-6)
+    assert (td["dt"] == td["dt"][0]).all() and td["dt"][0].item() == pytest.approx(dt, rel=1e-6)
+    # as many decisions as one second holds at the float32 Δt it ran at (the one rule)
+    assert td.shape[0] == episode_steps(td["dt"][0].item(), 1.0)
