@@ -1,28 +1,16 @@
-"""control-gym's PDE control tasks as batched TorchRL environments.
+"""The base of the batched PDE control environments: :class:`PDEControlEnv` and :class:`SpectralPDEEnv`.
 
-Burgers, Allen-Cahn and Wave on a periodic 1-D domain, with the physics and
-defaults of `control-gym <https://github.com/xiangyuan-zhang/controlgym>`_ 1.0.0
-(8 actuators, 10 noisy sensors, quadratic cost), written in torch:
-
-- batched (``batch_size=[N]``) and on any device;
-- each batch element has its own sample time Δt (:attr:`PDEControlEnv.sample_time`),
-  read at every step;
-- Burgers and Allen-Cahn are integrated with ETDRK4 in Fourier space with 3/2
-  anti-aliasing; a Δt that is not a multiple of the integration step ``h`` is
-  integrated as ``floor(Δt / h)`` steps plus one partial step, and a Δt that is a
-  multiple within rounding (relative 1e-6, which covers float32-rounded values) takes
-  exactly ``round(Δt / h)`` steps (control-gym's
-  ``int(Δt // h)`` drops a step for, e.g., Δt = 0.01 with h = 1e-4);
-- Wave is advanced with its exact propagator ``expm(L Δt)``, computed per distinct
-  Δt and cached (control-gym computes it once at construction, so a later change of
-  its sample time has no effect on its physics).
+:class:`PDEControlEnv` holds what every task shares (specs, per-element sample times,
+sensors, noise, rewards, resets, blow-ups, validation); :class:`SpectralPDEEnv` adds the
+pseudo-spectral machinery of the equations integrated by ETDRK4
+(:mod:`torchrl_tawm.envs.pde.etdrk4`). The equations build on them
+(:mod:`~torchrl_tawm.envs.pde.burgers`, :mod:`~torchrl_tawm.envs.pde.allen_cahn`,
+:mod:`~torchrl_tawm.envs.pde.wave`).
 
 The observation is the one after the step and the reward is
 ``-((x' - x*)ᵀ Q (x' - x*) + aᵀ R a)`` with ``x'`` the state after the step. With
 ``controlgym_compat=True`` the environment instead returns, like control-gym, the
 observation of the state before the step and the cost of the state before the step.
-
-This module does not import the rest of :mod:`torchrl_tawm`.
 """
 
 from __future__ import annotations
@@ -31,48 +19,20 @@ import abc
 import math
 from collections import OrderedDict
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-__all__ = [
-    "PDEControlEnv",
-    "SpectralPDEEnv",
-    "BurgersEnv",
-    "AllenCahnEnv",
-    "WaveEnv",
-    "make_pde_env",
-    "episode_steps",
-    "PDE_TASKS",
-]
+from torchrl_tawm.envs.pde.etdrk4 import (
+    etdrk4_coefficients,
+    etdrk4_step,
+    plan_substeps,
+    run_plan,
+)
 
-#: A Δt within this relative distance of a multiple of ``h`` is that multiple (rounding, as
-#: in a float32 "dt" entry, or 0.05 / 1e-4 = 499.99999999999994), not a partial step.
-_SUBSTEP_TOL = 1e-6
-
-
-def episode_steps(
-    dt: float, episode_time: float = 10.0, min_steps: int = 100, max_steps: int = 500
-) -> int:
-    """The episode length (in decisions) TAWM used on the PDE tasks: ``clip(int(T / Δt), lo, hi)``.
-
-    Args:
-        dt (float): the sample time in seconds.
-        episode_time (float, optional): the physical duration ``T``. Defaults to 10 s.
-        min_steps (int, optional): the lower clip. Defaults to 100.
-        max_steps (int, optional): the upper clip. Defaults to 500.
-
-    Examples:
-        >>> from torchrl_tawm.envs import episode_steps
-        >>> episode_steps(0.01), episode_steps(0.05), episode_steps(0.5)
-        (500, 200, 100)
-    """
-    if not (dt > 0 and math.isfinite(dt)):
-        raise ValueError(f"dt must be a finite positive number of seconds, got {dt}.")
-    return int(min(max(int(episode_time / dt), min_steps), max_steps))
+__all__ = ["PDEControlEnv", "SpectralPDEEnv"]
 
 
 class _LRUCache(OrderedDict):
@@ -99,18 +59,6 @@ class _LRUCache(OrderedDict):
             self.popitem(last=False)
 
 
-@dataclass
-class _SubstepPlan:
-    """How one env step integrates each batch element (built once per distinct Δt vector)."""
-
-    order: torch.Tensor | None  # permutation sorting elements by number of full steps (desc.)
-    inverse: torch.Tensor | None
-    segments: list[tuple[int, int]]  # (prefix length k, number of full steps on u[:k])
-    # the elements that end with a partial step (sorted positions), and their ETDRK4
-    # coefficients stacked per element ([P, 2K] each); None if there are none
-    partials: tuple[torch.Tensor, tuple[torch.Tensor, ...]] | None
-
-
 class PDEControlEnv(EnvBase):
     """Base class of the batched PDE control environments.
 
@@ -134,9 +82,10 @@ class PDEControlEnv(EnvBase):
             the state after each step. Defaults to control-gym's 0.0.
         seed (int, optional): seed of the environment's own generator.
         max_steps (int, optional): if given, an episode is truncated after this many steps.
-            ``None`` (default) never truncates: recipes truncate with
-            :class:`~torchrl.envs.StepCounter` or with the Δt transform's physical-time limit
-            (TAWM used ``clip(int(10 / Δt), 100, 500)`` steps, see :func:`episode_steps`).
+            ``None`` (default) never truncates: recipes truncate with the Δt transform's
+            physical-time limit (TAWM's ``clip(ceil(10 / Δt), 100, 500)`` decisions:
+            ``VariableDtTransform(sampler, max_time=10, min_steps=100, max_steps=500)``, see
+            :func:`~torchrl_tawm.envs.pde.episode_steps`) or a :class:`~torchrl.envs.StepCounter`.
             control-gym's ``n_steps`` is :attr:`controlgym_n_steps`.
         action_limit (float, optional): actions are clipped to ``[-action_limit, action_limit]``
             and the action spec is bounded accordingly. control-gym's default is ``None``
@@ -637,32 +586,13 @@ class SpectralPDEEnv(PDEControlEnv):
         return torch.view_as_real(out).view(n, 2 * k)
 
     def _etdrk4_coefficients(self, h: float) -> tuple[torch.Tensor, ...]:
+        """The ETDRK4 coefficients of a step ``h`` (cached per step)."""
         key = float(h)
         cached = self._coeff_cache.get(key)
         if cached is not None:
             return cached
-        lin = self._fourier_linear_op().cpu()
-        m = 32
-        r = torch.exp(1j * math.pi * (torch.arange(1, m + 1, dtype=torch.float64) - 0.5) / m)
-        lr = h * lin[:, None] + r[None, :]
-        el = torch.exp(lr)
-        q = h * torch.mean((torch.exp(lr / 2) - 1) / lr, dim=1).real
-        f1 = h * torch.mean((-4 - lr + el * (4 - 3 * lr + lr**2)) / lr**3, dim=1).real
-        f2 = h * torch.mean((2 + lr + el * (-2 + lr)) / lr**3, dim=1).real
-        f3 = h * torch.mean((-4 - 3 * lr - lr**2 + el * (4 - lr)) / lr**3, dim=1).real
-        # each real coefficient repeated for the real and imaginary parts: the combinations
-        # below run on real views of the complex coefficients (2-4x faster on CPU)
-        coeffs = tuple(
-            c.repeat_interleave(2).to(self.device, self.physics_dtype)
-            for c in (
-                torch.exp(h * lin),  # E
-                torch.exp(h * lin / 2),  # E2
-                q,
-                2 * q,
-                f1,
-                2 * f2,
-                f3,
-            )
+        coeffs = etdrk4_coefficients(
+            self._fourier_linear_op(), key, device=self.device, dtype=self.physics_dtype
         )
         self._coeff_cache.put(key, coeffs)
         return coeffs
@@ -671,58 +601,17 @@ class SpectralPDEEnv(PDEControlEnv):
         self, u: torch.Tensor, forcing: torch.Tensor, coeffs: tuple[torch.Tensor, ...]
     ) -> torch.Tensor:
         """One ETDRK4 step of real views ``u``, ``forcing`` (``[n, 2K]``)."""
-        e, e2, q, q2, f1, f2x2, f3 = coeffs
-        nl = self._nonlinear
-        nu = nl(u, forcing)
-        e2u = e2 * u
-        a = torch.addcmul(e2u, q, nu)
-        na = nl(a, forcing)
-        b = torch.addcmul(e2u, q, na)
-        nb = nl(b, forcing)
-        c = (e2 * a).addcmul_(q2, nb).addcmul_(q, nu, value=-1)
-        nc = nl(c, forcing)
-        return (e * u).addcmul_(f1, nu).addcmul_(f2x2, na.add_(nb)).addcmul_(f3, nc)
+        return etdrk4_step(u, forcing, coeffs, self._nonlinear)
 
     def _build_plan(self, dt: torch.Tensor) -> None:
-        h = self.integration_time
-        dt_cpu = dt.detach().cpu().tolist()
-        n_full, rem = [], []
-        for d in dt_cpu:
-            q = d / h
-            k = round(q)
-            if k >= 1 and abs(q - k) <= _SUBSTEP_TOL * q:
-                n_full.append(int(k))
-                rem.append(0.0)
-            else:
-                k = math.floor(q)
-                n_full.append(int(k))
-                rem.append(d - k * h)
-        n_t = torch.tensor(n_full)
-        order = torch.argsort(n_t, descending=True, stable=True)
-        sorted_n = n_t[order].tolist()
-        identity = bool((order == torch.arange(len(order))).all())
-        # segments: run (n_i - n_{i+1}) steps on the prefix of elements with >= n_i steps
-        segments = []
-        distinct = sorted(set(sorted_n), reverse=True)
-        for j, level in enumerate(distinct):
-            nxt = distinct[j + 1] if j + 1 < len(distinct) else 0
-            k = sum(1 for s in sorted_n if s >= level)
-            if level - nxt > 0:
-                segments.append((k, level - nxt))
-        segments.reverse()  # widest prefix first: all elements step together first
-        rem_sorted = [rem[i] for i in order.tolist()]
-        pos = [p for p, r in enumerate(rem_sorted) if r > 0]
-        partials = None
-        if pos:
-            per_elem = [self._etdrk4_coefficients(rem_sorted[p]) for p in pos]
-            stacked = tuple(torch.stack(cs) for cs in zip(*per_elem, strict=True))
-            partials = (torch.tensor(pos, dtype=torch.long, device=self.device), stacked)
-        order_d = None if identity else order.to(self.device)
-        inverse = None if identity else torch.argsort(order).to(self.device)
-        self._plan = _SubstepPlan(order_d, inverse, segments, partials)
+        self._plan = plan_substeps(
+            dt.detach().cpu().tolist(),
+            self.integration_time,
+            self._etdrk4_coefficients,
+            device=self.device,
+        )
 
     def _advance(self, state: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        plan = self._plan
         n, k = state.shape[0], self._n_fourier
         # tiny matrix products only single-threaded: a multi-threaded GEMM of one row can
         # stall for a scheduler slice on every call when the cores are shared
@@ -730,374 +619,5 @@ class SpectralPDEEnv(PDEControlEnv):
         # real views (re, im interleaved) of the Fourier coefficients: [N, 2K]
         forcing = torch.view_as_real(action.to(self._sup_hat.dtype) @ self._sup_hat).view(n, 2 * k)
         u = torch.view_as_real(torch.fft.rfft(state, dim=-1)).view(n, 2 * k)
-        if plan.order is not None:
-            u = u.index_select(0, plan.order)
-            forcing = forcing.index_select(0, plan.order)
-        coeffs = self._coeffs
-        step = self._etdrk4_step
-        for rows, n_steps in plan.segments:
-            if rows == u.shape[0]:
-                for _ in range(n_steps):
-                    u = step(u, forcing, coeffs)
-            else:
-                head, f_head = u[:rows], forcing[:rows]
-                for _ in range(n_steps):
-                    head = step(head, f_head, coeffs)
-                u = torch.cat([head, u[rows:]], 0)
-        if plan.partials is not None:
-            pos, c = plan.partials
-            u = u.index_copy(0, pos, step(u.index_select(0, pos), forcing.index_select(0, pos), c))
-        if plan.order is not None:
-            u = u.index_select(0, plan.inverse)
+        u = run_plan(u, forcing, self._plan, self._coeffs, self._etdrk4_step)
         return torch.fft.irfft(torch.view_as_complex(u.view(n, k, 2)), n=self.n_state, dim=-1)
-
-
-class BurgersEnv(SpectralPDEEnv):
-    """Viscous Burgers' equation ``u_t = ν u_xx - u u_x + B a`` (control-gym's ``burgers``).
-
-    Periodic domain of length 1 on 256 points, ν = 1e-3, sech-shaped initial pulse of
-    amplitude ``U(0.9, 1.1)`` and spread ``U(0.04, 0.06)`` centred in the domain, ETDRK4
-    with step 1e-4 (TAWM's; control-gym's default is 1e-3), default Δt 0.05 s.
-
-    Keyword Args:
-        integration_time (float, optional): the ETDRK4 step. Defaults to 1e-4.
-        diffusivity_constant (float, optional): ν. Defaults to 1e-3.
-        init_amplitude_mean, init_amplitude_width, init_spread_mean, init_spread_width
-            (float, optional): the initial pulse's distribution. Default to 1.0, 0.2, 0.05, 0.02.
-        **kwargs: see :class:`PDEControlEnv` (``batch_size``, ``device``, ``sample_time``, ...).
-
-    Examples:
-        >>> import torch
-        >>> from torchrl.envs.utils import check_env_specs
-        >>> from torchrl_tawm.envs import BurgersEnv
-        >>> env = BurgersEnv(batch_size=4, seed=0, integration_time=1e-3)
-        >>> check_env_specs(env)
-        >>> env.set_sample_time(torch.tensor([0.01, 0.05, 0.1, 0.2]))
-        >>> td = env.rollout(3)
-        >>> td["next", "observation"].shape
-        torch.Size([4, 3, 10])
-    """
-
-    controlgym_n_steps = 100
-
-    def __init__(
-        self,
-        *,
-        batch_size: int | Sequence[int] = 1,
-        device: torch.device | str = "cpu",
-        sample_time: float = 0.05,
-        integration_time: float = 1e-4,
-        domain_length: float = 1.0,
-        diffusivity_constant: float = 1e-3,
-        init_amplitude_mean: float = 1.0,
-        init_amplitude_width: float = 0.2,
-        init_spread_mean: float = 0.05,
-        init_spread_width: float = 0.02,
-        n_state: int = 256,
-        **kwargs,
-    ) -> None:
-        self.diffusivity_constant = float(diffusivity_constant)
-        self.init_amplitude_mean = init_amplitude_mean
-        self.init_amplitude_width = init_amplitude_width
-        self.init_spread_mean = init_spread_mean
-        self.init_spread_width = init_spread_width
-        super().__init__(
-            batch_size=batch_size,
-            device=device,
-            sample_time=sample_time,
-            integration_time=integration_time,
-            domain_length=domain_length,
-            n_state=n_state,
-            **kwargs,
-        )
-        self.coordinates = self._domain_coordinates(n_state).to(self.device)
-
-    def _fourier_linear_op(self) -> torch.Tensor:
-        return -self.diffusivity_constant * self.wavenumbers**2
-
-    def _nonlinear_factor(self) -> torch.Tensor:
-        # -1/2 d/dx (u^2) with control-gym's 3/2 scalings folded in: -0.75 i k
-        return -0.75j * self.wavenumbers.cpu()
-
-    def _pointwise_(self, fine: torch.Tensor) -> torch.Tensor:
-        return fine.square_()
-
-    def initial_state(self, amplitude: torch.Tensor, spread: torch.Tensor) -> torch.Tensor:
-        """The initial pulses for given amplitudes and spreads (``[n]`` each) -> ``[n, n_state]``."""
-        x = self.coordinates - 0.5 * self.domain_length
-        return amplitude[:, None] / torch.cosh(x[None, :] / spread[:, None])
-
-    def _sample_init_state(self, n: int) -> torch.Tensor:
-        amp = self._uniform(n, self.init_amplitude_mean, self.init_amplitude_width)
-        spread = self._uniform(n, self.init_spread_mean, self.init_spread_width)
-        return self.initial_state(amp, spread)
-
-
-class AllenCahnEnv(SpectralPDEEnv):
-    """Allen-Cahn equation ``u_t = ν² u_xx - V (u³ - u) + B a`` (control-gym's ``allen_cahn``).
-
-    Periodic domain of length 2 on 256 points, ν = 1e-4, V = 5, initial state
-    ``c + x² cos(π x)`` (``x`` centred) with offset ``c ~ U(-0.1, 0.1)``, ETDRK4 with
-    step 1e-3, default Δt 0.01 s.
-
-    Keyword Args:
-        integration_time (float, optional): the ETDRK4 step. Defaults to 1e-3.
-        diffusivity_constant (float, optional): ν. Defaults to 1e-4.
-        potential_constant (float, optional): V. Defaults to 5.
-        init_offset_mean, init_offset_width (float, optional): default to 0.0 and 0.2.
-        **kwargs: see :class:`PDEControlEnv`.
-
-    Examples:
-        >>> from torchrl.envs.utils import check_env_specs
-        >>> from torchrl_tawm.envs import AllenCahnEnv
-        >>> env = AllenCahnEnv(batch_size=[2], seed=0)
-        >>> check_env_specs(env)
-        >>> env.rollout(5)["next", "reward"].shape
-        torch.Size([2, 5, 1])
-    """
-
-    controlgym_n_steps = 100
-
-    def __init__(
-        self,
-        *,
-        batch_size: int | Sequence[int] = 1,
-        device: torch.device | str = "cpu",
-        sample_time: float = 0.01,
-        integration_time: float = 1e-3,
-        domain_length: float = 2.0,
-        diffusivity_constant: float = 1e-4,
-        potential_constant: float = 5.0,
-        init_offset_mean: float = 0.0,
-        init_offset_width: float = 0.2,
-        n_state: int = 256,
-        **kwargs,
-    ) -> None:
-        self.diffusivity_constant = float(diffusivity_constant)
-        self.potential_constant = float(potential_constant)
-        self.init_offset_mean = init_offset_mean
-        self.init_offset_width = init_offset_width
-        super().__init__(
-            batch_size=batch_size,
-            device=device,
-            sample_time=sample_time,
-            integration_time=integration_time,
-            domain_length=domain_length,
-            n_state=n_state,
-            **kwargs,
-        )
-        self.coordinates = self._domain_coordinates(n_state).to(self.device)
-
-    def _fourier_linear_op(self) -> torch.Tensor:
-        return self.potential_constant - self.diffusivity_constant**2 * self.wavenumbers**2
-
-    def _nonlinear_factor(self) -> torch.Tensor:
-        # control-gym: -V / (3/2) * rfft((3/2 * irfft(v))^3) = -(9/4) V * rfft(irfft(v)^3)
-        return torch.full(
-            (self._n_fourier,), -2.25 * self.potential_constant, dtype=torch.complex128
-        )
-
-    def _pointwise_(self, fine: torch.Tensor) -> torch.Tensor:
-        return fine.pow_(3)
-
-    def initial_state(self, offset: torch.Tensor) -> torch.Tensor:
-        """The initial states for given offsets (``[n]``) -> ``[n, n_state]``."""
-        x = self.coordinates - 0.5 * self.domain_length
-        profile = x**2 * torch.cos(2 * math.pi * x / self.domain_length)
-        return offset[:, None] + profile[None, :]
-
-    def _sample_init_state(self, n: int) -> torch.Tensor:
-        return self.initial_state(self._uniform(n, self.init_offset_mean, self.init_offset_width))
-
-
-class WaveEnv(PDEControlEnv):
-    """The 1-D wave equation ``u_tt = c² u_xx`` (control-gym's ``wave``).
-
-    The state is ``[u, u_t]`` on 100 points each (200 in all) over a periodic domain of
-    length 1, c = 0.1, initial displacement a sech pulse (amplitude ``U(0.9, 1.1)``,
-    spread ``U(0.04, 0.06)``) at rest. A step is ``x' = A(Δt) x + B a`` with ``A(Δt)``
-    the exact propagator (per Fourier mode a rotation of ``(û, û_t)`` at frequency
-    ``c |k|``), computed for each distinct Δt and cached; as in control-gym the actuators
-    act on ``u_t`` only and ``B`` (their supports) does not scale with Δt. Default Δt 0.1 s.
-
-    Keyword Args:
-        wave_speed (float, optional): c. Defaults to 0.1.
-        init_amplitude_mean, init_amplitude_width, init_spread_mean, init_spread_width
-            (float, optional): default to 1.0, 0.2, 0.05, 0.02.
-        **kwargs: see :class:`PDEControlEnv`.
-
-    Examples:
-        >>> import torch
-        >>> from torchrl.envs.utils import check_env_specs
-        >>> from torchrl_tawm.envs import WaveEnv
-        >>> env = WaveEnv(batch_size=3, seed=0)
-        >>> check_env_specs(env)
-        >>> env.sample_time[:] = torch.tensor([0.01, 0.1, 1.0], dtype=torch.float64)
-        >>> env.rollout(4)["next", "observation"].shape
-        torch.Size([3, 4, 10])
-    """
-
-    controlgym_n_steps = 200
-
-    def __init__(
-        self,
-        *,
-        batch_size: int | Sequence[int] = 1,
-        device: torch.device | str = "cpu",
-        sample_time: float = 0.1,
-        domain_length: float = 1.0,
-        wave_speed: float = 0.1,
-        init_amplitude_mean: float = 1.0,
-        init_amplitude_width: float = 0.2,
-        init_spread_mean: float = 0.05,
-        init_spread_width: float = 0.02,
-        n_state: int = 200,
-        **kwargs,
-    ) -> None:
-        if wave_speed < 0:
-            raise ValueError(f"wave_speed must be non-negative, got {wave_speed}.")
-        self.wave_speed = float(wave_speed)
-        self.n_half = n_state // 2
-        self.init_amplitude_mean = init_amplitude_mean
-        self.init_amplitude_width = init_amplitude_width
-        self.init_spread_mean = init_spread_mean
-        self.init_spread_width = init_spread_width
-        self._propagators = _LRUCache()
-        super().__init__(
-            batch_size=batch_size,
-            device=device,
-            sample_time=sample_time,
-            domain_length=domain_length,
-            n_state=n_state,
-            **kwargs,
-        )
-        self.coordinates = self._domain_coordinates(self.n_half).to(self.device)
-        self._sup_t = self.control_sup.T.contiguous()  # [n_action, n_state]
-
-    def _compute_control_sup(self) -> torch.Tensor:
-        # actuators act on the velocity half of the state
-        return self._support_block(self.n_state // 2, offset=self.n_state // 2)
-
-    def propagator(self, dt: float) -> torch.Tensor:
-        """The exact transition matrix ``A(Δt)`` (float64, ``[n_state, n_state]``), cached."""
-        key = float(dt)
-        a = self._propagators.get(key)
-        if a is not None:
-            return a
-        n = self.n_half
-        k = torch.fft.fftfreq(n, self.domain_length / n, dtype=torch.float64) * 2 * math.pi
-        w = self.wave_speed * k.abs()
-        cos = torch.cos(w * key)
-        nz = w > 0
-        sinc = torch.where(nz, torch.sin(w * key) / torch.where(nz, w, 1.0), key)  # sin(wt)/w
-        msin = -w * torch.sin(w * key)
-        eye = torch.eye(n, dtype=torch.complex128)
-        dft = torch.fft.fft(eye, dim=0)
-
-        def circulant(symbol: torch.Tensor) -> torch.Tensor:
-            return torch.fft.ifft(symbol[:, None] * dft, dim=0).real
-
-        a = torch.cat(
-            [
-                torch.cat([circulant(cos), circulant(sinc)], 1),
-                torch.cat([circulant(msin), circulant(cos)], 1),
-            ],
-            0,
-        ).to(self.device, self.physics_dtype)
-        self._propagators.put(key, a)
-        return a
-
-    def _build_plan(self, dt: torch.Tensor) -> None:
-        values = dt.detach().cpu().tolist()
-        distinct = sorted(set(values))
-        if len(distinct) == 1:
-            self._plan = ("shared", self.propagator(distinct[0]).T.contiguous())
-        else:
-            mats = torch.stack([self.propagator(v).T for v in values])  # [N, n, n]
-            self._plan = ("batched", mats)
-
-    def _advance(self, state: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        kind, a_t = self._plan
-        if kind == "shared":
-            return torch.addmm(action @ self._sup_t, state, a_t)
-        return torch.baddbmm((action @ self._sup_t).unsqueeze(1), state.unsqueeze(1), a_t).squeeze(
-            1
-        )
-
-    def initial_state(self, amplitude: torch.Tensor, spread: torch.Tensor) -> torch.Tensor:
-        """Pulses at rest for given amplitudes and spreads (``[n]`` each) -> ``[n, n_state]``."""
-        x = self.coordinates - 0.5 * self.domain_length
-        u = amplitude[:, None] / torch.cosh(x[None, :] / spread[:, None])
-        return torch.cat([u, torch.zeros_like(u)], -1)
-
-    def _sample_init_state(self, n: int) -> torch.Tensor:
-        amp = self._uniform(n, self.init_amplitude_mean, self.init_amplitude_width)
-        spread = self._uniform(n, self.init_spread_mean, self.init_spread_width)
-        return self.initial_state(amp, spread)
-
-
-#: Task names accepted by :func:`make_pde_env` and the classes they build.
-PDE_TASKS: dict[str, type[PDEControlEnv]] = {
-    "burgers": BurgersEnv,
-    "allen_cahn": AllenCahnEnv,
-    "wave": WaveEnv,
-}
-
-# recipe-level fields of ``examples/config/env/pde-*.yaml`` that are not env arguments
-_RECIPE_FIELDS = (
-    "name",
-    "kind",
-    "task",
-    "dt_min",
-    "dt_max",
-    "eval_dts",
-    "episode_time",
-    "episode_min_steps",
-    "episode_max_steps",
-    "num_envs",
-)
-
-
-def make_pde_env(
-    task: str,
-    num_envs: int = 1,
-    device: torch.device | str = "cpu",
-    *,
-    default_dt: float | None = None,
-    **kwargs,
-) -> PDEControlEnv:
-    """Build a batched PDE control environment by task name.
-
-    Args:
-        task (str): ``"burgers"``, ``"allen_cahn"`` (or ``"allen-cahn"``) or ``"wave"``;
-            a ``"pde-"`` prefix is accepted.
-        num_envs (int, optional): the batch size. Defaults to 1.
-        device (torch.device or str, optional): defaults to ``"cpu"``.
-
-    Keyword Args:
-        default_dt (float, optional): the initial sample time of every element
-            (the ``sample_time`` argument). Defaults to the task's default.
-        **kwargs: passed to the environment's constructor. The recipe-only fields of the
-            ``env=pde-*`` configs (``name``, ``kind``, ``dt_min``, ``dt_max``, ``eval_dts``,
-            ``episode_time``, ``episode_min_steps``, ``episode_max_steps``) are accepted and
-            ignored, except that ``dt_min``/``dt_max`` must lie within the environment's
-            ``dt_range``.
-
-    Examples:
-        >>> from torchrl_tawm.envs import make_pde_env
-        >>> env = make_pde_env("pde-wave", num_envs=8)
-        >>> env.batch_size, float(env.sample_time[0])
-        (torch.Size([8]), 0.1)
-    """
-    key = task.lower().removeprefix("pde-").replace("-", "_")
-    if key not in PDE_TASKS:
-        raise ValueError(f"Unknown PDE task {task!r}; expected one of {sorted(PDE_TASKS)}.")
-    recipe = {k: kwargs.pop(k) for k in _RECIPE_FIELDS if k in kwargs}
-    if default_dt is not None:
-        kwargs["sample_time"] = default_dt
-    env = PDE_TASKS[key](batch_size=num_envs, device=device, **kwargs)
-    for field in ("dt_min", "dt_max"):
-        value = recipe.get(field)
-        if value is not None:
-            env._check_dt_values(torch.tensor([float(value)], dtype=torch.float64))
-    return env
