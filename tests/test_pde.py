@@ -16,9 +16,14 @@ import numpy as np
 import pytest
 import torch
 from tensordict import TensorDict
+from torchrl.envs import TransformedEnv
 from torchrl.envs.utils import check_env_specs
 
+from torchrl_tawm import FixedDt, LogUniformDt, UniformDt, VariableDtTransform
 from torchrl_tawm.envs import (
+    PDE_EPISODE_MAX_STEPS,
+    PDE_EPISODE_MIN_STEPS,
+    PDE_EPISODE_TIME,
     AllenCahnEnv,
     BurgersEnv,
     WaveEnv,
@@ -29,6 +34,12 @@ from torchrl_tawm.envs import (
 ENVS = {"burgers": BurgersEnv, "allen_cahn": AllenCahnEnv, "wave": WaveEnv}
 # Burgers at control-gym's own integration step (1e-3) keeps the fast tests fast
 FAST_KW = {"burgers": {"integration_time": 1e-3}, "allen_cahn": {}, "wave": {}}
+# the paper's PDE episodes: 10 s, clipped to [100, 500] decisions
+_PDE_LIMITS = {
+    "max_time": PDE_EPISODE_TIME,
+    "min_steps": PDE_EPISODE_MIN_STEPS,
+    "max_steps": PDE_EPISODE_MAX_STEPS,
+}
 
 
 def _actions(n_steps: int, n: int = 1, seed: int = 1) -> np.ndarray:
@@ -388,23 +399,83 @@ class TestInterface:
             assert cfg["kind"] == "pde"
             assert cfg["dt_min"] == 0.01 and cfg["dt_max"] == 1.0
             assert cfg["default_dt"] in cfg["eval_dts"]
-            kwargs = {k: v for k, v in cfg.items() if k not in ("task", "num_envs")}
-            env = make_pde_env(cfg["task"], num_envs=2, **kwargs)
+            # the recipe's episode fields are the library's constants
+            assert cfg["episode_time"] == PDE_EPISODE_TIME
+            assert cfg["episode_min_steps"] == PDE_EPISODE_MIN_STEPS
+            assert cfg["episode_max_steps"] == PDE_EPISODE_MAX_STEPS
+            # the recipe passes the environment's arguments only
+            env = make_pde_env(cfg["task"], num_envs=2, default_dt=cfg["default_dt"])
             assert type(env) is ENVS[cfg["task"]]
             assert env.sample_time.tolist() == pytest.approx([cfg["default_dt"]] * 2)
-            lo, hi = env.dt_range
-            assert lo <= cfg["dt_min"] and cfg["dt_max"] <= hi
+            # and the transform takes the Δt range and the episode limit
+            sampler = LogUniformDt(cfg["dt_min"], cfg["dt_max"], seed=0)
+            env = TransformedEnv(env, VariableDtTransform(sampler, **_PDE_LIMITS))
+            td = env.reset()
+            assert env.transform.adapter.attribute == "sample_time"
+            torch.testing.assert_close(
+                env.base_env.sample_time, td["dt"].squeeze(-1).double(), rtol=0, atol=0
+            )
         with pytest.raises(ValueError, match="Unknown PDE task"):
             make_pde_env("heat")
 
+    def test_make_pde_env_refuses_recipe_fields(self):
+        with pytest.raises(TypeError, match=r"'dt_max', 'episode_time'.*BurgersEnv does not take"):
+            make_pde_env("burgers", dt_max=1.0, episode_time=10.0)
+        with pytest.raises(TypeError, match="sample_tim"):
+            make_pde_env("wave", sample_tim=0.1)
+
+    def test_make_pde_env_contract(self):
+        # positional (task, num_envs, device) still works
+        env = make_pde_env("pde-allen-cahn", 3, "cpu", seed=5, default_dt=0.02)
+        assert env.batch_size == (3,) and env.sample_time.tolist() == [0.02] * 3
+        # the bare simulator: no "dt", no truncation
+        assert "dt" not in env.observation_spec.keys()
+        assert env.max_steps is None
+        td = env.rollout(3)
+        assert not td["next", "truncated"].any()
+        # seed= seeds the environment as env.set_seed does
+        seeded = make_pde_env("allen_cahn", num_envs=3, seed=5)
+        other = make_pde_env("allen_cahn", num_envs=3)
+        other.set_seed(5)
+        torch.testing.assert_close(seeded.reset(), other.reset(), rtol=0, atol=0)
+
+    @pytest.mark.parametrize(
+        "sampler, value",
+        [
+            (UniformDt(1e-5, 2.0), "1e-05"),
+            (LogUniformDt(0.01, 20.0), "20.0"),
+            (FixedDt(50.0), "50.0"),
+        ],
+    )
+    def test_transform_refuses_dt_outside_range(self, sampler, value):
+        """The range check make_pde_env did on the recipe's dt_min/dt_max is the transform's."""
+        env = TransformedEnv(make_pde_env("burgers", num_envs=2), VariableDtTransform(sampler))
+        with pytest.raises(ValueError, match=rf"Δt={value}.* outside the range \[0\.0001, 10\.0\]"):
+            env.reset()
+
+    def test_transform_refuses_dt_outside_narrowed_range(self):
+        env = make_pde_env("wave", num_envs=2, dt_range=(0.01, 1.0))
+        env = TransformedEnv(env, VariableDtTransform(UniformDt(0.001, 2.0)))
+        with pytest.raises(ValueError, match=r"outside the range \[0\.01, 1\.0\] s"):
+            env.reset()
+
     def test_episode_steps(self):
-        assert [episode_steps(dt) for dt in (0.01, 0.02, 0.05, 0.1, 1.0)] == [
-            500,
-            500,
-            200,
-            100,
-            100,
-        ]
+        dts = (0.01, 0.02, 0.03, 0.05, 0.07, 0.1, 1.0)
+        # ceil(10 / Δt) clipped to [100, 500]: 0.03 s and 0.07 s round up (int() gave 333, 142)
+        assert [episode_steps(dt) for dt in dts] == [500, 500, 334, 200, 143, 100, 100]
+        # a float32 Δt that divides 10 s within rounding is not cut short (int() gave 199)
+        assert episode_steps(float(torch.tensor(0.05, dtype=torch.float32))) == 200
+        assert episode_steps(0.03, 3.0, 10, 50) == 50
+        with pytest.raises(ValueError, match="finite and positive"):
+            episode_steps(0.0)
+
+    @pytest.mark.parametrize("dt", [0.03, 0.05, 0.07, 0.25])
+    def test_episode_steps_is_where_the_transform_truncates(self, dt):
+        env = make_pde_env("wave", num_envs=1, seed=0)
+        env = TransformedEnv(env, VariableDtTransform(FixedDt(dt), **_PDE_LIMITS))
+        td = env.rollout(1000)
+        assert td.shape == (1, episode_steps(dt))
+        assert td["next", "truncated"][0, -1].item() and not td["next", "done"][0, :-1].any()
 
 
 # -------------------------------------------------------------- bad input

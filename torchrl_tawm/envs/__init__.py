@@ -1,6 +1,55 @@
-"""Environments ready for the Δt transform."""
+"""Environments ready for the Δt transform: the PDE tasks and (with the extra) Meta-World.
+
+The factories share one contract::
+
+    make_pde_env(task, num_envs=1, device="cpu", *, seed=None, default_dt=None, **physics)
+    make_metaworld_env(task, *, seed=None, device=None, action_repeat=2)  # envs.metaworld
+
+Both return the bare simulator as a TorchRL :class:`~torchrl.envs.EnvBase`: no Δt
+transform, no ``"dt"`` entry, no :class:`~torchrl.envs.StepCounter` and no episode limit.
+``seed``, when given, seeds the environment (as ``env.set_seed(seed)``). The caller adds
+:class:`~torchrl_tawm.VariableDtTransform`, whose ``adapter="auto"`` picks the family's
+adapter (an :class:`~torchrl_tawm.adapters.AttributeAdapter` on a PDE's ``sample_time``,
+:class:`~torchrl_tawm.envs.metaworld.MetaWorldDtAdapter` on Meta-World) and refuses a
+sampler whose range that adapter cannot honour, and the paper's episode limit:
+
+- PDEs: ``VariableDtTransform(sampler, max_time=PDE_EPISODE_TIME,
+  min_steps=PDE_EPISODE_MIN_STEPS, max_steps=PDE_EPISODE_MAX_STEPS)`` (10 s, clipped to
+  [100, 500] decisions: :func:`episode_steps`);
+- Meta-World: ``VariableDtTransform(sampler, max_steps=EPISODE_DECISIONS)`` (100 decisions,
+  :data:`torchrl_tawm.envs.metaworld.EPISODE_DECISIONS`).
+
+:mod:`torchrl_tawm.envs.metaworld` needs the ``metaworld`` extra and is imported on its
+own.
+
+Examples:
+    >>> from torchrl.envs import TransformedEnv
+    >>> from torchrl_tawm import FixedDt, VariableDtTransform
+    >>> from torchrl_tawm.envs import (
+    ...     PDE_EPISODE_MAX_STEPS, PDE_EPISODE_MIN_STEPS, PDE_EPISODE_TIME, episode_steps,
+    ...     make_pde_env,
+    ... )
+    >>> base = make_pde_env("burgers", num_envs=2, seed=0, integration_time=1e-3)
+    >>> "dt" in base.observation_spec.keys()
+    False
+    >>> env = TransformedEnv(
+    ...     base,
+    ...     VariableDtTransform(
+    ...         FixedDt(0.05),
+    ...         max_time=PDE_EPISODE_TIME,
+    ...         min_steps=PDE_EPISODE_MIN_STEPS,
+    ...         max_steps=PDE_EPISODE_MAX_STEPS,
+    ...     ),
+    ... )
+    >>> td = env.rollout(1000)
+    >>> td.shape[-1] == episode_steps(0.05) == 200, bool(td["next", "truncated"][:, -1].all())
+    (True, True)
+"""
 
 from torchrl_tawm.envs.pde import (
+    PDE_EPISODE_MAX_STEPS,
+    PDE_EPISODE_MIN_STEPS,
+    PDE_EPISODE_TIME,
     PDE_TASKS,
     AllenCahnEnv,
     BurgersEnv,
@@ -13,6 +62,9 @@ from torchrl_tawm.envs.pde import (
 
 __all__ = [
     "PDE_TASKS",
+    "PDE_EPISODE_TIME",
+    "PDE_EPISODE_MIN_STEPS",
+    "PDE_EPISODE_MAX_STEPS",
     "AllenCahnEnv",
     "BurgersEnv",
     "PDEControlEnv",

@@ -33,6 +33,9 @@ from torchrl_tawm.envs.pde.allen_cahn import AllenCahnEnv
 from torchrl_tawm.envs.pde.base import PDEControlEnv, SpectralPDEEnv
 from torchrl_tawm.envs.pde.burgers import BurgersEnv
 from torchrl_tawm.envs.pde.factory import (
+    PDE_EPISODE_MAX_STEPS,
+    PDE_EPISODE_MIN_STEPS,
+    PDE_EPISODE_TIME,
     PDE_TASKS,
     episode_steps,
     make_pde_env,
@@ -48,4 +51,7 @@ __all__ = [
     "make_pde_env",
     "episode_steps",
     "PDE_TASKS",
+    "PDE_EPISODE_TIME",
+    "PDE_EPISODE_MIN_STEPS",
+    "PDE_EPISODE_MAX_STEPS",
 ]

@@ -1,4 +1,4 @@
-"""The base of the batched PDE control environments: :class:`PDEControlEnv` and :class:`SpectralPDEEnv`.
+"""The base of the batched PDE environments: :class:`PDEControlEnv`, :class:`SpectralPDEEnv`.
 
 :class:`PDEControlEnv` holds what every task shares (specs, per-element sample times,
 sensors, noise, rewards, resets, blow-ups, validation); :class:`SpectralPDEEnv` adds the
