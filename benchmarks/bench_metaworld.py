@@ -1,9 +1,9 @@
 """Overhead of VariableDtTransform on Meta-World at the default Δt (2.5 ms).
 
-Steps the same Meta-World task with and without the transform (both with the
-same GymWrapper, decision wrapper and StepCounter), interleaving repetitions so
-that a shared CPU's noise hits both alike, and prints decisions per second and
-their ratio.
+Steps the same Meta-World task with and without the transform (both the bare
+``make_metaworld_env`` and a StepCounter of 100 decisions), interleaving
+repetitions so that a shared CPU's noise hits both alike, and prints decisions
+per second and their ratio.
 
 Run from the repository root::
 
@@ -17,28 +17,28 @@ import statistics
 import time
 
 import torch
-from torchrl.envs import StepCounter, TransformedEnv
+from torchrl.envs import Compose, StepCounter, TransformedEnv
 
-from torchrl_tawm import FixedDt
-from torchrl_tawm.envs.metaworld import (
-    DEFAULT_DT,
-    EPISODE_DECISIONS,
-    make_metaworld_base_env,
-    make_metaworld_env,
-)
+from torchrl_tawm import FixedDt, VariableDtTransform
+from torchrl_tawm.envs.metaworld import DEFAULT_DT, EPISODE_DECISIONS, make_metaworld_env
 
 
 def without_transform(task: str, seed: int) -> TransformedEnv:
-    # make_metaworld_env's stack without its VariableDtTransform.
     env = TransformedEnv(
-        make_metaworld_base_env(task, seed), StepCounter(max_steps=EPISODE_DECISIONS)
+        make_metaworld_env(task, seed=seed), StepCounter(max_steps=EPISODE_DECISIONS)
     )
     env.set_seed(seed)
     return env
 
 
 def with_transform(task: str, seed: int) -> TransformedEnv:
-    return make_metaworld_env(task, seed=seed, dt_sampler=FixedDt(DEFAULT_DT))
+    # the same stack with the Δt transform in front (adapter="auto": MetaWorldDtAdapter)
+    env = TransformedEnv(
+        make_metaworld_env(task, seed=seed),
+        Compose(VariableDtTransform(FixedDt(DEFAULT_DT)), StepCounter(max_steps=EPISODE_DECISIONS)),
+    )
+    env.set_seed(seed)
+    return env
 
 
 def time_episodes(env, actions: torch.Tensor, episodes: int) -> tuple[float, float]:

@@ -3,13 +3,22 @@ import math
 import metaworld  # noqa: F401  (CI installs the extra: the tests must run)
 import pytest
 import torch
+from torchrl.envs import TransformedEnv
 from torchrl.envs.utils import check_env_specs
 
-from torchrl_tawm import ChoiceDt, FixedDt, LogUniformDt
+from torchrl_tawm import (
+    ChoiceDt,
+    FixedDt,
+    LogUniformDt,
+    PiecewiseConstantSchedule,
+    VariableDtTransform,
+)
 from torchrl_tawm.envs.metaworld import (
+    EPISODE_DECISIONS,
     EVAL_DTS,
     PAPER_TASKS,
     MetaWorldDtAdapter,
+    make_metaworld_base_env,
     make_metaworld_env,
     make_metaworld_gym_env,
     metaworld_task_id,
@@ -20,9 +29,19 @@ from torchrl_tawm.envs.metaworld import (
 FAST_TASK = "assembly"
 
 
+def wrapped(task, sampler, seed=0, max_steps=EPISODE_DECISIONS):
+    """The bare environment with the Δt transform and the episode limit the recipe adds."""
+    env = TransformedEnv(
+        make_metaworld_env(task, seed=seed), VariableDtTransform(sampler, max_steps=max_steps)
+    )
+    if seed is not None:
+        env.set_seed(seed)  # seeds the Δt sampler too
+    return env
+
+
 def run_episode(env, dt):
     """One full episode at ``dt``: the rollout and the MuJoCo clock before each decision and after."""
-    env.transform[0].set_dt(dt)
+    env.transform.set_dt(dt)
     times = []
 
     def policy(td):
@@ -39,6 +58,7 @@ def test_paper_task_constructs_and_passes_check_env_specs(task):
     env = make_metaworld_env(task, seed=0)
     check_env_specs(env)
     spec = env.observation_spec
+    assert "dt" not in spec.keys() and "step_count" not in spec.keys()  # the bare simulator
     assert spec["observation"].dtype == torch.float32 and spec["observation"].shape == (39,)
     assert spec["success"].dtype == torch.bool
     # The goal dimensions are bounded by the task's goal space, not low == high == 0.
@@ -52,7 +72,7 @@ def test_paper_task_constructs_and_passes_check_env_specs(task):
     [pytest.param(t, marks=() if t == FAST_TASK else pytest.mark.slow) for t in PAPER_TASKS],
 )
 def test_full_episode_at_every_eval_dt(task):
-    env = make_metaworld_env(task, seed=0)
+    env = wrapped(task, LogUniformDt(0.001, 0.05))
     obs_spec = env.observation_spec["observation"]
     for dt in EVAL_DTS:
         td, times = run_episode(env, dt)
@@ -71,9 +91,9 @@ def test_full_episode_at_every_eval_dt(task):
 
 @pytest.mark.parametrize("dt", [0.001, 0.0025, 0.006, 0.05, 0.0123])
 def test_frame_timesteps(dt):
-    env = make_metaworld_env("reach", seed=0, dt_sampler=FixedDt(dt))
+    env = wrapped("reach", FixedDt(dt))
     env.reset()
-    adapter = env.transform[0].adapter
+    adapter = env.transform.adapter
     assert isinstance(adapter, MetaWorldDtAdapter)
     steps = adapter.frame_timesteps(float(torch.tensor(dt, dtype=torch.float32)))
     assert math.fsum(steps) == pytest.approx(dt, rel=1e-6)
@@ -89,17 +109,17 @@ def test_frame_timesteps(dt):
 
 def test_reset_runs_at_default_timestep():
     # The initial state does not depend on Δt: the same seed gives the same first observation.
-    env = make_metaworld_env("assembly", seed=0, dt_sampler=FixedDt(0.001))
+    env = wrapped("assembly", FixedDt(0.001))
     first = {}
     for dt in (0.001, 0.05):
-        env.transform[0].set_dt(dt)
+        env.transform.set_dt(dt)
         env.set_seed(3)
         first[dt] = env.reset()["observation"]
     torch.testing.assert_close(first[0.001], first[0.05], rtol=0, atol=0)
 
 
 def test_goals_rerandomized_and_seeded():
-    env = make_metaworld_env("reach", seed=0, dt_sampler=LogUniformDt(0.001, 0.05))
+    env = wrapped("reach", LogUniformDt(0.001, 0.05))
 
     def draws(seed, n=4):
         env.set_seed(seed)  # seeds Meta-World's goals and the Δt sampler
@@ -117,7 +137,7 @@ def test_goals_rerandomized_and_seeded():
 
 def test_step_limit_raised():
     # 260 decisions are 520 raw Meta-World steps, past its max_path_length of 500.
-    env = make_metaworld_env("reach", seed=0, dt_sampler=FixedDt(0.0025), episode_decisions=260)
+    env = wrapped("reach", FixedDt(0.0025), max_steps=260)
     td = env.rollout(1000)
     assert td.shape == (260,) and td["next", "truncated"][-1].item()
 
@@ -137,23 +157,87 @@ def test_reward_is_sum_over_action_repeats_and_success_from_last():
 
 
 def test_success_key_at_reset_and_step():
-    env = make_metaworld_env("reach", seed=0, dt_sampler=FixedDt(0.0025))
+    env = wrapped("reach", FixedDt(0.0025))
     td = env.rollout(5)
     assert td["success"].shape == (5, 1) and not td["success"][0].item()
     assert td["next", "success"].dtype == torch.bool
 
 
-@pytest.mark.parametrize("sampler", [FixedDt(0.0004), FixedDt(0.2), LogUniformDt(0.001, 0.2)])
-def test_dt_out_of_range_refused(sampler):
-    with pytest.raises(ValueError, match=r"\[0\.5 ms, 100 ms\]"):
-        make_metaworld_env("reach", dt_sampler=sampler)
+def test_bare_env_under_the_transform():
+    base = make_metaworld_env("reach", seed=0)
+    assert "dt" not in base.observation_spec.keys()
+    env = TransformedEnv(base, VariableDtTransform(FixedDt(0.01), max_steps=EPISODE_DECISIONS))
+    check_env_specs(env)
+    td = env.rollout(1000)
+    assert td.shape == (EPISODE_DECISIONS,) == (100,)
+    assert td["next", "truncated"][-1].item() and not td["next", "done"][:-1].any()
+    assert (td["dt"] == torch.tensor(0.01, dtype=torch.float32)).all()
+    assert (td["next", "dt"] == td["dt"]).all()
+    assert type(env.transform.adapter) is MetaWorldDtAdapter  # adapter="auto"
+    assert simulated_time(env) == simulated_time(base) > 0  # bare or transformed
+
+
+def test_seed_seeds_the_env():
+    """seed= seeds the environment as env.set_seed(seed) does."""
+    seeded = make_metaworld_env("reach", seed=3).reset()["observation"]
+    by_hand = make_metaworld_base_env("reach", seed=3)
+    by_hand.set_seed(3)
+    torch.testing.assert_close(by_hand.reset()["observation"], seeded, rtol=0, atol=0)
+    other = make_metaworld_env("reach", seed=4).reset()["observation"]
+    assert not torch.equal(seeded, other)
+
+
+@pytest.mark.parametrize(
+    "sampler, value",
+    [
+        (FixedDt(0.0004), "0.0004"),
+        (FixedDt(0.2), "0.2"),
+        (LogUniformDt(0.001, 0.2), "0.2"),
+        # the schedule's current high is 20 ms, but the sampler may widen to 200 ms
+        (LogUniformDt(0.001, 0.2, schedule=PiecewiseConstantSchedule({0: 0.02})), "0.2"),
+    ],
+)
+def test_dt_out_of_range_refused(sampler, value):
+    env = TransformedEnv(make_metaworld_env("reach"), VariableDtTransform(sampler))
+    with pytest.raises(
+        ValueError,
+        match=rf"Δt={value} s .* outside the range \[0\.0005, 0\.1\] s that MetaWorldDtAdapter",
+    ) as info:
+        env.reset()
+    # the adapter says it in Meta-World's terms
+    assert "Meta-World takes Δt (its MuJoCo timestep) in [0.5 ms, 100 ms]" in str(
+        info.value.__cause__
+    )
 
 
 def test_dt_out_of_range_refused_later():
-    env = make_metaworld_env("reach", seed=0, dt_sampler=FixedDt(0.0025))
+    env = wrapped("reach", FixedDt(0.0025))
     env.reset()
     with pytest.raises(ValueError, match="outside the range"):
-        env.transform[0].set_sampler(ChoiceDt([0.01, 0.5]))
+        env.transform.set_sampler(ChoiceDt([0.01, 0.5]))
+
+
+@pytest.mark.parametrize(
+    "kwargs, wrap",
+    [
+        (
+            {"dt_sampler": FixedDt(0.01)},
+            r"VariableDtTransform\(dt_sampler, max_steps=EPISODE_DECISIONS\)",
+        ),
+        (
+            {"episode_decisions": 50},
+            r"VariableDtTransform\(dt_sampler, max_steps=episode_decisions\)",
+        ),
+    ],
+)
+def test_transform_arguments_refused(kwargs, wrap):
+    with pytest.raises(TypeError, match=rf"no longer takes .*{wrap}"):
+        make_metaworld_env("reach", seed=0, **kwargs)
+
+
+def test_unknown_argument_refused():
+    with pytest.raises(TypeError, match=r"unexpected keyword argument\(s\) \['frame_skip'\]"):
+        make_metaworld_env("reach", frame_skip=2)
 
 
 @pytest.mark.parametrize(

@@ -18,7 +18,10 @@ Meta-World steps and the hand's mocap target still moves by ``a · 0.01`` per ra
 step, whatever Δt. The reset (Meta-World settles the hand for 50 frames) always
 runs at the default timestep: the initial state does not depend on Δt.
 
-:func:`make_metaworld_env` builds the whole TorchRL environment.
+:func:`make_metaworld_env` builds the bare TorchRL environment (the contract of
+:mod:`torchrl_tawm.envs`: no Δt, no episode limit); the caller adds
+``VariableDtTransform(sampler, max_steps=EPISODE_DECISIONS)``, whose ``adapter="auto"``
+chooses :class:`MetaWorldDtAdapter` once this module is imported.
 """
 
 from __future__ import annotations
@@ -37,12 +40,11 @@ from metaworld.env_dict import ALL_V3_ENVIRONMENTS
 from metaworld.sawyer_xyz_env import SawyerXYZEnv
 from metaworld.wrappers import RandomTaskSelectWrapper
 from torchrl.data import Categorical, Composite
-from torchrl.envs import EnvBase, GymWrapper, StepCounter, TransformedEnv
+from torchrl.envs import EnvBase, GymWrapper
 from torchrl.envs.gym_like import default_info_dict_reader
 
-from torchrl_tawm.adapters import DtAdapter
-from torchrl_tawm.dt import DtSampler, LogUniformDt
-from torchrl_tawm.transforms import VariableDtTransform
+from torchrl_tawm.adapters import DtAdapter, find_simulator
+from torchrl_tawm.dt import DT_RTOL
 
 __all__ = [
     "PAPER_TASKS",
@@ -83,8 +85,8 @@ ACTION_REPEAT: int = 2
 #: Decisions per episode (TD-MPC2's Meta-World episodes).
 EPISODE_DECISIONS: int = 100
 
-# Meta-World raises once its step count passes ``max_path_length`` (500); we end
-# episodes ourselves (StepCounter), so its limit is lifted out of the way.
+# Meta-World raises once its step count passes ``max_path_length`` (500); the caller ends
+# episodes (VariableDtTransform's max_steps), so its limit is lifted out of the way.
 _NO_LIMIT = sys.maxsize
 
 
@@ -134,11 +136,16 @@ class MetaWorldDtAdapter(DtAdapter):
         high (float, optional): the largest Δt accepted, in seconds. Defaults to 100 ms.
 
     Examples:
-        >>> from torchrl_tawm import FixedDt
+        >>> from torchrl.envs import TransformedEnv
+        >>> from torchrl_tawm import FixedDt, VariableDtTransform
         >>> from torchrl_tawm.envs.metaworld import make_metaworld_env
-        >>> env = make_metaworld_env("reach", seed=0, dt_sampler=FixedDt(0.006))
+        >>> env = TransformedEnv(
+        ...     make_metaworld_env("reach", seed=0), VariableDtTransform(FixedDt(0.006))
+        ... )
         >>> td = env.reset()
-        >>> env.transform[0].adapter.frame_timesteps(0.006)
+        >>> env.transform.adapter  # chosen by adapter="auto"
+        MetaWorldDtAdapter(low=0.0005, high=0.1)
+        >>> env.transform.adapter.frame_timesteps(0.006)
         [0.0025, 0.0025, 0.001]
     """
 
@@ -157,8 +164,6 @@ class MetaWorldDtAdapter(DtAdapter):
 
     @classmethod
     def detect(cls, env: EnvBase) -> bool:
-        from torchrl_tawm.adapters import find_simulator
-
         return isinstance(find_simulator(env), SawyerXYZEnv)
 
     @property
@@ -168,6 +173,18 @@ class MetaWorldDtAdapter(DtAdapter):
     @property
     def high(self) -> float:
         return self._high
+
+    def check_range(self, dt: torch.Tensor) -> None:
+        """Raise a ``ValueError`` if some Δt lies outside ``[low, high]``, in Meta-World's terms."""
+        low, high = self.low, self.high
+        outside = (dt < low * (1 - DT_RTOL)) | (dt > high * (1 + DT_RTOL))
+        if outside.any():
+            value = dt[outside].flatten()[0].item()
+            raise ValueError(
+                f"Meta-World takes Δt (its MuJoCo timestep) in [{low * 1e3:g} ms, "
+                f"{high * 1e3:g} ms], got {value * 1e3:g} ms; one decision spans 10·Δt. The "
+                f"default is {DEFAULT_DT * 1e3:g} ms and the paper trains on [1 ms, 50 ms]."
+            )
 
     def bind(self, env: EnvBase) -> None:
         super().bind(env)
@@ -206,13 +223,13 @@ class MetaWorldDtAdapter(DtAdapter):
 
     def _plan(self, dt: float) -> tuple[int, float, float]:
         h = self.default_timestep
-        # Δt arrives as float32: a relative slack of 1e-6 keeps 50 ms at 20 steps of
+        # Δt arrives as float32: a relative slack of DT_RTOL keeps 50 ms at 20 steps of
         # 2.5 ms instead of 19 and a sliver, and the default at exactly h.
-        if abs(dt - h) <= h * 1e-6:
+        if abs(dt - h) <= h * DT_RTOL:
             return 1, h, 0.0
         if dt < h:
             return 1, dt, 0.0
-        n = math.floor(dt / h * (1 + 1e-6))
+        n = math.floor(dt / h * (1 + DT_RTOL))
         remainder = dt - n * h
         return n, h, remainder if remainder > h * 1e-5 else 0.0
 
@@ -268,8 +285,9 @@ class MetaWorldDecisionWrapper(gym.Wrapper):
       there although its goals vary).
     - ``info["success"]`` is a boolean array of shape ``(1,)``, also at reset (``False``).
     - Meta-World's own step limit (``max_path_length``, 500) and the
-      ``TimeLimit`` are lifted: episodes are ended by the caller (a TorchRL
-      :class:`~torchrl.envs.StepCounter` in :func:`make_metaworld_env`).
+      ``TimeLimit`` are lifted: episodes are ended by the caller
+      (``VariableDtTransform(sampler, max_steps=EPISODE_DECISIONS)``, or a TorchRL
+      :class:`~torchrl.envs.StepCounter`).
 
     Args:
         env (gym.Env): a ``gymnasium.make("Meta-World/MT1", env_name=...)`` environment.
@@ -336,18 +354,6 @@ class MetaWorldDecisionWrapper(gym.Wrapper):
         return self._observation(obs), total, terminated, truncated, info
 
 
-def _check_sampler(sampler: DtSampler) -> None:
-    low, high = sampler.low, float(getattr(sampler, "dt_max", sampler.high))
-    lo, hi = DT_RANGE
-    for name, value in (("smallest", low), ("largest", high)):
-        if not lo * (1 - 1e-6) <= value <= hi * (1 + 1e-6):
-            raise ValueError(
-                f"Meta-World takes Δt (its MuJoCo timestep) in [{lo * 1e3:g} ms, {hi * 1e3:g} ms], "
-                f"but the sampler {sampler!r} can draw {value * 1e3:g} ms ({name} Δt). The default "
-                f"is {DEFAULT_DT * 1e3:g} ms and the paper trains on [1 ms, 50 ms]."
-            )
-
-
 def make_metaworld_gym_env(
     task: str, seed: int | None = None, *, action_repeat: int = ACTION_REPEAT
 ) -> MetaWorldDecisionWrapper:
@@ -384,13 +390,11 @@ def make_metaworld_base_env(
     action_repeat: int = ACTION_REPEAT,
     device: torch.device | str | None = None,
 ) -> GymWrapper:
-    """The TorchRL base environment of :func:`make_metaworld_env`: no Δt, no episode limit.
+    """:func:`make_metaworld_env` without its ``env.set_seed(seed)``.
 
     A :class:`~torchrl.envs.GymWrapper` around :func:`make_metaworld_gym_env`
-    that reads ``info["success"]`` into ``"success"`` (bool, shape ``[1]``).
-    Append a :class:`~torchrl_tawm.VariableDtTransform` with a
-    :class:`MetaWorldDtAdapter` and a :class:`~torchrl.envs.StepCounter` to get
-    what :func:`make_metaworld_env` returns.
+    that reads ``info["success"]`` into ``"success"`` (bool, shape ``[1]``);
+    ``seed`` only seeds Meta-World's construction (``gymnasium.make(..., seed=seed)``).
 
     Examples:
         >>> from torchrl_tawm.envs.metaworld import make_metaworld_base_env
@@ -409,84 +413,99 @@ def make_metaworld_base_env(
     return base
 
 
+# make_metaworld_env's arguments that went with the transform it no longer builds
+_TRANSFORM_ARGUMENTS = {
+    "dt_sampler": "VariableDtTransform(dt_sampler, max_steps=EPISODE_DECISIONS)",
+    "episode_decisions": "VariableDtTransform(dt_sampler, max_steps=episode_decisions)",
+}
+
+
 def make_metaworld_env(
     task: str,
-    seed: int | None = None,
-    dt_sampler: DtSampler | None = None,
     *,
-    episode_decisions: int = EPISODE_DECISIONS,
-    action_repeat: int = ACTION_REPEAT,
+    seed: int | None = None,
     device: torch.device | str | None = None,
-) -> TransformedEnv:
-    """A Meta-World v3 task as a TorchRL environment whose Δt varies per episode.
+    action_repeat: int = ACTION_REPEAT,
+    **kwargs,
+) -> GymWrapper:
+    """A Meta-World v3 task as a bare TorchRL environment, ready for the Δt transform.
 
     The environment is Gymnasium's ``Meta-World/MT1`` for ``task``, with goals
     re-randomized at each reset and two action repeats per decision (see
-    :class:`MetaWorldDecisionWrapper`), wrapped by
-    :class:`~torchrl.envs.GymWrapper` and transformed by
-    ``VariableDtTransform(dt_sampler, adapter=MetaWorldDtAdapter())`` and
-    ``StepCounter(max_steps=episode_decisions)``.
+    :class:`MetaWorldDecisionWrapper`), wrapped by :class:`~torchrl.envs.GymWrapper`.
+    As every factory of :mod:`torchrl_tawm.envs`, it returns the simulator alone: no
+    ``"dt"``, no :class:`~torchrl.envs.StepCounter`, no episode limit. Wrap it with
+    ``VariableDtTransform(sampler, max_steps=EPISODE_DECISIONS)``: its ``adapter="auto"``
+    chooses :class:`MetaWorldDtAdapter`, which refuses a sampler that can draw Δt outside
+    [0.5 ms, 100 ms] (:data:`DT_RANGE`), and ``max_steps`` ends the episodes after TD-MPC2's
+    100 decisions.
 
     The tensordict holds:
 
     - ``"observation"``: float32, shape ``[39]``, inside ``env.observation_spec``;
-    - ``"dt"``: the MuJoCo timestep of the episode, float32 ``[1]``, seconds; one
-      decision spans ``10·Δt`` of simulated time;
     - ``"success"`` (under ``"next"``): bool ``[1]``, Meta-World's
       ``info["success"]`` after the decision. The episode's success, as TD-MPC2
       reports it, is its value at the last step;
-    - ``"reward"``: the sum of the two raw Meta-World rewards;
-    - ``"step_count"``, and ``"truncated"`` after ``episode_decisions`` decisions.
+    - ``"reward"``: the sum of the two raw Meta-World rewards.
+
+    Under the transform, ``"dt"`` is the MuJoCo timestep of the episode (float32 ``[1]``,
+    seconds); one decision spans ``10·Δt`` of simulated time.
 
     Args:
         task (str): a Meta-World v3 task, with or without ``-v3``, e.g. ``"assembly"``.
-        seed (int, optional): seeds Meta-World's goals, the environment and the
-            Δt sampler (``env.set_seed(seed)``). Defaults to ``None`` (unseeded).
-        dt_sampler (DtSampler, optional): where Δt comes from; its range must lie in
-            [0.5 ms, 100 ms]. Defaults to the paper's ``LogUniformDt(0.001, 0.05)``.
 
     Keyword Args:
-        episode_decisions (int, optional): decisions per episode. Defaults to 100.
-        action_repeat (int, optional): raw Meta-World steps per decision. Defaults to 2.
+        seed (int, optional): seeds Meta-World's goals and the environment
+            (``env.set_seed(seed)``). Defaults to ``None`` (unseeded). Seed the
+            transformed environment too (``env.set_seed(seed)``) to seed the Δt sampler.
         device (torch.device, optional): the device of the tensordicts. Defaults to CPU.
+        action_repeat (int, optional): raw Meta-World steps per decision. Defaults to 2.
 
     Raises:
-        ValueError: for a task Meta-World does not have (the message lists close
-            matches), or a sampler that can draw Δt outside [0.5 ms, 100 ms].
+        ValueError: for a task Meta-World does not have (the message lists close matches).
+        TypeError: for ``dt_sampler`` or ``episode_decisions``, which went with the
+            transform this function no longer builds (the message says how to wrap).
 
     Examples:
+        >>> from torchrl.envs import TransformedEnv
         >>> from torchrl.envs.utils import check_env_specs
-        >>> from torchrl_tawm import FixedDt
-        >>> from torchrl_tawm.envs.metaworld import make_metaworld_env
-        >>> env = make_metaworld_env("assembly", seed=0, dt_sampler=FixedDt(0.01))
+        >>> from torchrl_tawm import FixedDt, VariableDtTransform
+        >>> from torchrl_tawm.envs.metaworld import EPISODE_DECISIONS, make_metaworld_env
+        >>> base = make_metaworld_env("assembly", seed=0)
+        >>> "dt" in base.observation_spec.keys()
+        False
+        >>> env = TransformedEnv(
+        ...     base, VariableDtTransform(FixedDt(0.01), max_steps=EPISODE_DECISIONS)
+        ... )
         >>> check_env_specs(env)
-        >>> td = env.rollout(100)
+        >>> td = env.rollout(1000)
         >>> td.shape, td["dt"][0].item(), bool(td["next", "truncated"][-1])
         (torch.Size([100]), 0.009999999776482582, True)
         >>> success = td["next", "success"][-1]  # the episode's success
     """
-    task_id = metaworld_task_id(task)
-    if dt_sampler is None:
-        dt_sampler = LogUniformDt(0.001, 0.05)
-    if not isinstance(dt_sampler, DtSampler):
+    if kwargs:
+        moved = [name for name in kwargs if name in _TRANSFORM_ARGUMENTS]
+        if moved:
+            wrap = _TRANSFORM_ARGUMENTS[moved[0]]
+            raise TypeError(
+                f"make_metaworld_env no longer takes {moved[0]}: it returns the bare "
+                f"environment, without the Δt transform. Wrap it yourself: "
+                f"TransformedEnv(make_metaworld_env({task!r}, seed=seed), {wrap})."
+            )
         raise TypeError(
-            f"dt_sampler must be a DtSampler (LogUniformDt, UniformDt, FixedDt, ChoiceDt), "
-            f"got {type(dt_sampler).__name__}."
+            f"make_metaworld_env got unexpected keyword argument(s) {sorted(kwargs)}; it takes "
+            "task, seed, device and action_repeat."
         )
-    _check_sampler(dt_sampler)
-    if int(episode_decisions) != episode_decisions or episode_decisions < 1:
-        raise ValueError(
-            f"episode_decisions must be a positive integer, got {episode_decisions!r}."
-        )
-
-    base = make_metaworld_base_env(task_id, seed=seed, action_repeat=action_repeat, device=device)
-    env = TransformedEnv(base, VariableDtTransform(dt_sampler, adapter=MetaWorldDtAdapter()))
-    env.append_transform(StepCounter(max_steps=int(episode_decisions)))
+    task_id = metaworld_task_id(task)
+    env = make_metaworld_base_env(task_id, seed=seed, action_repeat=action_repeat, device=device)
     if seed is not None:
         env.set_seed(seed)
     return env
 
 
-def simulated_time(env: TransformedEnv) -> float:
-    """The MuJoCo clock (``data.time``, seconds) of an environment from :func:`make_metaworld_env`."""
-    return float(env.base_env._env.unwrapped.data.time)
+def simulated_time(env: EnvBase) -> float:
+    """The MuJoCo clock (``data.time``, seconds) of a :func:`make_metaworld_env` environment.
+
+    ``env`` may be the bare environment or a :class:`~torchrl.envs.TransformedEnv` of it.
+    """
+    return float(find_simulator(getattr(env, "base_env", env)).data.time)

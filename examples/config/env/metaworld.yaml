@@ -1,6 +1,7 @@
 # Meta-World, the TAWM paper's convention: Δt is the MuJoCo timestep (default 2.5 ms) and one
 # decision spans 10·Δt (two action repeats over Meta-World's frame skip of 5).
-# Built by torchrl_tawm.envs.metaworld.make_metaworld_env(task, seed=..., dt_sampler=...).
+# Built by torchrl_tawm.envs.metaworld.make_metaworld_env(task, seed=...), wrapped in
+# VariableDtTransform(sampler, max_steps=EPISODE_DECISIONS) (torchrl_tawm.envs.metaworld).
 # Usage (once the recipe lands): python examples/train.py env=metaworld env.task=assembly
 kind: metaworld
 task: assembly          # one of the paper's nine: assembly, basketball, box-close, faucet-open,
