@@ -163,6 +163,15 @@ def test_success_key_at_reset_and_step():
     assert td["next", "success"].dtype == torch.bool
 
 
+@pytest.mark.parametrize("bad", [float("nan"), float("inf")])
+def test_non_finite_action_refused(bad):
+    env = wrapped("reach", FixedDt(0.0025))
+    td = env.reset()
+    td["action"] = torch.tensor([0.0, bad, 0.0, 0.0])
+    with pytest.raises(ValueError, match="the action contains NaN or infinite values"):
+        env.step(td)
+
+
 def test_bare_env_under_the_transform():
     base = make_metaworld_env("reach", seed=0)
     assert "dt" not in base.observation_spec.keys()

@@ -343,6 +343,11 @@ class MetaWorldDecisionWrapper(gym.Wrapper):
         return self._observation(obs), info
 
     def step(self, action):
+        if not np.isfinite(action).all():  # MuJoCo would only log "simulation is unstable"
+            raise ValueError(
+                f"{type(self).__name__}: the action contains NaN or infinite values: "
+                f"{np.asarray(action).tolist()}."
+            )
         total = 0.0
         for _ in range(self.action_repeat):
             obs, reward, terminated, truncated, info = self.env.step(action)
