@@ -213,10 +213,9 @@ def test_dt_out_of_range_refused(sampler, value):
         match=rf"Δt={value} s .* outside the range \[0\.0005, 0\.1\] s that MetaWorldDtAdapter",
     ) as info:
         env.reset()
-    # the adapter says it in Meta-World's terms
-    assert "Meta-World takes Δt (its MuJoCo timestep) in [0.5 ms, 100 ms]" in str(
-        info.value.__cause__
-    )
+    # the adapter says it in Meta-World's terms, in the message and in its cause
+    for error in (info.value, info.value.__cause__):
+        assert "Meta-World takes Δt (its MuJoCo timestep) in [0.5 ms, 100 ms]" in str(error)
 
 
 def test_dt_out_of_range_refused_later():

@@ -9,9 +9,7 @@ The integrators (chosen by name: ``make_tawm(..., integrator="rk4")``) live in
 environments in :mod:`torchrl_tawm.envs`.
 """
 
-import importlib
-import warnings
-
+from torchrl_tawm._compat import moved_names
 from torchrl_tawm.adapters import (
     AttributeAdapter,
     DtAdapter,
@@ -93,13 +91,4 @@ _MOVED = {
 }
 
 
-def __getattr__(name: str):
-    module = _MOVED.get(name)
-    if module is None:
-        raise AttributeError(f"module 'torchrl_tawm' has no attribute {name!r}")
-    warnings.warn(
-        f"torchrl_tawm.{name} moved to {module}.{name}; import it from there.",
-        FutureWarning,
-        stacklevel=2,
-    )
-    return getattr(importlib.import_module(module), name)
+__getattr__ = moved_names(__name__, _MOVED)

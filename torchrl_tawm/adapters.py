@@ -148,12 +148,15 @@ class DtAdapter(abc.ABC):
         low, high = self.low, self.high
         outside = (dt < low * (1 - DT_RTOL)) | (dt > high * (1 + DT_RTOL))
         if outside.any():
-            value = dt[outside].flatten()[0].item()
-            raise ValueError(
-                f"dt={value!r} s is outside the range [{low!r}, {high!r}] s that the "
-                f"{type(self).__name__} can honour for this environment. Draw Δt inside that "
-                "range, or pass another adapter (see torchrl_tawm.adapters)."
-            )
+            raise ValueError(self.range_message(dt[outside].flatten()[0].item()))
+
+    def range_message(self, value: float) -> str:
+        """The error for a Δt of ``value`` seconds outside ``[low, high]``; subclasses may say more."""
+        return (
+            f"dt={value!r} s is outside the range [{self.low!r}, {self.high!r}] s that the "
+            f"{type(self).__name__} can honour for this environment. Draw Δt inside that "
+            "range, or pass another adapter (see torchrl_tawm.adapters)."
+        )
 
     @abc.abstractmethod
     def apply(self, dt: torch.Tensor, mask: torch.Tensor | None = None) -> None:

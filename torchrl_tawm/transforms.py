@@ -216,10 +216,13 @@ class VariableDtTransform(Transform):
             try:
                 adapter.check_range(torch.tensor(value))
             except ValueError as err:
+                # an adapter with its own wording (Meta-World's milliseconds) says it too
+                own = type(adapter).range_message is not DtAdapter.range_message
                 raise ValueError(
                     f"The sampler {self.sampler!r} can draw Δt={value!r} s ({name}), outside the "
                     f"range [{adapter.low!r}, {adapter.high!r}] s that {type(adapter).__name__} "
                     "honours for this environment."
+                    + (f" {adapter.range_message(value)}" if own else "")
                 ) from err
 
     def _sampler_max(self) -> float:

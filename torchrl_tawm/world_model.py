@@ -29,6 +29,7 @@ from torchrl.modules.models.tdmpc2 import (
     symlog_two_hot_decode,
 )
 
+from torchrl_tawm._compat import moved_names
 from torchrl_tawm.dt import check_dt, log_time
 from torchrl_tawm.integrators import DEFAULT_INTEGRATOR, INTEGRATORS, get_integrator
 from torchrl_tawm.layers import (
@@ -464,16 +465,4 @@ _MOVED = {
 }
 
 
-def __getattr__(name: str):
-    import importlib
-    import warnings
-
-    module = _MOVED.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    warnings.warn(
-        f"torchrl_tawm.world_model.{name} moved to {module}.{name}; import it from there.",
-        FutureWarning,
-        stacklevel=2,
-    )
-    return getattr(importlib.import_module(module), name)
+__getattr__ = moved_names(__name__, _MOVED)

@@ -174,17 +174,13 @@ class MetaWorldDtAdapter(DtAdapter):
     def high(self) -> float:
         return self._high
 
-    def check_range(self, dt: torch.Tensor) -> None:
-        """Raise a ``ValueError`` if some Δt lies outside ``[low, high]``, in Meta-World's terms."""
-        low, high = self.low, self.high
-        outside = (dt < low * (1 - DT_RTOL)) | (dt > high * (1 + DT_RTOL))
-        if outside.any():
-            value = dt[outside].flatten()[0].item()
-            raise ValueError(
-                f"Meta-World takes Δt (its MuJoCo timestep) in [{low * 1e3:g} ms, "
-                f"{high * 1e3:g} ms], got {value * 1e3:g} ms; one decision spans 10·Δt. The "
-                f"default is {DEFAULT_DT * 1e3:g} ms and the paper trains on [1 ms, 50 ms]."
-            )
+    def range_message(self, value: float) -> str:
+        """The range error in Meta-World's terms (milliseconds, the paper's range)."""
+        return (
+            f"Meta-World takes Δt (its MuJoCo timestep) in [{self.low * 1e3:g} ms, "
+            f"{self.high * 1e3:g} ms], got {value * 1e3:g} ms; one decision spans 10·Δt. The "
+            f"default is {DEFAULT_DT * 1e3:g} ms and the paper trains on [1 ms, 50 ms]."
+        )
 
     def bind(self, env: EnvBase) -> None:
         super().bind(env)
