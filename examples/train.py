@@ -5,16 +5,19 @@
     python examples/train.py model.integrator=rk4 seed=1
     python examples/train.py resume=true                      # continue run_dir's last checkpoint
 
-The environment carries ``VariableDtTransform`` (Δt drawn per episode), TorchRL's
-``Collector`` gathers one decision per environment and step, a
-``TensorDictReplayBuffer`` with a ``SliceSampler`` serves sub-trajectories of
-``horizon`` transitions, and ``TdMpc2OptimizationStepper`` runs TD-MPC2's update
-(model and Q, then the policy prior, then the target Qs) on ``TAWMLoss``. The
-first ``seed_steps`` decisions are random; ``seed_updates`` updates follow in one
-burst, then one update per step. Checkpoints (weights, optimizers, value scale,
-step counters, random states, optionally the replay buffer) are written
-atomically every ``checkpoint.interval`` steps and when the run stops, also on
-Ctrl-C.
+TorchRL's ``TdMpc2Trainer`` runs the loop: the environment carries
+``VariableDtTransform`` (Δt drawn per episode), TorchRL's ``Collector`` gathers one
+decision per environment and step, a ``TensorDictReplayBuffer`` with a
+``SliceSampler`` serves sub-trajectories of ``horizon`` transitions, and
+``TdMpc2OptimizationStepper`` runs TD-MPC2's update (model and Q, then the policy
+prior, then the target Qs) on ``TAWMLoss``. The recipe adds through the trainer's
+hooks what the trainer lacks: the first ``seed_steps`` decisions are random,
+``seed_updates`` updates follow in one burst, then ``updates_per_step`` per step;
+checkpoints (weights, optimizers, value scale, step counters, random states,
+optionally the replay buffer) are written atomically every
+``checkpoint.interval`` steps and when the run stops, also on Ctrl-C or SIGTERM;
+episode returns and losses go to the logger; a progress bar shows the rate and a
+remaining time measured on the learning steps.
 """
 
 from __future__ import annotations
@@ -29,26 +32,25 @@ import hydra
 import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
+from tensordict import TensorDictBase
 from torchrl.checkpoint import (
     Checkpoint,
     GlobalRNGState,
     RunCheckpointer,
-    StopOnSignal,
     resolve_checkpoint_path,
 )
 from torchrl.collectors import Collector
 from torchrl.envs import EnvBase, SerialEnv, TransformedEnv
 from torchrl.record.loggers import get_logger
+from torchrl.trainers.algorithms import TdMpc2OptimizationStepper, TdMpc2Trainer
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from utils import (  # noqa: E402
-    ClipSettings,
     checkpoint_dir,
     configure_torch,
     make_env,
     make_model,
-    make_optimization_stepper,
     make_replay_buffer,
     make_sampler,
 )
@@ -151,12 +153,29 @@ def seed_everything(seed: int) -> None:
     torch.manual_seed(seed)
 
 
+class _LastMetricsStepper(TdMpc2OptimizationStepper):
+    """TorchRL's TD-MPC2 update, keeping the metrics of the last update.
+
+    ``TdMpc2Trainer`` averages an update's metrics over a batch; the recipe logs
+    those of the batch's last update, which this stepper keeps in
+    :attr:`last_metrics` (``None`` before the first update).
+    """
+
+    last_metrics: TensorDictBase | None = None
+
+    def step(self, trainer, sub_batch: TensorDictBase) -> TensorDictBase:
+        self.last_metrics = super().step(trainer, sub_batch)
+        return self.last_metrics
+
+
 class TrainingRun:
     """Everything a training run holds, built from ``cfg``; :meth:`run` trains it.
 
     Building does not train: ``TrainingRun(cfg)`` makes the environment, the model
     set, the optimizers, the replay buffer, the logger and the checkpointer, and
-    restores the last checkpoint when ``cfg.resume`` is true.
+    restores the last checkpoint when ``cfg.resume`` is true. :meth:`make_trainer`
+    builds the collector and TorchRL's ``TdMpc2Trainer`` with the recipe's hooks,
+    and :meth:`run` trains with it.
     """
 
     def __init__(self, cfg: DictConfig) -> None:
@@ -178,8 +197,13 @@ class TrainingRun:
                 f"collect_with must be 'planner' or 'prior', got {cfg.collect_with!r}."
             )
         self.env.append_transform(self.planner.make_tensordict_primer())
-        self.stepper = make_optimization_stepper(cfg, self.parts)
-        self.clip = ClipSettings(self.loss, float(cfg.optim.grad_clip))
+        optimizer_model, optimizer_actor = self.parts.optimizers(
+            lr=float(cfg.optim.lr), encoder_lr_scale=float(cfg.optim.encoder_lr_scale)
+        )
+        # TdMpc2Trainer builds its stepper with the default target τ: the recipe's is passed.
+        self.stepper = _LastMetricsStepper(
+            self.loss, optimizer_model, optimizer_actor, target_tau=float(cfg.optim.target_tau)
+        )
         self.replay_buffer = make_replay_buffer(cfg, self.parts)
 
         self.logger = None
@@ -226,15 +250,23 @@ class TrainingRun:
         if resume_path is not None:
             self.env.reset()  # builds the workers whose samplers are restored
             self.checkpointer.restore()
+        self.trainer: TdMpc2Trainer | None = None
+        self._bar = None
+        self._last_return, self._last_dt = math.nan, math.nan
+        self._updates_at_start: int | None = None
+        self._at_batch_boundary = True
 
-    def run(self) -> dict:
-        """Train until ``total_steps`` (or a stop signal); returns a summary of the run."""
-        cfg, run_state = self.cfg, self.run_state
-        collected = int(run_state["collected_frames"])
-        total = int(cfg.total_steps)
-        if collected >= total:
-            print(f"Run {self.run_dir} already reached {collected} >= total_steps={total} steps.")
-            return dict(run_state)
+    def make_trainer(self) -> TdMpc2Trainer:
+        """The collector and TorchRL's ``TdMpc2Trainer`` for the steps still to run.
+
+        The trainer collects, fills the replay buffer, samples it and runs the
+        stepper with ``clip_norm=optim.grad_clip``; the recipe's hooks set each
+        batch's number of updates (seed phase, burst, ``updates_per_step``), count
+        episodes and updates, log, checkpoint and drive the progress bar. Its own
+        progress bar, checkpointing, seed pretraining and loss logging are off.
+        """
+        cfg = self.cfg
+        collected, total = int(self.run_state["collected_frames"]), int(cfg.total_steps)
         collector = Collector(
             self.env,
             self.planner,
@@ -244,76 +276,157 @@ class TrainingRun:
             # the planner's modules are the learner's: there are no weights to copy
             trust_policy=True,
         )
-        bar = None
+        trainer = TdMpc2Trainer(
+            collector=collector,
+            total_frames=total,
+            loss_module=self.loss,
+            planner=self.planner,
+            optimization_stepper=self.stepper,
+            replay_buffer=self.replay_buffer,
+            optim_steps_per_batch=0,  # set per batch by _schedule_updates
+            logger=self.logger,
+            clip_grad_norm=True,
+            clip_norm=float(cfg.optim.grad_clip),
+            progress_bar=False,
+            auto_log_optim_steps=False,
+        )
+        trainer.collected_frames = collected
+        trainer.register_op("batch_process", self._schedule_updates)
+        trainer.register_op("pre_steps_log", self._record_episodes)
+        trainer.register_op("post_optim", self._count_update)
+        trainer.register_op("post_steps", self._save_checkpoint)
+        trainer.register_op("post_steps_log", self._log_metrics)
+        trainer.register_op("shutdown", self._save_final_checkpoint)
         if cfg.progress:
-            from tqdm.auto import tqdm
+            trainer.register_op("setup", self._open_progress)
+            trainer.register_op("post_steps_log", self._update_progress)
+            trainer.register_op("shutdown", self._close_progress)
+        self.trainer = trainer
+        return trainer
 
-            bar = tqdm(total=total, initial=collected, unit="step", desc=str(cfg.model.name))
-        last_return, last_dt, metrics = math.nan, math.nan, None
+    def run(self) -> dict:
+        """Train until ``total_steps`` (or a stop signal); returns a summary of the run."""
+        cfg, run_state = self.cfg, self.run_state
+        collected = int(run_state["collected_frames"])
+        total = int(cfg.total_steps)
+        if collected >= total:
+            print(f"Run {self.run_dir} already reached {collected} >= total_steps={total} steps.")
+            return dict(run_state)
+        trainer = self.make_trainer()
         start, start_frames = time.perf_counter(), collected
-        stop = StopOnSignal()
-        with stop:
-            for batch in collector:
-                self.replay_buffer.extend(batch.reshape(-1))
-                n = batch.numel()
-                collected += n
-                updates = 0
-                if collected >= int(cfg.seed_steps) and len(self.replay_buffer) >= self.min_buffer:
-                    updates = int(cfg.updates_per_step) * n
-                    if not run_state["seed_burst_done"]:
-                        updates += int(cfg.seed_updates)
-                        run_state["seed_burst_done"] = True
-                for _ in range(updates):
-                    metrics = self.stepper.step(self.clip, self.replay_buffer.sample())
-                run_state["updates"] += updates
-                run_state["collected_frames"] = collected
-                last_return, last_dt = self._log_episodes(batch, collected, last_return, last_dt)
-                if (
-                    self.logger is not None
-                    and metrics is not None
-                    and collected % int(cfg.log_interval) < n
-                ):
-                    for key, value in metrics.items():
-                        self.logger.log_scalar(f"train/{key}", float(value), step=collected)
-                if bar is not None:
-                    rate = (collected - start_frames) / max(time.perf_counter() - start, 1e-9)
-                    bar.update(n)
-                    bar.set_postfix(
-                        steps_per_s=f"{rate:.1f}",
-                        ret=f"{last_return:.1f}",
-                        dt=f"{last_dt:.3f}",
-                        refresh=False,
-                    )
-                self.checkpointer.save(collected)
-                if stop.requested:
-                    break
-        self.checkpointer.save(collected, force=True)
-        collector.shutdown()
-        if bar is not None:
-            bar.close()
+        with trainer.stop_on_signal() as stop:  # TorchRL's StopOnSignal: stop after the batch
+            trainer.train()
         summary = dict(run_state)
-        summary["steps_per_second"] = (collected - start_frames) / max(
+        summary["steps_per_second"] = (int(run_state["collected_frames"]) - start_frames) / max(
             time.perf_counter() - start, 1e-9
         )
         summary["stopped_by_signal"] = stop.requested
         return summary
 
-    def _log_episodes(self, batch, step: int, last_return: float, last_dt: float):
+    # The trainer's hooks, in the order the trainer runs them.
+
+    def _schedule_updates(self, batch: TensorDictBase) -> TensorDictBase:
+        """``batch_process`` (after the trainer's replay-buffer extend): this batch's updates.
+
+        No updates before ``seed_steps`` or while the buffer cannot serve a full
+        batch; then ``updates_per_step`` per collected step, plus ``seed_updates`` once.
+        """
+        self._at_batch_boundary = False
+        cfg, run_state = self.cfg, self.run_state
+        n = batch.numel()
+        collected = int(run_state["collected_frames"]) + n
+        updates = 0
+        if collected >= int(cfg.seed_steps) and len(self.replay_buffer) >= self.min_buffer:
+            updates = int(cfg.updates_per_step) * n
+            if not run_state["seed_burst_done"]:
+                updates += int(cfg.seed_updates)
+                run_state["seed_burst_done"] = True
+        self.trainer.optim_steps_per_batch = updates
+        run_state["collected_frames"] = collected
+        return batch
+
+    def _record_episodes(self, batch: TensorDictBase) -> None:
+        """``pre_steps_log``: count the episodes that ended in ``batch``; log the last one."""
         done = batch.get(("next", "done")).reshape(-1)
         if not done.any():
-            return last_return, last_dt
+            return
+        step = int(self.run_state["collected_frames"])
         episode_reward = batch.get(("next", "episode_reward")).reshape(-1)[done]
         steps = batch.get(("next", "step_count")).reshape(-1)[done]
         dts = batch.get("dt").reshape(-1)[done]
         self.run_state["episodes"] += int(done.sum())
-        last_return, last_dt = float(episode_reward[-1]), float(dts[-1])
+        self._last_return, self._last_dt = float(episode_reward[-1]), float(dts[-1])
         if self.logger is not None:
-            self.logger.log_scalar("train/episode_return", last_return, step=step)
+            self.logger.log_scalar("train/episode_return", self._last_return, step=step)
             self.logger.log_scalar(
                 "train/time_avg_reward", float(episode_reward[-1] / steps[-1]), step=step
             )
-            self.logger.log_scalar("train/episode_dt", last_dt, step=step)
-        return last_return, last_dt
+            self.logger.log_scalar("train/episode_dt", self._last_dt, step=step)
+
+    def _count_update(self) -> None:
+        """``post_optim``: one more update."""
+        self.run_state["updates"] += 1
+
+    def _save_checkpoint(self) -> None:
+        """``post_steps`` (after the trainer's weight sync): the scheduled checkpoint."""
+        self.checkpointer.save(int(self.run_state["collected_frames"]))
+        self._at_batch_boundary = True
+
+    def _log_metrics(self, batch: TensorDictBase) -> None:
+        """``post_steps_log``: the last update's metrics, every ``log_interval`` steps."""
+        metrics = self.stepper.last_metrics
+        collected = int(self.run_state["collected_frames"])
+        if (
+            self.logger is not None
+            and metrics is not None
+            and collected % int(self.cfg.log_interval) < batch.numel()
+        ):
+            for key, value in metrics.items():
+                self.logger.log_scalar(f"train/{key}", float(value), step=collected)
+
+    def _open_progress(self) -> None:
+        """``setup``: the progress bar, from the steps already collected."""
+        from tqdm.auto import tqdm
+
+        # smoothing=0: the rate, hence the remaining time, is the mean since the clock
+        # started, not an average of the last few batches, which jumps
+        self._bar = tqdm(
+            total=int(self.cfg.total_steps),
+            initial=int(self.run_state["collected_frames"]),
+            unit="step",
+            desc=str(self.cfg.model.name),
+            smoothing=0,
+        )
+        self._updates_at_start = int(self.run_state["updates"])
+
+    def _update_progress(self, batch: TensorDictBase) -> None:
+        """``post_steps_log``: advance the bar; show the last episode's return and Δt."""
+        bar = self._bar
+        bar.update(batch.numel())
+        if (
+            self._updates_at_start is not None
+            and self.run_state["updates"] > self._updates_at_start
+        ):
+            # The seed phase (random actions, no updates) and the burst of seed updates run
+            # at other speeds than learning: the rate, hence the remaining time, counts
+            # from the end of the first batch with updates.
+            bar.initial, bar.start_t = bar.n, time.time()
+            self._updates_at_start = None
+        bar.set_postfix(ret=f"{self._last_return:.1f}", dt=f"{self._last_dt:.3f}", refresh=False)
+
+    def _close_progress(self) -> None:
+        """``shutdown``: close the progress bar."""
+        self._bar.close()
+
+    def _save_final_checkpoint(self) -> None:
+        """``shutdown`` (before the collector closes the environment): the final checkpoint.
+
+        Written when the loop stopped between two batches (the last step, a stop
+        signal); an exception raised while a batch was being processed leaves the
+        last scheduled checkpoint as it is.
+        """
+        if self._at_batch_boundary:
+            self.checkpointer.save(int(self.run_state["collected_frames"]), force=True)
 
 
 def train(cfg: DictConfig) -> dict:

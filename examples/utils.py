@@ -27,7 +27,6 @@ from torchrl.envs import (
     StepCounter,
     TransformedEnv,
 )
-from torchrl.trainers.algorithms import TdMpc2OptimizationStepper
 
 from torchrl_tawm import (
     DtSampler,
@@ -221,25 +220,6 @@ def make_replay_buffer(cfg: DictConfig, parts) -> TensorDictReplayBuffer:
         ),
         batch_size=int(batch_size) * horizon,
     )
-
-
-def make_optimization_stepper(cfg: DictConfig, parts) -> TdMpc2OptimizationStepper:
-    """TD-MPC2's optimizers (``TAWMParts.optimizers``) in TorchRL's update order."""
-    optimizer_model, optimizer_actor = parts.optimizers(
-        lr=float(cfg.optim.lr), encoder_lr_scale=float(cfg.optim.encoder_lr_scale)
-    )
-    return TdMpc2OptimizationStepper(
-        parts.loss, optimizer_model, optimizer_actor, target_tau=float(cfg.optim.target_tau)
-    )
-
-
-class ClipSettings:
-    """The two attributes of a TorchRL ``Trainer`` that ``TdMpc2OptimizationStepper.step`` reads."""
-
-    def __init__(self, loss_module, clip_norm: float) -> None:
-        self.loss_module = loss_module
-        self.clip_norm = clip_norm
-        self.clip_grad_norm = True
 
 
 def checkpoint_dir(cfg: DictConfig) -> Path:
