@@ -71,15 +71,22 @@ IDENTITY_KEYS = (
 
 
 class DtSamplers:
-    """The Δt samplers of an environment's workers, checkpointed together."""
+    """The Δt samplers of an environment's workers, checkpointed together.
+
+    A ``SerialEnv`` drops its workers when it closes, and the collector closes the
+    environment as it returns its last batch, before the final checkpoint: a closed
+    ``SerialEnv`` answers with the samplers found while its workers were running.
+    """
 
     def __init__(self, env: EnvBase) -> None:
         self.env = env
+        self._last_found: list = []
 
     def samplers(self) -> list:
-        found = []
+        found, closed = [], False
 
         def walk(env):
+            nonlocal closed
             if isinstance(env, TransformedEnv):
                 transforms = getattr(env.transform, "transforms", [env.transform])
                 for t in transforms:
@@ -87,10 +94,16 @@ class DtSamplers:
                         found.append(t.sampler)
                 walk(env.base_env)
             elif isinstance(env, SerialEnv):
-                for worker in getattr(env, "_envs", []):
+                if env.is_closed:  # no workers (not started yet, or closed)
+                    closed = True
+                    return
+                for worker in env._envs:
                     walk(worker)
 
         walk(self.env)
+        if closed:
+            return self._last_found
+        self._last_found = found
         return found
 
     def state_dict(self) -> dict:
@@ -221,11 +234,12 @@ class TrainingRun:
             "episodes": 0,
             "seed_burst_done": False,
         }
+        self.dt_samplers = DtSamplers(self.env)
         self.checkpoint = Checkpoint(
             loss_module=self.loss,
             optimization_stepper=self.stepper,
             replay_buffer=self.replay_buffer,
-            dt_samplers=DtSamplers(self.env),
+            dt_samplers=self.dt_samplers,
             run_state=self.run_state,
             rng=GlobalRNGState(),
             config=OmegaConf.to_container(cfg, resolve=False),
@@ -263,7 +277,9 @@ class TrainingRun:
         stepper with ``clip_norm=optim.grad_clip``; the recipe's hooks set each
         batch's number of updates (seed phase, burst, ``updates_per_step``), count
         episodes and updates, log, checkpoint and drive the progress bar. Its own
-        progress bar, checkpointing, seed pretraining and loss logging are off.
+        progress bar, checkpointing, seed pretraining and loss logging are off. Its
+        weight-sync hook stays: after each batch it copies the planner's weights onto
+        themselves (the collector's policy is the learner's planner), about 2 ms.
         """
         cfg = self.cfg
         collected, total = int(self.run_state["collected_frames"]), int(cfg.total_steps)
@@ -276,6 +292,7 @@ class TrainingRun:
             # the planner's modules are the learner's: there are no weights to copy
             trust_policy=True,
         )
+        self.dt_samplers.samplers()  # the collector started the workers: note their samplers
         trainer = TdMpc2Trainer(
             collector=collector,
             total_frames=total,
@@ -410,7 +427,8 @@ class TrainingRun:
             # The seed phase (random actions, no updates) and the burst of seed updates run
             # at other speeds than learning: the rate, hence the remaining time, counts
             # from the end of the first batch with updates.
-            bar.initial, bar.start_t = bar.n, time.time()
+            bar.initial = bar.n
+            bar.start_t = bar.last_print_t = time.time()  # as tqdm.reset does, keeping n
             self._updates_at_start = None
         bar.set_postfix(ret=f"{self._last_return:.1f}", dt=f"{self._last_dt:.3f}", refresh=False)
 
