@@ -1,0 +1,161 @@
+"""The training recipe on TorchRL's ``TdMpc2Trainer``: update schedule, hooks, progress, stops.
+
+Runs at the ``tiny`` preset (horizon 3, 16 sub-trajectories a batch: updates need 48
+transitions in the buffer) with the settings of ``test_recipe.py``.
+"""
+
+import os
+import signal
+
+import pytest
+from test_recipe import compose_cfg
+from torchrl.checkpoint import Checkpoint, resolve_checkpoint_path
+from torchrl.trainers.algorithms import TdMpc2Trainer
+
+
+def saved_run_states(run_dir):
+    checkpoints = sorted((run_dir / "checkpoints").iterdir())
+    return {
+        int(path.name.split("-")[-1]): Checkpoint.read_component(path, "run_state")
+        for path in checkpoints
+    }
+
+
+def test_trainer_carries_the_recipe_settings_and_the_update_count(tmp_path, capfd):
+    from train import TrainingRun
+
+    run = TrainingRun(
+        compose_cfg(
+            "total_steps=60",
+            "optim.target_tau=0.05",
+            "optim.grad_clip=7.0",
+            "progress=true",
+            f"run_dir={tmp_path / 'run'}",
+        )
+    )
+    summary = run.run()
+    trainer = run.trainer
+    assert isinstance(trainer, TdMpc2Trainer)
+    assert trainer.loss_module is run.loss and trainer.optimization_stepper is run.stepper
+    assert run.stepper.target_tau == 0.05
+    assert trainer.clip_grad_norm and trainer.clip_norm == 7.0
+    # one update per step from the 50th on, plus the burst of 10 when the seed phase ends
+    assert summary["updates"] == (60 - 50 + 1) + 10 == run.stepper.update_count
+    assert summary["collected_frames"] == trainer.collected_frames == 60
+    assert not summary["stopped_by_signal"]
+    # the bar's rate (smoothing=0) counts from the end of the first batch with updates
+    assert run._bar.smoothing == 0 and run._bar.initial == 50 and run._bar.n == 60
+    err = capfd.readouterr().err
+    assert "60/60" in err and "step/s" in err and "ret=" in err and "dt=" in err
+
+
+def test_progress_false_shows_no_bar(tmp_path, capfd):
+    from train import TrainingRun
+
+    run = TrainingRun(compose_cfg("total_steps=60", "progress=false", f"run_dir={tmp_path}"))
+    run.run()
+    assert run._bar is None
+    err = capfd.readouterr().err
+    assert "step/s" not in err and "/60" not in err
+
+
+def test_several_envs_collect_chunks_and_updates_wait_for_a_full_batch(tmp_path):
+    from train import TrainingRun
+
+    run = TrainingRun(
+        compose_cfg(
+            "num_envs=2",
+            "collect_chunk=4",
+            "seed_steps=40",
+            "seed_updates=2",
+            "total_steps=64",
+            f"run_dir={tmp_path}",
+        )
+    )
+    batches = []
+    run.make_trainer = lambda make=run.make_trainer: _recording(make(), batches)
+    summary = run.run()
+    assert batches == [8] * 8  # 2 environments x collect_chunk steps per batch
+    # at 40 steps the seed phase is over but the buffer holds 40 < 48 transitions; at 48:
+    # 8 updates and the burst of 2, then 8 per batch of 8 steps at 56 and 64
+    assert summary["updates"] == (8 + 2) + 8 + 8
+    assert summary["collected_frames"] == 64 and summary["seed_burst_done"]
+    # the collector closed the SerialEnv with its last batch; the final checkpoint still
+    # holds both workers' Δt samplers
+    final = resolve_checkpoint_path(tmp_path / "checkpoints")
+    assert final.name.endswith("64")
+    assert sorted(Checkpoint.read_component(final, "dt_samplers")) == ["0", "1"]
+
+
+def _recording(trainer, batches):
+    def record(batch):
+        batches.append(batch.numel())
+        return batch
+
+    trainer.register_op("batch_process", record)
+    return trainer
+
+
+def test_resume_without_replay_buffer_refills_before_updating(tmp_path):
+    from train import TrainingRun
+
+    run_dir = tmp_path / "run"
+    common = [
+        "checkpoint.include_replay_buffer=false",
+        "checkpoint.interval=1000",
+        f"run_dir={run_dir}",
+    ]
+    TrainingRun(compose_cfg("total_steps=60", *common)).run()
+    resumed = TrainingRun(compose_cfg("total_steps=120", "resume=true", *common))
+    assert len(resumed.replay_buffer) == 0
+    summary = resumed.run()
+    # 21 updates before the stop at 60; after the resume the buffer holds 48 transitions
+    # at step 108, from which each of the 13 steps to 120 runs one update
+    assert summary["updates"] == 21 + 13
+    assert sorted(saved_run_states(run_dir)) == [60, 120]
+
+
+def test_exception_inside_a_batch_writes_no_final_checkpoint(tmp_path):
+    from train import TrainingRun
+
+    run = TrainingRun(
+        compose_cfg("total_steps=100", "checkpoint.interval=60", f"run_dir={tmp_path}")
+    )
+    step = run.stepper.step
+
+    def failing_step(trainer, sub_batch):
+        if run.run_state["collected_frames"] == 70:
+            raise RuntimeError("an update failed")
+        return step(trainer, sub_batch)
+
+    run.stepper.step = failing_step
+    with pytest.raises(RuntimeError, match="an update failed"):
+        run.run()
+    # the checkpoint of step 60 stays the last one: step 70's state is half updated
+    assert sorted(saved_run_states(tmp_path)) == [60]
+
+
+def test_sigterm_stops_after_the_batch_and_writes_a_final_checkpoint(tmp_path):
+    from train import TrainingRun
+
+    run = TrainingRun(
+        compose_cfg("total_steps=200", "checkpoint.interval=60", f"run_dir={tmp_path}")
+    )
+    step = run.stepper.step
+
+    def step_then_signal(trainer, sub_batch):
+        if run.run_state["collected_frames"] == 70:
+            os.kill(os.getpid(), signal.SIGTERM)  # arrives during step 70's update
+        return step(trainer, sub_batch)
+
+    run.stepper.step = step_then_signal
+    summary = run.run()
+    assert summary["stopped_by_signal"] and summary["collected_frames"] == 70
+    states = saved_run_states(tmp_path)
+    assert sorted(states) == [60, 70]
+    assert states[70] == {
+        "collected_frames": 70,
+        "updates": (70 - 50 + 1) + 10,
+        "episodes": summary["episodes"],
+        "seed_burst_done": True,
+    }
