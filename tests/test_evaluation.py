@@ -201,3 +201,265 @@ def test_markdown_table_of_differences_from_a_reference():
     assert lines[3] == "| 0.1 | +0.250 ± 0.000 (n=3) |  | -0.500 ± 0.000 (n=3) |"
     with pytest.raises(ValueError, match="reference='nope' is not among the models"):
         markdown_table(rows, reference="nope")
+
+
+class RecordingBar:
+    """Stands in for tqdm: keeps what the sweep asked of its progress bar."""
+
+    def __init__(self, **kwargs):
+        self.kwargs, self.n, self.closed = kwargs, 0, False
+
+    def update(self, n=1):
+        self.n += n
+
+    def set_postfix(self, **kwargs):
+        pass
+
+    def close(self):
+        self.closed = True
+
+
+def test_progress_counts_the_decisions_the_sweep_runs():
+    env0 = make_env(0.05, 0)
+    policy = RandomPolicy(env0.full_action_spec)
+    env0.close()
+    # "b" shares a's episodes at 0.05 s: they are not run again and not counted again
+    a = SweepAgent("a", lambda dt: policy, policy_key=lambda dt: "one")
+    b = SweepAgent("b", lambda dt: policy, policy_key=lambda dt: "one" if dt < 0.1 else "two")
+    bars = []
+
+    def progress(**kwargs):
+        bars.append(RecordingBar(**kwargs))
+        return bars[-1]
+
+    # 3 episodes, 2 side by side, 1-s episodes: 20 decisions at 0.05 s and 10 at 0.1 s
+    records = dt_sweep(
+        make_env, [a, b], [0.05, 0.1], episodes=3, max_steps=lambda dt: round(1.0 / dt),
+        progress=progress,
+    )  # fmt: skip
+    run = [r for r in records if not (r.model == "b" and r.dt == 0.05)]
+    decisions = sum(r.steps for r in run)
+    assert decisions == 3 * (20 + 10) + 3 * 10 and len(records) == 12
+    (bar,) = bars
+    assert bar.kwargs["total"] == decisions and bar.n == decisions and bar.closed
+    assert bar.kwargs["unit"] == "decision" and bar.kwargs["smoothing"] == 0
+
+
+def test_progress_total_is_the_decision_budget_even_when_episodes_end_early():
+    env0 = make_env(0.05, 0)
+    policy = RandomPolicy(env0.full_action_spec)
+    env0.close()
+    bars = []
+
+    def progress(**kwargs):
+        bars.append(RecordingBar(**kwargs))
+        return bars[-1]
+
+    # 1-s episodes end after 10 decisions at 0.1 s, within a budget of 25: the bar still
+    # reaches its total (3 episodes x 25) when the sweep ends
+    dt_sweep(
+        make_env, [SweepAgent("a", lambda dt: policy)], [0.1], episodes=3, max_steps=25,
+        progress=progress,
+    )  # fmt: skip
+    (bar,) = bars
+    assert bar.kwargs["total"] == 75 and bar.n == 75
+
+
+def tiny_planner(time_aware=True):
+    from types import SimpleNamespace
+
+    from torchrl.data import Bounded, Composite, Unbounded
+
+    from torchrl_tawm import make_tawm
+
+    observations = dict(observation=Unbounded(3), **({"dt": Unbounded(1)} if time_aware else {}))
+    specs = SimpleNamespace(
+        observation_spec=Composite(**observations),
+        full_action_spec=Composite(action=Bounded(-1.0, 1.0, shape=(1,))),
+    )
+    return make_tawm(specs, preset="tiny", time_aware=time_aware).planner
+
+
+def test_time_aware_agent_is_told_the_dt():
+    from torchrl_tawm.evaluation import time_aware_agent
+
+    planner = tiny_planner()
+    planner.train()
+    planner.model_steps_per_action = 3
+    agent = time_aware_agent("tawm-rk4", planner, integrator="rk4", seed=2)
+    assert not planner.training
+    assert (agent.name, agent.integrator, agent.seed, agent.policy_key) == (
+        "tawm-rk4", "rk4", 2, None,
+    )  # fmt: skip
+    assert agent.policy_for(0.2) is planner and planner.model_steps_per_action == 1
+    with pytest.raises(ValueError, match="integrator must be one of .*'euler'.*got 'none'"):
+        time_aware_agent("x", planner, integrator="none")
+    with pytest.raises(ValueError, match="name must be a non-empty string"):
+        time_aware_agent("", planner, integrator="euler")
+
+
+def test_fixed_dt_agents_repeat_or_adjust_the_model_steps():
+    from torchrl_tawm.evaluation import fixed_dt_agents
+
+    planner = tiny_planner(time_aware=False)
+    repeat, adjusted = fixed_dt_agents("base", planner, 0.05, seed=1)
+    assert (repeat.name, adjusted.name) == ("base-repeat", "base-adjusted")
+    assert repeat.integrator == adjusted.integrator == "none" and repeat.seed == 1
+
+    def steps(agent, dt):
+        assert agent.policy_for(dt) is planner
+        return planner.model_steps_per_action
+
+    # ceil(Δt / Δt_train), where a float32 Δt a hair above a multiple counts as that multiple
+    assert [steps(adjusted, dt) for dt in (0.01, 0.05, 0.1, 0.15, 0.2, 0.21)] == [1, 1, 2, 3, 4, 5]
+    assert steps(adjusted, float(torch.tensor(0.1, dtype=torch.float32))) == 2
+    assert steps(adjusted, 0.1 * (1 + 1e-5)) == 3
+    assert [steps(repeat, dt) for dt in (0.01, 0.2)] == [1, 1]
+    # the same policy at or below the training Δt, two policies above it
+    assert repeat.policy_key(0.05) == adjusted.policy_key(0.05)
+    assert repeat.policy_key(0.01) == adjusted.policy_key(0.01)
+    assert repeat.policy_key(0.1) != adjusted.policy_key(0.1)
+    (only,) = fixed_dt_agents("base", planner, 0.05, variants=["adjusted"])
+    assert only.name == "base-adjusted"
+    with pytest.raises(ValueError, match=r"\['repeat', 'adjusted'\].*got \['hold'\]"):
+        fixed_dt_agents("base", planner, 0.05, variants=["hold"])
+    with pytest.raises(ValueError, match="variants must be distinct"):
+        fixed_dt_agents("base", planner, 0.05, variants=["repeat", "repeat"])
+    with pytest.raises(ValueError, match="at least one"):
+        fixed_dt_agents("base", planner, 0.05, variants=[])
+    with pytest.raises(ValueError, match="dt_train must be finite and positive"):
+        fixed_dt_agents("base", planner, 0.0)
+
+
+def test_old_report_imports_still_work():
+    import torchrl_tawm.evaluation as evaluation
+    import torchrl_tawm.report as report
+
+    for name in (
+        "FIELDS", "write_csv", "read_csv", "summarize", "confidence_interval",
+        "paired_difference", "markdown_table", "plot_sweep",
+    ):  # fmt: skip
+        assert getattr(evaluation, name) is getattr(report, name)
+
+
+def test_report_imports_neither_the_runners_nor_its_extras():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, torchrl_tawm.report; "
+        "print(sorted(m for m in ('torchrl_tawm.evaluation', 'matplotlib', 'scipy') "
+        "if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+def verdict_rows(models, dts, episodes=3, seed=0):
+    """Rows where model m's time-averaged reward is ``score(dt) + 0.01 * episode``."""
+    return [
+        dict(model=m, integrator=i, seed=seed, dt=dt, episode=e,
+             time_avg_reward=score(dt) + 0.01 * e)
+        for m, i, score in models for dt in dts for e in range(episodes)
+    ]  # fmt: skip
+
+
+def test_verdict_lines_keep_their_format():
+    from torchrl_tawm.report import verdict
+
+    rows = verdict_rows(
+        [
+            ("tawm-euler", "euler", lambda dt: -0.5 - dt),
+            ("baseline-repeat", "none", lambda dt: -0.5 - 10 * dt * dt),
+        ],
+        [0.01, 0.05, 0.1, 0.2],
+    )
+    result = verdict(rows, train_dt=0.05)
+    assert result.claims == [
+        "Δt=0.1: tawm-euler -0.590±0.025 vs baseline-repeat -0.590±0.025; "
+        "paired difference +0.000±0.000 (n=3): NOT clearly above",
+        "Δt=0.2: tawm-euler -0.690±0.025 vs baseline-repeat -0.890±0.025; "
+        "paired difference +0.200±0.000 (n=3): clearly above",
+        "Δt=0.05 (training): tawm-euler -0.540±0.025 vs baseline-repeat -0.515±0.025; "
+        "paired difference -0.025±0.000 (n=3): BELOW",
+    ]
+    assert result.summary == "2 of 3 claims not shown" and not result.shown
+    assert len(result.failed) == 2
+    # below the training Δt: reported, not a claim
+    assert result.reported == [
+        "Δt=0.01: tawm-euler -0.500±0.025 vs baseline-repeat -0.491±0.025; "
+        "paired difference -0.009±0.000 (n=3): below"
+    ]
+    assert result.lines() == [*result.claims, result.summary, *result.reported]
+
+
+def test_verdict_without_a_comparison_says_so():
+    from torchrl_tawm.report import verdict
+
+    alone = verdict_rows([("tawm-euler", "euler", lambda dt: -dt)], [0.05, 0.1, 0.2])
+    result = verdict(alone, train_dt=0.05)
+    assert result.claims == [] and not result.shown
+    assert result.summary.startswith("no comparison made: no baseline")
+    assert "every claim shown" not in result.summary
+    baselines = verdict_rows([("baseline-repeat", "none", lambda dt: -dt)], [0.05])
+    assert verdict(baselines, train_dt=0.05).summary.startswith(
+        "no comparison made: no time-aware model"
+    )
+    # both, but only below the training Δt: reported, no claim
+    low = verdict_rows(
+        [("tawm", "euler", lambda dt: -dt), ("base", "none", lambda dt: -2 * dt)], [0.01, 0.02]
+    )
+    result = verdict(low, train_dt=0.05)
+    assert result.claims == [] and len(result.reported) == 2
+    assert result.summary.startswith("no comparison made: no Δt at or above the training Δt 0.05")
+
+
+def test_verdict_of_another_task_and_models_chosen_by_integrator():
+    from torchrl_tawm.report import verdict
+
+    # a PDE-like task trained at 0.1 s; names say nothing, integrators say everything
+    rows = verdict_rows(
+        [
+            ("ours", "rk4", lambda dt: -1.0 + dt),
+            ("tawm-lookalike", "none", lambda dt: -1.0),
+            ("oracle-dt1.0", "none", lambda dt: 0.0),
+        ],
+        [0.05, 0.1, 0.5, 1.0],
+    )
+    result = verdict(rows, train_dt=0.1, exclude=["oracle-dt1.0"])
+    assert [line.split(":")[0] for line in result.claims] == [
+        "Δt=0.5", "Δt=1", "Δt=0.1 (training)",
+    ]  # fmt: skip
+    assert all(" ours " in f" {line}" and "vs tawm-lookalike" in line for line in result.claims)
+    assert result.summary == "every claim shown (3 comparisons)"
+    assert [line.split(":")[0] for line in result.reported] == ["Δt=0.05"]
+    # without leaving the reference out, it is a baseline the candidate does not beat
+    assert verdict(rows, train_dt=0.1).summary == "3 of 6 claims not shown"
+    # explicit choices override the integrators
+    chosen = verdict(rows, train_dt=0.1, candidates=["oracle-dt1.0"], baselines=["ours"])
+    assert all("oracle-dt1.0 0.010±0.025 vs ours" in line for line in chosen.claims[:1])
+    assert chosen.summary == "1 of 3 claims not shown"  # ours reaches it at 1 s
+    with pytest.raises(ValueError, match=r"exclude names \['nope'\], which are not among"):
+        verdict(rows, train_dt=0.1, exclude=["nope"])
+    with pytest.raises(ValueError, match="train_dt must be a positive number of seconds"):
+        verdict(rows, train_dt=0)
+
+
+def test_write_report_writes_csv_plot_and_markdown(tmp_path, capsys):
+    from torchrl_tawm.report import read_csv, write_report
+
+    rows = verdict_rows(
+        [("tawm", "euler", lambda dt: -1.0 + dt), ("base", "none", lambda dt: -1.0)],
+        [0.05, 0.1, 0.2],
+    )
+    result = write_report(
+        rows, tmp_path, title="Toy-v0 Δt sweep", train_dt=0.1, train_range=(0.05, 0.2),
+        command="python run.py", notes="Three episodes.", name="toy",
+    )  # fmt: skip
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["toy.csv", "toy.md", "toy.png"]
+    assert len(read_csv(tmp_path / "toy.csv")) == len(rows)
+    md = (tmp_path / "toy.md").read_text()
+    assert md.startswith("# Toy-v0 Δt sweep\n\nCommand: `python run.py`\n\nThree episodes.\n\n|")
+    assert f"- {result.summary}\n" in md and "reported, not claims" in md
+    printed = capsys.readouterr().out
+    assert "| Δt [s] | base | tawm |" in printed and result.summary in printed

@@ -1,52 +1,60 @@
-"""The Δt sweep: run agents at each evaluation Δt, keep tidy records, summarise and plot.
+"""The paper's evaluation protocol: agents at each evaluation Δt, and the Δt sweep.
 
 An agent is anything that, given an evaluation Δt, returns a TorchRL policy to
-run at that Δt: the time-aware model is simply told the Δt (it reads ``"dt"``),
-a fixed-Δt baseline is given a planner that repeats its action or applies its
-dynamics ``ceil(Δt/Δt_train)`` times. The records are tidy rows (one per
-episode) that :func:`write_csv`, :func:`summarize`, :func:`markdown_table` and
-:func:`plot_sweep` consume.
+run at that Δt. :func:`time_aware_agent` builds the time-aware one: the model is
+simply told the Δt (it reads ``"dt"``). :func:`fixed_dt_agents` builds the
+fixed-Δt baseline's two variants: ``repeat`` holds its action for the whole
+decision (one model step per decision, as if Δt were its training Δt) and
+``adjusted`` applies its dynamics ``ceil(Δt/Δt_train)`` times per planning step.
+:func:`dt_sweep` runs agents at every evaluation Δt with paired episodes and
+returns tidy records (one per episode); :mod:`torchrl_tawm.report` writes,
+summarises, plots and judges them (its names are importable from here too).
 """
 
 from __future__ import annotations
 
-import csv
 import math
-from collections.abc import Callable, Hashable, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Hashable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import torch
 from tensordict import TensorDictBase
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+if TYPE_CHECKING:
+    from torchrl_tawm import TimeAwarePlanner
+
+from torchrl_tawm.dt import DT_RTOL, check_dt
+
+# The reporting functions lived here before torchrl_tawm.report: importable from here still.
+from torchrl_tawm.report import (  # noqa: F401
+    FIELDS,
+    confidence_interval,
+    markdown_table,
+    paired_difference,
+    plot_sweep,
+    read_csv,
+    summarize,
+    write_csv,
+)
+
 __all__ = [
     "SweepAgent",
     "EpisodeRecord",
+    "BASELINE_VARIANTS",
+    "time_aware_agent",
+    "fixed_dt_agents",
     "run_episodes",
+    "closing",
     "dt_sweep",
-    "summarize",
-    "write_csv",
-    "read_csv",
-    "markdown_table",
-    "plot_sweep",
-    "confidence_interval",
 ]
 
-#: The columns of a sweep's CSV, in order.
-FIELDS = (
-    "model",
-    "integrator",
-    "seed",
-    "dt",
-    "episode",
-    "return",
-    "time_avg_reward",
-    "success",
-    "steps",
-)
+#: How a fixed-Δt baseline is run at another Δt: its action held over the decision
+#: (``repeat``) or ``ceil(Δt/Δt_train)`` model steps per planning step (``adjusted``).
+BASELINE_VARIANTS = ("repeat", "adjusted")
 
 
 @dataclass
@@ -58,12 +66,16 @@ class SweepAgent:
             ``"baseline-repeat"``.
         policy_for (callable): ``policy_for(dt)`` returns the policy to run at the
             evaluation time step ``dt``.
-        integrator (str, optional): recorded as is. Defaults to ``""``.
+        integrator (str, optional): recorded as is; :func:`~torchrl_tawm.report.verdict`
+            takes a model that records ``"none"`` for a fixed-Δt baseline and one that
+            records another integrator for a time-aware model. Defaults to ``""``.
         seed (int, optional): the training seed, recorded as is. Defaults to ``0``.
         policy_key (callable, optional): ``policy_key(dt)`` names the policy that
-            ``policy_for(dt)`` runs. Agents of one sweep whose keys at a Δt are equal
-            (and not ``None``) run the same policy there, so :func:`dt_sweep` runs
-            those episodes once and records them under each agent, e.g. a fixed-Δt
+            ``policy_for(dt)`` runs; :func:`dt_sweep` asks it once per Δt before
+            anything runs, so it depends on ``dt`` alone. Agents of one sweep whose
+            keys at a Δt are equal (and not ``None``) run the same policy there, so
+            :func:`dt_sweep` runs those episodes once and records them under each
+            agent, e.g. a fixed-Δt
             baseline's ``repeat`` and ``adjusted`` variants at or below its training
             Δt, where both take one model step per decision. Defaults to ``None``
             (always run).
@@ -99,12 +111,171 @@ class EpisodeRecord:
         return row
 
 
+def _check_name(name: str) -> str:
+    if not isinstance(name, str) or not name:
+        raise ValueError(
+            f"name must be a non-empty string (the label of the records), got {name!r}."
+        )
+    return name
+
+
+def time_aware_agent(
+    name: str, planner: TimeAwarePlanner, *, integrator: str, seed: int = 0
+) -> SweepAgent:
+    """The time-aware model as the sweep runs it: told the Δt, one model step per decision.
+
+    The planner reads the evaluation Δt from the environment's ``"dt"``; the agent
+    only makes sure it takes one model step per decision. The planner is put in
+    eval mode.
+
+    Args:
+        name (str): the label of the agent's records, e.g. ``"tawm-euler"``.
+        planner (TimeAwarePlanner): the trained model's planner.
+
+    Keyword Args:
+        integrator (str): the model's integrator, recorded as is; one of
+            :data:`~torchrl_tawm.INTEGRATORS` other than ``"none"`` (the
+            :func:`~torchrl_tawm.report.verdict` tells time-aware models by it).
+        seed (int, optional): the training seed, recorded as is. Defaults to ``0``.
+
+    Returns:
+        A :class:`SweepAgent`.
+
+    Raises:
+        ValueError: if ``name`` is empty or ``integrator`` is not a time-aware one.
+
+    Examples:
+        >>> from types import SimpleNamespace
+        >>> from torchrl.data import Bounded, Composite, Unbounded
+        >>> from torchrl_tawm import make_tawm
+        >>> from torchrl_tawm.evaluation import time_aware_agent
+        >>> specs = SimpleNamespace(
+        ...     observation_spec=Composite(observation=Unbounded(3), dt=Unbounded(1)),
+        ...     full_action_spec=Composite(action=Bounded(-1.0, 1.0, shape=(1,))),
+        ... )
+        >>> planner = make_tawm(specs, preset="tiny").planner
+        >>> agent = time_aware_agent("tawm-euler", planner, integrator="euler", seed=0)
+        >>> agent.policy_for(0.2) is planner, planner.model_steps_per_action
+        (True, 1)
+    """
+    from torchrl_tawm.integrators import INTEGRATORS
+
+    _check_name(name)
+    valid = [key for key in INTEGRATORS if key != "none"]
+    if integrator not in valid:
+        raise ValueError(
+            f"integrator must be one of {valid} for a time-aware agent, got {integrator!r}; "
+            "a model without one is a fixed-Δt baseline: use fixed_dt_agents."
+        )
+    planner.eval()
+
+    def policy_for(dt: float) -> TimeAwarePlanner:
+        planner.model_steps_per_action = 1
+        return planner
+
+    return SweepAgent(name, policy_for, integrator, int(seed))
+
+
+def _adjusted_steps(dt: float, dt_train: float) -> int:
+    """``ceil(Δt/Δt_train)`` model steps per decision, within :data:`~torchrl_tawm.dt.DT_RTOL`."""
+    return max(1, math.ceil(dt / dt_train * (1 - DT_RTOL)))
+
+
+def fixed_dt_agents(
+    name: str,
+    planner: TimeAwarePlanner,
+    dt_train: float,
+    *,
+    seed: int = 0,
+    variants: Sequence[str] = BASELINE_VARIANTS,
+) -> list[SweepAgent]:
+    """A fixed-Δt baseline as the sweep runs it: one agent per variant, ``<name>-<variant>``.
+
+    ``repeat`` takes one model step per decision at every Δt (its action is held
+    over the whole decision, as if Δt were ``dt_train``); ``adjusted`` takes
+    ``ceil(Δt/dt_train)`` (one per training step the decision spans). At or below
+    ``dt_train`` both take one, so they share a :attr:`SweepAgent.policy_key` there
+    and :func:`dt_sweep` runs those episodes once for both. The planner is put in
+    eval mode.
+
+    Args:
+        name (str): the baseline's name; the agents are ``"<name>-repeat"`` and
+            ``"<name>-adjusted"``.
+        planner (TimeAwarePlanner): the trained model's planner.
+        dt_train (float): the Δt the baseline was trained at, in seconds.
+
+    Keyword Args:
+        seed (int, optional): the training seed, recorded as is. Defaults to ``0``.
+        variants (sequence of str, optional): some of :data:`BASELINE_VARIANTS`.
+            Defaults to both.
+
+    Returns:
+        A list of :class:`SweepAgent`, one per variant, in the order given.
+
+    Raises:
+        ValueError: if ``name`` is empty, ``dt_train`` is not a positive number of
+            seconds, or ``variants`` is empty, repeats one, or names an unknown one.
+
+    Examples:
+        >>> from types import SimpleNamespace
+        >>> from torchrl.data import Bounded, Composite, Unbounded
+        >>> from torchrl_tawm import make_tawm
+        >>> from torchrl_tawm.evaluation import fixed_dt_agents
+        >>> specs = SimpleNamespace(
+        ...     observation_spec=Composite(observation=Unbounded(3)),
+        ...     full_action_spec=Composite(action=Bounded(-1.0, 1.0, shape=(1,))),
+        ... )
+        >>> planner = make_tawm(specs, preset="tiny", time_aware=False).planner
+        >>> repeat, adjusted = fixed_dt_agents("baseline", planner, 0.05)
+        >>> repeat.name, adjusted.name
+        ('baseline-repeat', 'baseline-adjusted')
+        >>> _ = adjusted.policy_for(0.2)
+        >>> planner.model_steps_per_action
+        4
+        >>> repeat.policy_key(0.02) == adjusted.policy_key(0.02)
+        True
+    """
+    _check_name(name)
+    check_dt(dt_train, "dt_train")
+    dt_train = float(dt_train)
+    variants = list(variants)
+    unknown = [v for v in variants if v not in BASELINE_VARIANTS]
+    if unknown or not variants or len(set(variants)) != len(variants):
+        raise ValueError(
+            f"variants must be distinct entries of {list(BASELINE_VARIANTS)}, at least one, "
+            f"got {variants!r}."
+        )
+    planner.eval()
+    agents = []
+    for variant in variants:
+
+        def model_steps(dt: float, variant: str = variant) -> int:
+            return 1 if variant == "repeat" else _adjusted_steps(dt, dt_train)
+
+        def policy_for(dt: float, model_steps: Callable[[float], int] = model_steps):
+            planner.model_steps_per_action = model_steps(dt)
+            return planner
+
+        agents.append(
+            SweepAgent(
+                f"{name}-{variant}",
+                policy_for,
+                "none",
+                int(seed),
+                # the same planner with as many model steps per decision is the same policy
+                policy_key=lambda dt, model_steps=model_steps: (id(planner), model_steps(dt)),
+            )
+        )
+    return agents
+
+
 def run_episodes(
     env: EnvBase,
     policy: Callable[[TensorDictBase], TensorDictBase],
     *,
     max_steps: int,
     exploration_type: ExplorationType = ExplorationType.DETERMINISTIC,
+    callback: Callable[[EnvBase, TensorDictBase], Any] | None = None,
 ) -> list[dict]:
     """Run one episode in each element of ``env``'s batch and measure it.
 
@@ -114,12 +285,29 @@ def run_episodes(
     the reward over physical time), and its success the ``"success"`` entry at the
     last step, where the environment has one.
 
+    Args:
+        env (EnvBase): the environment, possibly batched.
+        policy (callable): the policy to run.
+
+    Keyword Args:
+        max_steps (int): the longest episode, in decisions.
+        exploration_type (ExplorationType, optional): the policy's mode. Defaults
+            to ``ExplorationType.DETERMINISTIC``.
+        callback (callable, optional): passed to :meth:`~torchrl.envs.EnvBase.rollout`,
+            which calls ``callback(env, tensordict)`` after each step but the last.
+
     Returns:
         A list with one dict (``return``, ``time_avg_reward``, ``success``,
         ``steps``) per batch element.
     """
     with set_exploration_type(exploration_type), torch.no_grad():
-        td = env.rollout(max_steps, policy, break_when_any_done=False, break_when_all_done=True)
+        td = env.rollout(
+            max_steps,
+            policy,
+            break_when_any_done=False,
+            break_when_all_done=True,
+            callback=callback,
+        )
     # td has shape [*batch, time]; flatten the batch.
     td = td.reshape(-1, td.shape[-1]) if td.ndim > 1 else td.unsqueeze(0)
     done = td.get(("next", "done")).reshape(td.shape[0], td.shape[1])
@@ -172,7 +360,7 @@ def dt_sweep(
     episodes: int,
     max_steps: Callable[[float], int] | int,
     env_seed: int = 0,
-    progress: bool = True,
+    progress: bool | Callable[..., Any] = True,
     on_record: Callable[[EpisodeRecord], None] | None = None,
 ) -> list[EpisodeRecord]:
     """Run every agent at every evaluation Δt.
@@ -194,7 +382,14 @@ def dt_sweep(
             (restored after it): agents meet the same initial states and the same
             random draws (e.g. a planner's action noise), and a sweep run again gives
             the same records. Defaults to ``0``.
-        progress (bool, optional): show a progress bar. Defaults to ``True``.
+        progress (bool or callable, optional): show a progress bar counting
+            *decisions* (one step of one recorded episode), whose total is the
+            decisions of every episode the sweep runs (``max_steps`` each; an
+            episode that ends earlier is counted in full when it ends), so that the
+            remaining time holds however many episodes run side by side. A callable
+            is called as tqdm is, ``progress(total=..., desc=..., unit=...,
+            smoothing=0)``, and must return an object with tqdm's ``update``,
+            ``set_postfix`` and ``close``. Defaults to ``True`` (tqdm).
         on_record (callable, optional): called with each record as it is made (for
             writing results incrementally, so an interrupted sweep loses nothing).
 
@@ -207,17 +402,31 @@ def dt_sweep(
     if not eval_dts:
         raise ValueError("eval_dts must hold at least one time step.")
     records: list[EpisodeRecord] = []
-    jobs = [(agent, dt) for agent in agents for dt in eval_dts]
+    jobs = []  # (agent, dt, key, whether its episodes run or are another agent's)
+    planned: set[tuple[Hashable, float]] = set()
+    for agent in agents:
+        for dt in eval_dts:
+            dt = float(dt)
+            key = agent.policy_key(dt) if agent.policy_key is not None else None
+            runs = key is None or (key, dt) not in planned
+            if key is not None:
+                planned.add((key, dt))
+            jobs.append((agent, dt, key, runs))
+
+    def steps_at(dt: float) -> int:
+        return max_steps(dt) if callable(max_steps) else int(max_steps)
+
     bar = None
     if progress:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=len(jobs) * episodes, desc="Δt sweep", unit="episode")
+        if callable(progress):
+            make_bar = progress
+        else:
+            from tqdm.auto import tqdm as make_bar
+        total = sum(episodes * steps_at(dt) for _, dt, _, runs in jobs if runs)
+        bar = make_bar(total=total, desc="Δt sweep", unit="decision", smoothing=0)
     ran: dict[tuple[Hashable, float], list[dict]] = {}
-    for agent, dt in jobs:
-        dt = float(dt)
-        key = agent.policy_key(dt) if agent.policy_key is not None else None
-        if key is not None and (key, dt) in ran:
+    for agent, dt, key, runs in jobs:
+        if not runs:
             results: Iterable[dict] = ran[(key, dt)]
         else:
             results = _episodes(
@@ -225,9 +434,10 @@ def dt_sweep(
                 agent.policy_for(dt),
                 dt,
                 episodes,
-                max_steps,
+                steps_at(dt),
                 env_seed,
-                eval_dts.index(dt),
+                [float(x) for x in eval_dts].index(dt),
+                bar,
             )
         kept = []
         for episode, result in enumerate(results):
@@ -247,9 +457,8 @@ def dt_sweep(
             if on_record is not None:
                 on_record(record)
             if bar is not None:
-                bar.update(1)
                 bar.set_postfix(model=agent.name, dt=f"{dt:g}", ret=f"{record.return_:.1f}")
-        if key is not None:
+        if key is not None and runs:
             ran[(key, dt)] = kept
     if bar is not None:
         bar.close()
@@ -261,241 +470,37 @@ def _episodes(
     policy: Callable[[TensorDictBase], TensorDictBase],
     dt: float,
     episodes: int,
-    max_steps: Callable[[float], int] | int,
+    steps: int,
     env_seed: int,
     dt_index: int,
+    bar: Any = None,
 ) -> Iterator[dict]:
     """``episodes`` episodes of ``policy`` at ``dt``, yielded as each batch of ``make_env`` ends.
 
     Batch ``b`` (its environment and torch's generator) is seeded
-    ``env_seed + 1000 * dt_index + b``, the same for every agent.
+    ``env_seed + 1000 * dt_index + b``, the same for every agent. ``bar`` advances
+    by the batch's recorded episodes at each step, and by the rest of their
+    ``steps`` decisions when the batch ends.
     """
-    steps = max_steps(dt) if callable(max_steps) else int(max_steps)
     done, batch_index = 0, 0
     while done < episodes:
         seed = env_seed + 1000 * dt_index + batch_index
         with torch.random.fork_rng(), closing(make_env(dt, seed)) as env:
             torch.manual_seed(seed)
-            results = run_episodes(env, policy, max_steps=steps)
+            width = int(env.batch_size.numel()) if len(env.batch_size) else 1
+            counted = min(width, episodes - done)  # the batch's episodes that are recorded
+            advanced = [0]
+
+            def tick(env: EnvBase, td: TensorDictBase, counted=counted, advanced=advanced) -> None:
+                advanced[0] += 1
+                bar.update(counted)
+
+            results = run_episodes(
+                env, policy, max_steps=steps, callback=None if bar is None else tick
+            )
+        if bar is not None:
+            bar.update(counted * (steps - advanced[0]))
         batch_index += 1
         for result in results[: episodes - done]:
             done += 1
             yield result
-
-
-def confidence_interval(values: Sequence[float], level: float = 0.95) -> tuple[float, float, int]:
-    """The mean, the half-width of its Student-t confidence interval, and n.
-
-    The half-width is ``t_{(1+level)/2, n-1} · s / sqrt(n)`` with ``s`` the sample
-    standard deviation; it is ``nan`` for ``n < 2``.
-    """
-    from scipy import stats
-
-    n = len(values)
-    if n == 0:
-        raise ValueError("confidence_interval needs at least one value.")
-    mean = sum(values) / n
-    if n < 2:
-        return mean, math.nan, n
-    var = sum((v - mean) ** 2 for v in values) / (n - 1)
-    half = float(stats.t.ppf((1 + level) / 2, n - 1)) * math.sqrt(var / n)
-    return mean, half, n
-
-
-def _rows(records: Iterable[EpisodeRecord | Mapping]) -> list[dict]:
-    return [r.row() if isinstance(r, EpisodeRecord) else dict(r) for r in records]
-
-
-def summarize(
-    records: Iterable[EpisodeRecord | Mapping], metric: str = "time_avg_reward"
-) -> list[dict]:
-    """Mean, 95% interval and n of ``metric`` per (model, Δt), n being the episodes run."""
-    groups: dict[tuple[str, float], list[float]] = {}
-    for row in _rows(records):
-        value = row.get(metric)
-        if value is None or value == "":
-            continue
-        groups.setdefault((row["model"], float(row["dt"])), []).append(float(value))
-    out = []
-    for (model, dt), values in sorted(groups.items(), key=lambda kv: (kv[0][0], kv[0][1])):
-        mean, half, n = confidence_interval(values)
-        out.append({"model": model, "dt": dt, "mean": mean, "ci95": half, "n": n})
-    return out
-
-
-def paired_difference(
-    records: Iterable[EpisodeRecord | Mapping],
-    model: str,
-    reference: str,
-    dt: float,
-    metric: str = "time_avg_reward",
-) -> dict | None:
-    """``model`` minus ``reference`` at ``dt``, episode by episode: mean, 95% interval, n.
-
-    The sweep seeds episode ``i`` of a Δt identically for every model (same
-    initial state), so the per-episode difference removes the spread of initial
-    states that dominates each model's own interval. Episodes are matched on
-    (training seed, episode); ``None`` when no episode is in both.
-
-    Examples:
-        >>> rows = [
-        ...     {"model": m, "seed": 0, "dt": 0.1, "episode": i, "time_avg_reward": r + i}
-        ...     for m, r in (("a", -0.5), ("b", -0.6)) for i in range(3)
-        ... ]
-        >>> d = paired_difference(rows, "a", "b", 0.1)
-        >>> round(d["mean"], 6), d["n"]
-        (0.1, 3)
-    """
-    values: dict[str, dict[tuple[int, int], float]] = {model: {}, reference: {}}
-    for row in _rows(records):
-        if row["model"] in values and float(row["dt"]) == float(dt):
-            value = row.get(metric)
-            if value is not None and value != "":
-                key = (int(row.get("seed", 0)), int(row["episode"]))
-                values[row["model"]][key] = float(value)
-    common = sorted(values[model].keys() & values[reference].keys())
-    if not common:
-        return None
-    mean, half, n = confidence_interval([values[model][k] - values[reference][k] for k in common])
-    return {
-        "model": model,
-        "reference": reference,
-        "dt": float(dt),
-        "mean": mean,
-        "ci95": half,
-        "n": n,
-    }
-
-
-def write_csv(records: Iterable[EpisodeRecord | Mapping], path: str | Path) -> Path:
-    """Write the records as CSV (columns :data:`FIELDS`) atomically."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    with tmp.open("w", newline="") as file:
-        writer = csv.DictWriter(file, fieldnames=FIELDS, extrasaction="ignore")
-        writer.writeheader()
-        for row in _rows(records):
-            writer.writerow({k: ("" if row.get(k) is None else row.get(k)) for k in FIELDS})
-    tmp.replace(path)
-    return path
-
-
-def read_csv(path: str | Path) -> list[dict]:
-    """Read a sweep CSV back as rows."""
-    with Path(path).open(newline="") as file:
-        return list(csv.DictReader(file))
-
-
-def markdown_table(
-    records: Iterable[EpisodeRecord | Mapping],
-    metric: str = "time_avg_reward",
-    reference: str | None = None,
-) -> str:
-    """A markdown table: one row per Δt, one column per model, ``mean ± ci95 (n)``.
-
-    With ``reference``, a cell is instead that model's :func:`paired_difference`
-    from ``reference`` (per-episode, at the same training seed and episode), and
-    ``reference`` has no column of its own.
-
-    Examples:
-        >>> rows = [
-        ...     {"model": m, "seed": 0, "dt": 0.1, "episode": i, "time_avg_reward": r + i}
-        ...     for m, r in (("a", -0.5), ("b", -0.6)) for i in range(3)
-        ... ]
-        >>> print(markdown_table(rows, reference="b"))
-        | Δt [s] | a |
-        |---|---|
-        | 0.1 | +0.100 ± 0.000 (n=3) |
-        <BLANKLINE>
-    """
-    records = list(_rows(records))
-    summary = summarize(records, metric)
-    models = sorted({s["model"] for s in summary})
-    if reference is not None:
-        if reference not in models:
-            raise ValueError(f"reference={reference!r} is not among the models {models}.")
-        models.remove(reference)
-    dts = sorted({s["dt"] for s in summary})
-    cell = {(s["model"], s["dt"]): s for s in summary}
-    lines = [
-        f"| Δt [s] | {' | '.join(models)} |",
-        "|---|" + "---|" * len(models),
-    ]
-    for dt in dts:
-        cells = []
-        for model in models:
-            if reference is None:
-                s, sign = cell.get((model, dt)), ""
-            else:
-                s, sign = paired_difference(records, model, reference, dt, metric), "+"
-            if s is None:
-                cells.append("")
-            elif math.isnan(s["ci95"]):
-                cells.append(f"{s['mean']:{sign}.3f} (n={s['n']})")
-            else:
-                cells.append(f"{s['mean']:{sign}.3f} ± {s['ci95']:.3f} (n={s['n']})")
-        lines.append(f"| {dt:g} | {' | '.join(cells)} |")
-    return "\n".join(lines) + "\n"
-
-
-def plot_sweep(
-    records: Iterable[EpisodeRecord | Mapping],
-    path: str | Path,
-    *,
-    metric: str = "time_avg_reward",
-    title: str | None = None,
-    train_dt: float | Sequence[float] | None = None,
-    train_label: str = "training Δt",
-) -> Path:
-    """Plot ``metric`` against evaluation Δt: one line per model, mean and 95% interval.
-
-    Args:
-        records: the sweep's records.
-        path: the PNG to write.
-        metric (str, optional): the column to plot. Defaults to ``"time_avg_reward"``.
-        title (str, optional): the figure's title.
-        train_dt (float or pair of floats, optional): marks the training Δt (a
-            line) or range (a band).
-        train_label (str, optional): the legend entry of that mark.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    summary = summarize(records, metric)
-    fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=120)
-    if train_dt is not None:
-        if isinstance(train_dt, (int, float)):
-            ax.axvline(train_dt, color="0.6", ls="--", lw=1, label=train_label)
-        else:
-            ax.axvspan(train_dt[0], train_dt[1], color="0.9", label=train_label)
-    for model in sorted({s["model"] for s in summary}):
-        rows = [s for s in summary if s["model"] == model]
-        x = [s["dt"] for s in rows]
-        y = [s["mean"] for s in rows]
-        half = [0.0 if math.isnan(s["ci95"]) else s["ci95"] for s in rows]
-        n = sorted({s["n"] for s in rows})
-        label = f"{model} (n={n[0]})" if len(n) == 1 else f"{model} (n={n[0]}–{n[-1]})"
-        (line,) = ax.plot(x, y, marker="o", label=label)
-        ax.fill_between(
-            x,
-            [a - b for a, b in zip(y, half, strict=True)],
-            [a + b for a, b in zip(y, half, strict=True)],
-            color=line.get_color(),
-            alpha=0.2,
-        )
-    ax.set_xscale("log")
-    ax.set_xlabel("evaluation Δt [s]")
-    ax.set_ylabel(metric.replace("_", " ") + " (mean, 95% CI)")
-    if title:
-        ax.set_title(title)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
