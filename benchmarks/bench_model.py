@@ -10,7 +10,7 @@ count (2 by default):
 - one plan for 8 environments at once against ``TdMpc2Planner`` (which loops);
 - environment steps per second of a training loop at the ``cpu`` preset:
   Pendulum-v1 step + one single-environment plan + one update per step, on one
-  thread as the recipe runs this preset (``examples/utils.SINGLE_THREAD_PRESETS``).
+  thread as the recipe runs this preset (``examples/recipe/runtime.py``, ``SINGLE_THREAD_PRESETS``).
 
 Measurements of the compared pieces are interleaved and the median is kept,
 which damps the noise of a shared machine. Run from the repository root::

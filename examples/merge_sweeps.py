@@ -2,13 +2,14 @@
 
 Studies run at different times (other variants, other seeds) are compared in one table::
 
-    python examples/merge_sweeps.py results/pendulum_seeds/runs/tawm-euler-seed*.csv \\
-        results/pendulum_options/runs/*.csv --out results/pendulum_options/three_seeds \\
-        --reference tawm-euler
+    python examples/merge_sweeps.py results/study_a/runs/tawm-euler-seed*.csv \\
+        results/study_b/runs/*.csv --out results/merged \\
+        --reference tawm-euler --exclude oracle-dt0.1-repeat oracle-dt0.1-adjusted
 
 writes ``sweep.csv``, ``sweep.png``, ``sweep.md`` (table, verdict) and ``command.txt``
 under ``--out``. Rows are kept as they are; a (model, seed, Δt, episode) found in two
-files is an error, not a silent duplicate.
+files is an error, not a silent duplicate. The task's training Δt, range and name come
+from an env config (``--env``, Pendulum's by default).
 """
 
 from __future__ import annotations
@@ -20,9 +21,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from main_job import verdict  # noqa: E402
+from recipe.config import compose_config, task_name  # noqa: E402
+from recipe.envs import train_range  # noqa: E402
 
-from torchrl_tawm.evaluation import markdown_table, plot_sweep, read_csv, write_csv  # noqa: E402
+from torchrl_tawm.report import read_csv, write_report  # noqa: E402
 
 
 def merge(paths: list[str | Path]) -> list[dict]:
@@ -44,38 +46,40 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("csvs", nargs="+", help="sweep CSV files")
     parser.add_argument("--out", required=True, help="output directory")
-    parser.add_argument("--train-dt", type=float, default=0.05, help="the baseline's training Δt")
-    parser.add_argument("--title", default="Pendulum-v1: time-averaged reward vs Δt")
+    parser.add_argument("--env", default="pendulum", help="the env config of the task")
+    parser.add_argument(
+        "--train-dt", type=float, default=None, help="the baselines' training Δt (the env's)"
+    )
+    parser.add_argument("--title", default=None, help="default: '<task> Δt sweep (merged)'")
     parser.add_argument(
         "--reference",
         help="a model: also tabulate every other model's per-episode difference from it",
     )
+    parser.add_argument(
+        "--exclude", nargs="+", default=[], help="models the verdict leaves out (references)"
+    )
     args = parser.parse_args(argv)
     rows = merge(args.csvs)
     models = sorted({row["model"] for row in rows})
-    if args.reference is not None and args.reference not in models:
-        parser.error(f"--reference {args.reference!r} is not among the models {models}")
+    for option, names in (("--reference", [args.reference]), ("--exclude", args.exclude)):
+        unknown = [name for name in names if name is not None and name not in models]
+        if unknown:
+            parser.error(f"{option} {unknown} not among the models {models}")
+    cfg = compose_config([f"env={args.env}"])
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    write_csv(rows, out / "sweep.csv")
-    plot_sweep(rows, out / "sweep.png", title=args.title, train_dt=args.train_dt)
-    lines = verdict(rows, train_dt=args.train_dt)
-    table = markdown_table(rows)
-    if args.reference is not None:
-        table += (
-            f"\nPer-episode difference from {args.reference} (same training seed and episode):"
-            f"\n\n{markdown_table(rows, reference=args.reference)}"
-        )
-    (out / "sweep.md").write_text(
-        f"# Merged Δt sweep\n\nFrom: {', '.join(args.csvs)}\n\n"
-        + table
-        + "\n"
-        + "\n".join(f"- {line}" for line in lines)
-        + "\n"
+    command = shlex.join(["python", *sys.argv])
+    write_report(
+        rows,
+        out,
+        title=args.title or f"{task_name(cfg.env)} Δt sweep (merged)",
+        train_dt=float(cfg.env.default_dt if args.train_dt is None else args.train_dt),
+        train_range=train_range(cfg),
+        command=command,
+        notes=f"From: {', '.join(args.csvs)}",
+        reference=args.reference,
+        exclude=args.exclude,
     )
-    (out / "command.txt").write_text(shlex.join(["python", *sys.argv]) + "\n")
-    print(table)
-    print("\n".join(lines))
+    (out / "command.txt").write_text(command + "\n")
 
 
 if __name__ == "__main__":

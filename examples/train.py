@@ -42,16 +42,15 @@ from torchrl.record.loggers import get_logger
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from utils import (  # noqa: E402
+from recipe.envs import make_env, make_sampler  # noqa: E402
+from recipe.models import (  # noqa: E402
     ClipSettings,
     checkpoint_dir,
-    configure_torch,
-    make_env,
     make_model,
     make_optimization_stepper,
     make_replay_buffer,
-    make_sampler,
 )
+from recipe.runtime import configure_torch  # noqa: E402
 
 from torchrl_tawm import VariableDtTransform  # noqa: E402
 

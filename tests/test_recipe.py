@@ -128,25 +128,31 @@ def test_resume_errors(tmp_path):
 
 
 def test_sweep_writes_csv_and_plot(tmp_path):
-    import evaluate
+    from recipe.sweep import sweep
 
     for model in ("tawm", "baseline"):
         result = run_train(f"model={model}", "total_steps=60", f"run_dir={model}", cwd=tmp_path)
         assert result.returncode == 0, result.stderr[-3000:]
-    rows = evaluate.sweep(
+    rows = sweep(
         [str(tmp_path / "tawm"), str(tmp_path / "baseline")],
         tmp_path / "out",
         eval_dts=[0.05, 0.2],
         episodes=3,
         num_envs=2,
         progress=False,
+        echo=False,
     )
     models = {r["model"] for r in rows}
     assert models == {"tawm-euler", "baseline-repeat", "baseline-adjusted"}
     assert len(rows) == 3 * 2 * 3
     assert (tmp_path / "out" / "sweep.png").stat().st_size > 10_000
-    table = (tmp_path / "out" / "sweep.md").read_text()
-    assert table.count("(n=3)") == 6
+    report = (tmp_path / "out" / "sweep.md").read_text()
+    assert report.startswith("# Pendulum-v1 Δt sweep\n")
+    table = [line for line in report.splitlines() if line.startswith("|")]
+    assert sum(line.count("(n=3)") for line in table) == 6
+    # the verdict: 0.2 s above the training Δt, 0.05 s at it, against both variants
+    assert report.count("- Δt=0.2: tawm-euler") == 2
+    assert report.count("- Δt=0.05 (training): tawm-euler") == 2
     steps = {(r["model"], float(r["dt"])): int(r["steps"]) for r in rows}
     assert steps[("tawm-euler", 0.05)] == 40 and steps[("tawm-euler", 0.2)] == 10
 
@@ -158,14 +164,14 @@ def test_sweep_writes_csv_and_plot(tmp_path):
 
 
 def test_sweep_errors(tmp_path):
-    import evaluate
+    from recipe.sweep import sweep
 
     with pytest.raises(FileNotFoundError, match="No run or checkpoint"):
-        evaluate.sweep([str(tmp_path / "missing")], tmp_path / "out", episodes=1)
+        sweep([str(tmp_path / "missing")], tmp_path / "out", episodes=1)
     result = run_train("total_steps=60", "run_dir=run", cwd=tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]
     with pytest.raises(ValueError, match="outside the range"):
-        evaluate.sweep([str(tmp_path / "run")], tmp_path / "out", eval_dts=[5.0], episodes=1)
+        sweep([str(tmp_path / "run")], tmp_path / "out", eval_dts=[5.0], episodes=1)
     assert not (tmp_path / "out" / "sweep.csv").exists()
 
 
@@ -194,7 +200,7 @@ def test_recipe_runs_on_other_environments(tmp_path, env_overrides):
 
 
 def test_configure_torch_flushes_denormals():
-    from utils import configure_torch
+    from recipe.runtime import configure_torch
 
     torch.set_flush_denormal(False)  # a TrainingRun built earlier in this process set it
     denormal = torch.tensor([1e-39])  # stored as 0 if made while flushing
@@ -207,7 +213,7 @@ def test_configure_torch_flushes_denormals():
 
 
 def test_configure_torch_threads_by_preset():
-    from utils import configure_torch
+    from recipe.runtime import configure_torch
 
     before = torch.get_num_threads()
     try:
@@ -226,6 +232,8 @@ def test_configure_torch_threads_by_preset():
 def test_main_job_trains_sweeps_and_writes_the_verdict(tmp_path):
     import csv
 
+    from torchrl_tawm.report import NOT_SHOWN
+
     cmd = [
         sys.executable,
         str(EXAMPLES / "main_job.py"),
@@ -237,22 +245,27 @@ def test_main_job_trains_sweeps_and_writes_the_verdict(tmp_path):
         "seed_steps=50", "seed_updates=10", "batch_size=16", "env.episode_time=1.0",
         "progress=false",
     ]  # fmt: skip
-    subprocess.run(cmd, check=True, capture_output=True, timeout=600)
+    env = {**os.environ, "PYTHONPATH": str(EXAMPLES.parent)}
+    result = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
+    assert result.returncode == 0, result.stderr[-3000:]
     with (tmp_path / "out" / "sweep.csv").open() as file:
         rows = list(csv.DictReader(file))
     models = {"tawm-euler", "baseline-repeat", "baseline-adjusted"}
     assert {r["model"] for r in rows} == models
     assert len(rows) == len(models) * 5 * 2  # five evaluation Δt, two episodes each
     report = (tmp_path / "out" / "sweep.md").read_text()
+    assert report.startswith("# Pendulum-v1 Δt sweep\n")
     assert "paired difference" in report and "Δt=0.05 (training)" in report
-    # the last line counts the claims that the verdict lines above it did not show
-    verdict = [line for line in report.splitlines() if line.startswith("- ")]
-    failed = sum(line.endswith(("NOT clearly above", "BELOW")) for line in verdict[:-1])
-    from main_job import NOT_SHOWN
-
+    assert "120 environment steps" in report and "uniform" in report
+    bullets = [line[2:] for line in report.splitlines() if line.startswith("- ")]
+    # six claims (0.1 and 0.2 s above, 0.05 s at the training Δt, against both variants),
+    # the count, then the four comparisons below the training Δt, reported
+    claims, summary, reported = bullets[:6], bullets[6], bullets[7:]
+    failed = sum(line.endswith(NOT_SHOWN) for line in claims)
     assert NOT_SHOWN == ("NOT clearly above", "BELOW")
     expected = f"{failed} of 6 claims not shown" if failed else "every claim shown (6 comparisons)"
-    assert verdict[-1] == f"- {expected}"
+    assert summary == expected
+    assert sorted(line.split(":")[0] for line in reported) == ["Δt=0.01"] * 2 + ["Δt=0.02"] * 2
     assert (tmp_path / "out" / "sweep.png").stat().st_size > 0
 
 
@@ -269,26 +282,135 @@ def test_main_job_skip_training_without_runs_writes_nothing(tmp_path):
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["command.txt"]
 
 
+def test_main_job_takes_the_task_from_an_env_config(tmp_path, monkeypatch):
+    import main_job
+
+    monkeypatch.chdir(tmp_path)
+    # the runs' and results' default folders are named after the env config
+    with pytest.raises(FileNotFoundError, match="runs/pde-wave_main/tawm-euler-seed0"):
+        main_job.main(["--skip-training", "env=pde-wave"])
+    assert not (tmp_path / "results").exists()
+
+
+# The study's models as the main job trained them before they were model configs (Hydra
+# overrides of model=tawm or model=baseline): the entries that differ from TAWM-Euler's, and
+# the Δt sampler of the time-aware ones. Each config must compose to the same settings, with
+# make_tawm's defaults (dt_encoding, simnorm, discount_dt_ref) left null.
+PREVIOUS_VARIANTS = {
+    "tawm-euler": ({}, "uniform"),
+    "tawm-rk4": ({"integrator": "rk4"}, "uniform"),
+    "tawm-euler-loguniform": ({}, "loguniform"),
+    "tawm-euler-simnorm-increment": ({"simnorm": "increment"}, "uniform"),
+    "tawm-euler-dt-tau": ({"dt_encoding": "tau"}, "uniform"),
+    "tawm-euler-discount-rate": ({"discount_dt_ref": 0.05}, "uniform"),
+    "baseline": ({"time_aware": False, "integrator": "none", "fixed_dt": 0.05}, None),
+    "oracle-dt0.1": ({"time_aware": False, "integrator": "none", "fixed_dt": 0.1}, None),
+}
+
+
+@pytest.mark.parametrize("variant", sorted(PREVIOUS_VARIANTS))
+def test_model_configs_are_the_main_jobs_models(variant):
+    from recipe.config import compose_config
+    from recipe.envs import make_sampler
+    from recipe.study import model_variants
+
+    from torchrl_tawm import FixedDt, LogUniformDt, UniformDt
+
+    assert variant in model_variants(EXAMPLES / "config")
+    cfg = compose_config([f"model={variant}"])
+    assert cfg.total_steps == 8000 and cfg.eval_episodes == 30
+    assert cfg.model.name == variant and cfg.model.preset == "cpu"
+    differs, sampler = PREVIOUS_VARIANTS[variant]
+    expected = dict(
+        time_aware=True, integrator="euler", dt_encoding=None, simnorm=None,
+        discount_dt_ref=None, fixed_dt=None,
+    )  # fmt: skip
+    expected.update(differs)
+    assert {key: cfg.model.get(key) for key in expected} == expected
+    classes = {"uniform": UniformDt, "loguniform": LogUniformDt, None: FixedDt}
+    assert type(make_sampler(cfg, 0)) is classes[sampler]
+    assert bool(cfg.model.get("reference", False)) == (variant == "oracle-dt0.1")
+
+
+def test_default_config_is_the_main_jobs_and_dt_follows_the_env():
+    from recipe.config import compose_config
+
+    cfg = compose_config()
+    assert (cfg.model.name, cfg.dt.kind, cfg.total_steps) == ("tawm-euler", "uniform", 8000)
+    assert compose_config(["env=pde-wave"]).dt.kind == "loguniform"  # the paper's default
+    assert compose_config(["dt=loguniform"]).dt.kind == "loguniform"  # the command line wins
+
+
+def test_make_model_passes_only_the_options_a_config_sets(monkeypatch):
+    from recipe import models
+    from recipe.config import compose_config
+
+    calls = []
+    monkeypatch.setattr(models, "make_tawm", lambda env, **kwargs: calls.append(kwargs))
+    models.make_model(compose_config(["model=tawm-euler-dt-tau"]), env=None)
+    models.make_model(compose_config(["model=baseline"]), env=None)
+    tawm, baseline = calls
+    assert tawm["dt_encoding"] == "tau" and tawm["integrator"] == "euler"
+    assert "simnorm" not in tawm and "discount_dt_ref" not in tawm
+    assert baseline["integrator"] == "none" and baseline["time_aware"] is False
+    assert "dt_encoding" not in baseline and "simnorm" not in baseline
+
+
+def test_episode_steps_follows_the_library_rule():
+    from recipe.config import compose_config
+    from recipe.envs import episode_steps
+
+    from torchrl_tawm.dt import episode_steps as rule
+
+    cfg = compose_config()
+    assert [episode_steps(cfg, dt) for dt in (0.03, 0.05, 0.2)] == [334, 200, 50]
+    assert episode_steps(cfg, 0.03) == rule(0.03, 10.0)
+    wave = compose_config(["env=pde-wave"])
+    assert [episode_steps(wave, dt) for dt in (0.01, 0.03, 1.0)] == [500, 334, 100]
+
+
+def test_gym_actions_are_scaled_by_torchrl():
+    from recipe.config import compose_config
+    from recipe.envs import make_base_env
+    from torchrl.envs import ActionScaling
+
+    from torchrl_tawm import FixedDt
+
+    env = make_base_env(compose_config(), FixedDt(0.05), seed=0)
+    assert any(isinstance(t, ActionScaling) for t in env.transform)
+    assert env.action_spec.space.low.item() == -1.0 and env.action_spec.space.high.item() == 1.0
+    td = env.reset()
+    td["action"] = torch.tensor([0.5])
+    env.step(td)
+    # Pendulum's torque bound is 2: the planner's 0.5 is a torque of 1.0
+    assert env.base_env._env.unwrapped.last_u == pytest.approx(1.0)
+    env.close()
+
+
 def test_merge_sweeps_joins_studies_and_refuses_duplicates(tmp_path):
     import merge_sweeps
 
-    from torchrl_tawm.evaluation import write_csv
+    from torchrl_tawm.report import write_csv
 
-    def rows(model, offset):
+    def rows(model, integrator, offset):
         return [
-            dict(model=model, integrator="none", seed=0, dt=dt, episode=e, return_=0.0,
+            dict(model=model, integrator=integrator, seed=0, dt=dt, episode=e, return_=0.0,
                  time_avg_reward=-1.0 + offset + 0.01 * e, steps=10)
             for dt in (0.05, 0.1) for e in range(3)
         ]  # fmt: skip
 
-    write_csv(rows("tawm-euler", 0.2), tmp_path / "a.csv")
-    write_csv(rows("baseline-adjusted", 0.0), tmp_path / "b.csv")
+    write_csv(rows("tawm-euler", "euler", 0.2), tmp_path / "a.csv")
+    write_csv(rows("baseline-adjusted", "none", 0.0), tmp_path / "b.csv")
+    write_csv(rows("oracle-dt0.1-adjusted", "none", 0.5), tmp_path / "c.csv")
     merge_sweeps.main(
         [str(tmp_path / "a.csv"), str(tmp_path / "b.csv"), "--out", str(tmp_path / "m")]
     )
     report = (tmp_path / "m" / "sweep.md").read_text()
+    assert report.startswith("# Pendulum-v1 Δt sweep (merged)\n")
     assert "paired difference +0.200" in report and "clearly above" in report
+    assert "- every claim shown (2 comparisons)" in report
     assert (tmp_path / "m" / "sweep.png").stat().st_size > 0
+    assert (tmp_path / "m" / "command.txt").exists()
     with pytest.raises(ValueError, match="is in both"):
         merge_sweeps.merge([tmp_path / "a.csv", tmp_path / "a.csv"])
     merge_sweeps.main(
@@ -298,6 +420,18 @@ def test_merge_sweeps_joins_studies_and_refuses_duplicates(tmp_path):
     report = (tmp_path / "r" / "sweep.md").read_text()
     assert "Per-episode difference from baseline-adjusted" in report
     assert "| 0.1 | +0.200 ± 0.000 (n=3) |" in report
+    # a reference model is left out of the verdict when named
+    csvs = [str(tmp_path / f"{name}.csv") for name in "abc"]
+    merge_sweeps.main([*csvs, "--out", str(tmp_path / "o")])
+    assert "- 2 of 4 claims not shown" in (tmp_path / "o" / "sweep.md").read_text()
+    merge_sweeps.main([*csvs, "--out", str(tmp_path / "e"), "--exclude", "oracle-dt0.1-adjusted"])
+    report = (tmp_path / "e" / "sweep.md").read_text()
+    assert "- every claim shown (2 comparisons)" in report and "vs oracle" not in report
+    # another task: its training Δt from its env config
+    merge_sweeps.main([*csvs[:2], "--out", str(tmp_path / "w"), "--env", "pde-wave"])
+    report = (tmp_path / "w" / "sweep.md").read_text()
+    assert report.startswith("# pde-wave Δt sweep (merged)\n")
+    assert "Δt=0.1 (training)" in report and "Δt=0.05: tawm-euler" in report
     with pytest.raises(SystemExit):
         merge_sweeps.main(
             [str(tmp_path / "a.csv"), "--out", str(tmp_path / "x"), "--reference", "nope"]

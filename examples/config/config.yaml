@@ -1,17 +1,18 @@
 # TAWM / TD-MPC2 training recipe. Compose with config groups, e.g.
 #   python examples/train.py model=baseline
-#   python examples/train.py env=pde-burgers model=tawm model.integrator=rk4
+#   python examples/train.py env=pde-burgers model=tawm-rk4
 defaults:
+  - dt: loguniform       # the paper's; an env config may choose another (before env: it can)
   - env: pendulum
-  - model: tawm
-  - dt: loguniform
+  - model: tawm-euler    # a model config may choose its own dt too (after env: it wins)
   - log: csv
   - _self_
 
 seed: 0
 device: cpu
 threads: null            # torch threads; null: 1 for the tiny and cpu presets (faster), else torch's default
-total_steps: 6000        # environment steps (decisions)
+total_steps: 8000        # environment steps (decisions); docs/decisions.md, "8000 steps and 30 episodes"
+eval_episodes: 30        # episodes per model and Δt in the main job's sweep (same section)
 seed_steps: 1000         # random-action steps before learning starts
 seed_updates: ${seed_steps}  # updates run in one burst when the seed phase ends (TD-MPC2's)
 updates_per_step: 1

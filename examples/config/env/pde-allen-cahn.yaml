@@ -7,8 +7,8 @@ default_dt: 0.01          # control-gym's default sample time, s
 dt_min: 0.01               # the paper's training range of Δt, s
 dt_max: 1.0
 eval_dts: [0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 0.75, 1.0]
-# episode length in decisions, as TAWM: clip(int(episode_time / Δt), episode_min_steps,
-# episode_max_steps) (torchrl_tawm.envs.episode_steps); the env itself does not truncate
+# episode length in decisions, as TAWM: clip(ceil(episode_time / Δt), episode_min_steps,
+# episode_max_steps) (torchrl_tawm.dt.episode_steps); the env itself does not truncate
 episode_time: 10.0
 episode_min_steps: 100
 episode_max_steps: 500

@@ -1,5 +1,11 @@
 # Gymnasium Pendulum-v1: its `dt` is the control interval (default 0.05 s); actions are
-# rescaled to [-1, 1]. Episodes last 10 s of physical time at every Δt.
+# rescaled to [-1, 1] (torchrl.envs.ActionScaling). Episodes last 10 s of physical time at
+# every Δt.
+defaults:
+  # TAWM draws Δt uniformly per episode here: an episode at Δt holds 10/Δt transitions, so
+  # uniform episodes make the transitions log-uniform in Δt, which did better at 0.2 s than
+  # log-uniform episodes (docs/decisions.md, "The Δt sampler").
+  - override /dt@_global_.dt: uniform
 kind: gym
 name: Pendulum-v1
 default_dt: 0.05

@@ -1,0 +1,29 @@
+"""The recipe's Hydra configuration (``examples/config``), read from code as ``train.py`` reads it."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+from omegaconf import DictConfig
+
+#: the folder of ``config.yaml`` and its groups (``env``, ``model``, ``dt``, ``log``)
+CONFIG_DIR = Path(__file__).resolve().parents[1] / "config"
+
+
+def compose_config(overrides: Sequence[str] = ()) -> DictConfig:
+    """``config.yaml`` with Hydra ``overrides`` applied, e.g. ``["env=pde-wave", "model=baseline"]``.
+
+    The result holds Hydra's own node too: ``cfg.hydra.runtime.choices.env`` is the
+    name of the ``env`` config chosen (``"pendulum"``).
+    """
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
+        return compose(config_name="config", overrides=list(overrides), return_hydra_config=True)
+
+
+def task_name(env_cfg: DictConfig) -> str:
+    """The task an ``env`` config describes, for titles: its ``name``, else its kind and task."""
+    name = env_cfg.get("name")
+    return str(name) if name else f"{env_cfg.kind} {env_cfg.get('task', '')}".strip()

@@ -1,0 +1,167 @@
+"""The environment side of the recipe: the Δt sampler, episode limits, the environment.
+
+Each function turns the ``env`` and ``dt`` groups of the Hydra configuration into
+TorchRL objects: the environment carries ``VariableDtTransform`` inside each
+worker and the usual ``DoubleToFloat``, ``StepCounter``, ``InitTracker`` and
+``RewardSum`` outside.
+"""
+
+from __future__ import annotations
+
+import copy
+import warnings
+
+import gymnasium as gym
+from omegaconf import DictConfig
+from torchrl.envs import (
+    ActionScaling,
+    Compose,
+    DoubleToFloat,
+    EnvBase,
+    GymWrapper,
+    InitTracker,
+    RewardSum,
+    SerialEnv,
+    StepCounter,
+    TransformedEnv,
+)
+
+from torchrl_tawm import (
+    DtSampler,
+    FixedDt,
+    LogUniformDt,
+    PiecewiseConstantSchedule,
+    UniformDt,
+    VariableDtTransform,
+)
+from torchrl_tawm.dt import episode_steps as _episode_steps
+
+ENV_KINDS = ("gym", "pde", "metaworld")
+
+# Gymnasium warns at every construction that Pendulum's float64 bounds become float32.
+warnings.filterwarnings("ignore", message=".*precision lowered by casting to float32.*")
+
+
+def make_sampler(cfg: DictConfig, seed: int | None) -> DtSampler:
+    """The training Δt sampler: the model's ``fixed_dt`` if it has one, else the ``dt`` group."""
+    if cfg.model.get("fixed_dt") is not None:
+        return FixedDt(float(cfg.model.fixed_dt))
+    kind = cfg.dt.kind
+    if kind == "fixed":
+        return FixedDt(float(cfg.env.default_dt))
+    schedule = cfg.env.get("dt_max_schedule")
+    if schedule is not None:
+        schedule = PiecewiseConstantSchedule({int(k): float(v) for k, v in schedule.items()})
+    classes = {"loguniform": LogUniformDt, "uniform": UniformDt}
+    if kind not in classes:
+        raise ValueError(
+            f"dt.kind must be one of ['fixed', 'loguniform', 'uniform'], got {kind!r}."
+        )
+    return classes[kind](float(cfg.env.dt_min), float(cfg.env.dt_max), seed=seed, schedule=schedule)
+
+
+def episode_limits(env_cfg: DictConfig) -> dict:
+    """``VariableDtTransform``'s episode limits from an ``env`` config.
+
+    ``episode_time`` (seconds) with optional ``episode_min_steps`` / ``episode_max_steps``
+    (TAWM's PDE episodes: ``clip(ceil(T/Δt), min, max)`` decisions).
+    """
+    time = env_cfg.get("episode_time")
+    return {
+        "max_time": None if time is None else float(time),
+        "min_steps": env_cfg.get("episode_min_steps"),
+        "max_steps": env_cfg.get("episode_max_steps"),
+    }
+
+
+def episode_steps(cfg: DictConfig, dt: float) -> int:
+    """The number of decisions of one episode at ``dt`` (:func:`torchrl_tawm.dt.episode_steps`)."""
+    env = cfg.env
+    if env.get("episode_decisions") is not None:
+        return int(env.episode_decisions)
+    limits = episode_limits(env)
+    return _episode_steps(dt, limits["max_time"], limits["min_steps"], limits["max_steps"])
+
+
+def train_dt(cfg: DictConfig) -> float:
+    """The Δt a fixed-rate model was trained at (its ``fixed_dt``, else the env's default)."""
+    fixed = cfg.model.get("fixed_dt")
+    return float(cfg.env.default_dt if fixed is None else fixed)
+
+
+def train_range(cfg: DictConfig) -> tuple[float, float]:
+    """The range of Δt a time-aware model trains over: ``(env.dt_min, env.dt_max)``."""
+    return float(cfg.env.dt_min), float(cfg.env.dt_max)
+
+
+def _gym_env(env_cfg: DictConfig, device) -> EnvBase:
+    """A Gymnasium environment whose actions lie in [-1, 1], where the TD-MPC2 planner acts."""
+    gym_env = gym.make(env_cfg.name, max_episode_steps=10**9)
+    env = GymWrapper(gym_env, device=device)
+    low, high = gym_env.action_space.low, gym_env.action_space.high
+    if not ((low == -1).all() and (high == 1).all()):
+        env = TransformedEnv(env, ActionScaling())
+    return env
+
+
+def _task_env(cfg: DictConfig, sampler: DtSampler, seed: int) -> EnvBase:
+    """The task's environment with ``VariableDtTransform``: the one place that builds it.
+
+    Meta-World's factory applies the transform itself; the others get it here.
+    """
+    env_cfg = cfg.env
+    if env_cfg.kind == "metaworld":
+        from torchrl_tawm.envs.metaworld import make_metaworld_env
+
+        return make_metaworld_env(env_cfg.task, seed=seed, dt_sampler=sampler)
+    if env_cfg.kind == "gym":
+        base = _gym_env(env_cfg, cfg.device)
+    elif env_cfg.kind == "pde":
+        from torchrl_tawm.envs.pde import make_pde_env
+
+        base = make_pde_env(env_cfg.task, num_envs=int(cfg.num_envs), device=cfg.device, seed=seed)
+    else:
+        raise ValueError(f"env.kind must be one of {list(ENV_KINDS)}, got {env_cfg.kind!r}.")
+    transform = VariableDtTransform(sampler, per_step=cfg.dt.per_step, **episode_limits(env_cfg))
+    return TransformedEnv(base, transform)
+
+
+def make_base_env(cfg: DictConfig, sampler: DtSampler, seed: int) -> EnvBase:
+    """One environment with ``VariableDtTransform`` applied (before any batching), seeded."""
+    env = _task_env(cfg, sampler, seed)
+    env.set_seed(seed)
+    return env
+
+
+def make_env(
+    cfg: DictConfig, sampler: DtSampler, seed: int, num_envs: int | None = None
+) -> EnvBase:
+    """The full training or evaluation environment.
+
+    ``VariableDtTransform`` sits inside each worker; the usual ``DoubleToFloat``,
+    ``StepCounter``, ``InitTracker`` and ``RewardSum`` sit outside. A PDE
+    environment is batched natively (``cfg.num_envs``); the others run ``num_envs``
+    workers (default ``cfg.num_envs``) in a ``SerialEnv``, worker ``i`` seeded
+    ``seed + i`` with its own copy of the sampler.
+    """
+    num_envs = int(cfg.num_envs if num_envs is None else num_envs)
+    if cfg.env.kind == "pde" or num_envs == 1:
+        base = make_base_env(cfg, sampler, seed)
+    else:
+        base = SerialEnv(
+            num_envs,
+            [
+                (lambda i=i: make_base_env(cfg, _copy_sampler(sampler, seed + i), seed + i))
+                for i in range(num_envs)
+            ],
+        )
+    transforms = [DoubleToFloat(), InitTracker(), RewardSum()]
+    if "step_count" not in base.observation_spec.keys():  # Meta-World's env counts its own
+        transforms.insert(1, StepCounter())
+    return TransformedEnv(base, Compose(*transforms))
+
+
+def _copy_sampler(sampler: DtSampler, seed: int) -> DtSampler:
+    sampler = copy.deepcopy(sampler)
+    sampler.set_seed(seed)
+    return sampler

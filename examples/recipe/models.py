@@ -1,0 +1,123 @@
+"""The model side of the recipe: the model set, the replay buffer, the optimizers, a run's reload.
+
+Each function turns the ``model`` group (and the training settings) of the Hydra
+configuration into TorchRL objects, as TorchRL's own recipes do.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from omegaconf import DictConfig, OmegaConf
+from torchrl.checkpoint import Checkpoint, CheckpointError, resolve_checkpoint_path
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.data.replay_buffers.samplers import SliceSampler
+from torchrl.envs import EnvBase
+from torchrl.trainers.algorithms import TdMpc2OptimizationStepper
+
+from torchrl_tawm import make_tawm, tdmpc2_discount
+
+from .envs import episode_steps, make_env, make_sampler
+
+if TYPE_CHECKING:
+    from torchrl_tawm import TAWMParts
+
+#: ``model`` entries passed to ``make_tawm`` only when the config sets them: ``null``
+#: leaves ``make_tawm``'s own default, so the YAML files do not restate the library's
+MAKE_TAWM_OPTIONS = ("integrator", "dt_encoding", "simnorm", "discount_dt_ref")
+
+
+def make_model(cfg: DictConfig, env: EnvBase) -> TAWMParts:
+    """``make_tawm`` from the ``model`` group; the discount follows TD-MPC2's heuristic.
+
+    ``model.preset`` and ``model.time_aware`` are always passed; the entries of
+    :data:`MAKE_TAWM_OPTIONS` only when set, and ``model.overrides`` (any
+    ``make_tawm`` keyword) as given. The discount is TD-MPC2's for an episode at
+    the environment's default Δt.
+    """
+    model = cfg.model
+    default_length = episode_steps(cfg, float(cfg.env.default_dt))
+    options = {key: model.get(key) for key in MAKE_TAWM_OPTIONS}
+    overrides = OmegaConf.to_container(model.get("overrides", {}), resolve=True) or {}
+    return make_tawm(
+        env,
+        preset=model.preset,
+        time_aware=bool(model.time_aware),
+        discount=tdmpc2_discount(default_length),
+        device=cfg.device,
+        **{key: value for key, value in options.items() if value is not None},
+        **overrides,
+    )
+
+
+def make_replay_buffer(cfg: DictConfig, parts: TAWMParts) -> TensorDictReplayBuffer:
+    """Sub-trajectories of ``horizon`` transitions (``horizon + 1`` observations), batch-major.
+
+    The batch holds ``cfg.batch_size`` sub-trajectories, or the preset's batch size if unset.
+    """
+    horizon = parts.loss.horizon
+    batch_size = cfg.batch_size if cfg.get("batch_size") is not None else parts.config["batch_size"]
+    return TensorDictReplayBuffer(
+        storage=LazyTensorStorage(int(cfg.buffer_size), device=cfg.device),
+        sampler=SliceSampler(
+            slice_len=horizon,
+            traj_key=("collector", "traj_ids"),
+            strict_length=True,
+            output_layout="batch_time",
+        ),
+        batch_size=int(batch_size) * horizon,
+    )
+
+
+def make_optimization_stepper(cfg: DictConfig, parts: TAWMParts) -> TdMpc2OptimizationStepper:
+    """TD-MPC2's optimizers (``TAWMParts.optimizers``) in TorchRL's update order."""
+    optimizer_model, optimizer_actor = parts.optimizers(
+        lr=float(cfg.optim.lr), encoder_lr_scale=float(cfg.optim.encoder_lr_scale)
+    )
+    return TdMpc2OptimizationStepper(
+        parts.loss, optimizer_model, optimizer_actor, target_tau=float(cfg.optim.target_tau)
+    )
+
+
+class ClipSettings:
+    """The two attributes of a TorchRL ``Trainer`` that ``TdMpc2OptimizationStepper.step`` reads."""
+
+    def __init__(self, loss_module, clip_norm: float) -> None:
+        self.loss_module = loss_module
+        self.clip_norm = clip_norm
+        self.clip_grad_norm = True
+
+
+def checkpoint_dir(cfg: DictConfig) -> Path:
+    """Where a run's checkpoints go: ``<run_dir>/checkpoints``."""
+    return Path(cfg.run_dir) / "checkpoints"
+
+
+def load_run(path: str | Path) -> tuple[DictConfig, TAWMParts, Path]:
+    """Rebuild a run's model from its checkpoint; returns ``(cfg, parts, checkpoint_path)``.
+
+    ``path`` is a run directory (its last checkpoint is loaded) or a checkpoint.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"No run or checkpoint at {path}.")
+    candidate = path / "checkpoints" if (path / "checkpoints").is_dir() else path
+    try:
+        checkpoint_path = resolve_checkpoint_path(candidate)
+    except FileNotFoundError as err:
+        raise FileNotFoundError(
+            f"No checkpoint was found in {candidate}: train the run first."
+        ) from err
+    cfg = OmegaConf.create(Checkpoint.read_component(checkpoint_path, "config"))
+    env = make_env(cfg, make_sampler(cfg, int(cfg.seed)), int(cfg.seed), num_envs=1)
+    parts = make_model(cfg, env)
+    env.close()
+    try:
+        Checkpoint(loss_module=parts.loss).load(checkpoint_path, components={"loss_module"})
+    except (CheckpointError, RuntimeError, KeyError) as err:
+        raise ValueError(
+            f"The weights in {checkpoint_path} do not fit the model its config describes "
+            f"(preset {cfg.model.preset!r}): {err}"
+        ) from err
+    return cfg, parts, checkpoint_path

@@ -1,0 +1,97 @@
+"""The study protocol's processes: training and sweep commands run a few at a time.
+
+``examples/main_job.py`` trains each model of a study with ``examples/train.py``
+and sweeps each run with ``examples/evaluate.py``, one process per run and one
+core each; this module runs such commands and says how they go.
+"""
+
+from __future__ import annotations
+
+import shlex
+import subprocess
+import time
+from pathlib import Path
+
+
+def has_checkpoints(run_dir: Path) -> bool:
+    """Whether ``run_dir`` holds a checkpoint (of a finished or killed run)."""
+    directory = Path(run_dir) / "checkpoints"
+    return directory.is_dir() and any(directory.iterdir())
+
+
+def _last_line(path: Path) -> str:
+    if not path.exists():
+        return ""
+    text = path.read_bytes()[-4000:].decode(errors="replace")
+    parts = [p for p in text.replace("\r", "\n").split("\n") if p.strip()]
+    return parts[-1].strip() if parts else ""
+
+
+def run_pool(commands: dict[str, list[str]], logs: Path, jobs: int, poll: float = 20.0) -> None:
+    """Run the commands, ``jobs`` at a time, printing each one's last progress line now and then.
+
+    Each command's output goes to ``<logs>/<name>.log``. Ctrl-C terminates the
+    running ones (``train.py`` checkpoints on SIGTERM) and waits for them.
+
+    Raises:
+        RuntimeError: naming the commands that failed and their logs.
+    """
+    logs.mkdir(parents=True, exist_ok=True)
+    pending = list(commands.items())
+    running: dict[str, tuple[subprocess.Popen, Path]] = {}
+    failed: dict[str, Path] = {}
+    try:
+        while pending or running:
+            while pending and len(running) < jobs:
+                name, cmd = pending.pop(0)
+                log = logs / f"{name}.log"
+                print(f"[{name}] {shlex.join(cmd)}\n        log: {log}", flush=True)
+                running[name] = (
+                    subprocess.Popen(cmd, stdout=log.open("w"), stderr=subprocess.STDOUT),
+                    log,
+                )
+            time.sleep(poll)
+            for name, (proc, log) in list(running.items()):
+                state = "running" if proc.poll() is None else f"exit {proc.returncode}"
+                print(f"[{name}] {state}: {_last_line(log)[:150]}", flush=True)
+                if proc.poll() is not None:
+                    del running[name]
+                    if proc.returncode != 0:
+                        failed[name] = log
+    except KeyboardInterrupt:
+        for proc, _ in running.values():
+            proc.terminate()  # train.py checkpoints on SIGTERM before it exits
+        for proc, _ in running.values():
+            proc.wait()
+        raise
+    if failed:
+        raise RuntimeError("failed: " + ", ".join(f"{n} (see {log})" for n, log in failed.items()))
+
+
+#: model configs that the named variants extend, not studies' models of their own
+MODEL_BASES = ("tawm",)
+
+
+def model_variants(config_dir: Path) -> list[str]:
+    """The models a study can train: the ``model`` configs, less :data:`MODEL_BASES`."""
+    names = (path.stem for path in (Path(config_dir) / "model").glob("*.yaml"))
+    return sorted(name for name in names if name not in MODEL_BASES)
+
+
+def describe_training(models: dict, default_dt: float, dt_range: tuple[float, float]) -> str:
+    """One sentence on how the study's models drew Δt, from their composed configs."""
+    samplers: dict[str, list[str]] = {}
+    for variant, cfg in models.items():
+        if cfg.model.time_aware and cfg.model.get("fixed_dt") is None:
+            unit = "step" if cfg.dt.per_step else "episode"
+            samplers.setdefault(f"{cfg.dt.kind} per {unit}", []).append(variant)
+    fixed = sorted(
+        {float(cfg.model.fixed_dt) for cfg in models.values() if cfg.model.get("fixed_dt")}
+    )
+    parts = [
+        f"{', '.join(variants)} trained with Δt ~ {kind} in [{dt_range[0]:g}, {dt_range[1]:g}] s"
+        for kind, variants in samplers.items()
+    ]
+    if fixed:
+        parts.append(f"fixed-Δt models at {', '.join(f'{dt:g}' for dt in fixed)} s")
+    return "; ".join(parts) + f" (the environment's default Δt: {default_dt:g} s)."

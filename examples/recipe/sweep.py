@@ -1,0 +1,112 @@
+"""The Δt sweep of trained runs: load each, run the paper's protocol, write the report.
+
+``examples/evaluate.py`` is its command line; ``examples/main_job.py`` runs that
+once per run of a study.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import torch
+from omegaconf import DictConfig
+
+from torchrl_tawm import FixedDt
+from torchrl_tawm.evaluation import (
+    BASELINE_VARIANTS,
+    SweepAgent,
+    closing,
+    dt_sweep,
+    fixed_dt_agents,
+    time_aware_agent,
+)
+from torchrl_tawm.report import read_csv, write_csv, write_report
+
+from .config import task_name
+from .envs import episode_steps, make_env, train_dt, train_range
+from .models import load_run
+
+
+def agents_for(
+    cfg: DictConfig, parts, variants: Sequence[str] = BASELINE_VARIANTS
+) -> list[SweepAgent]:
+    """The sweep's agents for one run: itself if time-aware, else its baseline variants."""
+    name, seed = str(cfg.model.name), int(cfg.seed)
+    if cfg.model.time_aware:
+        return [
+            time_aware_agent(name, parts.planner, integrator=str(cfg.model.integrator), seed=seed)
+        ]
+    return fixed_dt_agents(name, parts.planner, train_dt(cfg), seed=seed, variants=variants)
+
+
+def sweep(
+    runs: Sequence[str | Path],
+    out: str | Path,
+    *,
+    eval_dts: Sequence[float] | None = None,
+    episodes: int = 10,
+    num_envs: int = 5,
+    env_seed: int = 12345,
+    progress: bool = True,
+    name: str = "sweep",
+    baseline_variants: Sequence[str] = BASELINE_VARIANTS,
+    command: str | None = None,
+    echo: bool = True,
+) -> list[dict]:
+    """Evaluate ``runs`` over ``eval_dts`` (default: the first run's ``env.eval_dts``).
+
+    Writes ``<out>/<name>.csv`` as episodes finish (an interrupted sweep keeps what
+    it ran), then the report (``.csv``, ``.png``, ``.md`` with the verdict) by
+    :func:`torchrl_tawm.report.write_report`. Returns the rows.
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    loaded = [load_run(run) for run in runs]
+    cfg0 = loaded[0][0]
+    if eval_dts is None:
+        eval_dts = [float(dt) for dt in cfg0.env.eval_dts]
+    # Refuse an evaluation Δt the environment cannot honour before anything runs.
+    for dt in eval_dts:
+        with closing(make_env(cfg0, FixedDt(dt), env_seed, num_envs=1)) as probe:
+            probe.reset()
+    csv_path = out / f"{name}.csv"
+    records: list = []
+
+    def save(record):
+        records.append(record)
+        write_csv(records, csv_path)
+
+    for cfg, parts, _ in loaded:
+        agents = agents_for(cfg, parts, tuple(baseline_variants))
+
+        def make_eval_env(dt: float, seed: int, cfg=cfg, parts=parts):
+            env = make_env(cfg, FixedDt(dt), seed, num_envs=min(num_envs, episodes))
+            env.append_transform(parts.planner.make_tensordict_primer())
+            return env
+
+        with torch.no_grad():
+            dt_sweep(
+                make_eval_env,
+                agents,
+                eval_dts,
+                episodes=episodes,
+                max_steps=lambda dt, cfg=cfg: episode_steps(cfg, dt),
+                env_seed=env_seed,
+                progress=progress,
+                on_record=save,
+            )
+    rows = read_csv(csv_path)
+    write_report(
+        rows,
+        out,
+        name=name,
+        title=f"{task_name(cfg0.env)} Δt sweep",
+        train_dt=float(cfg0.env.default_dt),
+        train_range=train_range(cfg0),
+        command=command,
+        notes=f"Runs: {', '.join(str(run) for run in runs)}; {episodes} episodes per model and Δt; "
+        "time-averaged reward, mean ± 95% CI (n episodes).",
+        echo=echo,
+    )
+    return rows
