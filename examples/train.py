@@ -46,14 +46,9 @@ from torchrl.trainers.algorithms import TdMpc2OptimizationStepper, TdMpc2Trainer
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from utils import (  # noqa: E402
-    checkpoint_dir,
-    configure_torch,
-    make_env,
-    make_model,
-    make_replay_buffer,
-    make_sampler,
-)
+from recipe.envs import make_env, make_sampler  # noqa: E402
+from recipe.models import checkpoint_dir, make_model, make_replay_buffer  # noqa: E402
+from recipe.runtime import configure_torch  # noqa: E402
 
 from torchrl_tawm import VariableDtTransform  # noqa: E402
 

@@ -23,8 +23,9 @@ ALLOWED = {
     "loss": {"dt", "_dispatch"},
     "builders": {"dt", "integrators", "layers", "world_model", "planner", "loss"},
     "report": {"dt"},
-    "evaluation": {"dt", "transforms", "report"},
 }
+#: evaluation sits on top of the core (but runs any environment it is given)
+ALLOWED["evaluation"] = set(ALLOWED) - {"envs"}
 
 
 def _part(path: Path) -> str:

@@ -34,8 +34,23 @@ from torchrl_tawm.dt import (
     log_time,
     tau,
 )
+from torchrl_tawm.evaluation import (
+    SweepAgent,
+    dt_sweep,
+    fixed_dt_agents,
+    run_episodes,
+    time_aware_agent,
+)
 from torchrl_tawm.loss import TAWMLoss, tdmpc2_discount
 from torchrl_tawm.planner import TAWMPlanner, TimeAwarePlanner
+from torchrl_tawm.report import (
+    paired_difference,
+    plot_sweep,
+    read_csv,
+    verdict,
+    write_csv,
+    write_report,
+)
 from torchrl_tawm.transforms import VariableDtTransform
 from torchrl_tawm.world_model import (
     TAWMDynamics,
@@ -79,6 +94,19 @@ __all__ = [
     "PRESETS",
     "make_q_ensemble",
     "make_policy_prior",
+    # evaluation: the paper's protocol and the sweep
+    "SweepAgent",
+    "time_aware_agent",
+    "fixed_dt_agents",
+    "run_episodes",
+    "dt_sweep",
+    # reporting: records, the paired verdict, the plot
+    "write_csv",
+    "read_csv",
+    "paired_difference",
+    "verdict",
+    "plot_sweep",
+    "write_report",
 ]
 
 #: Names that left the top level, and the module that holds each now.
