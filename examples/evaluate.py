@@ -46,6 +46,13 @@ def main(argv: list[str] | None = None) -> None:
         choices=list(BASELINE_VARIANTS),
         help="how a fixed-Δt baseline is run at another Δt",
     )
+    parser.add_argument(
+        "--plan-dt",
+        type=float,
+        default=None,
+        help="time-aware planners search with model steps of max(Δt, PLAN_DT) s "
+        "(TAWMPlanner.plan_dt); recorded as <model>-plan_dt<PLAN_DT>",
+    )
     args = parser.parse_args(argv)
     configure_torch(args.threads)
     sweep(
@@ -57,6 +64,7 @@ def main(argv: list[str] | None = None) -> None:
         env_seed=args.env_seed,
         name=args.name,
         baseline_variants=tuple(args.baseline_variants),
+        plan_dt=args.plan_dt,
         command=shlex.join(["python", *(sys.argv if argv is None else ["evaluate.py", *argv])]),
     )
 

@@ -342,14 +342,15 @@ def test_old_report_imports_still_work():
         assert getattr(evaluation, name) is getattr(report, name)
 
 
-def test_report_imports_neither_the_runners_nor_its_extras():
+def test_report_imports_none_of_its_extras():
+    # (that report.py imports nothing of the runners is tests/test_layout.py's check; the
+    # package root imports both)
     import subprocess
     import sys
 
     code = (
         "import sys, torchrl_tawm.report; "
-        "print(sorted(m for m in ('torchrl_tawm.evaluation', 'matplotlib', 'scipy') "
-        "if m in sys.modules))"
+        "print(sorted(m for m in ('matplotlib', 'scipy') if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"

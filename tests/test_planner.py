@@ -308,3 +308,14 @@ def test_plan_dt_errors():
     wm, pi, q = parts(time_aware=False)
     with pytest.raises(ValueError, match="plan_dt=0.05 .* needs a model that reads Δt"):
         TAWMPlanner(wm, pi, q, plan_dt=0.05, **SEARCH)
+
+
+def test_plan_dt_can_be_set_after_construction_with_the_same_checks():
+    wm, pi, q = parts()
+    planner = TAWMPlanner(wm, pi, q, **SEARCH)
+    planner.plan_dt = 0.05
+    assert planner.plan_dt == 0.05
+    with pytest.raises(ValueError, match="plan_dt must be finite"):
+        planner.plan_dt = float("inf")
+    planner.plan_dt = None
+    assert planner.plan_dt is None

@@ -140,6 +140,15 @@ class TAWMPlanner(TdMpc2Planner):
         )
         if self.reads_dt:
             self.in_keys = [self.observation_key, dt_key, self.is_init_key, self.prev_mean_key]
+        self.plan_dt = plan_dt
+
+    @property
+    def plan_dt(self) -> float | None:
+        """The shortest model step of the search, in seconds (``None``: the control Δt)."""
+        return self.__dict__.get("_plan_dt")
+
+    @plan_dt.setter
+    def plan_dt(self, plan_dt: float | None) -> None:
         if plan_dt is not None:
             plan_dt = check_seconds("plan_dt", plan_dt)
             if not self.reads_dt:
@@ -148,7 +157,7 @@ class TAWMPlanner(TdMpc2Planner):
                     "which needs a model that reads Δt; this one reads none (a fixed-Δt "
                     "TD-MPC2 takes model_steps_per_action instead)."
                 )
-        self.plan_dt = plan_dt
+        self.__dict__["_plan_dt"] = plan_dt
 
     # Upstream calls .train() recursively twice per plan (milliseconds at small sizes): flip flags.
     @contextmanager

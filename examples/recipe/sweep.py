@@ -31,9 +31,14 @@ from .models import load_run
 def agents_for(
     cfg: DictConfig, parts, variants: Sequence[str] = BASELINE_VARIANTS
 ) -> list[SweepAgent]:
-    """The sweep's agents for one run: itself if time-aware, else its baseline variants."""
+    """The sweep's agents for one run: itself if time-aware, else its baseline variants.
+
+    A time-aware planner with a ``plan_dt`` is named ``<model>-plan_dt<value>``.
+    """
     name, seed = str(cfg.model.name), int(cfg.seed)
     if cfg.model.time_aware:
+        if parts.planner.plan_dt is not None:
+            name = f"{name}-plan_dt{parts.planner.plan_dt:g}"
         return [
             time_aware_agent(name, parts.planner, integrator=str(cfg.model.integrator), seed=seed)
         ]
@@ -53,12 +58,15 @@ def sweep(
     baseline_variants: Sequence[str] = BASELINE_VARIANTS,
     command: str | None = None,
     echo: bool = True,
+    plan_dt: float | None = None,
 ) -> list[dict]:
     """Evaluate ``runs`` over ``eval_dts`` (default: the first run's ``env.eval_dts``).
 
     Writes ``<out>/<name>.csv`` as episodes finish (an interrupted sweep keeps what
     it ran), then the report (``.csv``, ``.png``, ``.md`` with the verdict) by
-    :func:`torchrl_tawm.report.write_report`. Returns the rows.
+    :func:`torchrl_tawm.report.write_report`. ``plan_dt`` sets the time-aware
+    planners' :attr:`~torchrl_tawm.TAWMPlanner.plan_dt` (the fixed-Δt baselines
+    have their own variants). Returns the rows.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -78,6 +86,8 @@ def sweep(
         write_csv(records, csv_path)
 
     for cfg, parts, _ in loaded:
+        if plan_dt is not None and cfg.model.time_aware:
+            parts.planner.plan_dt = plan_dt
         agents = agents_for(cfg, parts, tuple(baseline_variants))
 
         def make_eval_env(dt: float, seed: int, cfg=cfg, parts=parts):
