@@ -1,0 +1,19 @@
+# DeepMind Control cartpole-swingup through TorchRL's DMControlEnv (the dmc extra). Δt is the
+# control interval: each decision integrates floor(Δt / 10 ms) physics steps at the task's own
+# 10 ms timestep plus one at the remainder (torchrl_tawm.envs.dmc.DMControlDtAdapter, accepted
+# range [1 ms, 200 ms]). dm_control's time limit (1000 control steps) is lifted: episodes last
+# episode_time seconds of simulated time at every Δt.
+# Built by torchrl_tawm.envs.dmc.make_dmc_env(domain, task, seed=...) (a flat float64
+# "observation", actions in [-1, 1]), wrapped in VariableDtTransform(sampler,
+# max_time=episode_time); the numbers below are torchrl_tawm.envs.dmc.recipe_dts(domain, task,
+# action_repeat=action_repeat) and default_episode_time(domain, task) (tests/test_dmc.py checks).
+kind: dmc
+domain: cartpole
+task: swingup
+control_timestep: 0.01  # dm_control's control_timestep() for the task, s
+action_repeat: 2        # TD-MPC2's on DMC: the baseline decides every 2 control steps
+default_dt: 0.02        # control_timestep × action_repeat: the baseline's training Δt, s
+dt_min: 0.01            # 0.5 × default_dt: the TAWM training range (docs/dmc.md says why)
+dt_max: 0.16            # 8 × default_dt
+eval_dts: [0.01, 0.02, 0.04, 0.08, 0.16]  # octaves across the training range
+episode_time: 10.0      # dm_control's episode: 1000 control steps of 10 ms (500 decisions at default_dt)
