@@ -8,6 +8,7 @@ import pytest
 import torch
 import yaml
 from dm_control import suite
+from dm_control.rl import control
 from torchrl.envs import DMControlEnv, DMControlWrapper, GymEnv, ParallelEnv, TransformedEnv
 from torchrl.envs.utils import check_env_specs
 
@@ -293,6 +294,16 @@ def test_one_adapter_per_environment():
         TransformedEnv(base, VariableDtTransform(FixedDt(0.01))).reset()
 
 
+def test_timestep_restored_when_mujoco_fails_mid_decision():
+    env = wrapped("walker", "walk", FixedDt(0.001))  # one step at 1 ms, below h = 2.5 ms
+    td = env.reset()
+    physics = env.base_env._env.physics
+    physics.data.qvel[:] = 1e12
+    with pytest.raises(control.PhysicsError, match="mjWARN_BADQVEL"):
+        env.step(td.set("action", torch.zeros(6, dtype=torch.float64)))
+    assert physics.model.opt.timestep == 0.0025
+
+
 def test_per_step_dt():
     env = wrapped("walker", "walk", LogUniformDt(0.005, 0.1), per_step=True)
     physics = env.base_env._env.physics
@@ -332,6 +343,8 @@ def test_factory_observation_action_and_seed():
     td = lqr.reset()
     lqr.step(td.set("action", torch.full((1,), 0.5, dtype=torch.float64)))
     assert lqr._env.physics.data.ctrl[0] == pytest.approx(5e9)
+    with pytest.raises(ValueError, match="FlatDMControlEnv flattens state observations"):
+        FlatDMControlEnv("cartpole", "swingup", from_pixels=True)
 
 
 @pytest.mark.parametrize(

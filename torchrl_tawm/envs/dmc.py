@@ -414,8 +414,10 @@ class DMControlDtAdapter(DtAdapter):
         physics.model.opt.timestep = timestep
         # dm_control's legacy step finishes the previous step's mj_step1 with mj_step2: redo the
         # position/velocity stage at the new timestep (RK4's mj_step recomputes it itself).
+        # Checked as dm_control checks its own steps: a diverged state raises PhysicsError.
         if physics.legacy_step and physics.model.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4:
-            mujoco.mj_step1(physics.model.ptr, physics.data.ptr)
+            with physics.check_invalid_state():
+                mujoco.mj_step1(physics.model.ptr, physics.data.ptr)
 
 
 class FlatDMControlEnv(DMControlEnv):
@@ -435,6 +437,14 @@ class FlatDMControlEnv(DMControlEnv):
         >>> env.observation_spec["observation"].shape  # orientations 14, height 1, velocity 9
         torch.Size([24])
     """
+
+    def _build_env(self, env_name: str, task_name: str, _seed: int | None = None, **kwargs):
+        if kwargs.get("from_pixels"):
+            raise ValueError(
+                "FlatDMControlEnv flattens state observations; for pixels use TorchRL's "
+                "DMControlEnv(domain, task, from_pixels=True)."
+            )
+        return super()._build_env(env_name, task_name, _seed=_seed, **kwargs)
 
     def _make_specs(self, env: Any) -> None:
         super()._make_specs(env)
