@@ -389,3 +389,24 @@ def test_lazy_names_from_envs():
     assert "make_dmc_env" in dir(envs) and "make_dmc_env" not in envs.__all__
     with pytest.raises(AttributeError, match="has no attribute 'make_dmc'"):
         envs.make_dmc  # noqa: B018
+
+
+def test_auto_finds_the_dmc_adapter_without_importing_the_family():
+    # a user's own DMControlEnv, no import of torchrl_tawm.envs.dmc: "auto" imports it
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from torchrl.envs import DMControlEnv, TransformedEnv\n"
+        "from torchrl_tawm import FixedDt, VariableDtTransform\n"
+        "assert 'torchrl_tawm.envs.dmc' not in sys.modules\n"
+        "env = TransformedEnv(DMControlEnv('cartpole', 'swingup'), VariableDtTransform(FixedDt(0.02)))\n"
+        "env.reset()\n"
+        "print(type(env.transform.adapter).__name__)\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=300
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert result.stdout.strip() == "DMControlDtAdapter"

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import abc
 import copy
+import importlib
 import math
 from typing import Any, ClassVar, Literal
 
@@ -473,11 +474,30 @@ ADAPTERS: dict[str, type[DtAdapter]] = {
 }
 
 
+#: Simulators whose adapter lives in an environment family of this package, by the top-level
+#: package of the simulator's (or the TorchRL env's) class: ``adapter="auto"`` imports the
+#: family, which registers its adapter, when it meets one of them.
+_FAMILY_ADAPTERS = {
+    "dm_control": "torchrl_tawm.envs.dmc",
+    "metaworld": "torchrl_tawm.envs.metaworld",
+}
+
+
+def _import_family_adapters(env: EnvBase) -> None:
+    classes = [*type(env).__mro__, *type(find_simulator(env)).__mro__]
+    packages = {cls.__module__.split(".")[0] for cls in classes}
+    packages |= {"dm_control" for cls in classes if cls.__module__.endswith("libs.dm_control")}
+    for package, module in _FAMILY_ADAPTERS.items():
+        if package in packages:
+            importlib.import_module(module)
+
+
 def make_adapter(adapter: str | DtAdapter, env: EnvBase) -> DtAdapter:
     """Resolve ``adapter`` (an instance, a name in :data:`ADAPTERS` or ``"auto"``) for ``env``."""
     if isinstance(adapter, DtAdapter):
         return adapter
     if adapter == "auto":
+        _import_family_adapters(env)
         for candidate in DtAdapter._auto_adapters:
             if candidate.detect(env):
                 return candidate.for_env(env)
