@@ -180,8 +180,9 @@ def test_sweep_errors(tmp_path):
     [
         ["env=pde-wave", "num_envs=2"],
         ["env=metaworld", "env.task=assembly"],
+        ["env=dmc-cartpole-swingup", "env.episode_time=2.0"],
     ],
-    ids=["pde-wave", "metaworld"],
+    ids=["pde-wave", "metaworld", "dmc-cartpole"],
 )
 def test_recipe_runs_on_other_environments(tmp_path, env_overrides):
     result = run_train(
@@ -437,3 +438,22 @@ def test_merge_sweeps_joins_studies_and_refuses_duplicates(tmp_path):
             [str(tmp_path / "a.csv"), "--out", str(tmp_path / "x"), "--reference", "nope"]
         )
     assert not (tmp_path / "x").exists()  # nothing written for a bad reference
+
+
+def test_recipe_trains_a_few_hundred_steps_on_dmc(tmp_path):
+    # DeepMind Control cartpole-swingup, Δt drawn per episode in [0.01, 0.16] s, 2-s episodes
+    result = run_train(
+        "env=dmc-cartpole-swingup",
+        "env.episode_time=2.0",
+        "total_steps=300",
+        "seed_steps=100",
+        "seed_updates=10",
+        "run_dir=run",
+        cwd=tmp_path,
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    path = resolve_checkpoint_path(tmp_path / "run" / "checkpoints")
+    state = Checkpoint.read_component(path, "run_state")
+    assert state["collected_frames"] == 300
+    assert state["updates"] == (300 - 100 + 1) + 10
+    assert state["episodes"] >= 2

@@ -36,7 +36,7 @@ from torchrl_tawm import (
 )
 from torchrl_tawm.dt import episode_steps as _episode_steps
 
-ENV_KINDS = ("gym", "pde", "metaworld")
+ENV_KINDS = ("gym", "pde", "metaworld", "dmc")
 
 # Gymnasium warns at every construction that Pendulum's float64 bounds become float32.
 warnings.filterwarnings("ignore", message=".*precision lowered by casting to float32.*")
@@ -124,6 +124,10 @@ def _task_env(cfg: DictConfig, sampler: DtSampler, seed: int) -> EnvBase:
         base = make_metaworld_env(
             env_cfg.task, seed=seed, device=cfg.device, action_repeat=int(env_cfg.action_repeat)
         )
+    elif env_cfg.kind == "dmc":
+        from torchrl_tawm.envs.dmc import make_dmc_env
+
+        base = make_dmc_env(env_cfg.domain, env_cfg.task, seed=seed, device=cfg.device)
     elif env_cfg.kind == "gym":
         base = _gym_env(env_cfg, cfg.device)
     elif env_cfg.kind == "pde":

@@ -7,6 +7,7 @@
 # "observation", actions in [-1, 1]), wrapped in VariableDtTransform(sampler,
 # max_time=episode_time); the numbers below are torchrl_tawm.envs.dmc.recipe_dts(domain, task,
 # action_repeat=action_repeat) and default_episode_time(domain, task) (tests/test_dmc.py checks).
+name: dmc-walker-walk
 kind: dmc
 domain: walker
 task: walk

@@ -3,6 +3,7 @@
 # Built by torchrl_tawm.envs.metaworld.make_metaworld_env(task, seed=...), wrapped in
 # VariableDtTransform(sampler, max_steps=EPISODE_DECISIONS) (torchrl_tawm.envs.metaworld).
 # Usage (once the recipe lands): python examples/train.py env=metaworld env.task=assembly
+name: metaworld-${env.task}
 kind: metaworld
 task: assembly          # one of the paper's nine: assembly, basketball, box-close, faucet-open,
                         # hammer, handle-pull, lever-pull, pick-out-of-hole, sweep-into
