@@ -135,19 +135,20 @@ class TestParity:
 
     @pytest.mark.parametrize("dt", [0.01, 0.02])
     def test_allen_cahn(self, dt):
-        assert _parity("allen_cahn", dt) < 1e-6
+        # control-gym's integration step, passed to both (ours defaults to 1e-2)
+        assert _parity("allen_cahn", dt, integration_time=1e-3) < 1e-6
 
     @pytest.mark.slow
     def test_allen_cahn_slow(self):
-        assert _parity("allen_cahn", 0.05) < 1e-6
+        assert _parity("allen_cahn", 0.05, integration_time=1e-3) < 1e-6
 
     @pytest.mark.parametrize("dt", [0.05, 0.1, 0.2])
     def test_burgers_coarse_step(self, dt):
-        # control-gym's default integration step
+        # control-gym's default integration step, and ours
         assert _parity("burgers", dt, integration_time=1e-3) < 1e-6
 
     def test_burgers(self):
-        # TAWM's integration step, the default: 500 ETDRK4 steps per decision
+        # TAWM's integration step: 500 ETDRK4 steps per decision
         assert _parity("burgers", 0.05, integration_time=1e-4) < 1e-6
 
     @pytest.mark.slow
@@ -159,8 +160,9 @@ class TestParity:
         """control-gym takes int(0.03 // 1e-3) = 29 steps; we take 30."""
         assert 0.03 // 1e-3 == 29
         # ours at 0.03 == control-gym at a sample time that floors to 30
-        assert _parity("allen_cahn", 0.03, n_steps=10, cg_dt=0.03 + 1e-12) < 1e-6
-        assert _parity("allen_cahn", 0.03, n_steps=10) > 1e-4
+        kw = {"integration_time": 1e-3}
+        assert _parity("allen_cahn", 0.03, n_steps=10, cg_dt=0.03 + 1e-12, **kw) < 1e-6
+        assert _parity("allen_cahn", 0.03, n_steps=10, **kw) > 1e-4
 
     def test_compat_observation_and_reward(self):
         """controlgym_compat=True returns control-gym's lagged observation and reward."""
@@ -177,13 +179,131 @@ class TestParity:
             assert nxt["reward"].item() == pytest.approx(rew, rel=1e-6)
 
 
+# ------------------------------------------------- accuracy of the default step
+#: the paper's evaluation grid of Δt (s)
+EVAL_DTS = (0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 0.75, 1.0)
+#: the bound on the default integration step's error against h = 1e-4 (docs/pde.md): the
+#: max over an episode of the relative L2 state error, and the return's relative error
+EPISODE_RTOL = 1e-3
+#: control-gym's own (TAWM's) integration step, the reference
+REFERENCE_STEP = {"burgers": 1e-4, "allen_cahn": 1e-4}
+
+
+def _episodes(task: str, h: float, decisions: dict[float, int], n_states: int = 1):
+    """States after each decision and returns at each Δt, integrated with step ``h``.
+
+    Seeded initial states and uniform actions (the same for every ``h``), sensor noise off;
+    the Δt of equal decision counts run as one batch, each element at its own Δt.
+    """
+    groups: dict[int, list[float]] = {}
+    for dt, n_dec in decisions.items():
+        groups.setdefault(n_dec, []).append(dt)
+    out = {}
+    for n_dec, dts in groups.items():
+        n = len(dts) * n_states
+        env = ENVS[task](batch_size=n, integration_time=h, sensor_noise=False, seed=0)
+        env.reset()
+        env.set_sample_time(torch.tensor(dts, dtype=torch.float64).repeat_interleave(n_states))
+        gen = torch.Generator().manual_seed(1)
+        states, returns = [], torch.zeros(n, dtype=torch.float64)
+        for a in torch.rand(n_dec, n, 8, generator=gen) * 2 - 1:
+            env.step(TensorDict({"action": a}, [n]))
+            states.append(env.state)
+            # the reward -(|x'|² + |a|²), in float64
+            returns -= states[-1].square().sum(-1) + a.double().square().sum(-1)
+        states = torch.stack(states)
+        for i, dt in enumerate(dts):
+            rows = slice(i * n_states, (i + 1) * n_states)
+            out[dt] = (states[:, rows], returns[rows])
+    return out
+
+
+def _episode_errors(task: str, decisions: dict[float, int]) -> dict[float, tuple[float, float]]:
+    """``{Δt: (max relative state error, return's relative error)}`` of the default step."""
+    threads = torch.get_num_threads()
+    try:
+        torch.set_num_threads(1)  # small batches: multi-threaded FFTs stall on shared cores
+        default = _episodes(task, ENVS[task]().integration_time, decisions)
+        ref = _episodes(task, REFERENCE_STEP[task], decisions)
+    finally:
+        torch.set_num_threads(threads)
+    errors = {}
+    for dt, (x, r) in default.items():
+        x_ref, r_ref = ref[dt]
+        state_err = ((x - x_ref).norm(dim=-1) / x_ref.norm(dim=-1)).max().item()
+        errors[dt] = (state_err, ((r - r_ref).abs() / r_ref.abs()).max().item())
+    return errors
+
+
+class TestDefaultStepAccuracy:
+    """The default integration step against control-gym's h = 1e-4 at every Δt of the grid.
+
+    The reference is ours at h = 1e-4 in float64, which TestParity checks against
+    control-gym to 1e-6 per decision.
+    """
+
+    @pytest.mark.parametrize("task", ["burgers", "allen_cahn"])
+    def test_first_second(self, task):
+        # the first decisions of each Δt: 10 of the small Δt, 1 of the large (<= 1 s each)
+        decisions = {dt: 10 if dt <= 0.1 else 1 for dt in EVAL_DTS}
+        errors = _episode_errors(task, decisions)
+        assert max(max(e) for e in errors.values()) < EPISODE_RTOL, errors
+
+    @pytest.mark.slow
+    @pytest.mark.parametrize("task", ["burgers", "allen_cahn"])
+    def test_whole_episodes(self, task):
+        # the paper's episodes: clip(ceil(10 s / Δt), 100, 500) decisions (5 to 100 s)
+        errors = _episode_errors(task, {dt: episode_steps(dt) for dt in EVAL_DTS})
+        assert max(max(e) for e in errors.values()) < EPISODE_RTOL, errors
+
+
+class TestBurgersStability:
+    """Burgers' step is halved where its Courant number h max|u| / Δx would exceed 0.5."""
+
+    def _pulses(self, amplitudes, **kw):
+        env = BurgersEnv(batch_size=len(amplitudes), sensor_noise=False, seed=0, **kw)
+        spread = torch.full((len(amplitudes),), 0.05, dtype=torch.float64)
+        x0 = env.initial_state(torch.tensor(amplitudes, dtype=torch.float64), spread)
+        env.reset(TensorDict({"state": x0}, [len(amplitudes)]), set_state=True)
+        return env, x0
+
+    def test_halving_is_the_finer_step(self):
+        # Courant numbers 0.28, 0.77 and 1.5 at h = 1e-3: 0, 1 and 2 halvings
+        env, x0 = self._pulses([1.1, 3.0, 6.0], sample_time=0.02)
+        assert env._step_halvings(env.state).tolist() == [0, 1, 2]
+        actions = _actions(2, 3)
+        batched = _run_ours(env, x0.numpy(), actions)
+        for i, h in enumerate([1e-3, 5e-4, 2.5e-4]):
+            single = BurgersEnv(
+                sample_time=0.02, integration_time=h, max_courant=None, sensor_noise=False
+            )
+            ours = _run_ours(single, x0[i : i + 1].numpy(), actions[:, i : i + 1])
+            np.testing.assert_allclose(batched[:, i], ours[:, 0], rtol=1e-10, atol=1e-12)
+
+    def test_steep_pulse_stays_finite(self):
+        # an amplitude-6 pulse: the fixed step h = 1e-3 blows up in one decision
+        fixed, _ = self._pulses([6.0], sample_time=0.2, max_courant=None)
+        td = fixed.step(TensorDict({"action": torch.zeros(1, 8)}, [1]))["next"]
+        assert td["blown_up"].all()
+        guarded, _ = self._pulses([6.0], sample_time=0.2)
+        td = guarded.step(TensorDict({"action": torch.zeros(1, 8)}, [1]))["next"]
+        assert not td["blown_up"].any() and guarded.state.abs().max() < 6
+
+    def test_bad_max_courant(self):
+        for bad in (0.0, -1.0, math.nan):
+            with pytest.raises(ValueError, match="max_courant must be positive or None"):
+                BurgersEnv(max_courant=bad)
+
+
 # --------------------------------------------------------------- numerics
 class TestSubsteps:
     def test_partial_step(self):
         """A Δt that is not a multiple of h ends with a partial step, not a dropped one."""
         x0 = AllenCahnEnv().initial_state(torch.tensor([0.05])).numpy()
         actions = _actions(5)
-        coarse = AllenCahnEnv(sample_time=0.0125, sensor_noise=False)  # 12 steps + 0.5e-3
+        coarse = AllenCahnEnv(  # 12 steps + 0.5e-3
+            sample_time=0.0125, integration_time=1e-3, sensor_noise=False
+        )
         fine = AllenCahnEnv(sample_time=0.0125, integration_time=2.5e-4, sensor_noise=False)
         assert coarse._plan_dt is None
         a, b = _run_ours(coarse, x0, actions), _run_ours(fine, x0, actions)
@@ -191,7 +311,8 @@ class TestSubsteps:
         assert fine._plan.partials is None
         assert _rel_err(a, b) < 1e-6
         # dropping the partial step would lose 4% of the interval
-        dropped = _run_ours(AllenCahnEnv(sample_time=0.012, sensor_noise=False), x0, actions)
+        dropped_env = AllenCahnEnv(sample_time=0.012, integration_time=1e-3, sensor_noise=False)
+        dropped = _run_ours(dropped_env, x0, actions)
         assert _rel_err(dropped, b) > 1e-3
 
     @pytest.mark.parametrize("task", ["burgers", "allen_cahn", "wave"])

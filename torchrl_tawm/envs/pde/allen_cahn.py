@@ -16,11 +16,17 @@ class AllenCahnEnv(SpectralPDEEnv):
     """Allen-Cahn equation ``u_t = ν² u_xx - V (u³ - u) + B a`` (control-gym's ``allen_cahn``).
 
     Periodic domain of length 2 on 256 points, ν = 1e-4, V = 5, initial state
-    ``c + x² cos(π x)`` (``x`` centred) with offset ``c ~ U(-0.1, 0.1)``, ETDRK4 with
-    step 1e-3, default Δt 0.01 s.
+    ``c + x² cos(π x)`` (``x`` centred) with offset ``c ~ U(-0.1, 0.1)``, default Δt
+    0.01 s, ETDRK4 with step ``h = 1e-2`` (one step per decision at the default Δt; a
+    shorter Δt takes one step of Δt).
+
+    The step is chosen by accuracy (``docs/pde.md``): over whole episodes at every Δt of the
+    paper's grid, ``h = 1e-2`` stays within 3e-7 (relative L2 state error) of the
+    ``h = 1e-4`` trajectories. Pass ``integration_time=1e-3`` for control-gym's (and
+    TAWM's) scheme.
 
     Keyword Args:
-        integration_time (float, optional): the ETDRK4 step. Defaults to 1e-3.
+        integration_time (float, optional): the ETDRK4 step. Defaults to 1e-2.
         diffusivity_constant (float, optional): ν. Defaults to 1e-4.
         potential_constant (float, optional): V. Defaults to 5.
         init_offset_mean, init_offset_width (float, optional): default to 0.0 and 0.2.
@@ -43,7 +49,7 @@ class AllenCahnEnv(SpectralPDEEnv):
         batch_size: int | Sequence[int] = 1,
         device: torch.device | str = "cpu",
         sample_time: float = 0.01,
-        integration_time: float = 1e-3,
+        integration_time: float = 1e-2,
         domain_length: float = 2.0,
         diffusivity_constant: float = 1e-4,
         potential_constant: float = 5.0,

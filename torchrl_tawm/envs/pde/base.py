@@ -123,10 +123,10 @@ class PDEControlEnv(EnvBase):
         dt_range (tuple of float): the Δt range the environment honours, by default
             ``(1e-4, 10.0)`` s (the paper's [0.01, 1] lies well inside). Every Δt > 0 is
             integrated soundly (ETDRK4 with a partial last step, or Wave's exact
-            propagator); the bounds are practical. Below 1e-4 s (Burgers' integration step)
+            propagator); the bounds are practical. Below 1e-4 s (control-gym's Burgers step)
             a decision changes the state by far less than the sensor noise and TAWM's
             ``tau(Δt) = log10(Δt) + 5`` falls to 1 and then 0 (identity dynamics). Above 10 s a
-            Burgers decision costs 1e5 ETDRK4 steps, Allen-Cahn has long saturated
+            Burgers decision costs 1e4 ETDRK4 steps, Allen-Cahn has long saturated
             (growth rate V = 5 /s) and a Wave crosses the periodic domain. Pass ``dt_range``
             to change it.
     """
@@ -610,6 +610,28 @@ class SpectralPDEEnv(PDEControlEnv):
             self._etdrk4_coefficients,
             device=self.device,
         )
+        self._refined_plans = _LRUCache(64)
+
+    def _step_halvings(self, state: torch.Tensor) -> torch.Tensor | None:
+        """How many times to halve the integration step of each element for this decision.
+
+        ``None`` (the default) keeps every element at :attr:`integration_time`; a subclass
+        returns an integer tensor ``[N]`` (``0`` keeps the step) for states on which that
+        step would be unstable.
+        """
+        return None
+
+    def _refined_plan(self, level: int, rows: torch.Tensor) -> tuple:
+        """The plan and full-step coefficients of the rows ``rows`` at ``h / 2**level``."""
+        dt = self._plan_dt.index_select(0, rows.to(self._plan_dt.device)).tolist()
+        key = (level, tuple(dt))
+        cached = self._refined_plans.get(key)
+        if cached is None:
+            h = self.integration_time / 2**level
+            plan = plan_substeps(dt, h, self._etdrk4_coefficients, device=self.device)
+            cached = (plan, self._etdrk4_coefficients(h))
+            self._refined_plans.put(key, cached)
+        return cached
 
     def _advance(self, state: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         n, k = state.shape[0], self._n_fourier
@@ -619,5 +641,16 @@ class SpectralPDEEnv(PDEControlEnv):
         # real views (re, im interleaved) of the Fourier coefficients: [N, 2K]
         forcing = torch.view_as_real(action.to(self._sup_hat.dtype) @ self._sup_hat).view(n, 2 * k)
         u = torch.view_as_real(torch.fft.rfft(state, dim=-1)).view(n, 2 * k)
-        u = run_plan(u, forcing, self._plan, self._coeffs, self._etdrk4_step)
+        halvings = self._step_halvings(state)
+        if halvings is None or not bool(halvings.any()):
+            u = run_plan(u, forcing, self._plan, self._coeffs, self._etdrk4_step)
+        else:
+            # the elements whose state needs a finer step, by level, each with its own plan
+            out = torch.empty_like(u)
+            for level in halvings.unique().tolist():
+                rows = (halvings == level).nonzero().squeeze(-1)
+                plan, coeffs = self._refined_plan(int(level), rows)
+                part = run_plan(u[rows], forcing[rows], plan, coeffs, self._etdrk4_step)
+                out.index_copy_(0, rows, part)
+            u = out
         return torch.fft.irfft(torch.view_as_complex(u.view(n, k, 2)), n=self.n_state, dim=-1)
