@@ -214,7 +214,7 @@ def print_accuracy(tasks: list[str], steps: list[float], n_states: int) -> None:
         t0 = time.perf_counter()
         ref = episode_rollouts(task, ref_h, n_states=n_states)
         print(
-            f"\n{task}: whole episodes ({n_states} states x uniform actions per Δt, float64, "
+            f"\n{task}: whole episodes ({n_states} initial state(s) per Δt, uniform actions, float64, "
             f"noise off) against h = {ref_h:g} ({time.perf_counter() - t0:.0f} s); "
             "max relative L2 state error over the episode / relative error of the return"
         )
