@@ -187,6 +187,10 @@ EVAL_DTS = (0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 0.75, 1.0)
 EPISODE_RTOL = 1e-3
 #: control-gym's own (TAWM's) integration step, the reference
 REFERENCE_STEP = {"burgers": 1e-4, "allen_cahn": 1e-4}
+# for whole episodes (5 to 100 s, at most 1M steps of 1e-4), a reference within 1e-8 of h = 1e-4
+# over every episode of the grid (docs/pde.md's table: Burgers 2e-4 5.4e-9, Allen-Cahn 1e-3
+# 2.2e-11), five times (Burgers) and ten times (Allen-Cahn) cheaper, against a bound of 1e-3
+EPISODE_REFERENCE_STEP = {"burgers": 2e-4, "allen_cahn": 1e-3}
 
 
 def _episodes(task: str, h: float, decisions: dict[float, int], n_states: int = 1):
@@ -218,13 +222,15 @@ def _episodes(task: str, h: float, decisions: dict[float, int], n_states: int = 
     return out
 
 
-def _episode_errors(task: str, decisions: dict[float, int]) -> dict[float, tuple[float, float]]:
+def _episode_errors(
+    task: str, decisions: dict[float, int], reference: dict[str, float] = REFERENCE_STEP
+) -> dict[float, tuple[float, float]]:
     """``{Δt: (max relative state error, return's relative error)}`` of the default step."""
     threads = torch.get_num_threads()
     try:
         torch.set_num_threads(1)  # small batches: multi-threaded FFTs stall on shared cores
         default = _episodes(task, ENVS[task]().integration_time, decisions)
-        ref = _episodes(task, REFERENCE_STEP[task], decisions)
+        ref = _episodes(task, reference[task], decisions)
     finally:
         torch.set_num_threads(threads)
     errors = {}
@@ -253,7 +259,8 @@ class TestDefaultStepAccuracy:
     @pytest.mark.parametrize("task", ["burgers", "allen_cahn"])
     def test_whole_episodes(self, task):
         # the paper's episodes: clip(ceil(10 s / Δt), 100, 500) decisions (5 to 100 s)
-        errors = _episode_errors(task, {dt: episode_steps(dt) for dt in EVAL_DTS})
+        decisions = {dt: episode_steps(dt) for dt in EVAL_DTS}
+        errors = _episode_errors(task, decisions, EPISODE_REFERENCE_STEP)
         assert max(max(e) for e in errors.values()) < EPISODE_RTOL, errors
 
 
