@@ -20,7 +20,7 @@ defaults of `control-gym <https://github.com/xiangyuan-zhang/controlgym>`_ 1.0.0
 The modules, each importing only those before it:
 
 - :mod:`~torchrl_tawm.envs.pde.etdrk4`: the ETDRK4 scheme;
-- :mod:`~torchrl_tawm.envs.pde.base`: :class:`PDEControlEnv` and :class:`SpectralPDEEnv`;
+- :mod:`~torchrl_tawm.envs.pde.base`: :class:`PDEControlEnv`; :mod:`~torchrl_tawm.envs.pde.spectral`: :class:`SpectralPDEEnv`;
 - :mod:`~torchrl_tawm.envs.pde.burgers`, :mod:`~torchrl_tawm.envs.pde.allen_cahn`,
   :mod:`~torchrl_tawm.envs.pde.wave`: one equation each;
 - :mod:`~torchrl_tawm.envs.pde.factory`: :func:`make_pde_env`, :data:`PDE_TASKS` and the
@@ -30,7 +30,7 @@ Of the rest of :mod:`torchrl_tawm`, only :mod:`torchrl_tawm.dt` is imported.
 """
 
 from torchrl_tawm.envs.pde.allen_cahn import AllenCahnEnv
-from torchrl_tawm.envs.pde.base import PDEControlEnv, SpectralPDEEnv
+from torchrl_tawm.envs.pde.base import PDEControlEnv
 from torchrl_tawm.envs.pde.burgers import BurgersEnv
 from torchrl_tawm.envs.pde.factory import (
     PDE_EPISODE_MAX_STEPS,
@@ -40,6 +40,7 @@ from torchrl_tawm.envs.pde.factory import (
     episode_steps,
     make_pde_env,
 )
+from torchrl_tawm.envs.pde.spectral import SpectralPDEEnv
 from torchrl_tawm.envs.pde.wave import WaveEnv
 
 __all__ = [

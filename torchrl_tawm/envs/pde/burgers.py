@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import torch
 
-from torchrl_tawm.envs.pde.base import SpectralPDEEnv
+from torchrl_tawm.envs.pde.spectral import SpectralPDEEnv
 
 __all__ = ["BurgersEnv"]
 
