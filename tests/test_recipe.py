@@ -1,6 +1,7 @@
 """The training recipe and the Δt sweep, run for real at the ``tiny`` preset."""
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -270,26 +271,36 @@ def test_main_job_trains_sweeps_and_writes_the_verdict(tmp_path):
     assert (tmp_path / "out" / "sweep.png").stat().st_size > 0
 
 
-def test_main_job_skip_training_without_runs_writes_nothing(tmp_path):
-    import main_job
+def run_main_job(*args, cwd):
+    return subprocess.run(
+        [sys.executable, str(EXAMPLES / "main_job.py"), *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env={**os.environ, "PYTHONPATH": str(EXAMPLES.parent)},
+    )
 
+
+def test_main_job_skip_training_without_runs_writes_nothing(tmp_path):
     (tmp_path / "out").mkdir()
     (tmp_path / "out" / "command.txt").write_text("the study's command\n")
-    with pytest.raises(FileNotFoundError, match="hold no checkpoints: .*baseline-seed0"):
-        main_job.main(
-            ["--skip-training", "--out", str(tmp_path / "out"), "--runs", str(tmp_path / "no")]
-        )
+    result = run_main_job(
+        "--skip-training", "--out", str(tmp_path / "out"), "--runs", str(tmp_path / "no"),
+        cwd=tmp_path,
+    )  # fmt: skip
+    assert result.returncode != 0
+    assert "FileNotFoundError" in result.stderr
+    assert re.search(r"hold no checkpoints: .*baseline-seed0", result.stderr)
     assert (tmp_path / "out" / "command.txt").read_text() == "the study's command\n"
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["command.txt"]
 
 
-def test_main_job_takes_the_task_from_an_env_config(tmp_path, monkeypatch):
-    import main_job
-
-    monkeypatch.chdir(tmp_path)
+def test_main_job_takes_the_task_from_an_env_config(tmp_path):
     # the runs' and results' default folders are named after the env config
-    with pytest.raises(FileNotFoundError, match="runs/pde-wave_main/tawm-euler-seed0"):
-        main_job.main(["--skip-training", "env=pde-wave"])
+    result = run_main_job("--skip-training", "env=pde-wave", cwd=tmp_path)
+    assert result.returncode != 0
+    assert re.search(r"FileNotFoundError: .*runs/pde-wave_main/tawm-euler-seed0", result.stderr)
     assert not (tmp_path / "results").exists()
 
 
