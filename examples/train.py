@@ -56,6 +56,7 @@ from torchrl_tawm import VariableDtTransform  # noqa: E402
 IDENTITY_KEYS = (
     "env.kind",
     "env.name",
+    "seed",
     "model.time_aware",
     "model.integrator",
     "model.preset",
@@ -118,6 +119,33 @@ def _select(cfg: dict, dotted: str):
             return None
         cfg = cfg[part]
     return cfg
+
+
+#: Settings that must be whole numbers at or above a bound: ``(key, bound, what it counts)``.
+_COUNT_SETTINGS = (
+    ("total_steps", 1, "environment steps to train"),
+    ("checkpoint.interval", 1, "steps between checkpoints"),
+    ("seed_steps", 0, "random-action steps before learning"),
+    ("seed_updates", 0, "updates in the burst after the seed phase"),
+    ("updates_per_step", 0, "updates per environment step"),
+)
+
+
+def check_settings(cfg: DictConfig) -> None:
+    """Refuse step counts that cannot describe a run, before anything is written.
+
+    Raises:
+        ValueError: naming the setting, its value and the range it must lie in.
+    """
+    for key, bound, meaning in _COUNT_SETTINGS:
+        value = OmegaConf.select(cfg, key)
+        whole = isinstance(value, int) or (isinstance(value, float) and value.is_integer())
+        if isinstance(value, bool) or not whole or value < bound:
+            at_least = "a positive integer" if bound == 1 else "an integer >= 0"
+            raise ValueError(
+                f"{key} ({meaning}) must be {at_least}, got {value!r}. "
+                f"Pass e.g. {key}={max(bound, 1) * 1000}; nothing was written."
+            )
 
 
 def resolve_resume(cfg: DictConfig) -> Path | None:
@@ -188,6 +216,7 @@ class TrainingRun:
 
     def __init__(self, cfg: DictConfig) -> None:
         self.cfg = cfg
+        check_settings(cfg)
         resume_path = resolve_resume(cfg)
         configure_torch(cfg.threads, cfg.model.preset)
         self.seed = int(cfg.seed)
