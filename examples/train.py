@@ -46,24 +46,17 @@ from torchrl.trainers.algorithms import TdMpc2OptimizationStepper, TdMpc2Trainer
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from recipe.checkpoints import identity_mismatches, model_identity  # noqa: E402
 from recipe.envs import make_env, make_sampler  # noqa: E402
 from recipe.models import checkpoint_dir, make_model, make_replay_buffer  # noqa: E402
 from recipe.runtime import configure_torch  # noqa: E402
 
 from torchrl_tawm import VariableDtTransform  # noqa: E402
 
-#: Config entries that must match between a checkpoint and the run that resumes it.
-IDENTITY_KEYS = (
-    "env.kind",
-    "env.name",
-    "seed",
-    "model.time_aware",
-    "model.integrator",
-    "model.preset",
-    "model.dt_encoding",
-    "model.simnorm",
-    "model.overrides",
-)
+#: Config entries that must match between a checkpoint and the run that resumes it. The
+#: model must match too, compared by the settings ``make_tawm`` resolved
+#: (:func:`recipe.checkpoints.model_identity`): a ``null`` entry means the library's default.
+IDENTITY_KEYS = ("env.kind", "env.name", "seed")
 
 
 class DtSamplers:
@@ -174,13 +167,26 @@ def resolve_resume(cfg: DictConfig) -> Path | None:
         for key in IDENTITY_KEYS
         if _select(saved_resolved, key) != _select(current, key)
     ]
+    _refuse_mismatches(path, mismatches)
+    return path
+
+
+def _refuse_mismatches(path: Path, mismatches: list[str]) -> None:
     if mismatches:
         raise ValueError(
             f"The checkpoint {path} is from another model or environment: "
             + "; ".join(mismatches)
             + ". Resume with the same settings, or choose another run_dir=...; nothing was overwritten."
         )
-    return path
+
+
+def _check_model_identity(path: Path, parts, env: EnvBase) -> None:
+    """Refuse a checkpoint of another model; one saved before ``model`` was kept is rebuilt."""
+    saved = Checkpoint.read_component(path, "model", default=None)
+    if saved is None:  # written before checkpoints held the model's resolved settings
+        saved_cfg = OmegaConf.create(Checkpoint.read_component(path, "config"))
+        saved = model_identity(make_model(saved_cfg, env).config)
+    _refuse_mismatches(path, identity_mismatches(saved, model_identity(parts.config)))
 
 
 def seed_everything(seed: int) -> None:
@@ -226,6 +232,8 @@ class TrainingRun:
 
         self.env = make_env(cfg, make_sampler(cfg, self.seed), self.seed)
         self.parts = make_model(cfg, self.env)
+        if resume_path is not None:
+            _check_model_identity(resume_path, self.parts, self.env)
         self.planner, self.loss = self.parts.planner, self.parts.loss
         if cfg.collect_with == "prior":
             self.planner.mpc = False
@@ -267,6 +275,7 @@ class TrainingRun:
             run_state=self.run_state,
             rng=GlobalRNGState(),
             config=OmegaConf.to_container(cfg, resolve=False),
+            model=model_identity(self.parts.config),
         )
         self.checkpointer = RunCheckpointer(
             self.checkpoint,
@@ -274,6 +283,8 @@ class TrainingRun:
             interval=int(cfg.checkpoint.interval),
             keep_last=int(cfg.checkpoint.keep_last),
             exclude=() if cfg.checkpoint.include_replay_buffer else ("replay_buffer",),
+            # components that checkpoints written before them lack
+            optional=("replay_buffer", "model"),
             resume_path=resume_path,
         )
         self.resume_path = resume_path

@@ -3,8 +3,12 @@
 Runs at the ``tiny`` preset with the settings of ``test_recipe.py`` (Pendulum, 2-s episodes).
 """
 
+import json
+import shutil
+
 import pytest
 from test_recipe import compose_cfg, run_train
+from torchrl.checkpoint import Checkpoint, resolve_checkpoint_path
 
 
 @pytest.mark.parametrize(
@@ -45,4 +49,56 @@ def test_resume_with_another_seed_is_refused(tmp_path):
     result = run_train("total_steps=60", "run_dir=run", cwd=tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]
     with pytest.raises(ValueError, match="seed: checkpoint has 0, this run 1"):
-        TrainingRun(compose_cfg(f"run_dir={tmp_path / 'run'}", "resume=true", "seed=1"))
+        TrainingRun(
+            compose_cfg("total_steps=60", f"run_dir={tmp_path / 'run'}", "resume=true", "seed=1")
+        )
+
+
+def _as_written_before_model_identity(checkpoint):
+    """Make ``checkpoint`` look like one written before checkpoints held the model's settings."""
+    manifest_path = checkpoint / "manifest.json"
+    manifest = json.loads(manifest_path.read_text())
+    record = manifest["components"].pop("model", None)
+    if record is not None:
+        shutil.rmtree(checkpoint / record["path"])
+    manifest_path.write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
+    for extra in ("checksums.json",):
+        (checkpoint / extra).unlink(missing_ok=True)
+
+
+def test_a_checkpoint_from_before_null_defaults_resumes_by_the_resolved_model(tmp_path):
+    from train import TrainingRun
+
+    # the model configs used to say dt_encoding: raw; they now say null (the library's default)
+    result = run_train("total_steps=60", "model.dt_encoding=raw", "run_dir=run", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    checkpoints = tmp_path / "run" / "checkpoints"
+    for checkpoint in checkpoints.iterdir():
+        _as_written_before_model_identity(checkpoint)
+    saved = Checkpoint.read_component(resolve_checkpoint_path(checkpoints), "config")
+    assert saved["model"]["dt_encoding"] == "raw"
+    run = TrainingRun(compose_cfg("total_steps=60", f"run_dir={tmp_path / 'run'}", "resume=true"))
+    assert run.cfg.model.dt_encoding is None and run.run_state["collected_frames"] == 60
+    # another encoding is another model, with or without the saved model settings
+    with pytest.raises(ValueError, match="model.dt_encoding: checkpoint has 'raw', this run 'tau'"):
+        TrainingRun(
+            compose_cfg(
+                "total_steps=60",
+                f"run_dir={tmp_path / 'run'}",
+                "resume=true",
+                "model.dt_encoding=tau",
+            )
+        )
+    result = run_train("total_steps=60", "run_dir=new", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    with pytest.raises(
+        ValueError, match="model.dt_encoding: checkpoint has 'raw', this run 'log10'"
+    ):
+        TrainingRun(
+            compose_cfg(
+                "total_steps=60",
+                f"run_dir={tmp_path / 'new'}",
+                "resume=true",
+                "model.dt_encoding=log10",
+            )
+        )
