@@ -46,7 +46,12 @@ from torchrl.trainers.algorithms import TdMpc2OptimizationStepper, TdMpc2Trainer
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from recipe.checkpoints import identity_mismatches, model_identity  # noqa: E402
+from recipe.checkpoints import (  # noqa: E402
+    ExtendableReplayBuffer,
+    identity_mismatches,
+    model_identity,
+    saved_buffer_size,
+)
 from recipe.envs import make_env, make_sampler  # noqa: E402
 from recipe.models import checkpoint_dir, make_model, make_replay_buffer  # noqa: E402
 from recipe.runtime import configure_torch  # noqa: E402
@@ -189,6 +194,20 @@ def _check_model_identity(path: Path, parts, env: EnvBase) -> None:
     _refuse_mismatches(path, identity_mismatches(saved, model_identity(parts.config)))
 
 
+def _buffer_size(cfg: DictConfig, resume_path: Path | None) -> int:
+    """``buffer_size``, or on resume at least the checkpoint's: a buffer grows, never shrinks."""
+    size = int(cfg.buffer_size)
+    saved = None if resume_path is None else saved_buffer_size(resume_path)
+    if saved is not None and saved != size:
+        change = f"grows from {saved} to {size}" if saved < size else f"keeps {saved}"
+        print(
+            f"Resuming: the replay buffer {change} transitions (buffer_size={size}; "
+            f"the checkpoint's holds up to {saved}; a buffer never shrinks on resume)."
+        )
+        size = max(size, saved)
+    return size
+
+
 def seed_everything(seed: int) -> None:
     random.seed(seed)
     np.random.seed(seed)
@@ -249,7 +268,7 @@ class TrainingRun:
         self.stepper = _LastMetricsStepper(
             self.loss, optimizer_model, optimizer_actor, target_tau=float(cfg.optim.target_tau)
         )
-        self.replay_buffer = make_replay_buffer(cfg, self.parts)
+        self.replay_buffer = make_replay_buffer(cfg, self.parts, _buffer_size(cfg, resume_path))
 
         self.logger = None
         if cfg.log.backend:
@@ -270,7 +289,7 @@ class TrainingRun:
         self.checkpoint = Checkpoint(
             loss_module=self.loss,
             optimization_stepper=self.stepper,
-            replay_buffer=self.replay_buffer,
+            replay_buffer=ExtendableReplayBuffer(self.replay_buffer),
             dt_samplers=self.dt_samplers,
             run_state=self.run_state,
             rng=GlobalRNGState(),

@@ -102,3 +102,18 @@ def test_a_checkpoint_from_before_null_defaults_resumes_by_the_resolved_model(tm
                 "model.dt_encoding=log10",
             )
         )
+
+
+def test_a_run_extended_past_its_total_steps_grows_its_buffer(tmp_path):
+    first = run_train("total_steps=120", "checkpoint.interval=60", "run_dir=run", cwd=tmp_path)
+    assert first.returncode == 0, first.stderr[-3000:]
+    # buffer_size follows total_steps: the saved buffer holds up to 120 transitions
+    result = run_train("total_steps=200", "resume=true", "run_dir=run", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "the replay buffer grows from 120 to 200 transitions" in result.stdout
+    final = resolve_checkpoint_path(tmp_path / "run" / "checkpoints")
+    state = Checkpoint.read_component(final, "run_state")
+    # one update per step from the 50th on, plus the burst of 10, across the resume
+    assert state["collected_frames"] == 200 and state["updates"] == (200 - 50 + 1) + 10
+    buffer = final / Checkpoint.manifest(final)["components"]["replay_buffer"]["path"]
+    assert json.loads((buffer / "writer" / "metadata.json").read_text())["write_count"] == 200

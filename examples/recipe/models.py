@@ -50,15 +50,20 @@ def make_model(cfg: DictConfig, env: EnvBase) -> TAWMParts:
     )
 
 
-def make_replay_buffer(cfg: DictConfig, parts: TAWMParts) -> TensorDictReplayBuffer:
+def make_replay_buffer(
+    cfg: DictConfig, parts: TAWMParts, size: int | None = None
+) -> TensorDictReplayBuffer:
     """Sub-trajectories of ``horizon`` transitions (``horizon + 1`` observations), batch-major.
 
-    The batch holds ``cfg.batch_size`` sub-trajectories, or the preset's batch size if unset.
+    The batch holds ``cfg.batch_size`` sub-trajectories, or the preset's batch size if unset;
+    the buffer ``size`` transitions (default ``cfg.buffer_size``).
     """
     horizon = parts.loss.horizon
     batch_size = cfg.batch_size if cfg.get("batch_size") is not None else parts.config["batch_size"]
     return TensorDictReplayBuffer(
-        storage=LazyTensorStorage(int(cfg.buffer_size), device=cfg.device),
+        storage=LazyTensorStorage(
+            int(cfg.buffer_size if size is None else size), device=cfg.device
+        ),
         sampler=SliceSampler(
             slice_len=horizon,
             traj_key=("collector", "traj_ids"),
