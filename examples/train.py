@@ -33,12 +33,7 @@ import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDictBase
-from torchrl.checkpoint import (
-    Checkpoint,
-    GlobalRNGState,
-    RunCheckpointer,
-    resolve_checkpoint_path,
-)
+from torchrl.checkpoint import Checkpoint, GlobalRNGState, RunCheckpointer
 from torchrl.collectors import Collector
 from torchrl.envs import EnvBase, SerialEnv, TransformedEnv
 from torchrl.record.loggers import get_logger
@@ -48,8 +43,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from recipe.checkpoints import (  # noqa: E402
     ExtendableReplayBuffer,
+    VerifiedRotation,
+    has_checkpoints,
     identity_mismatches,
+    intact_checkpoint,
     model_identity,
+    remove_leftovers,
     saved_buffer_size,
 )
 from recipe.envs import make_env, make_sampler  # noqa: E402
@@ -147,18 +146,24 @@ def check_settings(cfg: DictConfig) -> None:
 
 
 def resolve_resume(cfg: DictConfig) -> Path | None:
-    """The checkpoint to resume from, or ``None``; refuses to overwrite or to mix runs."""
+    """The checkpoint to resume from, or ``None``; refuses to overwrite or to mix runs.
+
+    Staging folders of interrupted checkpoint writes are removed first (each is
+    printed); they are not checkpoints. On resume, the newest checkpoint whose files
+    match their checksums is taken: each newer damaged one is named on stderr and set
+    aside (:func:`recipe.checkpoints.intact_checkpoint`).
+    """
     directory = checkpoint_dir(cfg)
-    has_checkpoints = directory.is_dir() and any(directory.iterdir())
+    remove_leftovers(directory)
     if not cfg.resume:
-        if has_checkpoints:
+        if has_checkpoints(directory):
             raise FileExistsError(
                 f"{directory} already holds checkpoints of an earlier run. Pass resume=true to "
                 "continue it, or choose another run_dir=...; nothing was overwritten."
             )
         return None
     try:
-        path = resolve_checkpoint_path(directory)
+        path = intact_checkpoint(directory, set_aside=True)
     except FileNotFoundError as err:
         raise FileNotFoundError(
             f"resume=true, but there is no checkpoint to resume in {directory}. Start the run "
@@ -305,6 +310,10 @@ class TrainingRun:
             # components that checkpoints written before them lack
             optional=("replay_buffer", "model"),
             resume_path=resume_path,
+        )
+        # every checkpoint is written with the checksums of its files
+        self.checkpointer.rotation = VerifiedRotation(
+            self.checkpointer.rotation.directory, keep_last=int(cfg.checkpoint.keep_last)
         )
         self.resume_path = resume_path
         # With several environments, each collector batch holds collect_chunk steps of each,

@@ -3,8 +3,10 @@
 Runs at the ``tiny`` preset with the settings of ``test_recipe.py`` (Pendulum, 2-s episodes).
 """
 
+import hashlib
 import json
 import shutil
+import uuid
 
 import pytest
 from test_recipe import compose_cfg, run_train
@@ -117,3 +119,154 @@ def test_a_run_extended_past_its_total_steps_grows_its_buffer(tmp_path):
     assert state["collected_frames"] == 200 and state["updates"] == (200 - 50 + 1) + 10
     buffer = final / Checkpoint.manifest(final)["components"]["replay_buffer"]["path"]
     assert json.loads((buffer / "writer" / "metadata.json").read_text())["write_count"] == 200
+
+
+def _leftover(checkpoints, name):
+    # the name torchrl.checkpoint's writer stages in: ".<checkpoint>.stage-<uuid hex>"
+    stage = checkpoints / f".{name}.stage-{uuid.uuid4().hex}"
+    (stage / "components" / "0000-config").mkdir(parents=True)
+    (stage / "components" / "0000-config" / "value.json").write_text("{")
+    return stage
+
+
+def test_a_run_killed_in_its_first_checkpoint_write_starts_again(tmp_path, capfd):
+    from train import TrainingRun
+
+    checkpoints = tmp_path / "run" / "checkpoints"
+    checkpoints.mkdir(parents=True)
+    stage = _leftover(checkpoints, "checkpoint-000000000060")
+    with pytest.raises(FileNotFoundError, match="no checkpoint to resume"):
+        TrainingRun(compose_cfg("total_steps=60", f"run_dir={tmp_path / 'run'}", "resume=true"))
+    assert not stage.exists()
+    assert f"Removing {stage}: left by a checkpoint write that was interrupted" in (
+        capfd.readouterr().out
+    )
+    stage = _leftover(checkpoints, "checkpoint-000000000060")
+    run = TrainingRun(compose_cfg("total_steps=60", f"run_dir={tmp_path / 'run'}"))
+    assert not stage.exists() and run.run()["collected_frames"] == 60
+    assert [p.name for p in checkpoints.iterdir()] == ["checkpoint-000000000060"]
+
+
+def test_leftovers_beside_checkpoints_are_removed_when_the_run_resumes(tmp_path, capfd):
+    from recipe.study import has_checkpoints
+    from train import TrainingRun
+
+    checkpoints = tmp_path / "run" / "checkpoints"
+    checkpoints.mkdir(parents=True)
+    _leftover(checkpoints, "checkpoint-000000000030")
+    assert not has_checkpoints(tmp_path / "run")  # the main job would train this run anew
+    result = run_train("total_steps=60", "checkpoint.interval=30", "run_dir=run", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert has_checkpoints(tmp_path / "run")
+    leftovers = [
+        _leftover(checkpoints, "checkpoint-000000000090"),
+        checkpoints / f".checkpoint-000000000030.delete-{uuid.uuid4().hex}",
+    ]
+    leftovers[1].mkdir()
+    run = TrainingRun(compose_cfg("total_steps=90", f"run_dir={tmp_path / 'run'}", "resume=true"))
+    assert run.run_state["collected_frames"] == 60
+    assert not any(path.exists() for path in leftovers)
+    assert capfd.readouterr().out.count("left by a checkpoint write that was interrupted") == 2
+
+
+@pytest.fixture(scope="module")
+def two_checkpoints(tmp_path_factory):
+    """A run of 120 steps with its checkpoints at 60 and 120 (copy it before damaging it)."""
+    cwd = tmp_path_factory.mktemp("verified")
+    result = run_train("total_steps=120", "checkpoint.interval=60", "run_dir=run", cwd=cwd)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return cwd / "run"
+
+
+def _copy(run_dir, tmp_path):
+    shutil.copytree(run_dir, tmp_path / "run")
+    checkpoints = tmp_path / "run" / "checkpoints"
+    return checkpoints / "checkpoint-000000000060", checkpoints / "checkpoint-000000000120"
+
+
+def _weights_file(checkpoint):
+    record = Checkpoint.manifest(checkpoint)["components"]["loss_module"]
+    state = checkpoint / record["path"]
+    largest = max(state.rglob("*.memmap"), key=lambda p: p.stat().st_size)
+    return largest, largest.relative_to(checkpoint).as_posix()
+
+
+def _resume(tmp_path, total_steps=120):
+    from train import TrainingRun
+
+    return TrainingRun(
+        compose_cfg(f"total_steps={total_steps}", f"run_dir={tmp_path / 'run'}", "resume=true")
+    )
+
+
+def test_checkpoints_carry_the_size_and_sha256_of_each_file(two_checkpoints):
+    from recipe.checkpoints import CHECKSUMS, checkpoint_problem
+
+    for checkpoint in (two_checkpoints / "checkpoints").iterdir():
+        files = json.loads((checkpoint / CHECKSUMS).read_text())["files"]
+        listed = {
+            p.relative_to(checkpoint).as_posix() for p in checkpoint.rglob("*") if p.is_file()
+        }
+        assert set(files) == listed - {CHECKSUMS} and "manifest.json" in files
+        assert checkpoint_problem(checkpoint) is None
+
+
+def test_a_truncated_tensor_file_is_named_and_the_run_resumes_from_the_one_before(
+    two_checkpoints, tmp_path, capfd
+):
+    previous, latest = _copy(two_checkpoints, tmp_path)
+    weights, name = _weights_file(latest)
+    size = weights.stat().st_size
+    with weights.open("r+b") as file:
+        file.truncate(size // 2)  # loaded as is, the missing half would read as zeros
+    run = _resume(tmp_path)
+    assert run.resume_path == previous and run.run_state["collected_frames"] == 60
+    err = capfd.readouterr().err
+    assert (
+        f"checkpoint {latest} is damaged (file {name}: expected {size} bytes, got {size // 2}); "
+        f"resuming from {previous}; it is set aside as {latest.name}.damaged." in err
+    )
+    assert not latest.exists() and latest.with_name(latest.name + ".damaged").is_dir()
+
+
+def test_a_changed_byte_is_found_by_its_checksum(two_checkpoints, tmp_path, capfd):
+    previous, latest = _copy(two_checkpoints, tmp_path)
+    weights, name = _weights_file(latest)
+    data = bytearray(weights.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    weights.write_bytes(bytes(data))
+    assert _resume(tmp_path).resume_path == previous
+    err = capfd.readouterr().err
+    assert f"checkpoint {latest} is damaged (file {name}: expected sha256 " in err
+    assert f", got {hashlib.sha256(data).hexdigest()}); resuming from {previous}" in err
+
+
+@pytest.mark.parametrize(
+    "manifest, problem",
+    [
+        ("manifest.json", "its manifest.json is unreadable"),
+        ("checksums.json", "file checksums.json is unreadable"),
+    ],
+)
+def test_a_corrupt_manifest_is_named_and_the_run_resumes_from_the_one_before(
+    two_checkpoints, tmp_path, capfd, manifest, problem
+):
+    previous, latest = _copy(two_checkpoints, tmp_path)
+    text = (latest / manifest).read_text()
+    (latest / manifest).write_text(text[: len(text) // 2])
+    assert _resume(tmp_path).resume_path == previous
+    err = capfd.readouterr().err
+    assert f"checkpoint {latest} is damaged ({problem}" in err
+    assert f"resuming from {previous}" in err
+
+
+def test_with_every_checkpoint_damaged_the_resume_names_them_all(two_checkpoints, tmp_path):
+    previous, latest = _copy(two_checkpoints, tmp_path)
+    for checkpoint in (previous, latest):
+        weights, _ = _weights_file(checkpoint)
+        weights.write_bytes(weights.read_bytes()[:-4])
+    with pytest.raises(ValueError, match="Every checkpoint in .* is damaged") as error:
+        _resume(tmp_path)
+    message = str(error.value)
+    assert f"{previous.name} (file " in message and f"{latest.name} (file " in message
+    assert previous.exists() and latest.exists()  # nothing is set aside when nothing resumes

@@ -10,13 +10,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from omegaconf import DictConfig, OmegaConf
-from torchrl.checkpoint import Checkpoint, CheckpointError, resolve_checkpoint_path
+from torchrl.checkpoint import Checkpoint, CheckpointError
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.data.replay_buffers.samplers import SliceSampler
 from torchrl.envs import EnvBase
 
 from torchrl_tawm import make_tawm, tdmpc2_discount
 
+from .checkpoints import intact_checkpoint
 from .envs import episode_steps, make_env, make_sampler
 
 if TYPE_CHECKING:
@@ -89,7 +90,10 @@ def load_run(path: str | Path) -> tuple[DictConfig, TAWMParts, Path]:
         raise FileNotFoundError(f"No run or checkpoint at {path}.")
     candidate = path / "checkpoints" if (path / "checkpoints").is_dir() else path
     try:
-        checkpoint_path = resolve_checkpoint_path(candidate)
+        if Checkpoint.is_checkpoint(candidate):
+            checkpoint_path = candidate
+        else:  # the newest checkpoint whose files are intact, naming any damaged one
+            checkpoint_path = intact_checkpoint(candidate)
     except FileNotFoundError as err:
         raise FileNotFoundError(
             f"No checkpoint was found in {candidate}: train the run first."

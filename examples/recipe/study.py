@@ -12,11 +12,15 @@ import subprocess
 import time
 from pathlib import Path
 
+from .checkpoints import has_checkpoints as _has_checkpoints
+
 
 def has_checkpoints(run_dir: Path) -> bool:
-    """Whether ``run_dir`` holds a checkpoint (of a finished or killed run)."""
-    directory = Path(run_dir) / "checkpoints"
-    return directory.is_dir() and any(directory.iterdir())
+    """Whether ``run_dir`` holds a checkpoint (of a finished or killed run).
+
+    The staging folder of a checkpoint write that a kill interrupted is not one.
+    """
+    return _has_checkpoints(Path(run_dir) / "checkpoints")
 
 
 def _last_line(path: Path) -> str:
