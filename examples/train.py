@@ -48,6 +48,7 @@ from recipe.checkpoints import (  # noqa: E402
     identity_mismatches,
     intact_checkpoint,
     model_identity,
+    non_finite_tensors,
     remove_leftovers,
     saved_buffer_size,
 )
@@ -169,6 +170,15 @@ def resolve_resume(cfg: DictConfig) -> Path | None:
             f"resume=true, but there is no checkpoint to resume in {directory}. Start the run "
             "without resume=true, or point run_dir=... at the run to continue."
         ) from err
+    non_finite = non_finite_tensors(Checkpoint.read_component(path, "loss_module"))
+    if non_finite:
+        shown = ", ".join(non_finite[:5]) + (", ..." if len(non_finite) > 5 else "")
+        raise ValueError(
+            f"The checkpoint {path} holds non-finite weights (NaN or infinite values in "
+            f"{len(non_finite)} tensors: {shown}): the run had diverged when it was written, and "
+            "resuming it would train on NaN. Delete it to resume from the checkpoint before, "
+            "or start a new run; nothing was overwritten."
+        )
     saved = Checkpoint.read_component(path, "config")
     current = OmegaConf.to_container(cfg, resolve=True)
     saved_resolved = OmegaConf.to_container(OmegaConf.create(saved), resolve=True)

@@ -9,6 +9,7 @@ import shutil
 import uuid
 
 import pytest
+import torch
 from test_recipe import compose_cfg, run_train
 from torchrl.checkpoint import Checkpoint, resolve_checkpoint_path
 
@@ -270,3 +271,20 @@ def test_with_every_checkpoint_damaged_the_resume_names_them_all(two_checkpoints
     message = str(error.value)
     assert f"{previous.name} (file " in message and f"{latest.name} (file " in message
     assert previous.exists() and latest.exists()  # nothing is set aside when nothing resumes
+
+
+def test_a_checkpoint_with_nan_weights_is_refused_and_named(tmp_path):
+    from train import TrainingRun
+
+    run = TrainingRun(compose_cfg("total_steps=60", f"run_dir={tmp_path / 'run'}"))
+    run.run()
+    with torch.no_grad():
+        next(run.loss.parameters()).view(-1)[0] = float("nan")
+    # a checkpoint whose files are intact (their checksums match) but whose weights diverged
+    written = run.checkpointer.save(61, force=True)
+    with pytest.raises(ValueError, match="non-finite weights") as error:
+        _resume(tmp_path, total_steps=90)
+    # the encoder's first weight, also reached as part of the world model's full sequence
+    assert str(written) in str(error.value) and "world_model.encoder.module.0.weight" in str(
+        error.value
+    )

@@ -11,7 +11,8 @@ a resume needs to trust a checkpoint:
   checkpoints; they are removed when the next run starts;
 - :class:`VerifiedRotation`: each checkpoint is written with ``checksums.json`` (size and
   SHA-256 of every file) and published by one rename; :func:`intact_checkpoint` verifies
-  them and falls back, out loud, to the newest checkpoint whose files are intact.
+  them and falls back, out loud, to the newest checkpoint whose files are intact;
+- :func:`non_finite_tensors`: the weights a resume refuses (NaN or infinite values).
 """
 
 from __future__ import annotations
@@ -338,3 +339,21 @@ class VerifiedRotation(CheckpointRotation):
                 shutil.rmtree(stage)
         self.prune()
         return destination
+
+
+def non_finite_tensors(state: Mapping[str, Any], prefix: str = "") -> list[str]:
+    """The keys of the floating tensors of a (nested) state dict holding NaN or infinite values.
+
+    Examples:
+        >>> non_finite_tensors({"a": torch.ones(2), "b": {"c": torch.tensor([1.0, float("nan")])}})
+        ['b.c']
+    """
+    found = []
+    for key, value in state.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            found.extend(non_finite_tensors(value, f"{name}."))
+        elif isinstance(value, torch.Tensor) and value.is_floating_point():
+            if not bool(torch.isfinite(value).all()):
+                found.append(name)
+    return found
