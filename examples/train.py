@@ -33,7 +33,7 @@ import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDictBase
-from torchrl.checkpoint import Checkpoint, GlobalRNGState, RunCheckpointer
+from torchrl.checkpoint import Checkpoint, GlobalRNGState, RunCheckpointer, StopOnSignal
 from torchrl.collectors import Collector
 from torchrl.envs import EnvBase, SerialEnv, TransformedEnv
 from torchrl.record.loggers import get_logger
@@ -52,7 +52,7 @@ from recipe.checkpoints import (  # noqa: E402
     remove_leftovers,
     saved_buffer_size,
 )
-from recipe.envs import make_env, make_sampler  # noqa: E402
+from recipe.envs import EpisodeStartRecorder, make_env, make_sampler  # noqa: E402
 from recipe.models import checkpoint_dir, make_model, make_replay_buffer  # noqa: E402
 from recipe.runtime import configure_torch  # noqa: E402
 
@@ -69,14 +69,15 @@ class DtSamplers:
 
     A ``SerialEnv`` drops its workers when it closes, and the collector closes the
     environment as it returns its last batch, before the final checkpoint: a closed
-    ``SerialEnv`` answers with the samplers found while its workers were running.
+    ``SerialEnv`` answers with the transforms found while its workers were running.
     """
 
     def __init__(self, env: EnvBase) -> None:
         self.env = env
         self._last_found: list = []
 
-    def samplers(self) -> list:
+    def transforms(self) -> list[VariableDtTransform]:
+        """The ``VariableDtTransform`` of each worker, in worker order."""
         found, closed = [], False
 
         def walk(env):
@@ -85,7 +86,7 @@ class DtSamplers:
                 transforms = getattr(env.transform, "transforms", [env.transform])
                 for t in transforms:
                     if isinstance(t, VariableDtTransform):
-                        found.append(t.sampler)
+                        found.append(t)
                 walk(env.base_env)
             elif isinstance(env, SerialEnv):
                 if env.is_closed:  # no workers (not started yet, or closed)
@@ -100,6 +101,9 @@ class DtSamplers:
         self._last_found = found
         return found
 
+    def samplers(self) -> list:
+        return [t.sampler for t in self.transforms()]
+
     def state_dict(self) -> dict:
         return {str(i): s.state_dict() for i, s in enumerate(self.samplers())}
 
@@ -109,6 +113,46 @@ class DtSamplers:
             raise ValueError(f"checkpoint has {len(state)} Δt samplers, this run {len(samplers)}.")
         for i, sampler in enumerate(samplers):
             sampler.load_state_dict(state[str(i)])
+
+
+class EpisodeStart:
+    """What each environment's next episode starts from, for a checkpoint at an episode boundary.
+
+    At a boundary every environment has just been reset by the collector: the state
+    each :class:`~recipe.envs.EpisodeStartRecorder` kept before that reset (Δt
+    sampler, step count, simulator generator) is saved, with the first trajectory id
+    of the new episodes. A resumed run restores them before its collector resets the
+    environment, so the reset starts the same episodes.
+    """
+
+    def __init__(self, dt_samplers: DtSamplers) -> None:
+        self.dt_samplers = dt_samplers
+        self.first_traj_id = 0
+        self.restored: dict | None = None
+
+    def state_dict(self) -> dict:
+        starts = [getattr(t, "episode_start", None) for t in self.dt_samplers.transforms()]
+        return {
+            "workers": {str(i): start for i, start in enumerate(starts)},
+            "first_traj_id": self.first_traj_id,
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self.restored = state
+
+    def apply(self) -> None:
+        """Restore each worker's episode start (the environment's workers must be running)."""
+        transforms = self.dt_samplers.transforms()
+        workers = self.restored["workers"]
+        if len(workers) != len(transforms) or any(
+            not isinstance(t, EpisodeStartRecorder) for t in transforms
+        ):
+            raise ValueError(
+                f"The checkpoint holds the episode starts of {len(workers)} environments; this run "
+                f"has {len(transforms)} recording transforms."
+            )
+        for i, transform in enumerate(transforms):
+            transform.restore_episode_start(workers[str(i)])
 
 
 def _select(cfg: dict, dotted: str):
@@ -299,15 +343,21 @@ class TrainingRun:
             "updates": 0,
             "episodes": 0,
             "seed_burst_done": False,
+            # whether the checkpoint was written where every environment had just ended an
+            # episode (the checkpoints a resume continues exactly from)
+            "episode_boundary": True,
         }
         self.dt_samplers = DtSamplers(self.env)
+        self.episode_start = EpisodeStart(self.dt_samplers)
+        self.rng = GlobalRNGState()
         self.checkpoint = Checkpoint(
             loss_module=self.loss,
             optimization_stepper=self.stepper,
             replay_buffer=ExtendableReplayBuffer(self.replay_buffer),
             dt_samplers=self.dt_samplers,
+            episode_start=self.episode_start,
             run_state=self.run_state,
-            rng=GlobalRNGState(),
+            rng=self.rng,
             config=OmegaConf.to_container(cfg, resolve=False),
             model=model_identity(self.parts.config),
         )
@@ -318,7 +368,7 @@ class TrainingRun:
             keep_last=int(cfg.checkpoint.keep_last),
             exclude=() if cfg.checkpoint.include_replay_buffer else ("replay_buffer",),
             # components that checkpoints written before them lack
-            optional=("replay_buffer", "model"),
+            optional=("replay_buffer", "model", "episode_start"),
             resume_path=resume_path,
         )
         # every checkpoint is written with the checksums of its files
@@ -334,14 +384,27 @@ class TrainingRun:
         # Updates wait until the buffer can serve a full batch: after a resume whose
         # checkpoint left the buffer out, it refills first.
         self.min_buffer = self.replay_buffer.batch_size
+        self._restored_rng: dict | None = None
         if resume_path is not None:
             self.env.reset()  # builds the workers whose samplers are restored
             self.checkpointer.restore()
+            self._restored_rng = self.rng.state_dict()
+            self.run_state.setdefault("episode_boundary", False)  # older checkpoints: mid-episode
+            if not (self.run_state["episode_boundary"] and self.episode_start.restored):
+                print(
+                    f"Resuming from {resume_path}, written mid-episode (a final checkpoint, or one "
+                    "from before checkpoints waited for episode boundaries): the episodes in "
+                    "progress restart, so the run will not be bit-identical to one run straight "
+                    "through."
+                )
         self.trainer: TdMpc2Trainer | None = None
         self._bar = None
         self._last_return, self._last_dt = math.nan, math.nan
         self._updates_at_start: int | None = None
         self._at_batch_boundary = True
+        self._episode_boundary = True
+        self._stop_signal: str | None = None
+        self._last_saved = int(self.run_state["collected_frames"])
 
     def make_trainer(self) -> TdMpc2Trainer:
         """The collector and TorchRL's ``TdMpc2Trainer`` for the steps still to run.
@@ -356,6 +419,9 @@ class TrainingRun:
         """
         cfg = self.cfg
         collected, total = int(self.run_state["collected_frames"]), int(cfg.total_steps)
+        exact = self._restored_rng is not None and bool(self.run_state["episode_boundary"])
+        if exact and self.episode_start.restored:
+            self.episode_start.apply()  # the collector's first reset starts the saved episodes
         collector = Collector(
             self.env,
             self.planner,
@@ -366,6 +432,16 @@ class TrainingRun:
             trust_policy=True,
         )
         self.dt_samplers.samplers()  # the collector started the workers: note their samplers
+        if self._restored_rng is not None:
+            # New trajectories continue the saved ids; the collector's construction drew random
+            # numbers that the run straight through drew before the checkpoint: restore them.
+            num_envs = int(self.env.batch_size.numel()) if len(self.env.batch_size) else 1
+            first = int(self.run_state["episodes"]) + (0 if exact else num_envs)
+            collector.load_state_dict(
+                {"frames": 0, "iter": -1, "traj_pool": {"traj_id": torch.tensor(first)}},
+                strict=False,
+            )
+            self.rng.load_state_dict(self._restored_rng)
         trainer = TdMpc2Trainer(
             collector=collector,
             total_frames=total,
@@ -404,7 +480,9 @@ class TrainingRun:
             return dict(run_state)
         trainer = self.make_trainer()
         start, start_frames = time.perf_counter(), collected
-        with trainer.stop_on_signal() as stop:  # TorchRL's StopOnSignal: stop after the batch
+        # The first SIGINT / SIGTERM stops the run at the next episode boundary, where the
+        # final checkpoint resumes exactly; a second one stops it at once.
+        with StopOnSignal(on_request=self._on_signal) as stop:
             trainer.train()
         summary = dict(run_state)
         summary["steps_per_second"] = (int(run_state["collected_frames"]) - start_frames) / max(
@@ -424,6 +502,9 @@ class TrainingRun:
         self._at_batch_boundary = False
         cfg, run_state = self.cfg, self.run_state
         n = batch.numel()
+        # every environment's last step in the batch ended an episode: the collector reset them
+        done = batch.get(("next", "done"))
+        self._episode_boundary = bool(done.reshape(*self.env.batch_size, -1)[..., -1].all())
         collected = int(run_state["collected_frames"]) + n
         updates = 0
         if collected >= int(cfg.seed_steps) and len(self.replay_buffer) >= self.min_buffer:
@@ -458,9 +539,34 @@ class TrainingRun:
         self.run_state["updates"] += 1
 
     def _save_checkpoint(self) -> None:
-        """``post_steps`` (after the trainer's weight sync): the scheduled checkpoint."""
-        self.checkpointer.save(int(self.run_state["collected_frames"]))
+        """``post_steps`` (after the trainer's weight sync): the scheduled checkpoint.
+
+        Written at the first episode boundary at or after ``checkpoint.interval``
+        steps since the last one; a stop signal received since is honoured at the
+        first episode boundary, with a checkpoint there.
+        """
+        if self._episode_boundary:
+            step = int(self.run_state["collected_frames"])
+            self.run_state["episode_boundary"] = True
+            self.episode_start.first_traj_id = int(self.run_state["episodes"])
+            if self._stop_signal is not None:
+                self._save(step, force=True)
+                self.trainer.request_stop(f"received {self._stop_signal}")
+            else:
+                self._save(step)
         self._at_batch_boundary = True
+
+    def _save(self, step: int, force: bool = False) -> None:
+        if self.checkpointer.save(step, force=force) is not None:
+            self._last_saved = step
+
+    def _on_signal(self, name: str) -> None:
+        self._stop_signal = name
+        print(
+            f"{name}: the run stops at the end of the episode in progress and checkpoints there; "
+            f"a second {name} stops it now, and the steps since the last checkpoint are lost.",
+            file=sys.stderr,
+        )
 
     def _log_metrics(self, batch: TensorDictBase) -> None:
         """``post_steps_log``: the last update's metrics, every ``log_interval`` steps."""
@@ -512,12 +618,24 @@ class TrainingRun:
     def _save_final_checkpoint(self) -> None:
         """``shutdown`` (before the collector closes the environment): the final checkpoint.
 
-        Written when the loop stopped between two batches (the last step, a stop
-        signal); an exception raised while a batch was being processed leaves the
-        last scheduled checkpoint as it is.
+        Written when the loop stopped between two batches at an episode boundary (a
+        stop signal) or at ``total_steps`` (mid-episode or not: it holds the trained
+        model). An exception raised while a batch was being processed, or a second
+        signal mid-episode, leaves the last checkpoint as it is, and says so.
         """
-        if self._at_batch_boundary:
-            self.checkpointer.save(int(self.run_state["collected_frames"]), force=True)
+        step = int(self.run_state["collected_frames"])
+        finished = step >= int(self.cfg.total_steps)
+        if self._at_batch_boundary and (self._episode_boundary or finished):
+            self.run_state["episode_boundary"] = self._episode_boundary
+            self.episode_start.first_traj_id = int(self.run_state["episodes"])
+            self._save(step, force=True)
+        elif self._last_saved != step:
+            print(
+                f"The run stopped at step {step}, mid-episode or mid-batch: no checkpoint was "
+                f"written there; a resume continues from the last one (step "
+                f"{self._last_saved}), and the steps since are lost.",
+                file=sys.stderr,
+            )
 
 
 def train(cfg: DictConfig) -> dict:

@@ -115,7 +115,9 @@ def test_resume_without_replay_buffer_refills_before_updating(tmp_path):
     assert sorted(saved_run_states(run_dir)) == [60, 120]
 
 
-def test_exception_inside_a_batch_writes_no_final_checkpoint(tmp_path):
+# At seed 0 with 2-s episodes, the first episodes of the tiny run end at steps 11, 25, 46,
+# 57, 73 and 86: scheduled checkpoints wait for such a boundary.
+def test_exception_inside_a_batch_writes_no_final_checkpoint(tmp_path, capfd):
     from train import TrainingRun
 
     run = TrainingRun(
@@ -124,18 +126,20 @@ def test_exception_inside_a_batch_writes_no_final_checkpoint(tmp_path):
     step = run.stepper.step
 
     def failing_step(trainer, sub_batch):
-        if run.run_state["collected_frames"] == 70:
+        if run.run_state["collected_frames"] == 80:
             raise RuntimeError("an update failed")
         return step(trainer, sub_batch)
 
     run.stepper.step = failing_step
     with pytest.raises(RuntimeError, match="an update failed"):
         run.run()
-    # the checkpoint of step 60 stays the last one: step 70's state is half updated
-    assert sorted(saved_run_states(tmp_path)) == [60]
+    # the checkpoint of step 73 (the first episode boundary at or after 60 steps) stays the
+    # last one: step 80's state is half updated
+    assert sorted(saved_run_states(tmp_path)) == [73]
+    assert "The run stopped at step 80" in capfd.readouterr().err
 
 
-def test_sigterm_stops_after_the_batch_and_writes_a_final_checkpoint(tmp_path):
+def test_sigterm_stops_at_the_next_episode_boundary_and_checkpoints_there(tmp_path, capfd):
     from train import TrainingRun
 
     run = TrainingRun(
@@ -144,18 +148,21 @@ def test_sigterm_stops_after_the_batch_and_writes_a_final_checkpoint(tmp_path):
     step = run.stepper.step
 
     def step_then_signal(trainer, sub_batch):
-        if run.run_state["collected_frames"] == 70:
-            os.kill(os.getpid(), signal.SIGTERM)  # arrives during step 70's update
+        if run.run_state["collected_frames"] == 75:
+            os.kill(os.getpid(), signal.SIGTERM)  # arrives during step 75's update
         return step(trainer, sub_batch)
 
     run.stepper.step = step_then_signal
     summary = run.run()
-    assert summary["stopped_by_signal"] and summary["collected_frames"] == 70
+    # the episode in progress at step 75 ends at step 86: the run stops there
+    assert summary["stopped_by_signal"] and summary["collected_frames"] == 86
     states = saved_run_states(tmp_path)
-    assert sorted(states) == [60, 70]
-    assert states[70] == {
-        "collected_frames": 70,
-        "updates": (70 - 50 + 1) + 10,
+    assert sorted(states) == [73, 86]
+    assert states[86] == {
+        "collected_frames": 86,
+        "updates": (86 - 50 + 1) + 10,
         "episodes": summary["episodes"],
         "seed_burst_done": True,
+        "episode_boundary": True,
     }
+    assert "SIGTERM: the run stops at the end of the episode in progress" in capfd.readouterr().err
