@@ -404,6 +404,7 @@ class TrainingRun:
         self._at_batch_boundary = True
         self._episode_boundary = True
         self._stop_signal: str | None = None
+        self._signal_step = 0
         self._last_saved = int(self.run_state["collected_frames"])
 
     def make_trainer(self) -> TdMpc2Trainer:
@@ -543,17 +544,32 @@ class TrainingRun:
 
         Written at the first episode boundary at or after ``checkpoint.interval``
         steps since the last one; a stop signal received since is honoured at the
-        first episode boundary, with a checkpoint there.
+        first episode boundary, with a checkpoint there. Where no boundary comes (with
+        several environments, episodes seldom end together), a checkpoint is written
+        mid-episode once ``2 * checkpoint.interval`` steps have passed since the last
+        one, or ``checkpoint.interval`` steps since a stop signal, and this is said.
         """
+        step, interval = int(self.run_state["collected_frames"]), int(self.cfg.checkpoint.interval)
+        stopping = self._stop_signal is not None
         if self._episode_boundary:
-            step = int(self.run_state["collected_frames"])
             self.run_state["episode_boundary"] = True
             self.episode_start.first_traj_id = int(self.run_state["episodes"])
-            if self._stop_signal is not None:
-                self._save(step, force=True)
-                self.trainer.request_stop(f"received {self._stop_signal}")
-            else:
-                self._save(step)
+            self._save(step, force=stopping)
+        elif step - self._last_saved >= 2 * interval or (
+            stopping and step - self._signal_step >= interval
+        ):
+            self.run_state["episode_boundary"] = False
+            self._save(step, force=True)
+            print(
+                f"Checkpoint at step {step} written mid-episode (no step where every environment "
+                "had just ended an episode came in time): a resume from it restarts the "
+                "episodes in progress.",
+                file=sys.stderr,
+            )
+        else:
+            stopping = False
+        if stopping:
+            self.trainer.request_stop(f"received {self._stop_signal}")
         self._at_batch_boundary = True
 
     def _save(self, step: int, force: bool = False) -> None:
@@ -562,6 +578,7 @@ class TrainingRun:
 
     def _on_signal(self, name: str) -> None:
         self._stop_signal = name
+        self._signal_step = int(self.run_state["collected_frames"])
         print(
             f"{name}: the run stops at the end of the episode in progress and checkpoints there; "
             f"a second {name} stops it now, and the steps since the last checkpoint are lost.",

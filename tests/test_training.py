@@ -87,6 +87,44 @@ def test_several_envs_collect_chunks_and_updates_wait_for_a_full_batch(tmp_path)
     assert sorted(Checkpoint.read_component(final, "dt_samplers")) == ["0", "1"]
 
 
+def test_without_an_episode_boundary_a_checkpoint_is_written_mid_episode_in_time(tmp_path, capfd):
+    from train import TrainingRun
+
+    run = TrainingRun(
+        compose_cfg(
+            "num_envs=2",
+            "collect_chunk=4",
+            "total_steps=64",
+            "checkpoint.interval=8",
+            "checkpoint.keep_last=10",
+            f"run_dir={tmp_path}",
+        )
+    )
+    boundaries = []
+    run.make_trainer = lambda make=run.make_trainer: _recording_boundaries(make(), run, boundaries)
+    run.run()
+    states = saved_run_states(tmp_path)
+    # two environments' episodes (Δt drawn per episode) seldom end in the same batch: each
+    # checkpoint is at a batch where both just did, or 16 steps after the last one
+    steps = sorted(states)
+    assert steps and steps[-1] == 64
+    for previous, step in zip([0, *steps], steps, strict=False):
+        assert states[step]["episode_boundary"] == (step in boundaries)
+        assert step in boundaries or step - previous == 16 or step == 64
+    assert not all(state["episode_boundary"] for state in states.values())
+    assert "written mid-episode" in capfd.readouterr().err
+
+
+def _recording_boundaries(trainer, run, boundaries):
+    def record(batch):  # after the recipe's own batch_process hook, which sets the boundary
+        if run._episode_boundary:
+            boundaries.append(int(run.run_state["collected_frames"]))
+        return batch
+
+    trainer.register_op("batch_process", record)
+    return trainer
+
+
 def _recording(trainer, batches):
     def record(batch):
         batches.append(batch.numel())
