@@ -177,7 +177,8 @@ def test_leftovers_beside_checkpoints_are_removed_when_the_run_resumes(tmp_path,
 
 @pytest.fixture(scope="module")
 def two_checkpoints(tmp_path_factory):
-    """A run of 120 steps with its checkpoints at 60 and 120 (copy it before damaging it)."""
+    """A run of 120 steps with two checkpoints: at 73 (the first episode boundary at or after
+    60 steps) and 120 (copy it before damaging it)."""
     cwd = tmp_path_factory.mktemp("verified")
     result = run_train("total_steps=120", "checkpoint.interval=60", "run_dir=run", cwd=cwd)
     assert result.returncode == 0, result.stderr[-3000:]
@@ -186,8 +187,8 @@ def two_checkpoints(tmp_path_factory):
 
 def _copy(run_dir, tmp_path):
     shutil.copytree(run_dir, tmp_path / "run")
-    checkpoints = tmp_path / "run" / "checkpoints"
-    return checkpoints / "checkpoint-000000000060", checkpoints / "checkpoint-000000000120"
+    previous, latest = sorted((tmp_path / "run" / "checkpoints").iterdir())
+    return previous, latest
 
 
 def _weights_file(checkpoint):
@@ -226,7 +227,7 @@ def test_a_truncated_tensor_file_is_named_and_the_run_resumes_from_the_one_befor
     with weights.open("r+b") as file:
         file.truncate(size // 2)  # loaded as is, the missing half would read as zeros
     run = _resume(tmp_path)
-    assert run.resume_path == previous and run.run_state["collected_frames"] == 60
+    assert run.resume_path == previous and run.run_state["collected_frames"] == 73
     err = capfd.readouterr().err
     assert (
         f"checkpoint {latest} is damaged (file {name}: expected {size} bytes, got {size // 2}); "
