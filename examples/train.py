@@ -13,9 +13,11 @@ decision per environment and step, a ``TensorDictReplayBuffer`` with a
 prior, then the target Qs) on ``TAWMLoss``. The recipe adds through the trainer's
 hooks what the trainer lacks: the first ``seed_steps`` decisions are random,
 ``seed_updates`` updates follow in one burst, then ``updates_per_step`` per step;
-checkpoints (weights, optimizers, value scale, step counters, random states,
-optionally the replay buffer) are written atomically every
-``checkpoint.interval`` steps and when the run stops, also on Ctrl-C or SIGTERM;
+checkpoints (weights, optimizers, step counters, random states, what the next
+episodes start from, optionally the replay buffer; with the checksums of their
+files) are written atomically at the first episode boundary after each
+``checkpoint.interval`` steps and when the run ends, and on Ctrl-C or SIGTERM at
+the end of the episode in progress, so that a resume is exact (docs/reliability.md);
 episode returns and losses go to the logger; a progress bar shows the rate and a
 remaining time measured on the learning steps.
 """
@@ -390,13 +392,6 @@ class TrainingRun:
             self.checkpointer.restore()
             self._restored_rng = self.rng.state_dict()
             self.run_state.setdefault("episode_boundary", False)  # older checkpoints: mid-episode
-            if not (self.run_state["episode_boundary"] and self.episode_start.restored):
-                print(
-                    f"Resuming from {resume_path}, written mid-episode (a final checkpoint, or one "
-                    "from before checkpoints waited for episode boundaries): the episodes in "
-                    "progress restart, so the run will not be bit-identical to one run straight "
-                    "through."
-                )
         self.trainer: TdMpc2Trainer | None = None
         self._bar = None
         self._last_return, self._last_dt = math.nan, math.nan
@@ -420,9 +415,20 @@ class TrainingRun:
         """
         cfg = self.cfg
         collected, total = int(self.run_state["collected_frames"]), int(cfg.total_steps)
-        exact = self._restored_rng is not None and bool(self.run_state["episode_boundary"])
-        if exact and self.episode_start.restored:
+        exact = (
+            self._restored_rng is not None
+            and bool(self.run_state["episode_boundary"])
+            and self.episode_start.restored is not None
+        )
+        if exact:
             self.episode_start.apply()  # the collector's first reset starts the saved episodes
+        elif self._restored_rng is not None:
+            print(
+                f"Resuming from {self.resume_path}, written mid-episode (a final checkpoint, or one "
+                "written when no episode boundary came in time or before checkpoints waited for "
+                "them): the episodes in progress restart, so the run will not be bit-identical "
+                "to one run straight through."
+            )
         collector = Collector(
             self.env,
             self.planner,

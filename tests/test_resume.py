@@ -119,6 +119,10 @@ def test_a_run_extended_past_its_total_steps_grows_its_buffer(tmp_path):
     result = run_train("total_steps=200", "resume=true", "run_dir=run", cwd=tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]
     assert "the replay buffer grows from 120 to 200 transitions" in result.stdout
+    # the final checkpoint at 120 was written mid-episode: that episode restarts, and is said to
+    assert (
+        "written mid-episode" in result.stdout and "episodes in progress restart" in result.stdout
+    )
     final = resolve_checkpoint_path(tmp_path / "run" / "checkpoints")
     state = Checkpoint.read_component(final, "run_state")
     # one update per step from the 50th on, plus the burst of 10, across the resume
@@ -326,19 +330,40 @@ def _kill_after_a_new_checkpoint(proc, checkpoints, seen):
     return {p.name for p in checkpoints.iterdir() if p.name.startswith("checkpoint-")}
 
 
-def test_a_killed_and_resumed_run_reaches_the_weights_of_the_run_straight_through(tmp_path):
-    common = ["total_steps=240", "checkpoint.interval=40"]
-    straight = run_train(*common, "run_dir=straight", cwd=tmp_path)
+@pytest.mark.parametrize(
+    "task, kills",
+    [
+        # Pendulum, 2-s episodes at Δt ~ U[0.01, 0.2]: episodes of 10 to 200 steps
+        (["total_steps=240", "checkpoint.interval=40"], 3),
+        # Meta-World (MuJoCo): 100 decisions an episode, so boundaries at 100 and 200
+        (
+            [
+                "env=metaworld",
+                "env.task=assembly",
+                "total_steps=250",
+                "checkpoint.interval=50",
+                "seed_steps=40",
+                "seed_updates=2",
+            ],
+            2,
+        ),
+    ],
+    ids=["pendulum", "metaworld"],
+)
+def test_a_killed_and_resumed_run_reaches_the_weights_of_the_run_straight_through(
+    tmp_path, task, kills
+):
+    straight = run_train(*task, "run_dir=straight", cwd=tmp_path)
     assert straight.returncode == 0, straight.stderr[-3000:]
 
     run_dir = tmp_path / "killed"
     checkpoints, seen, steps = run_dir / "checkpoints", set(), []
-    for kill in range(3):
-        proc = _start(run_dir, *common, *(["resume=true"] if kill else []))
+    for kill in range(kills):
+        proc = _start(run_dir, *task, *(["resume=true"] if kill else []))
         seen = _kill_after_a_new_checkpoint(proc, checkpoints, seen)
         steps.append(Checkpoint.read_component(resolve_checkpoint_path(checkpoints), "run_state"))
-    assert len({s["collected_frames"] for s in steps}) == 3  # three kills at three moments
-    result = run_train(*common, "resume=true", f"run_dir={run_dir}", cwd=tmp_path)
+    assert len({s["collected_frames"] for s in steps}) == kills  # each kill at another moment
+    result = run_train(*task, "resume=true", f"run_dir={run_dir}", cwd=tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]
 
     (final_a, weights_a), (final_b, weights_b) = (
@@ -347,7 +372,8 @@ def test_a_killed_and_resumed_run_reaches_the_weights_of_the_run_straight_throug
     )
     state_a = Checkpoint.read_component(final_a, "run_state")
     assert Checkpoint.read_component(final_b, "run_state") == state_a
-    assert state_a["collected_frames"] == 240
+    total = next(int(o.split("=")[1]) for o in task if o.startswith("total_steps="))
+    assert state_a["collected_frames"] == total
     assert weights_a.keys() == weights_b.keys()
     differ = [key for key in weights_a if not torch.equal(weights_a[key], weights_b[key])]
     assert differ == [], f"{len(differ)} of {len(weights_a)} tensors differ: {differ[:5]}"

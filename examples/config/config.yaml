@@ -27,7 +27,7 @@ optim:
   grad_clip: 20.0
   target_tau: 0.01
 checkpoint:
-  interval: 1000         # steps between checkpoints
+  interval: 1000         # steps between checkpoints, each at the next episode boundary (docs/reliability.md)
   keep_last: 2
   include_replay_buffer: true   # false: smaller checkpoints; a resumed run refills its buffer first
 resume: false            # true: continue run_dir's last checkpoint
