@@ -188,7 +188,7 @@ def check_settings(cfg: DictConfig) -> None:
             at_least = "a positive integer" if bound == 1 else "an integer >= 0"
             raise ValueError(
                 f"{key} ({meaning}) must be {at_least}, got {value!r}. "
-                f"Pass e.g. {key}={max(bound, 1) * 1000}; nothing was written."
+                f"Pass e.g. {key}={max(bound, 1) * 1000}; the run wrote nothing."
             )
 
 

@@ -37,7 +37,7 @@ def test_settings_that_cannot_describe_a_run_are_refused_before_anything_is_writ
     from train import TrainingRun
 
     key, value = setting.split("=")
-    with pytest.raises(ValueError, match=rf"{key} \(.*got {value}.*nothing was written"):
+    with pytest.raises(ValueError, match=rf"{key} \(.*got {value}.*the run wrote nothing"):
         TrainingRun(compose_cfg(setting, f"run_dir={tmp_path / 'run'}"))
     assert not (tmp_path / "run").exists()
 
