@@ -13,9 +13,11 @@ decision per environment and step, a ``TensorDictReplayBuffer`` with a
 prior, then the target Qs) on ``TAWMLoss``. The recipe adds through the trainer's
 hooks what the trainer lacks: the first ``seed_steps`` decisions are random,
 ``seed_updates`` updates follow in one burst, then ``updates_per_step`` per step;
-checkpoints (weights, optimizers, value scale, step counters, random states,
-optionally the replay buffer) are written atomically every
-``checkpoint.interval`` steps and when the run stops, also on Ctrl-C or SIGTERM;
+checkpoints (weights, optimizers, step counters, random states, what the next
+episodes start from, optionally the replay buffer; with the checksums of their
+files) are written atomically at the first episode boundary after each
+``checkpoint.interval`` steps and when the run ends, and on Ctrl-C or SIGTERM at
+the end of the episode in progress, so that a resume is exact (docs/reliability.md);
 episode returns and losses go to the logger; a progress bar shows the rate and a
 remaining time measured on the learning steps.
 """
@@ -33,12 +35,7 @@ import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDictBase
-from torchrl.checkpoint import (
-    Checkpoint,
-    GlobalRNGState,
-    RunCheckpointer,
-    resolve_checkpoint_path,
-)
+from torchrl.checkpoint import Checkpoint, GlobalRNGState, RunCheckpointer, StopOnSignal
 from torchrl.collectors import Collector
 from torchrl.envs import EnvBase, SerialEnv, TransformedEnv
 from torchrl.record.loggers import get_logger
@@ -46,23 +43,27 @@ from torchrl.trainers.algorithms import TdMpc2OptimizationStepper, TdMpc2Trainer
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from recipe.envs import make_env, make_sampler  # noqa: E402
+from recipe.checkpoints import (  # noqa: E402
+    ExtendableReplayBuffer,
+    VerifiedRotation,
+    has_checkpoints,
+    identity_mismatches,
+    intact_checkpoint,
+    model_identity,
+    non_finite_tensors,
+    remove_leftovers,
+    saved_buffer_size,
+)
+from recipe.envs import EpisodeStartRecorder, make_env, make_sampler  # noqa: E402
 from recipe.models import checkpoint_dir, make_model, make_replay_buffer  # noqa: E402
 from recipe.runtime import configure_torch  # noqa: E402
 
 from torchrl_tawm import VariableDtTransform  # noqa: E402
 
-#: Config entries that must match between a checkpoint and the run that resumes it.
-IDENTITY_KEYS = (
-    "env.kind",
-    "env.name",
-    "model.time_aware",
-    "model.integrator",
-    "model.preset",
-    "model.dt_encoding",
-    "model.simnorm",
-    "model.overrides",
-)
+#: Config entries that must match between a checkpoint and the run that resumes it. The
+#: model must match too, compared by the settings ``make_tawm`` resolved
+#: (:func:`recipe.checkpoints.model_identity`): a ``null`` entry means the library's default.
+IDENTITY_KEYS = ("env.kind", "env.name", "seed")
 
 
 class DtSamplers:
@@ -70,14 +71,15 @@ class DtSamplers:
 
     A ``SerialEnv`` drops its workers when it closes, and the collector closes the
     environment as it returns its last batch, before the final checkpoint: a closed
-    ``SerialEnv`` answers with the samplers found while its workers were running.
+    ``SerialEnv`` answers with the transforms found while its workers were running.
     """
 
     def __init__(self, env: EnvBase) -> None:
         self.env = env
         self._last_found: list = []
 
-    def samplers(self) -> list:
+    def transforms(self) -> list[VariableDtTransform]:
+        """The ``VariableDtTransform`` of each worker, in worker order."""
         found, closed = [], False
 
         def walk(env):
@@ -86,7 +88,7 @@ class DtSamplers:
                 transforms = getattr(env.transform, "transforms", [env.transform])
                 for t in transforms:
                     if isinstance(t, VariableDtTransform):
-                        found.append(t.sampler)
+                        found.append(t)
                 walk(env.base_env)
             elif isinstance(env, SerialEnv):
                 if env.is_closed:  # no workers (not started yet, or closed)
@@ -101,6 +103,9 @@ class DtSamplers:
         self._last_found = found
         return found
 
+    def samplers(self) -> list:
+        return [t.sampler for t in self.transforms()]
+
     def state_dict(self) -> dict:
         return {str(i): s.state_dict() for i, s in enumerate(self.samplers())}
 
@@ -112,6 +117,46 @@ class DtSamplers:
             sampler.load_state_dict(state[str(i)])
 
 
+class EpisodeStart:
+    """What each environment's next episode starts from, for a checkpoint at an episode boundary.
+
+    At a boundary every environment has just been reset by the collector: the state
+    each :class:`~recipe.envs.EpisodeStartRecorder` kept before that reset (Δt
+    sampler, step count, simulator generator) is saved, with the first trajectory id
+    of the new episodes. A resumed run restores them before its collector resets the
+    environment, so the reset starts the same episodes.
+    """
+
+    def __init__(self, dt_samplers: DtSamplers) -> None:
+        self.dt_samplers = dt_samplers
+        self.first_traj_id = 0
+        self.restored: dict | None = None
+
+    def state_dict(self) -> dict:
+        starts = [getattr(t, "episode_start", None) for t in self.dt_samplers.transforms()]
+        return {
+            "workers": {str(i): start for i, start in enumerate(starts)},
+            "first_traj_id": self.first_traj_id,
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self.restored = state
+
+    def apply(self) -> None:
+        """Restore each worker's episode start (the environment's workers must be running)."""
+        transforms = self.dt_samplers.transforms()
+        workers = self.restored["workers"]
+        if len(workers) != len(transforms) or any(
+            not isinstance(t, EpisodeStartRecorder) for t in transforms
+        ):
+            raise ValueError(
+                f"The checkpoint holds the episode starts of {len(workers)} environments; this run "
+                f"has {len(transforms)} recording transforms."
+            )
+        for i, transform in enumerate(transforms):
+            transform.restore_episode_start(workers[str(i)])
+
+
 def _select(cfg: dict, dotted: str):
     for part in dotted.split("."):
         if not isinstance(cfg, dict) or part not in cfg:
@@ -120,24 +165,66 @@ def _select(cfg: dict, dotted: str):
     return cfg
 
 
+#: Settings that must be whole numbers at or above a bound: ``(key, bound, what it counts)``.
+_COUNT_SETTINGS = (
+    ("total_steps", 1, "environment steps to train"),
+    ("checkpoint.interval", 1, "steps between checkpoints"),
+    ("seed_steps", 0, "random-action steps before learning"),
+    ("seed_updates", 0, "updates in the burst after the seed phase"),
+    ("updates_per_step", 0, "updates per environment step"),
+)
+
+
+def check_settings(cfg: DictConfig) -> None:
+    """Refuse step counts that cannot describe a run, before anything is written.
+
+    Raises:
+        ValueError: naming the setting, its value and the range it must lie in.
+    """
+    for key, bound, meaning in _COUNT_SETTINGS:
+        value = OmegaConf.select(cfg, key)
+        whole = isinstance(value, int) or (isinstance(value, float) and value.is_integer())
+        if isinstance(value, bool) or not whole or value < bound:
+            at_least = "a positive integer" if bound == 1 else "an integer >= 0"
+            raise ValueError(
+                f"{key} ({meaning}) must be {at_least}, got {value!r}. "
+                f"Pass e.g. {key}={max(bound, 1) * 1000}; the run wrote nothing."
+            )
+
+
 def resolve_resume(cfg: DictConfig) -> Path | None:
-    """The checkpoint to resume from, or ``None``; refuses to overwrite or to mix runs."""
+    """The checkpoint to resume from, or ``None``; refuses to overwrite or to mix runs.
+
+    Staging folders of interrupted checkpoint writes are removed first (each is
+    printed); they are not checkpoints. On resume, the newest checkpoint whose files
+    match their checksums is taken: each newer damaged one is named on stderr and set
+    aside (:func:`recipe.checkpoints.intact_checkpoint`).
+    """
     directory = checkpoint_dir(cfg)
-    has_checkpoints = directory.is_dir() and any(directory.iterdir())
+    remove_leftovers(directory)
     if not cfg.resume:
-        if has_checkpoints:
+        if has_checkpoints(directory):
             raise FileExistsError(
                 f"{directory} already holds checkpoints of an earlier run. Pass resume=true to "
                 "continue it, or choose another run_dir=...; nothing was overwritten."
             )
         return None
     try:
-        path = resolve_checkpoint_path(directory)
+        path = intact_checkpoint(directory, set_aside=True)
     except FileNotFoundError as err:
         raise FileNotFoundError(
             f"resume=true, but there is no checkpoint to resume in {directory}. Start the run "
             "without resume=true, or point run_dir=... at the run to continue."
         ) from err
+    non_finite = non_finite_tensors(Checkpoint.read_component(path, "loss_module"))
+    if non_finite:
+        shown = ", ".join(non_finite[:5]) + (", ..." if len(non_finite) > 5 else "")
+        raise ValueError(
+            f"The checkpoint {path} holds non-finite weights (NaN or infinite values in "
+            f"{len(non_finite)} tensors: {shown}): the run had diverged when it was written, and "
+            "resuming it would train on NaN. Delete it to resume from the checkpoint before, "
+            "or start a new run; nothing was overwritten."
+        )
     saved = Checkpoint.read_component(path, "config")
     current = OmegaConf.to_container(cfg, resolve=True)
     saved_resolved = OmegaConf.to_container(OmegaConf.create(saved), resolve=True)
@@ -146,13 +233,40 @@ def resolve_resume(cfg: DictConfig) -> Path | None:
         for key in IDENTITY_KEYS
         if _select(saved_resolved, key) != _select(current, key)
     ]
+    _refuse_mismatches(path, mismatches)
+    return path
+
+
+def _refuse_mismatches(path: Path, mismatches: list[str]) -> None:
     if mismatches:
         raise ValueError(
             f"The checkpoint {path} is from another model or environment: "
             + "; ".join(mismatches)
             + ". Resume with the same settings, or choose another run_dir=...; nothing was overwritten."
         )
-    return path
+
+
+def _check_model_identity(path: Path, parts, env: EnvBase) -> None:
+    """Refuse a checkpoint of another model; one saved before ``model`` was kept is rebuilt."""
+    saved = Checkpoint.read_component(path, "model", default=None)
+    if saved is None:  # written before checkpoints held the model's resolved settings
+        saved_cfg = OmegaConf.create(Checkpoint.read_component(path, "config"))
+        saved = model_identity(make_model(saved_cfg, env).config)
+    _refuse_mismatches(path, identity_mismatches(saved, model_identity(parts.config)))
+
+
+def _buffer_size(cfg: DictConfig, resume_path: Path | None) -> int:
+    """``buffer_size``, or on resume at least the checkpoint's: a buffer grows, never shrinks."""
+    size = int(cfg.buffer_size)
+    saved = None if resume_path is None else saved_buffer_size(resume_path)
+    if saved is not None and saved != size:
+        change = f"grows from {saved} to {size}" if saved < size else f"keeps {saved}"
+        print(
+            f"Resuming: the replay buffer {change} transitions (buffer_size={size}; "
+            f"the checkpoint's holds up to {saved}; a buffer never shrinks on resume)."
+        )
+        size = max(size, saved)
+    return size
 
 
 def seed_everything(seed: int) -> None:
@@ -188,6 +302,7 @@ class TrainingRun:
 
     def __init__(self, cfg: DictConfig) -> None:
         self.cfg = cfg
+        check_settings(cfg)
         resume_path = resolve_resume(cfg)
         configure_torch(cfg.threads, cfg.model.preset)
         self.seed = int(cfg.seed)
@@ -197,6 +312,8 @@ class TrainingRun:
 
         self.env = make_env(cfg, make_sampler(cfg, self.seed), self.seed)
         self.parts = make_model(cfg, self.env)
+        if resume_path is not None:
+            _check_model_identity(resume_path, self.parts, self.env)
         self.planner, self.loss = self.parts.planner, self.parts.loss
         if cfg.collect_with == "prior":
             self.planner.mpc = False
@@ -212,7 +329,7 @@ class TrainingRun:
         self.stepper = _LastMetricsStepper(
             self.loss, optimizer_model, optimizer_actor, target_tau=float(cfg.optim.target_tau)
         )
-        self.replay_buffer = make_replay_buffer(cfg, self.parts)
+        self.replay_buffer = make_replay_buffer(cfg, self.parts, _buffer_size(cfg, resume_path))
 
         self.logger = None
         if cfg.log.backend:
@@ -228,16 +345,23 @@ class TrainingRun:
             "updates": 0,
             "episodes": 0,
             "seed_burst_done": False,
+            # whether the checkpoint was written where every environment had just ended an
+            # episode (the checkpoints a resume continues exactly from)
+            "episode_boundary": True,
         }
         self.dt_samplers = DtSamplers(self.env)
+        self.episode_start = EpisodeStart(self.dt_samplers)
+        self.rng = GlobalRNGState()
         self.checkpoint = Checkpoint(
             loss_module=self.loss,
             optimization_stepper=self.stepper,
-            replay_buffer=self.replay_buffer,
+            replay_buffer=ExtendableReplayBuffer(self.replay_buffer),
             dt_samplers=self.dt_samplers,
+            episode_start=self.episode_start,
             run_state=self.run_state,
-            rng=GlobalRNGState(),
+            rng=self.rng,
             config=OmegaConf.to_container(cfg, resolve=False),
+            model=model_identity(self.parts.config),
         )
         self.checkpointer = RunCheckpointer(
             self.checkpoint,
@@ -245,7 +369,13 @@ class TrainingRun:
             interval=int(cfg.checkpoint.interval),
             keep_last=int(cfg.checkpoint.keep_last),
             exclude=() if cfg.checkpoint.include_replay_buffer else ("replay_buffer",),
+            # components that checkpoints written before them lack
+            optional=("replay_buffer", "model", "episode_start"),
             resume_path=resume_path,
+        )
+        # every checkpoint is written with the checksums of its files
+        self.checkpointer.rotation = VerifiedRotation(
+            self.checkpointer.rotation.directory, keep_last=int(cfg.checkpoint.keep_last)
         )
         self.resume_path = resume_path
         # With several environments, each collector batch holds collect_chunk steps of each,
@@ -256,14 +386,21 @@ class TrainingRun:
         # Updates wait until the buffer can serve a full batch: after a resume whose
         # checkpoint left the buffer out, it refills first.
         self.min_buffer = self.replay_buffer.batch_size
+        self._restored_rng: dict | None = None
         if resume_path is not None:
             self.env.reset()  # builds the workers whose samplers are restored
             self.checkpointer.restore()
+            self._restored_rng = self.rng.state_dict()
+            self.run_state.setdefault("episode_boundary", False)  # older checkpoints: mid-episode
         self.trainer: TdMpc2Trainer | None = None
         self._bar = None
         self._last_return, self._last_dt = math.nan, math.nan
         self._updates_at_start: int | None = None
         self._at_batch_boundary = True
+        self._episode_boundary = True
+        self._stop_signal: str | None = None
+        self._signal_step = 0
+        self._last_saved = int(self.run_state["collected_frames"])
 
     def make_trainer(self) -> TdMpc2Trainer:
         """The collector and TorchRL's ``TdMpc2Trainer`` for the steps still to run.
@@ -278,6 +415,20 @@ class TrainingRun:
         """
         cfg = self.cfg
         collected, total = int(self.run_state["collected_frames"]), int(cfg.total_steps)
+        exact = (
+            self._restored_rng is not None
+            and bool(self.run_state["episode_boundary"])
+            and self.episode_start.restored is not None
+        )
+        if exact:
+            self.episode_start.apply()  # the collector's first reset starts the saved episodes
+        elif self._restored_rng is not None:
+            print(
+                f"Resuming from {self.resume_path}, written mid-episode (a final checkpoint, or one "
+                "written when no episode boundary came in time or before checkpoints waited for "
+                "them): the episodes in progress restart, so the run will not be bit-identical "
+                "to one run straight through."
+            )
         collector = Collector(
             self.env,
             self.planner,
@@ -288,6 +439,16 @@ class TrainingRun:
             trust_policy=True,
         )
         self.dt_samplers.samplers()  # the collector started the workers: note their samplers
+        if self._restored_rng is not None:
+            # New trajectories continue the saved ids; the collector's construction drew random
+            # numbers that the run straight through drew before the checkpoint: restore them.
+            num_envs = int(self.env.batch_size.numel()) if len(self.env.batch_size) else 1
+            first = int(self.run_state["episodes"]) + (0 if exact else num_envs)
+            collector.load_state_dict(
+                {"frames": 0, "iter": -1, "traj_pool": {"traj_id": torch.tensor(first)}},
+                strict=False,
+            )
+            self.rng.load_state_dict(self._restored_rng)
         trainer = TdMpc2Trainer(
             collector=collector,
             total_frames=total,
@@ -326,7 +487,9 @@ class TrainingRun:
             return dict(run_state)
         trainer = self.make_trainer()
         start, start_frames = time.perf_counter(), collected
-        with trainer.stop_on_signal() as stop:  # TorchRL's StopOnSignal: stop after the batch
+        # The first SIGINT / SIGTERM stops the run at the next episode boundary, where the
+        # final checkpoint resumes exactly; a second one stops it at once.
+        with StopOnSignal(on_request=self._on_signal) as stop:
             trainer.train()
         summary = dict(run_state)
         summary["steps_per_second"] = (int(run_state["collected_frames"]) - start_frames) / max(
@@ -346,6 +509,9 @@ class TrainingRun:
         self._at_batch_boundary = False
         cfg, run_state = self.cfg, self.run_state
         n = batch.numel()
+        # every environment's last step in the batch ended an episode: the collector reset them
+        done = batch.get(("next", "done"))
+        self._episode_boundary = bool(done.reshape(*self.env.batch_size, -1)[..., -1].all())
         collected = int(run_state["collected_frames"]) + n
         updates = 0
         if collected >= int(cfg.seed_steps) and len(self.replay_buffer) >= self.min_buffer:
@@ -380,9 +546,50 @@ class TrainingRun:
         self.run_state["updates"] += 1
 
     def _save_checkpoint(self) -> None:
-        """``post_steps`` (after the trainer's weight sync): the scheduled checkpoint."""
-        self.checkpointer.save(int(self.run_state["collected_frames"]))
+        """``post_steps`` (after the trainer's weight sync): the scheduled checkpoint.
+
+        Written at the first episode boundary at or after ``checkpoint.interval``
+        steps since the last one; a stop signal received since is honoured at the
+        first episode boundary, with a checkpoint there. Where no boundary comes (with
+        several environments, episodes seldom end together), a checkpoint is written
+        mid-episode once ``2 * checkpoint.interval`` steps have passed since the last
+        one, or ``checkpoint.interval`` steps since a stop signal, and this is said.
+        """
+        step, interval = int(self.run_state["collected_frames"]), int(self.cfg.checkpoint.interval)
+        stopping = self._stop_signal is not None
+        if self._episode_boundary:
+            self.run_state["episode_boundary"] = True
+            self.episode_start.first_traj_id = int(self.run_state["episodes"])
+            self._save(step, force=stopping)
+        elif step - self._last_saved >= 2 * interval or (
+            stopping and step - self._signal_step >= interval
+        ):
+            self.run_state["episode_boundary"] = False
+            self._save(step, force=True)
+            print(
+                f"Checkpoint at step {step} written mid-episode (no step where every environment "
+                "had just ended an episode came in time): a resume from it restarts the "
+                "episodes in progress.",
+                file=sys.stderr,
+            )
+        else:
+            stopping = False
+        if stopping:
+            self.trainer.request_stop(f"received {self._stop_signal}")
         self._at_batch_boundary = True
+
+    def _save(self, step: int, force: bool = False) -> None:
+        if self.checkpointer.save(step, force=force) is not None:
+            self._last_saved = step
+
+    def _on_signal(self, name: str) -> None:
+        self._stop_signal = name
+        self._signal_step = int(self.run_state["collected_frames"])
+        print(
+            f"{name}: the run stops at the end of the episode in progress and checkpoints there; "
+            f"a second {name} stops it now, and the steps since the last checkpoint are lost.",
+            file=sys.stderr,
+        )
 
     def _log_metrics(self, batch: TensorDictBase) -> None:
         """``post_steps_log``: the last update's metrics, every ``log_interval`` steps."""
@@ -434,12 +641,24 @@ class TrainingRun:
     def _save_final_checkpoint(self) -> None:
         """``shutdown`` (before the collector closes the environment): the final checkpoint.
 
-        Written when the loop stopped between two batches (the last step, a stop
-        signal); an exception raised while a batch was being processed leaves the
-        last scheduled checkpoint as it is.
+        Written when the loop stopped between two batches at an episode boundary (a
+        stop signal) or at ``total_steps`` (mid-episode or not: it holds the trained
+        model). An exception raised while a batch was being processed, or a second
+        signal mid-episode, leaves the last checkpoint as it is, and says so.
         """
-        if self._at_batch_boundary:
-            self.checkpointer.save(int(self.run_state["collected_frames"]), force=True)
+        step = int(self.run_state["collected_frames"])
+        finished = step >= int(self.cfg.total_steps)
+        if self._at_batch_boundary and (self._episode_boundary or finished):
+            self.run_state["episode_boundary"] = self._episode_boundary
+            self.episode_start.first_traj_id = int(self.run_state["episodes"])
+            self._save(step, force=True)
+        elif self._last_saved != step:
+            print(
+                f"The run stopped at step {step}, mid-episode or mid-batch: no checkpoint was "
+                f"written there; a resume continues from the last one (step "
+                f"{self._last_saved}), and the steps since are lost.",
+                file=sys.stderr,
+            )
 
 
 def train(cfg: DictConfig) -> dict:

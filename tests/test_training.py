@@ -87,6 +87,44 @@ def test_several_envs_collect_chunks_and_updates_wait_for_a_full_batch(tmp_path)
     assert sorted(Checkpoint.read_component(final, "dt_samplers")) == ["0", "1"]
 
 
+def test_without_an_episode_boundary_a_checkpoint_is_written_mid_episode_in_time(tmp_path, capfd):
+    from train import TrainingRun
+
+    run = TrainingRun(
+        compose_cfg(
+            "num_envs=2",
+            "collect_chunk=4",
+            "total_steps=64",
+            "checkpoint.interval=8",
+            "checkpoint.keep_last=10",
+            f"run_dir={tmp_path}",
+        )
+    )
+    boundaries = []
+    run.make_trainer = lambda make=run.make_trainer: _recording_boundaries(make(), run, boundaries)
+    run.run()
+    states = saved_run_states(tmp_path)
+    # two environments' episodes (Δt drawn per episode) seldom end in the same batch: each
+    # checkpoint is at a batch where both just did, or 16 steps after the last one
+    steps = sorted(states)
+    assert steps and steps[-1] == 64
+    for previous, step in zip([0, *steps], steps, strict=False):
+        assert states[step]["episode_boundary"] == (step in boundaries)
+        assert step in boundaries or step - previous == 16 or step == 64
+    assert not all(state["episode_boundary"] for state in states.values())
+    assert "written mid-episode" in capfd.readouterr().err
+
+
+def _recording_boundaries(trainer, run, boundaries):
+    def record(batch):  # after the recipe's own batch_process hook, which sets the boundary
+        if run._episode_boundary:
+            boundaries.append(int(run.run_state["collected_frames"]))
+        return batch
+
+    trainer.register_op("batch_process", record)
+    return trainer
+
+
 def _recording(trainer, batches):
     def record(batch):
         batches.append(batch.numel())
@@ -115,7 +153,9 @@ def test_resume_without_replay_buffer_refills_before_updating(tmp_path):
     assert sorted(saved_run_states(run_dir)) == [60, 120]
 
 
-def test_exception_inside_a_batch_writes_no_final_checkpoint(tmp_path):
+# At seed 0 with 2-s episodes, the first episodes of the tiny run end at steps 11, 25, 46,
+# 57, 73 and 86: scheduled checkpoints wait for such a boundary.
+def test_exception_inside_a_batch_writes_no_final_checkpoint(tmp_path, capfd):
     from train import TrainingRun
 
     run = TrainingRun(
@@ -124,18 +164,20 @@ def test_exception_inside_a_batch_writes_no_final_checkpoint(tmp_path):
     step = run.stepper.step
 
     def failing_step(trainer, sub_batch):
-        if run.run_state["collected_frames"] == 70:
+        if run.run_state["collected_frames"] == 80:
             raise RuntimeError("an update failed")
         return step(trainer, sub_batch)
 
     run.stepper.step = failing_step
     with pytest.raises(RuntimeError, match="an update failed"):
         run.run()
-    # the checkpoint of step 60 stays the last one: step 70's state is half updated
-    assert sorted(saved_run_states(tmp_path)) == [60]
+    # the checkpoint of step 73 (the first episode boundary at or after 60 steps) stays the
+    # last one: step 80's state is half updated
+    assert sorted(saved_run_states(tmp_path)) == [73]
+    assert "The run stopped at step 80" in capfd.readouterr().err
 
 
-def test_sigterm_stops_after_the_batch_and_writes_a_final_checkpoint(tmp_path):
+def test_sigterm_stops_at_the_next_episode_boundary_and_checkpoints_there(tmp_path, capfd):
     from train import TrainingRun
 
     run = TrainingRun(
@@ -144,18 +186,21 @@ def test_sigterm_stops_after_the_batch_and_writes_a_final_checkpoint(tmp_path):
     step = run.stepper.step
 
     def step_then_signal(trainer, sub_batch):
-        if run.run_state["collected_frames"] == 70:
-            os.kill(os.getpid(), signal.SIGTERM)  # arrives during step 70's update
+        if run.run_state["collected_frames"] == 75:
+            os.kill(os.getpid(), signal.SIGTERM)  # arrives during step 75's update
         return step(trainer, sub_batch)
 
     run.stepper.step = step_then_signal
     summary = run.run()
-    assert summary["stopped_by_signal"] and summary["collected_frames"] == 70
+    # the episode in progress at step 75 ends at step 86: the run stops there
+    assert summary["stopped_by_signal"] and summary["collected_frames"] == 86
     states = saved_run_states(tmp_path)
-    assert sorted(states) == [60, 70]
-    assert states[70] == {
-        "collected_frames": 70,
-        "updates": (70 - 50 + 1) + 10,
+    assert sorted(states) == [73, 86]
+    assert states[86] == {
+        "collected_frames": 86,
+        "updates": (86 - 50 + 1) + 10,
         "episodes": summary["episodes"],
         "seed_burst_done": True,
+        "episode_boundary": True,
     }
+    assert "SIGTERM: the run stops at the end of the episode in progress" in capfd.readouterr().err
