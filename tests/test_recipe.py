@@ -67,7 +67,7 @@ def test_recipe_trains_and_writes_checkpoint_and_log(tmp_path):
 
 
 def test_killed_run_resumes(tmp_path):
-    from train import TrainingRun
+    from recipe.training import TrainingRun
 
     run_dir = tmp_path / "run"
     cmd = [
@@ -114,7 +114,7 @@ def test_killed_run_resumes(tmp_path):
 
 
 def test_resume_errors(tmp_path):
-    from train import TrainingRun
+    from recipe.training import TrainingRun
 
     with pytest.raises(FileNotFoundError, match="no checkpoint to resume"):
         TrainingRun(compose_cfg(f"run_dir={tmp_path / 'none'}", "resume=true"))

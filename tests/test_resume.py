@@ -34,7 +34,7 @@ from torchrl.checkpoint import Checkpoint, resolve_checkpoint_path
 def test_settings_that_cannot_describe_a_run_are_refused_before_anything_is_written(
     tmp_path, setting
 ):
-    from train import TrainingRun
+    from recipe.training import TrainingRun
 
     key, value = setting.split("=")
     with pytest.raises(ValueError, match=rf"{key} \(.*got {value}.*the run wrote nothing"):
@@ -52,7 +52,7 @@ def test_train_py_exits_with_an_error_for_a_negative_step_count(tmp_path):
 
 
 def test_resume_with_another_seed_is_refused(tmp_path):
-    from train import TrainingRun
+    from recipe.training import TrainingRun
 
     result = run_train("total_steps=60", "run_dir=run", cwd=tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]
@@ -75,7 +75,7 @@ def _as_written_before_model_identity(checkpoint):
 
 
 def test_a_checkpoint_from_before_null_defaults_resumes_by_the_resolved_model(tmp_path):
-    from train import TrainingRun
+    from recipe.training import TrainingRun
 
     # the model configs used to say dt_encoding: raw; they now say null (the library's default)
     result = run_train("total_steps=60", "model.dt_encoding=raw", "run_dir=run", cwd=tmp_path)
@@ -140,7 +140,7 @@ def _leftover(checkpoints, name):
 
 
 def test_a_run_killed_in_its_first_checkpoint_write_starts_again(tmp_path, capfd):
-    from train import TrainingRun
+    from recipe.training import TrainingRun
 
     checkpoints = tmp_path / "run" / "checkpoints"
     checkpoints.mkdir(parents=True)
@@ -159,7 +159,7 @@ def test_a_run_killed_in_its_first_checkpoint_write_starts_again(tmp_path, capfd
 
 def test_leftovers_beside_checkpoints_are_removed_when_the_run_resumes(tmp_path, capfd):
     from recipe.study import has_checkpoints
-    from train import TrainingRun
+    from recipe.training import TrainingRun
 
     checkpoints = tmp_path / "run" / "checkpoints"
     checkpoints.mkdir(parents=True)
@@ -203,7 +203,7 @@ def _weights_file(checkpoint):
 
 
 def _resume(tmp_path, total_steps=120):
-    from train import TrainingRun
+    from recipe.training import TrainingRun
 
     return TrainingRun(
         compose_cfg(f"total_steps={total_steps}", f"run_dir={tmp_path / 'run'}", "resume=true")
@@ -284,7 +284,7 @@ def test_with_every_checkpoint_damaged_the_resume_names_them_all(two_checkpoints
 
 
 def test_a_checkpoint_with_nan_weights_is_refused_and_named(tmp_path):
-    from train import TrainingRun
+    from recipe.training import TrainingRun
 
     run = TrainingRun(compose_cfg("total_steps=60", f"run_dir={tmp_path / 'run'}"))
     run.run()

@@ -22,7 +22,7 @@ def saved_run_states(run_dir):
 
 
 def test_trainer_carries_the_recipe_settings_and_the_update_count(tmp_path, capfd):
-    from train import TrainingRun
+    from recipe.training import TrainingRun
 
     run = TrainingRun(
         compose_cfg(
@@ -50,7 +50,7 @@ def test_trainer_carries_the_recipe_settings_and_the_update_count(tmp_path, capf
 
 
 def test_progress_false_shows_no_bar(tmp_path, capfd):
-    from train import TrainingRun
+    from recipe.training import TrainingRun
 
     run = TrainingRun(compose_cfg("total_steps=60", "progress=false", f"run_dir={tmp_path}"))
     run.run()
@@ -60,7 +60,7 @@ def test_progress_false_shows_no_bar(tmp_path, capfd):
 
 
 def test_several_envs_collect_chunks_and_updates_wait_for_a_full_batch(tmp_path):
-    from train import TrainingRun
+    from recipe.training import TrainingRun
 
     run = TrainingRun(
         compose_cfg(
@@ -88,7 +88,7 @@ def test_several_envs_collect_chunks_and_updates_wait_for_a_full_batch(tmp_path)
 
 
 def test_without_an_episode_boundary_a_checkpoint_is_written_mid_episode_in_time(tmp_path, capfd):
-    from train import TrainingRun
+    from recipe.training import TrainingRun
 
     run = TrainingRun(
         compose_cfg(
@@ -135,7 +135,7 @@ def _recording(trainer, batches):
 
 
 def test_resume_without_replay_buffer_refills_before_updating(tmp_path):
-    from train import TrainingRun
+    from recipe.training import TrainingRun
 
     run_dir = tmp_path / "run"
     common = [
@@ -156,7 +156,7 @@ def test_resume_without_replay_buffer_refills_before_updating(tmp_path):
 # At seed 0 with 2-s episodes, the first episodes of the tiny run end at steps 11, 25, 46,
 # 57, 73 and 86: scheduled checkpoints wait for such a boundary.
 def test_exception_inside_a_batch_writes_no_final_checkpoint(tmp_path, capfd):
-    from train import TrainingRun
+    from recipe.training import TrainingRun
 
     run = TrainingRun(
         compose_cfg("total_steps=100", "checkpoint.interval=60", f"run_dir={tmp_path}")
@@ -178,7 +178,7 @@ def test_exception_inside_a_batch_writes_no_final_checkpoint(tmp_path, capfd):
 
 
 def test_sigterm_stops_at_the_next_episode_boundary_and_checkpoints_there(tmp_path, capfd):
-    from train import TrainingRun
+    from recipe.training import TrainingRun
 
     run = TrainingRun(
         compose_cfg("total_steps=200", "checkpoint.interval=60", f"run_dir={tmp_path}")
