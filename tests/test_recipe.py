@@ -40,15 +40,24 @@ def compose_cfg(*overrides):
         return compose(config_name="config", overrides=with_env(overrides))
 
 
-def run_train(*overrides, cwd):
+def run_example(script, *args, cwd):
+    """Run ``examples/<script>`` as a user does, from ``cwd``."""
     return subprocess.run(
-        [sys.executable, str(EXAMPLES / "train.py"), *with_env(overrides)],
+        [sys.executable, str(EXAMPLES / script), *args],
         cwd=cwd,
         capture_output=True,
         text=True,
         timeout=600,
         env={**os.environ, "PYTHONPATH": str(EXAMPLES.parent)},
     )
+
+
+def run_train(*overrides, cwd):
+    return run_example("train.py", *with_env(overrides), cwd=cwd)
+
+
+def run_main_job(*args, cwd):
+    return run_example("main_job.py", *args, cwd=cwd)
 
 
 def test_recipe_trains_and_writes_checkpoint_and_log(tmp_path):
@@ -236,9 +245,7 @@ def test_main_job_trains_sweeps_and_writes_the_verdict(tmp_path):
 
     from torchrl_tawm.report import NOT_SHOWN
 
-    cmd = [
-        sys.executable,
-        str(EXAMPLES / "main_job.py"),
+    result = run_main_job(
         "--steps", "120",
         "--preset", "tiny",
         "--episodes", "2",
@@ -246,9 +253,8 @@ def test_main_job_trains_sweeps_and_writes_the_verdict(tmp_path):
         "--runs", str(tmp_path / "runs"),
         "seed_steps=50", "seed_updates=10", "batch_size=16", "env.episode_time=1.0",
         "progress=false",
-    ]  # fmt: skip
-    env = {**os.environ, "PYTHONPATH": str(EXAMPLES.parent)}
-    result = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
+        cwd=tmp_path,
+    )  # fmt: skip
     assert result.returncode == 0, result.stderr[-3000:]
     with (tmp_path / "out" / "sweep.csv").open() as file:
         rows = list(csv.DictReader(file))
@@ -269,17 +275,6 @@ def test_main_job_trains_sweeps_and_writes_the_verdict(tmp_path):
     assert summary == expected
     assert sorted(line.split(":")[0] for line in reported) == ["Δt=0.01"] * 2 + ["Δt=0.02"] * 2
     assert (tmp_path / "out" / "sweep.png").stat().st_size > 0
-
-
-def run_main_job(*args, cwd):
-    return subprocess.run(
-        [sys.executable, str(EXAMPLES / "main_job.py"), *args],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        timeout=600,
-        env={**os.environ, "PYTHONPATH": str(EXAMPLES.parent)},
-    )
 
 
 def test_main_job_skip_training_without_runs_writes_nothing(tmp_path):
