@@ -379,3 +379,15 @@ def test_a_killed_and_resumed_run_reaches_the_weights_of_the_run_straight_throug
     assert differ == [], f"{len(differ)} of {len(weights_a)} tensors differ: {differ[:5]}"
     # each kill left a checkpoint written where every environment had just ended an episode
     assert all(s["episode_boundary"] for s in steps), steps
+
+
+def test_a_damaged_checkpoint_passed_by_name_is_refused_for_evaluation(two_checkpoints, tmp_path):
+    from recipe.models import load_run
+
+    _, latest = _copy(two_checkpoints, tmp_path)
+    assert load_run(latest)[2] == latest  # intact: loaded
+    weights, name = _weights_file(latest)
+    with weights.open("r+b") as file:
+        file.truncate(weights.stat().st_size // 2)
+    with pytest.raises(ValueError, match=rf"checkpoint .* is damaged: file {name}: expected"):
+        load_run(latest)

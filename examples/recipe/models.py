@@ -17,7 +17,7 @@ from torchrl.envs import EnvBase
 
 from torchrl_tawm import make_tawm, tdmpc2_discount
 
-from .checkpoints import intact_checkpoint
+from .checkpoints import checkpoint_problem, intact_checkpoint
 from .envs import episode_steps, make_env, make_sampler
 
 if TYPE_CHECKING:
@@ -90,7 +90,13 @@ def load_run(path: str | Path) -> tuple[DictConfig, TAWMParts, Path]:
         raise FileNotFoundError(f"No run or checkpoint at {path}.")
     candidate = path / "checkpoints" if (path / "checkpoints").is_dir() else path
     try:
-        if Checkpoint.is_checkpoint(candidate):
+        if Checkpoint.is_checkpoint(candidate):  # one checkpoint, named: it must be intact
+            problem = checkpoint_problem(candidate)
+            if problem is not None:
+                raise ValueError(
+                    f"The checkpoint {candidate} is damaged: {problem}. Pass its run directory "
+                    "to load the newest intact checkpoint instead."
+                )
             checkpoint_path = candidate
         else:  # the newest checkpoint whose files are intact, naming any damaged one
             checkpoint_path = intact_checkpoint(candidate)
