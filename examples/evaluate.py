@@ -29,6 +29,16 @@ from recipe.sweep import sweep  # noqa: E402
 from torchrl_tawm.evaluation import BASELINE_VARIANTS  # noqa: E402
 
 
+def plan_dt_option(text: str) -> float | str:
+    """``--plan-dt``: seconds, or ``off``."""
+    if text == "off":
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds or 'off', got {text!r}") from None
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="+", help="run directories or checkpoint paths")
@@ -48,10 +58,11 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument(
         "--plan-dt",
-        type=float,
+        type=plan_dt_option,
         default=None,
         help="time-aware planners search with model steps of max(Δt, PLAN_DT) s "
-        "(TAWMPlanner.plan_dt); recorded as <model>-plan_dt<PLAN_DT>",
+        "(TAWMPlanner.plan_dt) instead of the run's own, or at the control Δt with 'off'; "
+        "recorded as <model>-plan_dt<PLAN_DT> or <model>-plan_dt-off",
     )
     args = parser.parse_args(argv)
     configure_torch(args.threads)

@@ -25,7 +25,7 @@ if TYPE_CHECKING:
 
 #: ``model`` entries passed to ``make_tawm`` only when the config sets them: ``null``
 #: leaves ``make_tawm``'s own default, so the YAML files do not restate the library's
-MAKE_TAWM_OPTIONS = ("integrator", "dt_encoding", "simnorm", "discount_dt_ref")
+MAKE_TAWM_OPTIONS = ("integrator", "dt_encoding", "simnorm", "discount_dt_ref", "plan_dt")
 
 
 def make_model(cfg: DictConfig, env: EnvBase) -> TAWMParts:

@@ -33,12 +33,14 @@ def agents_for(
 ) -> list[SweepAgent]:
     """The sweep's agents for one run: itself if time-aware, else its baseline variants.
 
-    A time-aware planner with a ``plan_dt`` is named ``<model>-plan_dt<value>``.
+    A time-aware planner whose ``plan_dt`` is not the run's own (``model.plan_dt``) is
+    named ``<model>-plan_dt<value>``, or ``<model>-plan_dt-off`` without one.
     """
     name, seed = str(cfg.model.name), int(cfg.seed)
     if cfg.model.time_aware:
-        if parts.planner.plan_dt is not None:
-            name = f"{name}-plan_dt{parts.planner.plan_dt:g}"
+        plan_dt = parts.planner.plan_dt
+        if plan_dt != cfg.model.get("plan_dt"):
+            name = f"{name}-plan_dt{'-off' if plan_dt is None else f'{plan_dt:g}'}"
         return [
             time_aware_agent(name, parts.planner, integrator=str(cfg.model.integrator), seed=seed)
         ]
@@ -58,15 +60,16 @@ def sweep(
     baseline_variants: Sequence[str] = BASELINE_VARIANTS,
     command: str | None = None,
     echo: bool = True,
-    plan_dt: float | None = None,
+    plan_dt: float | str | None = None,
 ) -> list[dict]:
     """Evaluate ``runs`` over ``eval_dts`` (default: the first run's ``env.eval_dts``).
 
     Writes ``<out>/<name>.csv`` as episodes finish (an interrupted sweep keeps what
     it ran), then the report (``.csv``, ``.png``, ``.md`` with the verdict) by
     :func:`torchrl_tawm.report.write_report`. ``plan_dt`` sets the time-aware
-    planners' :attr:`~torchrl_tawm.TAWMPlanner.plan_dt` (the fixed-Δt baselines
-    have their own variants). Returns the rows.
+    planners' :attr:`~torchrl_tawm.TAWMPlanner.plan_dt` (``"off"``: none), in place
+    of the run's own; ``None`` keeps it (the fixed-Δt baselines have their own
+    variants). Returns the rows.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -87,7 +90,7 @@ def sweep(
 
     for cfg, parts, _ in loaded:
         if plan_dt is not None and cfg.model.time_aware:
-            parts.planner.plan_dt = plan_dt
+            parts.planner.plan_dt = None if plan_dt == "off" else plan_dt
         agents = agents_for(cfg, parts, tuple(baseline_variants))
 
         def make_eval_env(dt: float, seed: int, cfg=cfg, parts=parts):

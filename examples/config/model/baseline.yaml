@@ -6,5 +6,6 @@ preset: cpu
 dt_encoding: null
 simnorm: null
 discount_dt_ref: null
+plan_dt: null            # a fixed-rate model has one model step: its training Δt
 fixed_dt: ${env.default_dt}   # overrides the dt group: the baseline sees one Δt only
 overrides: {}
