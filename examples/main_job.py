@@ -34,7 +34,13 @@ sys.path.insert(0, str(HERE))
 
 from recipe.config import CONFIG_DIR, compose_config, task_name  # noqa: E402
 from recipe.envs import train_range  # noqa: E402
-from recipe.study import describe_training, has_checkpoints, model_variants, run_pool  # noqa: E402
+from recipe.study import (  # noqa: E402
+    describe_budget,
+    describe_training,
+    has_checkpoints,
+    model_variants,
+    run_pool,
+)
 
 from torchrl_tawm.evaluation import BASELINE_VARIANTS  # noqa: E402
 from torchrl_tawm.report import read_csv, write_report  # noqa: E402
@@ -160,6 +166,7 @@ def main(argv: list[str] | None = None) -> None:
         f"{args.seeds}, {episodes} episodes per seed and Δt; time-averaged reward, mean ± "
         f"95% CI (n episodes). "
         + describe_training(models, float(cfg.env.default_dt), train_range(cfg))
+        + describe_budget(cfg.env, steps)
         + (f" Left out of the verdict (references): {sorted(references)}." if references else "")
         + f" Wall time {elapsed:.0f} s."
     )

@@ -173,6 +173,36 @@ def test_sweep_writes_csv_and_plot(tmp_path):
     assert returns("baseline-repeat", 0.05) == returns("baseline-adjusted", 0.05)
 
 
+def test_run_plans_with_its_plan_dt_and_the_sweep_can_change_it(tmp_path):
+    from recipe.models import load_run
+    from recipe.sweep import sweep
+
+    result = run_train("total_steps=60", "run_dir=run", cwd=tmp_path)  # Pendulum: plan_dt 0.05
+    assert result.returncode == 0, result.stderr[-3000:]
+    cfg, parts, _ = load_run(tmp_path / "run")
+    assert cfg.model.plan_dt == 0.05 and parts.planner.plan_dt == 0.05
+
+    def returns(**kwargs):
+        rows = sweep(
+            [str(tmp_path / "run")], tmp_path / "out", eval_dts=[0.01], episodes=2,
+            num_envs=2, progress=False, echo=False, **kwargs,
+        )  # fmt: skip
+        return {r["model"] for r in rows}, [r["return"] for r in rows]
+
+    own, with_own = returns()
+    off, without = returns(plan_dt="off")
+    other, _ = returns(plan_dt=0.03)
+    assert (own, off, other) == (
+        {"tawm-euler"},
+        {"tawm-euler-plan_dt-off"},
+        {"tawm-euler-plan_dt0.03"},
+    )
+    assert with_own != without  # the run's plan_dt reaches the planner at 0.01 s
+    result = run_example("evaluate.py", "run", "--out", "x", "--plan-dt", "fast", cwd=tmp_path)
+    assert result.returncode == 2 and "expected seconds or 'off', got 'fast'" in result.stderr
+    assert not (tmp_path / "x").exists()
+
+
 def test_sweep_errors(tmp_path):
     from recipe.sweep import sweep
 
@@ -299,10 +329,26 @@ def test_main_job_takes_the_task_from_an_env_config(tmp_path):
     assert not (tmp_path / "results").exists()
 
 
+def test_study_budget_is_stated_against_the_published_one():
+    from recipe.config import compose_config
+    from recipe.study import describe_budget
+
+    dmc = compose_config(["env=dmc-cartpole-swingup"]).env
+    assert describe_budget(dmc, 8000) == (
+        " Budget: 8000 environment steps per model, 0.20% of the 4,000,000 of TD-MPC2 on DMC "
+        "(its results/tdmpc2/*.csv run to 4M steps)."
+    )
+    assert "0.80% of the 1,000,000 of the TAWM paper on Wave" in describe_budget(
+        compose_config(["env=pde-wave"]).env, 8000
+    )
+    assert describe_budget(compose_config().env, 8000) == ""  # Pendulum: no published budget
+
+
 # The study's models as the main job trained them before they were model configs (Hydra
 # overrides of model=tawm or model=baseline): the entries that differ from TAWM-Euler's, and
 # the Δt sampler of the time-aware ones. Each config must compose to the same settings, with
-# make_tawm's defaults (dt_encoding, simnorm, discount_dt_ref) left null.
+# make_tawm's defaults (dt_encoding, simnorm, discount_dt_ref) left null; since issue 13 the
+# time-aware ones plan with Pendulum's plan_dt (0.05 s) unless they say otherwise.
 PREVIOUS_VARIANTS = {
     "tawm-euler": ({}, "uniform"),
     "tawm-rk4": ({"integrator": "rk4"}, "uniform"),
@@ -310,8 +356,15 @@ PREVIOUS_VARIANTS = {
     "tawm-euler-simnorm-increment": ({"simnorm": "increment"}, "uniform"),
     "tawm-euler-dt-tau": ({"dt_encoding": "tau"}, "uniform"),
     "tawm-euler-discount-rate": ({"discount_dt_ref": 0.05}, "uniform"),
-    "baseline": ({"time_aware": False, "integrator": "none", "fixed_dt": 0.05}, None),
-    "oracle-dt0.1": ({"time_aware": False, "integrator": "none", "fixed_dt": 0.1}, None),
+    "tawm-euler-no-plan-dt": ({"plan_dt": None}, "uniform"),
+    "baseline": (
+        {"time_aware": False, "integrator": "none", "fixed_dt": 0.05, "plan_dt": None},
+        None,
+    ),
+    "oracle-dt0.1": (
+        {"time_aware": False, "integrator": "none", "fixed_dt": 0.1, "plan_dt": None},
+        None,
+    ),
 }
 
 
@@ -330,7 +383,7 @@ def test_model_configs_are_the_main_jobs_models(variant):
     differs, sampler = PREVIOUS_VARIANTS[variant]
     expected = dict(
         time_aware=True, integrator="euler", dt_encoding=None, simnorm=None,
-        discount_dt_ref=None, fixed_dt=None,
+        discount_dt_ref=None, fixed_dt=None, plan_dt=0.05,
     )  # fmt: skip
     expected.update(differs)
     assert {key: cfg.model.get(key) for key in expected} == expected
@@ -359,8 +412,10 @@ def test_make_model_passes_only_the_options_a_config_sets(monkeypatch):
     tawm, baseline = calls
     assert tawm["dt_encoding"] == "tau" and tawm["integrator"] == "euler"
     assert "simnorm" not in tawm and "discount_dt_ref" not in tawm
+    assert tawm["plan_dt"] == 0.05  # Pendulum's env config
     assert baseline["integrator"] == "none" and baseline["time_aware"] is False
     assert "dt_encoding" not in baseline and "simnorm" not in baseline
+    assert "plan_dt" not in baseline
 
 
 def test_episode_steps_follows_the_library_rule():

@@ -99,3 +99,14 @@ def describe_training(models: dict, default_dt: float, dt_range: tuple[float, fl
     if fixed:
         parts.append(f"fixed-Δt models at {', '.join(f'{dt:g}' for dt in fixed)} s")
     return "; ".join(parts) + f" (the environment's default Δt: {default_dt:g} s)."
+
+
+def describe_budget(env_cfg, steps: int) -> str:
+    """One sentence on a study's steps against the task's published budget, if it has one."""
+    published = env_cfg.get("published_steps")
+    if not published:
+        return ""
+    return (
+        f" Budget: {steps} environment steps per model, {steps / int(published):.2%} of the "
+        f"{int(published):,} of {env_cfg.published_by}."
+    )

@@ -18,3 +18,5 @@ dt_min: 0.01            # 0.5 × default_dt: the TAWM training range (docs/dmc.m
 dt_max: 0.16            # 8 × default_dt
 eval_dts: [0.01, 0.02, 0.04, 0.08, 0.16]  # octaves across the training range
 episode_time: 10.0      # dm_control's episode: 1000 control steps of 10 ms (500 decisions at default_dt)
+published_steps: 4000000   # the budget a study's note compares its steps with (main_job.py)
+published_by: TD-MPC2 on DMC (its results/tdmpc2/*.csv run to 4M steps)

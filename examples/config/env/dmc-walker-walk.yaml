@@ -18,3 +18,5 @@ dt_min: 0.025           # 0.5 × default_dt: the TAWM training range (docs/dmc.m
 dt_max: 0.4             # 8 × default_dt
 eval_dts: [0.025, 0.05, 0.1, 0.2, 0.4]  # octaves across the training range
 episode_time: 25.0      # dm_control's episode: 1000 control steps of 25 ms (500 decisions at default_dt)
+published_steps: 4000000   # the budget a study's note compares its steps with (main_job.py)
+published_by: TD-MPC2 on DMC (its results/tdmpc2/*.csv run to 4M steps)

@@ -20,3 +20,5 @@ episode_decisions: 100
 action_repeat: 2
 preset: 5M
 total_steps: 1500000
+published_steps: 1500000   # the budget a study's note compares its steps with (main_job.py)
+published_by: the TAWM paper per Meta-World task

@@ -15,3 +15,5 @@ episode_time: 10.0
 episode_min_steps: 100
 episode_max_steps: 500
 num_envs: 1
+published_steps: 1000000   # the budget a study's note compares its steps with (main_job.py)
+published_by: the TAWM paper on Wave
