@@ -383,15 +383,13 @@ def test_verdict_lines_keep_their_format():
         "paired difference +0.200±0.000 (n=3): clearly above",
         "Δt=0.05 (training): tawm-euler -0.540±0.025 vs baseline-repeat -0.515±0.025; "
         "paired difference -0.025±0.000 (n=3): BELOW",
-    ]
-    assert result.summary == "2 of 3 claims not shown" and not result.shown
-    assert len(result.failed) == 2
-    # below the training Δt: reported, not a claim
-    assert result.reported == [
+        # below the training Δt the claim is "not below" too (issue 13)
         "Δt=0.01: tawm-euler -0.500±0.025 vs baseline-repeat -0.491±0.025; "
-        "paired difference -0.009±0.000 (n=3): below"
+        "paired difference -0.009±0.000 (n=3): BELOW",
     ]
-    assert result.lines() == [*result.claims, result.summary, *result.reported]
+    assert result.summary == "3 of 4 claims not shown" and not result.shown
+    assert len(result.failed) == 3
+    assert result.lines() == [*result.claims, result.summary]
 
 
 def test_verdict_without_a_comparison_says_so():
@@ -406,13 +404,15 @@ def test_verdict_without_a_comparison_says_so():
     assert verdict(baselines, train_dt=0.05).summary.startswith(
         "no comparison made: no time-aware model"
     )
-    # both, but only below the training Δt: reported, no claim
-    low = verdict_rows(
-        [("tawm", "euler", lambda dt: -dt), ("base", "none", lambda dt: -2 * dt)], [0.01, 0.02]
+    # both, but never at the same Δt: no claim
+    apart = verdict_rows([("tawm", "euler", lambda dt: -dt)], [0.01]) + verdict_rows(
+        [("base", "none", lambda dt: -2 * dt)], [0.02]
     )
-    result = verdict(low, train_dt=0.05)
-    assert result.claims == [] and len(result.reported) == 2
-    assert result.summary.startswith("no comparison made: no Δt at or above the training Δt 0.05")
+    result = verdict(apart, train_dt=0.05)
+    assert result.claims == []
+    assert result.summary == (
+        "no comparison made: no Δt holds episodes of both ['tawm'] and ['base']"
+    )
 
 
 def test_verdict_of_another_task_and_models_chosen_by_integrator():
@@ -429,17 +429,16 @@ def test_verdict_of_another_task_and_models_chosen_by_integrator():
     )
     result = verdict(rows, train_dt=0.1, exclude=["oracle-dt1.0"])
     assert [line.split(":")[0] for line in result.claims] == [
-        "Δt=0.5", "Δt=1", "Δt=0.1 (training)",
+        "Δt=0.5", "Δt=1", "Δt=0.1 (training)", "Δt=0.05",
     ]  # fmt: skip
     assert all(" ours " in f" {line}" and "vs tawm-lookalike" in line for line in result.claims)
-    assert result.summary == "every claim shown (3 comparisons)"
-    assert [line.split(":")[0] for line in result.reported] == ["Δt=0.05"]
+    assert result.summary == "every claim shown (4 comparisons)"
     # without leaving the reference out, it is a baseline the candidate does not beat
-    assert verdict(rows, train_dt=0.1).summary == "3 of 6 claims not shown"
+    assert verdict(rows, train_dt=0.1).summary == "4 of 8 claims not shown"
     # explicit choices override the integrators
     chosen = verdict(rows, train_dt=0.1, candidates=["oracle-dt1.0"], baselines=["ours"])
     assert all("oracle-dt1.0 0.010±0.025 vs ours" in line for line in chosen.claims[:1])
-    assert chosen.summary == "1 of 3 claims not shown"  # ours reaches it at 1 s
+    assert chosen.summary == "1 of 4 claims not shown"  # ours reaches it at 1 s
     with pytest.raises(ValueError, match=r"exclude names \['nope'\], which are not among"):
         verdict(rows, train_dt=0.1, exclude=["nope"])
     with pytest.raises(ValueError, match="train_dt must be a positive number of seconds"):
@@ -461,6 +460,6 @@ def test_write_report_writes_csv_plot_and_markdown(tmp_path, capsys):
     assert len(read_csv(tmp_path / "toy.csv")) == len(rows)
     md = (tmp_path / "toy.md").read_text()
     assert md.startswith("# Toy-v0 Δt sweep\n\nCommand: `python run.py`\n\nThree episodes.\n\n|")
-    assert f"- {result.summary}\n" in md and "reported, not claims" in md
+    assert f"- {result.summary}\n" in md and md.count("paired difference") == len(result.claims)
     printed = capsys.readouterr().out
     assert "| Δt [s] | base | tawm |" in printed and result.summary in printed

@@ -296,14 +296,16 @@ def test_main_job_trains_sweeps_and_writes_the_verdict(tmp_path):
     assert "paired difference" in report and "Δt=0.05 (training)" in report
     assert "120 environment steps" in report and "uniform" in report
     bullets = [line[2:] for line in report.splitlines() if line.startswith("- ")]
-    # six claims (0.1 and 0.2 s above, 0.05 s at the training Δt, against both variants),
-    # the count, then the four comparisons below the training Δt, reported
-    claims, summary, reported = bullets[:6], bullets[6], bullets[7:]
+    # ten claims against both variants: 0.1 and 0.2 s above, 0.05 s at the training Δt,
+    # 0.01 and 0.02 s below it; then the count
+    claims, summary = bullets[:10], bullets[10]
     failed = sum(line.endswith(NOT_SHOWN) for line in claims)
     assert NOT_SHOWN == ("NOT clearly above", "BELOW")
-    expected = f"{failed} of 6 claims not shown" if failed else "every claim shown (6 comparisons)"
-    assert summary == expected
-    assert sorted(line.split(":")[0] for line in reported) == ["Δt=0.01"] * 2 + ["Δt=0.02"] * 2
+    expected = (
+        f"{failed} of 10 claims not shown" if failed else "every claim shown (10 comparisons)"
+    )
+    assert summary == expected and len(bullets) == 11
+    assert sorted(line.split(":")[0] for line in claims[6:]) == ["Δt=0.01"] * 2 + ["Δt=0.02"] * 2
     assert (tmp_path / "out" / "sweep.png").stat().st_size > 0
 
 

@@ -330,16 +330,13 @@ class Verdict:
     """What :func:`verdict` found.
 
     Attributes:
-        claims (list of str): one line per comparison at or above the training Δt,
-            the claims; a claim not shown ends with one of :data:`NOT_SHOWN`.
-        reported (list of str): one line per comparison below the training Δt,
-            reported for completeness and never counted as a claim.
+        claims (list of str): one line per comparison, above the training Δt,
+            at it, then below it; a claim not shown ends with one of :data:`NOT_SHOWN`.
         summary (str): ``"every claim shown (N comparisons)"``, ``"K of N claims
             not shown"``, or ``"no comparison made: <why>"`` when there is no claim.
     """
 
     claims: list[str]
-    reported: list[str]
     summary: str
 
     @property
@@ -353,16 +350,12 @@ class Verdict:
         return bool(self.claims) and not self.failed
 
     def lines(self) -> list[str]:
-        """The claims, then the summary, then the comparisons below the training Δt."""
-        return [*self.claims, self.summary, *self.reported]
+        """The claims, then the summary."""
+        return [*self.claims, self.summary]
 
     def markdown(self) -> str:
-        """The claims and summary as a bullet list, the reported lines under their own heading."""
-        text = "".join(f"- {line}\n" for line in [*self.claims, self.summary])
-        if self.reported:
-            text += "\nBelow the training Δt (reported, not claims):\n\n"
-            text += "".join(f"- {line}\n" for line in self.reported)
-        return text
+        """The claims and summary as a bullet list."""
+        return "".join(f"- {line}\n" for line in self.lines())
 
 
 def _model_integrators(rows: list[dict]) -> dict[str, set[str]]:
@@ -400,10 +393,8 @@ def verdict(
     - above the training Δt, the claim is that the candidate is *clearly above*:
       the 95% interval of the per-episode difference lies above zero (else the
       line ends with ``NOT clearly above``);
-    - at the training Δt, that it is *within noise* (the interval contains zero)
-      or above (else the line ends with ``BELOW``);
-    - below the training Δt, the comparison is reported (``above``, ``within
-      noise`` or ``below``) and is no claim.
+    - at and below the training Δt, that it is *not below*: *within noise* (the
+      interval contains zero) or above (else the line ends with ``BELOW``).
 
     Each line also gives both models' own intervals.
 
@@ -471,8 +462,7 @@ def verdict(
             word = "clearly above" if low > 0 else NOT_SHOWN[0]
         else:
             within = low <= 0 <= high
-            under = "below" if label == "below" else NOT_SHOWN[1]
-            word = "within noise" if within else ("above" if low > 0 else under)
+            word = "within noise" if within else ("above" if low > 0 else NOT_SHOWN[1])
         return (
             f"Δt={dt:g}{' (training)' if label == 'train' else ''}: {t} "
             f"{a['mean']:.3f}±{a['ci95']:.3f} vs {b} {s['mean']:.3f}±{s['ci95']:.3f}; "
@@ -483,7 +473,6 @@ def verdict(
         return abs(dt - train_dt) <= DT_RTOL * train_dt
 
     claims: list[str | None] = []
-    reported: list[str | None] = []
     for t in candidates:
         for dt in dts:
             if dt > train_dt and not is_train(dt):
@@ -493,9 +482,8 @@ def verdict(
                 claims += [line(t, b, dt, "train") for b in baselines]
         for dt in dts:
             if dt < train_dt and not is_train(dt):
-                reported += [line(t, b, dt, "below") for b in baselines]
+                claims += [line(t, b, dt, "below") for b in baselines]
     shown = [x for x in claims if x is not None]
-    below = [x for x in reported if x is not None]
     if not candidates:
         summary = (
             f"no comparison made: no time-aware model (an integrator other than 'none') "
@@ -506,10 +494,7 @@ def verdict(
             f"no comparison made: no baseline (a model whose integrator is 'none') among {kept}"
         )
     elif not shown:
-        summary = (
-            f"no comparison made: no Δt at or above the training Δt {train_dt:g} s "
-            f"holds episodes of both {candidates} and {baselines}"
-        )
+        summary = f"no comparison made: no Δt holds episodes of both {candidates} and {baselines}"
     else:
         failed = [x for x in shown if x.endswith(NOT_SHOWN)]
         summary = (
@@ -517,7 +502,7 @@ def verdict(
             if failed
             else f"every claim shown ({len(shown)} comparison{'s' if len(shown) > 1 else ''})"
         )
-    return Verdict(claims=shown, reported=below, summary=summary)
+    return Verdict(claims=shown, summary=summary)
 
 
 def write_report(
