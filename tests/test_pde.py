@@ -605,6 +605,22 @@ class TestInterface:
         assert td.shape == (1, episode_steps(dt))
         assert td["next", "truncated"][0, -1].item() and not td["next", "done"][0, :-1].any()
 
+    def test_elements_end_episodes_apart_and_redraw_their_own_dt(self):
+        # episodes of max_time at different Δt end at different steps: each reset is partial
+        env = make_pde_env("wave", num_envs=3, seed=0)
+        env = TransformedEnv(env, VariableDtTransform(LogUniformDt(0.05, 0.2), max_time=1.0))
+        env.set_seed(0)
+        td = env.rollout(30, break_when_any_done=False)
+        ends = td["next", "truncated"].squeeze(-1)
+        assert ends.any(1).all() and not (ends == ends[:1]).all()  # each ends, not together
+        dts = td["dt"].squeeze(-1)
+        sample_time = env.base_env.sample_time
+        for i in range(3):
+            last = int(ends[i].nonzero()[-1]) + 1  # the first step of the element's last episode
+            assert torch.allclose(dts[i, last:].double(), sample_time[i].expand(30 - last))
+            assert dts[i, last:].unique().numel() == 1
+        assert sample_time.unique().numel() == 3  # every element drew its own
+
 
 # -------------------------------------------------------------- bad input
 class TestErrors:

@@ -199,7 +199,9 @@ class AttributeAdapter(DtAdapter):
     environment; a tensor attribute of shape ``batch_size`` (a batched PDE
     environment's ``sample_time``) is written in place for the elements being
     reset. If the simulator has a ``set_<attribute>(dt, mask)`` method, it is used
-    instead, so the simulator can validate and cache what depends on Δt.
+    instead, so the simulator can validate and cache what depends on Δt: it gets
+    the Δt of every element with ``mask=None``, else one Δt per selected element
+    (``dt[mask]``) and the mask of shape ``batch_size``.
 
     Args:
         attribute (str): the attribute's name, e.g. ``"dt"``.
@@ -286,7 +288,11 @@ class AttributeAdapter(DtAdapter):
         current = getattr(self.sim, self.attribute)
         if callable(setter):
             value = dt.reshape(dt.shape[:-1]) * self.scale
-            setter(value, None if mask is None else mask.reshape(mask.shape[:-1]))
+            if mask is None:
+                setter(value, None)
+            else:
+                mask = mask.reshape(mask.shape[:-1]).to(value.device)
+                setter(value[mask], mask)
         elif isinstance(current, torch.Tensor):
             value = (dt.reshape(dt.shape[:-1]) * self.scale).to(current)
             if mask is None:
