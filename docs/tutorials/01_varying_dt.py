@@ -20,6 +20,7 @@ episodes measured in physical time, and how to write an adapter for a simulator 
 # sampler gives the same draws every time. TAWM trains on a log-uniform range by default;
 # :class:`~torchrl_tawm.FixedDt` is what an evaluation at one Δt uses.
 import torch
+
 from torchrl_tawm import ChoiceDt, FixedDt, LogUniformDt, PiecewiseConstantSchedule, UniformDt
 
 print(LogUniformDt(0.01, 0.2, seed=0).sample((5,)))
@@ -46,6 +47,7 @@ for progress in (0, 1500, 5000):
 # ``max_episode_steps`` raised, because Gymnasium's ``TimeLimit`` counts *decisions* (200 for
 # Pendulum) and would end an episode at Δt = 0.01 s after 2 s.
 from torchrl.envs import GymEnv, StepCounter, TransformedEnv
+
 from torchrl_tawm import VariableDtTransform
 
 env = TransformedEnv(
