@@ -58,6 +58,12 @@ def find_simulator(env: EnvBase) -> Any:
     Raises:
         TypeError: if ``env`` is a batched environment (:class:`~torchrl.envs.SerialEnv`,
             :class:`~torchrl.envs.ParallelEnv`), whose simulators live in its workers.
+
+    Examples:
+        >>> from torchrl.envs import GymEnv
+        >>> from torchrl_tawm.adapters import find_simulator
+        >>> type(find_simulator(GymEnv("Pendulum-v1"))).__name__
+        'PendulumEnv'
     """
     if isinstance(env, BatchedEnvBase):
         raise TypeError(
@@ -90,6 +96,22 @@ class DtAdapter(abc.ABC):
     :func:`make_adapter` asks the registered adapters, highest priority first,
     whether they :meth:`detect` the environment, and builds the first that does
     with :meth:`for_env`.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl.envs import GymEnv, TransformedEnv
+        >>> from torchrl_tawm import DtAdapter, FixedDt, VariableDtTransform
+        >>> class PendulumDt(DtAdapter):  # what AttributeAdapter("dt") does, by hand
+        ...     name = "pendulum-dt"
+        ...     low, high = 1e-3, 0.5
+        ...     def apply(self, dt, mask=None):
+        ...         self.sim.dt = float(dt.flatten()[0])
+        >>> env = TransformedEnv(
+        ...     GymEnv("Pendulum-v1"), VariableDtTransform(FixedDt(0.1), adapter=PendulumDt())
+        ... )
+        >>> _ = env.reset()
+        >>> env.transform.adapter.sim.dt
+        0.10000000149011612
     """
 
     name: str = "base"
@@ -332,6 +354,20 @@ class MuJoCoTimestepAdapter(_MuJoCoAdapter):
         min_timestep (float, optional): the smallest timestep accepted. Defaults to ``1e-6``.
         max_timestep (float, optional): the largest timestep accepted. Defaults to the
             model's own timestep.
+
+    Examples:
+        >>> from torchrl.envs import GymEnv, TransformedEnv
+        >>> from torchrl_tawm import FixedDt, MuJoCoTimestepAdapter, VariableDtTransform
+        >>> env = TransformedEnv(
+        ...     GymEnv("Hopper-v5"),
+        ...     VariableDtTransform(FixedDt(0.004), adapter=MuJoCoTimestepAdapter()),
+        ... )
+        >>> _ = env.reset()
+        >>> sim = env.transform.adapter.sim
+        >>> sim.frame_skip, round(float(sim.model.opt.timestep), 6)  # Δt / frame_skip
+        (4, 0.001)
+        >>> env.transform.adapter.high  # frame_skip times the model's own 2 ms
+        0.008
     """
 
     name = "mujoco-timestep"
@@ -493,7 +529,16 @@ def _import_family_adapters(env: EnvBase) -> None:
 
 
 def make_adapter(adapter: str | DtAdapter, env: EnvBase) -> DtAdapter:
-    """Resolve ``adapter`` (an instance, a name in :data:`ADAPTERS` or ``"auto"``) for ``env``."""
+    """Resolve ``adapter`` (an instance, a name in :data:`ADAPTERS` or ``"auto"``) for ``env``.
+
+    Examples:
+        >>> from torchrl.envs import GymEnv
+        >>> from torchrl_tawm.adapters import make_adapter
+        >>> make_adapter("auto", GymEnv("Pendulum-v1"))  # Pendulum's ``dt`` attribute
+        AttributeAdapter(unbound)
+        >>> type(make_adapter("auto", GymEnv("Hopper-v5"))).__name__
+        'MuJoCoSubstepAdapter'
+    """
     if isinstance(adapter, DtAdapter):
         return adapter
     if adapter == "auto":
@@ -516,7 +561,16 @@ def make_adapter(adapter: str | DtAdapter, env: EnvBase) -> DtAdapter:
 
 
 def check_adapter_name(adapter: str) -> None:
-    """Raise a ``ValueError`` unless ``adapter`` is ``"auto"`` or names an adapter built without arguments."""
+    """Raise a ``ValueError`` unless ``adapter`` is ``"auto"`` or names an adapter built without arguments.
+
+    Examples:
+        >>> from torchrl_tawm.adapters import check_adapter_name
+        >>> check_adapter_name("mujoco-substep")
+        >>> check_adapter_name("attribute")
+        Traceback (most recent call last):
+            ...
+        ValueError: adapter='attribute' needs the attribute's name: pass AttributeAdapter('dt') instead.
+    """
     if adapter == "auto":
         return
     if adapter == AttributeAdapter.name:

@@ -243,7 +243,23 @@ _OPTIONS: dict[str, Any] = {
 
 @dataclass
 class TAWMParts:
-    """What :func:`make_tawm` builds; the planner and the loss share the three modules."""
+    """What :func:`make_tawm` builds; the planner and the loss share the three modules.
+
+    Examples:
+        >>> from types import SimpleNamespace
+        >>> from torchrl.data import Bounded, Composite, Unbounded
+        >>> from torchrl_tawm import make_tawm
+        >>> specs = SimpleNamespace(
+        ...     observation_spec=Composite(observation=Unbounded(3), dt=Unbounded(1)),
+        ...     full_action_spec=Composite(action=Bounded(-1.0, 1.0, shape=(1,))),
+        ... )
+        >>> parts = make_tawm(specs, preset="tiny")
+        >>> parts.loss.world_model is parts.planner.world_model  # one set of modules
+        True
+        >>> model_optimizer, actor_optimizer = parts.optimizers()
+        >>> parts.config["preset"], parts.config["integrator"]
+        ('tiny', 'euler')
+    """
 
     world_model: TAWMWorldModel
     policy_prior: TensorDictModule

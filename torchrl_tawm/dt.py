@@ -86,6 +86,16 @@ def check_dt(dt: torch.Tensor | float, name: str = "dt") -> torch.Tensor:
             second). Python ``int`` values are accepted as seconds.
         ValueError: if an entry is NaN, infinite, zero or negative. The message
             names the offending value.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_tawm import check_dt
+        >>> check_dt(0.05)
+        tensor(0.0500)
+        >>> check_dt(torch.tensor([0.01, 0.0]), "eval_dts")
+        Traceback (most recent call last):
+            ...
+        ValueError: eval_dts must be finite and positive (in seconds), got 0.0.
     """
     if isinstance(dt, bool) or (isinstance(dt, torch.Tensor) and not dt.is_floating_point()):
         dtype = type(dt).__name__ if isinstance(dt, bool) else dt.dtype
@@ -212,6 +222,18 @@ class DtSampler(abc.ABC):
     :class:`~torchrl_tawm.VariableDtTransform`) makes draws reproducible.
 
     Subclasses implement :meth:`_sample` and :attr:`low` / :attr:`high`.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_tawm.dt import DtSampler
+        >>> class HalvingDt(DtSampler):  # 0.2, 0.1 or 0.05 s, with equal probability
+        ...     low, high = 0.05, 0.2
+        ...     def _sample(self, shape):
+        ...         k = torch.randint(0, 3, shape, generator=self.generator)
+        ...         return 0.2 / 2.0**k
+        >>> sampler = HalvingDt(seed=0)
+        >>> sorted(set(sampler.sample((100,)).tolist()))
+        [0.05000000074505806, 0.10000000149011612, 0.20000000298023224]
     """
 
     def __init__(self, seed: int | None = None) -> None:

@@ -79,6 +79,15 @@ class SweepAgent:
             baseline's ``repeat`` and ``adjusted`` variants at or below its training
             Δt, where both take one model step per decision. Defaults to ``None``
             (always run).
+
+    Examples:
+        >>> from torchrl.envs import GymEnv
+        >>> from torchrl.envs.utils import RandomPolicy
+        >>> from torchrl_tawm import SweepAgent
+        >>> policy = RandomPolicy(GymEnv("Pendulum-v1").action_spec)
+        >>> agent = SweepAgent("random", lambda dt: policy, integrator="none")
+        >>> agent.policy_for(0.1) is policy, agent.seed
+        (True, 0)
     """
 
     name: str
@@ -90,7 +99,14 @@ class SweepAgent:
 
 @dataclass
 class EpisodeRecord:
-    """One episode of the sweep: a tidy row."""
+    """One episode of the sweep: a tidy row.
+
+    Examples:
+        >>> from torchrl_tawm.evaluation import EpisodeRecord
+        >>> record = EpisodeRecord("tawm-euler", "euler", 0, 0.1, 3, -55.0, -0.55, steps=100)
+        >>> record.row()["return"], record.row()["time_avg_reward"]
+        (-55.0, -0.55)
+    """
 
     model: str
     integrator: str
@@ -299,6 +315,22 @@ def run_episodes(
     Returns:
         A list with one dict (``return``, ``time_avg_reward``, ``success``,
         ``steps``) per batch element.
+
+    Examples:
+        >>> from torchrl.envs import GymEnv, SerialEnv, TransformedEnv
+        >>> from torchrl.envs.utils import RandomPolicy
+        >>> from torchrl_tawm import FixedDt, VariableDtTransform, run_episodes
+        >>> env = SerialEnv(
+        ...     2,
+        ...     lambda: TransformedEnv(
+        ...         GymEnv("Pendulum-v1"), VariableDtTransform(FixedDt(0.1), max_time=2.0)
+        ...     ),
+        ... )
+        >>> _ = env.set_seed(0)
+        >>> results = run_episodes(env, RandomPolicy(env.action_spec), max_steps=100)
+        >>> [(r["steps"], sorted(r)) for r in results]
+        [(20, ['return', 'steps', 'time_avg_reward']), (20, ['return', 'steps', 'time_avg_reward'])]
+        >>> env.close()
     """
     with set_exploration_type(exploration_type), torch.no_grad():
         td = env.rollout(
@@ -396,6 +428,23 @@ def dt_sweep(
     Returns:
         The records, one per agent and episode; the episodes of agents that share a
         policy at a Δt (see :attr:`SweepAgent.policy_key`) are run once.
+
+    Examples:
+        >>> from torchrl.envs import GymEnv, TransformedEnv
+        >>> from torchrl.envs.utils import RandomPolicy
+        >>> from torchrl_tawm import FixedDt, SweepAgent, VariableDtTransform, dt_sweep
+        >>> def make_env(dt, seed):
+        ...     env = TransformedEnv(
+        ...         GymEnv("Pendulum-v1"), VariableDtTransform(FixedDt(dt), max_time=1.0)
+        ...     )
+        ...     env.set_seed(seed)
+        ...     return env
+        >>> random = SweepAgent("random", lambda dt: RandomPolicy(make_env(dt, 0).action_spec))
+        >>> records = dt_sweep(
+        ...     make_env, [random], [0.05, 0.2], episodes=2, max_steps=100, progress=False
+        ... )
+        >>> [(r.model, r.dt, r.episode, r.steps) for r in records]
+        [('random', 0.05, 0, 20), ('random', 0.05, 1, 20), ('random', 0.2, 0, 5), ('random', 0.2, 1, 5)]
     """
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}.")

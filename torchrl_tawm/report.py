@@ -92,7 +92,18 @@ def write_csv(records: Iterable[Any], path: str | Path) -> Path:
 
 
 def read_csv(path: str | Path) -> list[dict]:
-    """Read a sweep CSV back as rows (every value a string, as :mod:`csv` reads it)."""
+    """Read a sweep CSV back as rows (every value a string, as :mod:`csv` reads it).
+
+    Examples:
+        >>> import tempfile
+        >>> from pathlib import Path
+        >>> from torchrl_tawm import read_csv, write_csv
+        >>> rows = [{"model": "a", "dt": 0.1, "episode": 0, "time_avg_reward": -0.5}]
+        >>> path = write_csv(rows, Path(tempfile.mkdtemp()) / "sweep.csv")
+        >>> row = read_csv(path)[0]
+        >>> row["model"], row["dt"], row["time_avg_reward"]
+        ('a', '0.1', '-0.5')
+    """
     with Path(path).open(newline="") as file:
         return list(csv.DictReader(file))
 
@@ -336,6 +347,17 @@ class Verdict:
             reported for completeness and never counted as a claim.
         summary (str): ``"every claim shown (N comparisons)"``, ``"K of N claims
             not shown"``, or ``"no comparison made: <why>"`` when there is no claim.
+
+    Examples:
+        >>> from torchrl_tawm import verdict
+        >>> rows = [
+        ...     {"model": m, "integrator": i, "seed": 0, "dt": 0.2, "episode": e,
+        ...      "time_avg_reward": r + 0.01 * e}
+        ...     for m, i, r in (("tawm", "euler", -0.8), ("base", "none", -1.6)) for e in range(3)
+        ... ]
+        >>> result = verdict(rows, train_dt=0.1)
+        >>> result.shown, result.failed, result.summary
+        (True, [], 'every claim shown (1 comparison)')
     """
 
     claims: list[str]

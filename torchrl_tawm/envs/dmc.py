@@ -550,6 +550,19 @@ def simulated_time(env: EnvBase) -> float:
     """The physics clock (``physics.data.time``, seconds) of a :func:`make_dmc_env` environment.
 
     ``env`` may be the bare environment or a :class:`~torchrl.envs.TransformedEnv` of it.
+
+    Examples:
+        >>> from torchrl.envs import TransformedEnv
+        >>> from torchrl_tawm import FixedDt, VariableDtTransform
+        >>> from torchrl_tawm.envs.dmc import make_dmc_env, simulated_time
+        >>> env = TransformedEnv(
+        ...     make_dmc_env("cartpole", "swingup", seed=0), VariableDtTransform(FixedDt(0.033))
+        ... )
+        >>> td = env.reset()
+        >>> start = simulated_time(env)
+        >>> _ = env.rollout(3, auto_reset=False, tensordict=td)
+        >>> round(simulated_time(env) - start, 6)  # 3 decisions of 33 ms
+        0.099
     """
     dm_env = _dm_environment(getattr(env, "base_env", env))
     if dm_env is None:

@@ -288,6 +288,16 @@ class MetaWorldDecisionWrapper(gym.Wrapper):
     Args:
         env (gym.Env): a ``gymnasium.make("Meta-World/MT1", env_name=...)`` environment.
         action_repeat (int, optional): raw steps per decision. Defaults to 2.
+
+    Examples:
+        >>> from torchrl_tawm.envs.metaworld import MetaWorldDecisionWrapper, make_metaworld_gym_env
+        >>> env = make_metaworld_gym_env("reach", seed=0)
+        >>> isinstance(env, MetaWorldDecisionWrapper), env.action_repeat
+        (True, 2)
+        >>> obs, info = env.reset(seed=0)
+        >>> obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        >>> obs.dtype, info["success"].shape, terminated, truncated
+        (dtype('float32'), (1,), False, False)
     """
 
     def __init__(self, env: gym.Env, action_repeat: int = ACTION_REPEAT) -> None:
@@ -508,5 +518,18 @@ def simulated_time(env: EnvBase) -> float:
     """The MuJoCo clock (``data.time``, seconds) of a :func:`make_metaworld_env` environment.
 
     ``env`` may be the bare environment or a :class:`~torchrl.envs.TransformedEnv` of it.
+
+    Examples:
+        >>> from torchrl.envs import TransformedEnv
+        >>> from torchrl_tawm import FixedDt, VariableDtTransform
+        >>> from torchrl_tawm.envs.metaworld import make_metaworld_env, simulated_time
+        >>> env = TransformedEnv(
+        ...     make_metaworld_env("reach", seed=0), VariableDtTransform(FixedDt(0.005))
+        ... )
+        >>> td = env.reset()
+        >>> start = simulated_time(env)
+        >>> _ = env.rollout(3, auto_reset=False, tensordict=td)
+        >>> round(simulated_time(env) - start, 6)  # 3 decisions of 10 frames of 5 ms
+        0.15
     """
     return float(find_simulator(getattr(env, "base_env", env)).data.time)

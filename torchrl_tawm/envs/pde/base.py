@@ -122,6 +122,18 @@ class PDEControlEnv(EnvBase):
             Burgers decision costs 1e4 ETDRK4 steps, Allen-Cahn has long saturated
             (growth rate V = 5 /s) and a Wave crosses the periodic domain. Pass ``dt_range``
             to change it.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_tawm.envs.pde import BurgersEnv, PDEControlEnv, WaveEnv
+        >>> issubclass(BurgersEnv, PDEControlEnv), issubclass(WaveEnv, PDEControlEnv)
+        (True, True)
+        >>> env = WaveEnv(batch_size=2)
+        >>> env.set_sample_time(torch.tensor([0.05, 0.2]))
+        >>> env.sample_time
+        tensor([0.0500, 0.2000], dtype=torch.float64)
+        >>> env.rand_step(env.reset())["next", "reward"].shape
+        torch.Size([2, 1])
     """
 
     #: control-gym's episode length for the task.

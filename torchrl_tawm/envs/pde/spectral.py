@@ -30,6 +30,11 @@ class SpectralPDEEnv(PDEControlEnv):
     Keyword Args:
         integration_time (float): the ETDRK4 step ``h``.
         **kwargs: see :class:`PDEControlEnv`.
+
+    Examples:
+        >>> from torchrl_tawm.envs.pde import AllenCahnEnv, BurgersEnv, SpectralPDEEnv, WaveEnv
+        >>> [issubclass(cls, SpectralPDEEnv) for cls in (BurgersEnv, AllenCahnEnv, WaveEnv)]
+        [True, True, False]
     """
 
     #: batches up to this size evaluate the nonlinearity with dense matrix products
