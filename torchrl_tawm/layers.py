@@ -327,6 +327,18 @@ def stacked_mlp(
         ``[n, batch, out_features]``. ``vmap`` with ``to_module`` gives the same
         values, at a cost of milliseconds per call at the small sizes of the
         ``cpu`` preset.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from torch import nn
+        >>> from torchrl_tawm.layers import stacked_mlp
+        >>> nets = [nn.Sequential(nn.Linear(3, 8), nn.Mish(), nn.Linear(8, 1)) for _ in range(2)]
+        >>> params = TensorDict.from_modules(*nets, as_module=False)
+        >>> x = torch.randn(5, 3)
+        >>> out = stacked_mlp(params, list(nets[0].named_children()), x.expand(2, 5, 3))
+        >>> out.shape, torch.allclose(out[1], nets[1](x), atol=1e-6)
+        (torch.Size([2, 5, 1]), True)
     """
     for name, layer in layers:
         if isinstance(layer, nn.Linear):
