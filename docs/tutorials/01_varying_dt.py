@@ -17,8 +17,9 @@ episodes measured in physical time, and how to write an adapter for a simulator 
 # -----------------------------
 #
 # A sampler draws time steps in seconds. Each owns a :class:`torch.Generator`, so a seeded
-# sampler gives the same draws every time. TAWM trains on a log-uniform range by default;
-# :class:`~torchrl_tawm.FixedDt` is what an evaluation at one Δt uses.
+# sampler gives the same draws every time. The paper draws Δt log-uniformly (the Pendulum recipe
+# draws it uniformly, see the decisions page); :class:`~torchrl_tawm.FixedDt` is what an
+# evaluation at one Δt uses.
 import torch
 
 from torchrl_tawm import ChoiceDt, FixedDt, LogUniformDt, PiecewiseConstantSchedule, UniformDt

@@ -103,8 +103,8 @@ replay_buffer = TensorDictReplayBuffer(
 #
 # :class:`~torchrl.trainers.algorithms.TdMpc2Trainer` extends the buffer with every batch,
 # samples it and runs TD-MPC2's update order (model and Q, then the policy prior, then the
-# target Qs) with the optimizers :meth:`~torchrl_tawm.TAWMParts.optimizers` makes. Here 10
-# updates follow each batch of 50 steps.
+# target Qs) with the optimizers :meth:`~torchrl_tawm.TAWMParts.optimizers` makes. Once the
+# collector's 100 random steps are in, 10 updates follow each batch of 50 steps.
 from torchrl.trainers.algorithms import TdMpc2OptimizationStepper, TdMpc2Trainer
 
 stepper = TdMpc2OptimizationStepper(loss, *parts.optimizers())

@@ -25,7 +25,7 @@ episodes per Δt) and analyses them with the same functions.
 # - ``repeat`` takes one model step per decision whatever Δt is, its action held over the
 #   whole decision (what TD-MPC2 does when the control rate changes under it);
 # - ``adjusted`` takes ``ceil(Δt / dt_train)`` model steps per decision, one per training step
-#   the decision spans (the fair baseline the paper also reports).
+#   the decision spans, so that its plan covers the decision's whole interval.
 #
 # At or below ``dt_train`` both take one step, so the sweep runs those episodes once for both.
 import torch
