@@ -33,7 +33,8 @@ def _run(code: str) -> subprocess.CompletedProcess:
 def test_core_imports_without_the_extras():
     optional = ["hydra", "omegaconf", "matplotlib", "scipy", "metaworld", "ray", "dm_control"]
     result = _run(
-        _HIDE.format(hidden=["hydra", "omegaconf"])
+        # ray hidden too: torchrl itself imports it when it is installed (the ray extra)
+        _HIDE.format(hidden=["hydra", "omegaconf", "ray"])
         + """
 import torchrl_tawm, torchrl_tawm.envs, torchrl_tawm.evaluation
 from types import SimpleNamespace
