@@ -33,9 +33,11 @@ def _run(code: str) -> subprocess.CompletedProcess:
 def test_core_imports_without_the_extras():
     optional = ["hydra", "omegaconf", "matplotlib", "scipy", "metaworld", "ray", "dm_control"]
     result = _run(
-        # ray hidden too: torchrl itself imports it when it is installed (the ray extra)
-        _HIDE.format(hidden=["hydra", "omegaconf", "ray"])
+        _HIDE.format(hidden=["hydra", "omegaconf"])
         + """
+# what torchrl itself loads (it imports ray when the ray extra is installed) is not ours
+import torchrl, torchrl.envs, torchrl.modules, torchrl.objectives, torchrl.data
+upstream = {m for m in sys.modules if m.split(".")[0] in OPTIONAL}
 import torchrl_tawm, torchrl_tawm.envs, torchrl_tawm.evaluation
 from types import SimpleNamespace
 from torchrl.data import Bounded, Composite, Unbounded
@@ -45,7 +47,7 @@ specs = SimpleNamespace(
 )
 for time_aware in (True, False):
     torchrl_tawm.make_tawm(specs, preset="tiny", time_aware=time_aware)
-loaded = sorted(m for m in sys.modules if m.split(".")[0] in OPTIONAL)
+loaded = sorted(m for m in sys.modules if m.split(".")[0] in OPTIONAL and m not in upstream)
 print("loaded:", loaded)
 """.replace("OPTIONAL", repr(set(optional)))
     )
