@@ -6,6 +6,7 @@ defaults:
   - env: pendulum
   - model: tawm-euler    # a model config may choose its own dt too (after env: it wins)
   - log: csv
+  - collector: single  # single | multi | ray (docs/scale-out.md)
   - _self_
 
 seed: 0
@@ -16,8 +17,8 @@ eval_episodes: 30        # episodes per model and Δt in the main job's sweep (s
 seed_steps: 1000         # random-action steps before learning starts
 seed_updates: ${seed_steps}  # updates run in one burst when the seed phase ends (TD-MPC2's)
 updates_per_step: 1
-num_envs: 1
-collect_chunk: 16        # steps per environment per collector batch when num_envs > 1
+num_envs: 1              # environments per collector (per worker with collector=multi or ray)
+collect_chunk: 16        # steps per environment per collector batch when num_envs > 1 or workers > 1
 batch_size: null         # sub-trajectories per update; null: the preset's
 buffer_size: ${total_steps}  # TD-MPC2 keeps every transition of the run
 collect_with: planner    # planner | prior (act from the policy prior alone)

@@ -1,7 +1,10 @@
-"""How a recipe process uses the CPU: threads per process, denormal floats flushed."""
+"""How a recipe process uses the CPU and its random numbers: threads, denormals, seeds."""
 
 from __future__ import annotations
 
+import random
+
+import numpy as np
 import torch
 
 #: presets whose operations are too small to gain from several threads: the ``cpu``
@@ -24,3 +27,10 @@ def configure_torch(threads: int | None, preset: str | None = None) -> None:
     if threads:
         torch.set_num_threads(int(threads))
     torch.set_flush_denormal(True)
+
+
+def seed_everything(seed: int) -> None:
+    """Seed Python's, NumPy's and torch's global generators of this process."""
+    random.seed(seed)
+    np.random.seed(seed)
+    torch.manual_seed(seed)

@@ -20,22 +20,18 @@ remaining time measured on the learning steps.
 from __future__ import annotations
 
 import math
-import random
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDictBase
 from torchrl.checkpoint import Checkpoint, GlobalRNGState, RunCheckpointer, StopOnSignal
-from torchrl.collectors import Collector
-from torchrl.envs import EnvBase, SerialEnv, TransformedEnv
+from torchrl.envs import EnvBase
 from torchrl.record.loggers import get_logger
+from torchrl.trainers import UpdateWeights
 from torchrl.trainers.algorithms import TdMpc2OptimizationStepper, TdMpc2Trainer
-
-from torchrl_tawm import VariableDtTransform
 
 from .checkpoints import (
     ExtendableReplayBuffer,
@@ -48,105 +44,24 @@ from .checkpoints import (
     remove_leftovers,
     saved_buffer_size,
 )
-from .envs import EpisodeStartRecorder, make_env, make_sampler
+from .collectors import (
+    DtSamplers,
+    EpisodeStart,
+    WorkerStates,
+    check_collector,
+    collector_kind,
+    frames_per_batch,
+    make_collector,
+    num_workers,
+)
+from .envs import make_env, make_sampler
 from .models import checkpoint_dir, make_model, make_replay_buffer
-from .runtime import configure_torch
+from .runtime import configure_torch, seed_everything
 
 #: Config entries that must match between a checkpoint and the run that resumes it. The
 #: model must match too, compared by the settings ``make_tawm`` resolved
 #: (:func:`recipe.checkpoints.model_identity`): a ``null`` entry means the library's default.
 IDENTITY_KEYS = ("env.kind", "env.name", "seed")
-
-
-class DtSamplers:
-    """The Δt samplers of an environment's workers, checkpointed together.
-
-    A ``SerialEnv`` drops its workers when it closes, and the collector closes the
-    environment as it returns its last batch, before the final checkpoint: a closed
-    ``SerialEnv`` answers with the transforms found while its workers were running.
-    """
-
-    def __init__(self, env: EnvBase) -> None:
-        self.env = env
-        self._last_found: list = []
-
-    def transforms(self) -> list[VariableDtTransform]:
-        """The ``VariableDtTransform`` of each worker, in worker order."""
-        found, closed = [], False
-
-        def walk(env):
-            nonlocal closed
-            if isinstance(env, TransformedEnv):
-                transforms = getattr(env.transform, "transforms", [env.transform])
-                for t in transforms:
-                    if isinstance(t, VariableDtTransform):
-                        found.append(t)
-                walk(env.base_env)
-            elif isinstance(env, SerialEnv):
-                if env.is_closed:  # no workers (not started yet, or closed)
-                    closed = True
-                    return
-                for worker in env._envs:
-                    walk(worker)
-
-        walk(self.env)
-        if closed:
-            return self._last_found
-        self._last_found = found
-        return found
-
-    def samplers(self) -> list:
-        return [t.sampler for t in self.transforms()]
-
-    def state_dict(self) -> dict:
-        return {str(i): s.state_dict() for i, s in enumerate(self.samplers())}
-
-    def load_state_dict(self, state: dict) -> None:
-        samplers = self.samplers()
-        if len(samplers) != len(state):
-            raise ValueError(f"checkpoint has {len(state)} Δt samplers, this run {len(samplers)}.")
-        for i, sampler in enumerate(samplers):
-            sampler.load_state_dict(state[str(i)])
-
-
-class EpisodeStart:
-    """What each environment's next episode starts from, for a checkpoint at an episode boundary.
-
-    At a boundary every environment has just been reset by the collector: the state
-    each :class:`~recipe.envs.EpisodeStartRecorder` kept before that reset (Δt
-    sampler, step count, simulator generator) is saved, with the first trajectory id
-    of the new episodes. A resumed run restores them before its collector resets the
-    environment, so the reset starts the same episodes.
-    """
-
-    def __init__(self, dt_samplers: DtSamplers) -> None:
-        self.dt_samplers = dt_samplers
-        self.first_traj_id = 0
-        self.restored: dict | None = None
-
-    def state_dict(self) -> dict:
-        starts = [getattr(t, "episode_start", None) for t in self.dt_samplers.transforms()]
-        return {
-            "workers": {str(i): start for i, start in enumerate(starts)},
-            "first_traj_id": self.first_traj_id,
-        }
-
-    def load_state_dict(self, state: dict) -> None:
-        self.restored = state
-
-    def apply(self) -> None:
-        """Restore each worker's episode start (the environment's workers must be running)."""
-        transforms = self.dt_samplers.transforms()
-        workers = self.restored["workers"]
-        if len(workers) != len(transforms) or any(
-            not isinstance(t, EpisodeStartRecorder) for t in transforms
-        ):
-            raise ValueError(
-                f"The checkpoint holds the episode starts of {len(workers)} environments; this run "
-                f"has {len(transforms)} recording transforms."
-            )
-        for i, transform in enumerate(transforms):
-            transform.restore_episode_start(workers[str(i)])
 
 
 def _select(cfg: dict, dotted: str):
@@ -225,6 +140,15 @@ def resolve_resume(cfg: DictConfig) -> Path | None:
         for key in IDENTITY_KEYS
         if _select(saved_resolved, key) != _select(current, key)
     ]
+    saved_collector = (
+        _select(saved_resolved, "collector.kind") or "single",
+        _select(saved_resolved, "collector.workers") or 1,
+    )
+    if saved_collector != (collector_kind(cfg), num_workers(cfg)):
+        mismatches.append(
+            f"collector: checkpoint has {saved_collector[0]!r} with {saved_collector[1]} workers, "
+            f"this run {collector_kind(cfg)!r} with {num_workers(cfg)}"
+        )
     _refuse_mismatches(path, mismatches)
     return path
 
@@ -261,12 +185,6 @@ def _buffer_size(cfg: DictConfig, resume_path: Path | None) -> int:
     return size
 
 
-def seed_everything(seed: int) -> None:
-    random.seed(seed)
-    np.random.seed(seed)
-    torch.manual_seed(seed)
-
-
 class _LastMetricsStepper(TdMpc2OptimizationStepper):
     """TorchRL's TD-MPC2 update, keeping the metrics of the last update.
 
@@ -295,6 +213,7 @@ class TrainingRun:
     def __init__(self, cfg: DictConfig) -> None:
         self.cfg = cfg
         check_settings(cfg)
+        check_collector(cfg)
         resume_path = resolve_resume(cfg)
         configure_torch(cfg.threads, cfg.model.preset)
         self.seed = int(cfg.seed)
@@ -343,13 +262,21 @@ class TrainingRun:
         }
         self.dt_samplers = DtSamplers(self.env)
         self.episode_start = EpisodeStart(self.dt_samplers)
+        # collector=multi or ray: the environments live in the workers (self.env gives the
+        # model its specs), and a checkpoint holds each worker's state instead
+        self.kind, self.workers = collector_kind(cfg), num_workers(cfg)
+        self.worker_states = WorkerStates(self.workers)
+        environments = (
+            {"dt_samplers": self.dt_samplers, "episode_start": self.episode_start}
+            if self.kind == "single"
+            else {"workers": self.worker_states}
+        )
         self.rng = GlobalRNGState()
         self.checkpoint = Checkpoint(
             loss_module=self.loss,
             optimization_stepper=self.stepper,
             replay_buffer=ExtendableReplayBuffer(self.replay_buffer),
-            dt_samplers=self.dt_samplers,
-            episode_start=self.episode_start,
+            **environments,
             run_state=self.run_state,
             rng=self.rng,
             config=OmegaConf.to_container(cfg, resolve=False),
@@ -362,7 +289,9 @@ class TrainingRun:
             keep_last=int(cfg.checkpoint.keep_last),
             exclude=() if cfg.checkpoint.include_replay_buffer else ("replay_buffer",),
             # components that checkpoints written before them lack
-            optional=("replay_buffer", "model", "episode_start"),
+            optional=("replay_buffer", "model", "episode_start")[
+                : 3 if self.kind == "single" else 2
+            ],
             resume_path=resume_path,
         )
         # every checkpoint is written with the checksums of its files
@@ -370,17 +299,16 @@ class TrainingRun:
             self.checkpointer.rotation.directory, keep_last=int(cfg.checkpoint.keep_last)
         )
         self.resume_path = resume_path
-        # With several environments, each collector batch holds collect_chunk steps of each,
-        # stored env by env: the SliceSampler finds trajectories as contiguous runs, which
-        # one step per batch would interleave. Updates keep one per environment step.
+        # updates keep one per environment step, of every worker's environments
         num_envs = int(self.env.batch_size.numel()) if len(self.env.batch_size) else 1
-        self.frames_per_batch = num_envs if num_envs == 1 else num_envs * int(cfg.collect_chunk)
+        self.frames_per_batch = frames_per_batch(cfg, num_envs)
         # Updates wait until the buffer can serve a full batch: after a resume whose
         # checkpoint left the buffer out, it refills first.
         self.min_buffer = self.replay_buffer.batch_size
         self._restored_rng: dict | None = None
         if resume_path is not None:
-            self.env.reset()  # builds the workers whose samplers are restored
+            if self.kind == "single":
+                self.env.reset()  # builds the workers whose samplers are restored
             self.checkpointer.restore()
             self._restored_rng = self.rng.state_dict()
             self.run_state.setdefault("episode_boundary", False)  # older checkpoints: mid-episode
@@ -403,35 +331,49 @@ class TrainingRun:
         episodes and updates, log, checkpoint and drive the progress bar. Its own
         progress bar, checkpointing, seed pretraining and loss logging are off. Its
         weight-sync hook stays: after each batch it copies the planner's weights onto
-        themselves (the collector's policy is the learner's planner), about 2 ms.
+        themselves (the collector's policy is the learner's planner), about 2 ms; with
+        ``collector=multi`` or ``ray`` it sends them to the workers every
+        ``collector.sync_every`` batches (docs/scale-out.md).
         """
         cfg = self.cfg
         collected, total = int(self.run_state["collected_frames"]), int(cfg.total_steps)
+        restored = (
+            self.episode_start.restored if self.kind == "single" else self.worker_states.restored
+        )
         exact = (
             self._restored_rng is not None
             and bool(self.run_state["episode_boundary"])
-            and self.episode_start.restored is not None
+            and restored is not None
         )
-        if exact:
+        resume_workers = None
+        if self.worker_states.restored is not None:  # each worker restores its own, as it starts
+            resume_workers = [{**state, "exact": exact} for state in self.worker_states.restored]
+        elif exact:
             self.episode_start.apply()  # the collector's first reset starts the saved episodes
-        elif self._restored_rng is not None:
+        if not exact and self._restored_rng is not None:
             print(
                 f"Resuming from {self.resume_path}, written mid-episode (a final checkpoint, or one "
                 "written when no episode boundary came in time or before checkpoints waited for "
                 "them): the episodes in progress restart, so the run will not be bit-identical "
                 "to one run straight through."
             )
-        collector = Collector(
+        collector = make_collector(
+            cfg,
             self.env,
             self.planner,
             frames_per_batch=self.frames_per_batch,
             total_frames=total - collected,
             init_random_frames=max(0, int(cfg.seed_steps) - collected),
-            # the planner's modules are the learner's: there are no weights to copy
-            trust_policy=True,
+            resume=resume_workers,
         )
-        self.dt_samplers.samplers()  # the collector started the workers: note their samplers
-        if self._restored_rng is not None:
+        self.worker_states.collector = collector
+        if self.kind == "single":
+            self.dt_samplers.samplers()  # the collector started the workers: note their samplers
+        if resume_workers is not None:
+            # each worker's collector reset its environments: continue its random streams
+            collector.map_fn("load_worker_state", [(state,) for state in resume_workers])
+            self.rng.load_state_dict(self._restored_rng)
+        elif self._restored_rng is not None:
             # New trajectories continue the saved ids; the collector's construction drew random
             # numbers that the run straight through drew before the checkpoint: restore them.
             num_envs = int(self.env.batch_size.numel()) if len(self.env.batch_size) else 1
@@ -456,6 +398,13 @@ class TrainingRun:
             auto_log_optim_steps=False,
         )
         trainer.collected_frames = collected
+        if self.kind != "single":
+            # the trainer registers its UpdateWeights hook with an interval of one batch
+            for hook, _ in trainer._post_steps_ops:
+                if isinstance(getattr(hook, "__wrapped__", hook), UpdateWeights):
+                    getattr(hook, "__wrapped__", hook).update_weights_interval = int(
+                        cfg.collector.sync_every
+                    )
         trainer.register_op("batch_process", self._schedule_updates)
         trainer.register_op("pre_steps_log", self._record_episodes)
         trainer.register_op("post_optim", self._count_update)
@@ -502,8 +451,8 @@ class TrainingRun:
         cfg, run_state = self.cfg, self.run_state
         n = batch.numel()
         # every environment's last step in the batch ended an episode: the collector reset them
-        done = batch.get(("next", "done"))
-        self._episode_boundary = bool(done.reshape(*self.env.batch_size, -1)[..., -1].all())
+        done = batch.get(("next", "done"))  # [*environments, time, 1], whichever the collector
+        self._episode_boundary = bool(done[..., -1, :].all())
         collected = int(run_state["collected_frames"]) + n
         updates = 0
         if collected >= int(cfg.seed_steps) and len(self.replay_buffer) >= self.min_buffer:

@@ -1,0 +1,401 @@
+"""The recipe's collectors (the ``collector`` config group), and the per-environment state a checkpoint keeps.
+
+- ``single``: TorchRL's ``Collector`` in the training process over ``num_envs``
+  environments (the recipe's behaviour before the group existed);
+- ``multi``: TorchRL's ``MultiSyncCollector``, ``collector.workers`` processes;
+- ``ray``: TorchRL's ``RayCollector`` (``sync=True``), ``collector.workers`` Ray actors, on
+  a local Ray started for the run or the cluster at ``collector.ray_address``.
+
+With ``multi`` and ``ray`` each worker is a :class:`WorkerCollector` over ``num_envs``
+environments of its own, built in the worker by :func:`make_worker_env`: worker ``i``'s
+environment ``j`` is seeded ``seed + i * num_envs + j`` (the seeds one ``SerialEnv`` of
+``workers * num_envs`` environments would get), with a Δt sampler of that seed, and the
+worker's global generators (planner noise, random actions) are seeded ``seed + i * num_envs``.
+Both collectors are synchronous: the workers are idle while the learner updates, so the
+weights they act with, and what they hold at a checkpoint, are well defined. A checkpoint
+holds every worker's Δt samplers, episode starts, random state and trajectory counter
+(:class:`WorkerStates`); docs/scale-out.md says what a resume promises.
+"""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+from typing import Any
+
+import torch
+from omegaconf import DictConfig
+from tensordict import TensorDictBase
+from torchrl.checkpoint import GlobalRNGState
+from torchrl.collectors import Collector, MultiSyncCollector
+from torchrl.envs import EnvBase, SerialEnv, Transform, TransformedEnv
+from torchrl.weight_update import SharedMemWeightSyncScheme
+
+from torchrl_tawm import VariableDtTransform
+
+from .envs import EpisodeStartRecorder, make_env, make_sampler
+from .runtime import configure_torch, seed_everything
+
+#: the kinds of the ``collector`` config group
+COLLECTOR_KINDS = ("single", "multi", "ray")
+#: how a user installs what ``collector=ray`` needs
+RAY_INSTALL = 'pip install "torchrl_tawm[ray]"'
+
+
+def collector_kind(cfg: DictConfig) -> str:
+    """``cfg.collector.kind``; ``"single"`` for a config written before the group existed."""
+    node = cfg.get("collector")
+    return "single" if node is None else str(node.kind)
+
+
+def num_workers(cfg: DictConfig) -> int:
+    """The collector's workers: ``collector.workers`` for ``multi`` and ``ray``, else 1."""
+    return 1 if collector_kind(cfg) == "single" else int(cfg.collector.workers)
+
+
+def check_collector(cfg: DictConfig) -> None:
+    """Refuse a ``collector`` group that cannot run, before anything is written.
+
+    Raises:
+        ValueError: an unknown kind, or a worker count or ``sync_every`` below 1.
+        ImportError: ``collector=ray`` without Ray installed; the message names the extra.
+    """
+    kind = collector_kind(cfg)
+    if kind not in COLLECTOR_KINDS:
+        raise ValueError(
+            f"collector.kind must be one of {list(COLLECTOR_KINDS)}, got {kind!r}. Pass "
+            "collector=single, collector=multi or collector=ray; the run wrote nothing."
+        )
+    if kind == "single":
+        return
+    for key in ("workers", "sync_every"):
+        value = cfg.collector.get(key)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ValueError(
+                f"collector.{key} must be a positive integer, got {value!r}. Pass e.g. "
+                f"collector.{key}=2; the run wrote nothing."
+            )
+    if kind == "ray":
+        try:
+            import ray  # noqa: F401
+        except ImportError as err:
+            raise ImportError(
+                f"collector=ray needs Ray, which is not installed ({err}). Install the ray extra: "
+                f"{RAY_INSTALL}, or pass collector=multi for worker processes on this machine; "
+                "the run wrote nothing."
+            ) from err
+
+
+def frames_per_batch(cfg: DictConfig, num_envs: int) -> int:
+    """Steps per collector batch, of all workers: ``collect_chunk`` of each environment.
+
+    One step for a single environment in one process; otherwise each batch holds
+    ``collect_chunk`` steps of each environment, stored environment by environment, because
+    the replay buffer's ``SliceSampler`` finds trajectories as contiguous runs, which one
+    step per batch would interleave.
+
+    Examples:
+        >>> from omegaconf import OmegaConf
+        >>> cfg = OmegaConf.create({"collect_chunk": 16, "collector": {"kind": "multi", "workers": 2}})
+        >>> frames_per_batch(cfg, num_envs=1), frames_per_batch(cfg, num_envs=3)
+        (32, 96)
+    """
+    workers = num_workers(cfg)
+    if num_envs == 1 and workers == 1:
+        return 1
+    return workers * num_envs * int(cfg.collect_chunk)
+
+
+def worker_seed(seed: int, index: int, num_envs: int) -> int:
+    """The seed of worker ``index``'s first environment: ``seed + index * num_envs``.
+
+    Examples:
+        >>> [worker_seed(0, i, 2) for i in range(3)]
+        [0, 2, 4]
+    """
+    return seed + index * num_envs
+
+
+class DtSamplers:
+    """The Δt samplers of an environment's workers, checkpointed together.
+
+    A ``SerialEnv`` drops its workers when it closes, and the collector closes the
+    environment as it returns its last batch, before the final checkpoint: a closed
+    ``SerialEnv`` answers with the transforms found while its workers were running.
+    """
+
+    def __init__(self, env: EnvBase) -> None:
+        self.env = env
+        self._last_found: list = []
+
+    def transforms(self) -> list[VariableDtTransform]:
+        """The ``VariableDtTransform`` of each worker, in worker order."""
+        found, closed = [], False
+
+        def walk(env):
+            nonlocal closed
+            if isinstance(env, TransformedEnv):
+                transforms = getattr(env.transform, "transforms", [env.transform])
+                for t in transforms:
+                    if isinstance(t, VariableDtTransform):
+                        found.append(t)
+                walk(env.base_env)
+            elif isinstance(env, SerialEnv):
+                if env.is_closed:  # no workers (not started yet, or closed)
+                    closed = True
+                    return
+                for worker in env._envs:
+                    walk(worker)
+
+        walk(self.env)
+        if closed:
+            return self._last_found
+        self._last_found = found
+        return found
+
+    def samplers(self) -> list:
+        return [t.sampler for t in self.transforms()]
+
+    def state_dict(self) -> dict:
+        return {str(i): s.state_dict() for i, s in enumerate(self.samplers())}
+
+    def load_state_dict(self, state: dict) -> None:
+        samplers = self.samplers()
+        if len(samplers) != len(state):
+            raise ValueError(f"checkpoint has {len(state)} Δt samplers, this run {len(samplers)}.")
+        for i, sampler in enumerate(samplers):
+            sampler.load_state_dict(state[str(i)])
+
+
+class EpisodeStart:
+    """What each environment's next episode starts from, for a checkpoint at an episode boundary.
+
+    At a boundary every environment has just been reset by the collector: the state
+    each :class:`~recipe.envs.EpisodeStartRecorder` kept before that reset (Δt
+    sampler, step count, simulator generator) is saved, with the first trajectory id
+    of the new episodes. A resumed run restores them before its collector resets the
+    environment, so the reset starts the same episodes.
+    """
+
+    def __init__(self, dt_samplers: DtSamplers) -> None:
+        self.dt_samplers = dt_samplers
+        self.first_traj_id = 0
+        self.restored: dict | None = None
+
+    def state_dict(self) -> dict:
+        starts = [getattr(t, "episode_start", None) for t in self.dt_samplers.transforms()]
+        return {
+            "workers": {str(i): start for i, start in enumerate(starts)},
+            "first_traj_id": self.first_traj_id,
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self.restored = state
+
+    def apply(self) -> None:
+        """Restore each worker's episode start (the environment's workers must be running)."""
+        transforms = self.dt_samplers.transforms()
+        workers = self.restored["workers"]
+        if len(workers) != len(transforms) or any(
+            not isinstance(t, EpisodeStartRecorder) for t in transforms
+        ):
+            raise ValueError(
+                f"The checkpoint holds the episode starts of {len(workers)} environments; this run "
+                f"has {len(transforms)} recording transforms."
+            )
+        for i, transform in enumerate(transforms):
+            transform.restore_episode_start(workers[str(i)])
+
+
+def make_worker_env(
+    cfg: DictConfig, index: int, primer: Transform, resume: dict[str, Any] | None = None
+) -> EnvBase:
+    """Worker ``index``'s environments, built in the worker (its ``create_env_fn``).
+
+    Seeds the worker's generators and environments (:func:`worker_seed`) and appends the
+    planner's primer. ``resume`` is the worker's part of a checkpoint
+    (:meth:`WorkerCollector.worker_state`, with ``"exact"``): where it was written at an
+    episode boundary, the episode starts are restored, so that the worker collector's first
+    reset starts the saved episodes; otherwise the Δt samplers continue their streams.
+    """
+    configure_torch(cfg.threads, cfg.model.preset)
+    seed = worker_seed(int(cfg.seed), index, int(cfg.num_envs))
+    seed_everything(seed)
+    env = make_env(cfg, make_sampler(cfg, seed), seed)
+    env.append_transform(primer.clone())
+    if resume is not None:
+        env.reset()  # builds the SerialEnv's workers whose samplers are restored
+        samplers = DtSamplers(env)
+        if resume["exact"]:
+            start = EpisodeStart(samplers)
+            start.load_state_dict({"workers": resume["episode_start"], "first_traj_id": 0})
+            start.apply()
+        else:
+            samplers.load_state_dict(resume["dt_samplers"])
+    return env
+
+
+class WorkerCollector(Collector):
+    """TorchRL's ``Collector`` as a worker of a ``MultiSyncCollector`` or ``RayCollector``.
+
+    It adds the two calls the training process makes through the collector's ``map_fn``
+    between batches, while the worker is idle: :meth:`worker_state` (for a checkpoint)
+    and :meth:`load_worker_state` (on resume, once the worker is built).
+    """
+
+    def __repr__(self) -> str:  # Ray prefixes each line a worker logs with it: keep it short
+        return f"{type(self).__name__}(worker={getattr(self, 'worker_idx', None)})"
+
+    def worker_state(self) -> dict[str, Any]:
+        """This worker's Δt samplers, episode starts, global random state and trajectory counter."""
+        samplers = DtSamplers(self.env)
+        return {
+            "dt_samplers": samplers.state_dict(),
+            "episode_start": EpisodeStart(samplers).state_dict()["workers"],
+            "rng": GlobalRNGState().state_dict(),
+            "traj_pool": self._traj_pool.state_dict(),
+        }
+
+    def load_worker_state(self, state: dict[str, Any]) -> None:
+        """Continue the saved random streams and trajectory ids (the environments are reset)."""
+        # the collector's construction drew random numbers that the run straight through drew
+        # before the checkpoint; new trajectories continue the saved counter
+        self.load_state_dict(
+            {"frames": 0, "iter": -1, "traj_pool": state["traj_pool"]}, strict=False
+        )
+        GlobalRNGState().load_state_dict(state["rng"])
+
+
+class WorkerStates:
+    """Every worker's :meth:`WorkerCollector.worker_state`, as one checkpoint component.
+
+    :attr:`collector` is set once the collector runs; a checkpoint asks each worker for
+    its state when it is written. On resume :attr:`restored` holds the saved states, one
+    per worker, for :func:`make_worker_env` and :meth:`WorkerCollector.load_worker_state`.
+    """
+
+    def __init__(self, workers: int) -> None:
+        self.workers = workers
+        self.collector: MultiSyncCollector | Any | None = None
+        self.restored: list[dict[str, Any]] | None = None
+
+    def state_dict(self) -> dict[str, Any]:
+        states = self.collector.map_fn("worker_state")
+        return {str(i): state for i, state in enumerate(states)}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        if len(state) != self.workers:
+            raise ValueError(
+                f"The checkpoint holds the state of {len(state)} collector workers, this run has "
+                f"{self.workers}: resume with collector.workers={len(state)}."
+            )
+        self.restored = [state[str(i)] for i in range(self.workers)]
+
+
+class WorkerTrajIds:
+    """Collector ``postproc``: trajectory ids unique across workers (worker ``w``'s ``k`` is ``k * W + w``).
+
+    Each ``RayCollector`` worker counts its own trajectories from 0, and after a resume
+    each ``MultiSyncCollector`` worker sets their shared counter: without this, two
+    workers' trajectories side by side in a batch could carry one id, which the replay
+    buffer's ``SliceSampler`` would read as one trajectory.
+
+    Examples:
+        >>> from tensordict import TensorDict
+        >>> batch = TensorDict({("collector", "traj_ids"): torch.tensor([[0, 0], [0, 1]])}, [2, 2])
+        >>> WorkerTrajIds(2)(batch)["collector", "traj_ids"].tolist()
+        [[0, 0], [1, 3]]
+    """
+
+    def __init__(self, workers: int) -> None:
+        self.workers = workers
+
+    def __call__(self, batch: TensorDictBase) -> TensorDictBase:
+        key = ("collector", "traj_ids")
+        ids = batch.get(key)
+        worker = torch.arange(self.workers, device=ids.device).view(-1, *[1] * (ids.ndim - 1))
+        batch.set(key, ids * self.workers + worker)
+        return batch
+
+
+def ray_runtime_env() -> dict[str, Any]:
+    """Ray's ``runtime_env`` of a run: its workers import the recipe and the package the driver has.
+
+    A run that starts Ray itself (or connects to ``collector.ray_address``) passes it to
+    ``ray.init``; a program that calls ``ray.init`` before building the collector passes
+    ``runtime_env=ray_runtime_env()`` itself.
+    """
+    import torchrl_tawm
+
+    return {"py_modules": [str(Path(__file__).parent), str(Path(torchrl_tawm.__file__).parent)]}
+
+
+def make_collector(
+    cfg: DictConfig,
+    env: EnvBase,
+    planner,
+    *,
+    frames_per_batch: int,
+    total_frames: int,
+    init_random_frames: int,
+    resume: list[dict[str, Any]] | None = None,
+):
+    """The collector of ``cfg.collector`` (see the module's docstring).
+
+    ``env`` is the training environment of the ``single`` collector; ``multi`` and ``ray``
+    build each worker's own (:func:`make_worker_env`, with ``resume`` the workers' saved
+    states). ``frames_per_batch`` counts the steps of all workers.
+    """
+    kind = collector_kind(cfg)
+    common = dict(
+        frames_per_batch=frames_per_batch,
+        total_frames=total_frames,
+        init_random_frames=init_random_frames,
+        # the planner's modules are the learner's: the workers get copies with its weights
+        trust_policy=True,
+    )
+    if kind == "single":
+        return Collector(env, planner, **common)
+    workers = num_workers(cfg)
+    primer = planner.make_tensordict_primer()
+    create_env_fn = [
+        functools.partial(make_worker_env, cfg, i, primer, None if resume is None else resume[i])
+        for i in range(workers)
+    ]
+    if kind == "multi":
+        return MultiSyncCollector(
+            create_env_fn,
+            planner,
+            collector_class=WorkerCollector,
+            # each worker acts with a private copy of the weights, replaced when they are sent
+            # (TorchRL's default, atomic=False, lets the workers read the learner's in place)
+            weight_sync_schemes={"policy": SharedMemWeightSyncScheme(atomic=True)},
+            postproc=WorkerTrajIds(workers),
+            cat_results="stack",
+            **common,
+        )
+    from torchrl.collectors.distributed import RayCollector
+
+    ray_cfg = cfg.collector
+    # a local Ray is started for the run (and shut down with the collector) unless one runs
+    ray_init: dict[str, Any] = {
+        "address": ray_cfg.get("ray_address"),
+        "runtime_env": ray_runtime_env(),
+    }
+    if ray_init["address"] is None:
+        ray_init["include_dashboard"] = False
+        if ray_cfg.get("num_cpus") is not None:
+            ray_init["num_cpus"] = int(ray_cfg.num_cpus)
+    collector = RayCollector(
+        create_env_fn,
+        planner,
+        collector_class=WorkerCollector,
+        postproc=WorkerTrajIds(workers),
+        sync=True,
+        ray_init_config=ray_init,
+        remote_configs={"num_cpus": float(ray_cfg.get("cpus_per_worker", 1))},
+        **common,
+    )
+    # the workers hold the planner's weights already; this sets up TorchRL's weight sync
+    collector.update_policy_weights_(planner)
+    return collector
