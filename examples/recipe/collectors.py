@@ -20,6 +20,8 @@ holds every worker's Δt samplers, episode starts, random state and trajectory c
 from __future__ import annotations
 
 import functools
+import signal
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -212,12 +214,16 @@ def make_worker_env(
 ) -> EnvBase:
     """Worker ``index``'s environments, built in the worker (its ``create_env_fn``).
 
-    Seeds the worker's generators and environments (:func:`worker_seed`) and appends the
-    planner's primer. ``resume`` is the worker's part of a checkpoint
+    Seeds the worker's generators and environments (:func:`worker_seed`), appends the
+    planner's primer, and leaves SIGINT to the training process. ``resume`` is the worker's part of a checkpoint
     (:meth:`WorkerCollector.worker_state`, with ``"exact"``): where it was written at an
     episode boundary, the episode starts are restored, so that the worker collector's first
     reset starts the saved episodes; otherwise the Δt samplers continue their streams.
     """
+    if threading.current_thread() is threading.main_thread():
+        # Ctrl-C reaches the whole process group: the training process stops the run at the
+        # next episode boundary (and closes its workers), so the workers must not stop first
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
     configure_torch(cfg.threads, cfg.model.preset)
     seed = worker_seed(int(cfg.seed), index, int(cfg.num_envs))
     seed_everything(seed)
