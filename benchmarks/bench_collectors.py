@@ -9,9 +9,11 @@ recipe builds them (``recipe.collectors.make_collector``):
 - ``single-2``: one ``Collector`` over 2 environments (a ``SerialEnv``, or the PDE's batch);
 - ``multi-1`` / ``multi-2``: ``MultiSyncCollector``, 1 or 2 worker processes of one environment;
 - ``ray-1`` / ``ray-2``: ``RayCollector`` (sync), 1 or 2 Ray actors of one environment, on a
-  local Ray of 2 CPUs started here.
+  local Ray started here (3 logical CPUs: one per actor; the machine's cores are shared).
 
-It prints each setup's steps per second and its ratio to ``single-1``, measured in one run;
+The setups run side by side, in rounds of ``--steps`` steps each in rotating order; each
+setup's best round is kept (the one the machine's other load disturbed least) and its worst
+is shown. It prints each setup's steps per second and its ratio to ``single-1``;
 the per-worker rate (the 1-worker setups: one worker with its messaging, the number to
 multiply by the cores of a larger machine); and the time of one weight sync
 (``update_policy_weights_`` with the planner's weights, as the trainer's hook sends them
@@ -19,7 +21,7 @@ after each batch), with the time of one batch it is paid for.
 
 Run from the repository root::
 
-    PYTHONPATH=. python benchmarks/bench_collectors.py --steps 192 --pde-steps 64
+    PYTHONPATH=. python benchmarks/bench_collectors.py --rounds 3 --steps 96 --pde-steps 32
 """
 
 from __future__ import annotations
@@ -57,52 +59,55 @@ SETUPS = {
 }
 
 
-def measure(overrides: list[str], steps: int, syncs: int) -> dict[str, float]:
-    """Steps per second over ``steps`` planner steps (after one warm-up batch), and sync times."""
-    cfg = compose_config(["model.preset=cpu", *overrides])
-    configure_torch(cfg.threads, cfg.model.preset)
-    seed_everything(0)
-    env = make_env(cfg, make_sampler(cfg, 0), 0)
-    parts = make_model(cfg, env)
-    env.append_transform(parts.planner.make_tensordict_primer())
-    num_envs = int(env.batch_size.numel()) if len(env.batch_size) else 1
-    batch = frames_per_batch(cfg, num_envs)
-    batches = max(1, -(-steps // batch))
-    collector = make_collector(
-        cfg,
-        env,
-        parts.planner,
-        frames_per_batch=batch,
-        total_frames=batch * (batches + 1),
-        init_random_frames=0,
-    )
-    try:
-        iterator = iter(collector)
-        next(iterator)  # warm-up: worker start, first planning
+class Setup:
+    """One setup's collector, built as the recipe builds it, kept running between rounds."""
+
+    def __init__(self, overrides: list[str], steps: int, rounds: int) -> None:
+        cfg = compose_config(["model.preset=cpu", *overrides])
+        configure_torch(cfg.threads, cfg.model.preset)
+        seed_everything(0)
+        env = make_env(cfg, make_sampler(cfg, 0), 0)
+        self.planner = make_model(cfg, env).planner
+        env.append_transform(self.planner.make_tensordict_primer())
+        num_envs = int(env.batch_size.numel()) if len(env.batch_size) else 1
+        self.batch = frames_per_batch(cfg, num_envs)
+        self.batches = max(1, -(-steps // self.batch))
+        self.collector = make_collector(
+            cfg,
+            env,
+            self.planner,
+            frames_per_batch=self.batch,
+            total_frames=self.batch * (self.batches * rounds + 1),
+            init_random_frames=0,
+        )
+        self.iterator = iter(self.collector)
+        next(self.iterator)  # warm-up: worker start, first planning
+
+    def measure(self, syncs: int) -> dict[str, float]:
+        """Steps per second over one round of batches, and the median time of one weight sync."""
         start = time.perf_counter()
-        for _ in range(batches):
-            next(iterator)
+        for _ in range(self.batches):
+            next(self.iterator)
         elapsed = time.perf_counter() - start
-        weights = TensorDict.from_module(parts.planner)
+        weights = TensorDict.from_module(self.planner)
         sync = []
         for _ in range(syncs):
             tick = time.perf_counter()
-            collector.update_policy_weights_(weights)
+            self.collector.update_policy_weights_(weights)
             sync.append(time.perf_counter() - tick)
-    finally:
-        collector.shutdown()
-    return {
-        "steps_per_s": batches * batch / elapsed,
-        "batch_s": elapsed / batches,
-        "sync_ms": 1000 * sorted(sync)[len(sync) // 2],
-    }
+        return {
+            "steps_per_s": self.batches * self.batch / elapsed,
+            "batch_s": elapsed / self.batches,
+            "sync_ms": 1000 * sorted(sync)[len(sync) // 2],
+        }
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=192, help="timed Pendulum steps per setup")
-    parser.add_argument("--pde-steps", type=int, default=64, help="timed Burgers steps per setup")
-    parser.add_argument("--syncs", type=int, default=20, help="weight syncs timed (median)")
+    parser.add_argument("--steps", type=int, default=96, help="timed Pendulum steps per round")
+    parser.add_argument("--pde-steps", type=int, default=32, help="timed Burgers steps per round")
+    parser.add_argument("--rounds", type=int, default=3, help="interleaved rounds (best kept)")
+    parser.add_argument("--syncs", type=int, default=20, help="weight syncs timed per round")
     parser.add_argument("--tasks", nargs="*", default=list(TASKS), choices=list(TASKS))
     parser.add_argument("--setups", nargs="*", default=list(SETUPS), choices=list(SETUPS))
     args = parser.parse_args()
@@ -110,24 +115,49 @@ def main() -> None:
     if any(name.startswith("ray") for name in args.setups):
         import ray
 
-        ray.init(num_cpus=2, include_dashboard=False, runtime_env=ray_runtime_env())
+        # a logical CPU for each actor of ray-1 and ray-2, which run side by side
+        ray.init(num_cpus=3, include_dashboard=False, runtime_env=ray_runtime_env())
     torch.set_num_threads(1)
     for task in args.tasks:
         task_overrides, steps_arg = TASKS[task]
         steps = getattr(args, steps_arg)
-        results = {}
+        setups = {}
         for name in args.setups:
             overrides, num_envs = SETUPS[name]
-            results[name] = measure(
-                [*task_overrides, *overrides, f"num_envs={num_envs}"], steps, args.syncs
+            setups[name] = Setup(
+                [*task_overrides, *overrides, f"num_envs={num_envs}"], steps, args.rounds
             )
+        # rounds in rotating order; each setup's best round is the one the machine's other
+        # load disturbed least
+        rounds: dict[str, list[dict[str, float]]] = {name: [] for name in setups}
+        names = list(setups)
+        for r in range(args.rounds):
+            for name in names[r % len(names) :] + names[: r % len(names)]:
+                rounds[name].append(setups[name].measure(args.syncs))
+        for setup in setups.values():
+            setup.collector.shutdown()
+        results = {
+            name: {
+                "steps_per_s": max(x["steps_per_s"] for x in runs),
+                "batch_s": min(x["batch_s"] for x in runs),
+                "sync_ms": min(x["sync_ms"] for x in runs),
+                "worst": min(x["steps_per_s"] for x in runs),
+            }
+            for name, runs in rounds.items()
+        }
         base = results.get("single-1", next(iter(results.values())))["steps_per_s"]
-        print(f"\n{task}: {steps} steps per setup, cpu preset planner", flush=True)
-        print(f"{'setup':<10} {'steps/s':>8} {'ratio':>6} {'batch s':>8} {'sync ms':>8}")
+        print(
+            f"\n{task}: best of {args.rounds} rounds of {steps} steps, cpu preset planner",
+            flush=True,
+        )
+        print(
+            f"{'setup':<10} {'steps/s':>8} {'ratio':>6} {'worst':>6} {'batch s':>8} {'sync ms':>8}"
+        )
         for name, r in results.items():
             print(
                 f"{name:<10} {r['steps_per_s']:8.1f} {r['steps_per_s'] / base:6.2f} "
-                f"{r['batch_s']:8.3f} {r['sync_ms']:8.2f}"
+                f"{r['worst']:6.1f} {r['batch_s']:8.3f} {r['sync_ms']:8.2f}",
+                flush=True,
             )
     if any(name.startswith("ray") for name in args.setups):
         ray.shutdown()

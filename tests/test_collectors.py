@@ -134,6 +134,8 @@ def test_resume_with_another_collector_is_refused(multi_run):
         with pytest.raises(ValueError, match=f"collector: checkpoint has 'multi' with 2 workers, "
                            f"this run {named}"):  # fmt: skip
             TrainingRun(compose_cfg(*MULTI, *other, f"run_dir={multi_run}", "resume=true"))
+    with pytest.raises(ValueError, match="num_envs: checkpoint has 1 per worker, this run 2"):
+        TrainingRun(compose_cfg(*MULTI, "num_envs=2", f"run_dir={multi_run}", "resume=true"))
 
 
 @pytest.mark.parametrize("setting", ["collector.workers=0", "collector.sync_every=0"])

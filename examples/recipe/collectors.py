@@ -91,10 +91,10 @@ def check_collector(cfg: DictConfig) -> None:
 def frames_per_batch(cfg: DictConfig, num_envs: int) -> int:
     """Steps per collector batch, of all workers: ``collect_chunk`` of each environment.
 
-    One step for a single environment in one process; otherwise each batch holds
+    One step for the ``single`` collector's one environment; otherwise each batch holds
     ``collect_chunk`` steps of each environment, stored environment by environment, because
     the replay buffer's ``SliceSampler`` finds trajectories as contiguous runs, which one
-    step per batch would interleave.
+    step per batch would interleave (and a worker's batch is one message to the learner).
 
     Examples:
         >>> from omegaconf import OmegaConf
@@ -102,10 +102,9 @@ def frames_per_batch(cfg: DictConfig, num_envs: int) -> int:
         >>> frames_per_batch(cfg, num_envs=1), frames_per_batch(cfg, num_envs=3)
         (32, 96)
     """
-    workers = num_workers(cfg)
-    if num_envs == 1 and workers == 1:
+    if num_envs == 1 and collector_kind(cfg) == "single":
         return 1
-    return workers * num_envs * int(cfg.collect_chunk)
+    return num_workers(cfg) * num_envs * int(cfg.collect_chunk)
 
 
 def worker_seed(seed: int, index: int, num_envs: int) -> int:
