@@ -17,7 +17,10 @@ is shown. It prints each setup's steps per second and its ratio to ``single-1``;
 the per-worker rate (the 1-worker setups: one worker with its messaging, the number to
 multiply by the cores of a larger machine); and the time of one weight sync
 (``update_policy_weights_`` with the planner's weights, as the trainer's hook sends them
-after each batch), with the time of one batch it is paid for.
+after each batch), with the time of one batch it is paid for. Beside the wall-clock rates,
+which a shared machine's load disturbs, it prints the CPU time per step of the training
+process and of the ``multi`` workers (from ``/proc``): the load changes them less, and a
+free core runs one worker at about ``1000 / (worker cpu ms per step)`` steps/s.
 
 Run from the repository root::
 
@@ -27,6 +30,7 @@ Run from the repository root::
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -59,6 +63,18 @@ SETUPS = {
 }
 
 
+def _worker_cpu_seconds(collector) -> float | None:
+    """CPU seconds the worker processes of a ``MultiSyncCollector`` have used (Linux), else None."""
+    procs = getattr(collector, "procs", None)
+    if not procs or not Path("/proc").is_dir():
+        return None
+    ticks = 0
+    for proc in procs:
+        fields = Path(f"/proc/{proc.pid}/stat").read_text().rsplit(")", 1)[1].split()
+        ticks += int(fields[11]) + int(fields[12])  # utime, stime
+    return ticks / os.sysconf("SC_CLK_TCK")
+
+
 class Setup:
     """One setup's collector, built as the recipe builds it, kept running between rounds."""
 
@@ -85,10 +101,18 @@ class Setup:
 
     def measure(self, syncs: int) -> dict[str, float]:
         """Steps per second over one round of batches, and the median time of one weight sync."""
-        start = time.perf_counter()
+        start, cpu, workers = (
+            time.perf_counter(),
+            time.process_time(),
+            _worker_cpu_seconds(self.collector),
+        )
         for _ in range(self.batches):
             next(self.iterator)
         elapsed = time.perf_counter() - start
+        cpu = time.process_time() - cpu
+        if workers is not None:
+            workers = _worker_cpu_seconds(self.collector) - workers
+        steps = self.batches * self.batch
         weights = TensorDict.from_module(self.planner)
         sync = []
         for _ in range(syncs):
@@ -96,7 +120,11 @@ class Setup:
             self.collector.update_policy_weights_(weights)
             sync.append(time.perf_counter() - tick)
         return {
-            "steps_per_s": self.batches * self.batch / elapsed,
+            # CPU per step: of the training process, and of all worker processes (multi only;
+            # the single collector plans and steps in the training process)
+            "cpu_ms": 1000 * cpu / steps,
+            "worker_cpu_ms": float("nan") if workers is None else 1000 * workers / steps,
+            "steps_per_s": steps / elapsed,
             "batch_s": elapsed / self.batches,
             "sync_ms": 1000 * sorted(sync)[len(sync) // 2],
         }
@@ -142,6 +170,8 @@ def main() -> None:
                 "batch_s": min(x["batch_s"] for x in runs),
                 "sync_ms": min(x["sync_ms"] for x in runs),
                 "worst": min(x["steps_per_s"] for x in runs),
+                "cpu_ms": min(x["cpu_ms"] for x in runs),
+                "worker_cpu_ms": min(x["worker_cpu_ms"] for x in runs),
             }
             for name, runs in rounds.items()
         }
@@ -151,12 +181,14 @@ def main() -> None:
             flush=True,
         )
         print(
-            f"{'setup':<10} {'steps/s':>8} {'ratio':>6} {'worst':>6} {'batch s':>8} {'sync ms':>8}"
+            f"{'setup':<10} {'steps/s':>8} {'ratio':>6} {'worst':>6} {'batch s':>8} "
+            f"{'sync ms':>8} {'cpu ms/step':>11} {'worker cpu ms/step':>18}"
         )
         for name, r in results.items():
             print(
                 f"{name:<10} {r['steps_per_s']:8.1f} {r['steps_per_s'] / base:6.2f} "
-                f"{r['worst']:6.1f} {r['batch_s']:8.3f} {r['sync_ms']:8.2f}",
+                f"{r['worst']:6.1f} {r['batch_s']:8.3f} {r['sync_ms']:8.2f} "
+                f"{r['cpu_ms']:11.1f} {r['worker_cpu_ms']:18.1f}",
                 flush=True,
             )
     if any(name.startswith("ray") for name in args.setups):

@@ -6,12 +6,14 @@ every worker: the checkpoints a kill leaves are at episode boundaries, where a r
 """
 
 import os
+import signal
 import subprocess
 import sys
+import time
 
 import pytest
 import torch
-from test_recipe import EXAMPLES, compose_cfg, run_train
+from test_recipe import EXAMPLES, compose_cfg, run_train, with_env
 from test_resume import _final_weights, _kill_after_a_new_checkpoint, _start
 from torchrl.checkpoint import Checkpoint, resolve_checkpoint_path
 
@@ -181,3 +183,28 @@ def test_collector_ray_without_ray_names_the_extra(tmp_path):
     assert "collector=ray needs Ray, which is not installed" in result.stderr
     assert 'pip install "torchrl_tawm[ray]"' in result.stderr
     assert not (tmp_path / "run").exists()
+
+
+def test_ctrl_c_stops_a_multi_run_at_the_next_episode_boundary(tmp_path):
+    # Ctrl-C reaches the whole process group: the workers leave it to the training process
+    run_dir = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, str(EXAMPLES / "train.py"), *with_env([*MULTI, f"run_dir={run_dir}"])],
+        env={**os.environ, "PYTHONPATH": str(EXAMPLES.parent)},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    checkpoints, deadline = run_dir / "checkpoints", time.time() + 300
+    while time.time() < deadline and not (
+        checkpoints.is_dir()
+        and any(p.name.startswith("checkpoint-") for p in checkpoints.iterdir())
+    ):
+        time.sleep(0.1)
+    os.killpg(proc.pid, signal.SIGINT)
+    out, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err[-3000:]
+    assert "'stopped_by_signal': True" in out
+    state = Checkpoint.read_component(resolve_checkpoint_path(checkpoints), "run_state")
+    assert state["episode_boundary"] and 40 <= state["collected_frames"] < 200
