@@ -4,6 +4,8 @@
     python examples/train.py model=baseline                   # TorchRL's TD-MPC2 at Δt = 0.05 s
     python examples/train.py model.integrator=rk4 seed=1
     python examples/train.py resume=true                      # continue run_dir's last checkpoint
+    python examples/train.py collector=multi collector.workers=4  # 4 worker processes (docs/scale-out.md)
+    python examples/train.py collector=ray collector.ray_address=auto  # Ray actors on a cluster
 
 The run itself (the trainer, its hooks, checkpoints and exact resume) is
 ``recipe.training.TrainingRun``; this script composes the Hydra configuration
