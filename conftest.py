@@ -8,10 +8,20 @@ install that runs them.
 
 import importlib.util
 
+import pytest
 import torch
 
 # the machine is shared: small single-threaded tests are faster and steadier
 torch.set_num_threads(1)
+
+
+@pytest.fixture(autouse=True)
+def _denormals_left_as_torch_has_them():
+    """A TrainingRun flushes denormals process-wide (recipe.runtime.configure_torch); undo it
+    after each test, so that a later test (hypothesis' subnormal floats) meets torch's default."""
+    yield
+    torch.set_flush_denormal(False)
+
 
 #: The package modules that import an extra: path -> (the module it imports, the extra).
 EXTRA_MODULES = {

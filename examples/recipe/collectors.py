@@ -38,6 +38,18 @@ from torchrl_tawm import VariableDtTransform
 from .envs import EpisodeStartRecorder, make_env, make_sampler
 from .runtime import configure_torch, seed_everything
 
+# TorchRL's Ray weight sync waits 60 s for its TCPStore (a module constant, not an argument); on
+# a loaded machine a worker's first batch can take longer and the run dies with DistStoreError.
+# This module is imported by the driver and by every Ray worker (it defines their collector).
+try:
+    from datetime import timedelta
+
+    import torchrl.weight_update._ray as _torchrl_ray
+
+    _torchrl_ray._DIST_TIMEOUT = max(_torchrl_ray._DIST_TIMEOUT, timedelta(seconds=900))
+except ImportError:  # no Ray: collector=ray refuses to start with its own message
+    pass
+
 #: the kinds of the ``collector`` config group
 COLLECTOR_KINDS = ("single", "multi", "ray")
 #: how a user installs what ``collector=ray`` needs
