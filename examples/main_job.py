@@ -37,6 +37,7 @@ from recipe.envs import train_range  # noqa: E402
 from recipe.study import (  # noqa: E402
     describe_budget,
     describe_training,
+    finished_sweep,
     has_checkpoints,
     model_variants,
     run_pool,
@@ -71,13 +72,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--resume",
         action="store_true",
-        help="continue the runs that have checkpoints (killed or finished); start the others",
+        help="continue the runs that have checkpoints (killed or finished), start the others; "
+        "keep the sweeps that are whole and newer than their run's last checkpoint",
     )
     parser.add_argument("--skip-training", action="store_true", help="evaluate existing runs")
     parser.add_argument(
         "overrides", nargs="*", help="Hydra overrides for train.py, e.g. env=pde-wave"
     )
-    args = parser.parse_args(argv)
+    args = parser.parse_intermixed_args(argv)  # Hydra overrides may follow the options
 
     cfg = compose_config(args.overrides)
     models = {v: compose_config([*args.overrides, f"model={v}"]) for v in args.variants}
@@ -133,6 +135,21 @@ def main(argv: list[str] | None = None) -> None:
         fixed_dt = not models[variant].model.time_aware
         sweeps.append((name, variant, run_dir, fixed_dt))
     sweeps.sort(key=lambda job: not job[3])
+    eval_dts = [float(dt) for dt in cfg.env.eval_dts]
+    kept = {
+        name
+        for name, _, run_dir, fixed_dt in sweeps
+        if args.resume
+        and finished_sweep(
+            out / "runs" / f"{name}.csv",
+            run_dir,
+            eval_dts,
+            episodes,
+            len(BASELINE_VARIANTS) if fixed_dt else 1,
+        )
+    }
+    for name in sorted(kept):
+        print(f"[sweep-{name}] kept: {out / 'runs' / name}.csv is whole and newer than the run")
     sweep_commands = {
         f"sweep-{name}": [
             sys.executable,
@@ -151,6 +168,7 @@ def main(argv: list[str] | None = None) -> None:
             *(["--baseline-variants", *BASELINE_VARIANTS] if fixed_dt else []),
         ]  # fmt: skip
         for name, _, run_dir, fixed_dt in sweeps
+        if name not in kept
     }
     run_pool(sweep_commands, runs / "logs", args.jobs)
 

@@ -308,6 +308,55 @@ def test_main_job_trains_sweeps_and_writes_the_verdict(tmp_path):
     assert sorted(line.split(":")[0] for line in claims[6:]) == ["Δt=0.01"] * 2 + ["Δt=0.02"] * 2
     assert (tmp_path / "out" / "sweep.png").stat().st_size > 0
 
+    # run again with --resume: the runs are finished and their sweeps whole, so both are kept
+    sweeps = sorted((tmp_path / "out" / "runs").glob("*.csv"))
+    before = {p.name: (p.read_bytes(), p.stat().st_mtime_ns) for p in sweeps}
+    again = run_main_job(
+        "--steps", "120", "--preset", "tiny", "--episodes", "2",
+        "--out", str(tmp_path / "out"), "--runs", str(tmp_path / "runs"), "--resume",
+        "seed_steps=50", "seed_updates=10", "batch_size=16", "env.episode_time=1.0",
+        "progress=false",
+        cwd=tmp_path,
+    )  # fmt: skip
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert re.findall(r"\[sweep-(\S+)\] kept", again.stdout) == ["baseline-seed0", "tawm-euler-seed0"]
+    assert "evaluate.py" not in again.stdout
+    assert {p.name: (p.read_bytes(), p.stat().st_mtime_ns) for p in sweeps} == before
+    with (tmp_path / "out" / "sweep.csv").open() as file:
+        assert list(csv.DictReader(file)) == rows
+
+
+def _sweep_rows(models, dts, episodes):
+    return [
+        {"model": m, "integrator": "none", "seed": 0, "dt": dt, "episode": e,
+         "time_avg_reward": -1.0}
+        for m in models for dt in dts for e in range(episodes)
+    ]  # fmt: skip
+
+
+def test_finished_sweep_is_whole_and_newer_than_the_runs_last_checkpoint(tmp_path):
+    from recipe.study import finished_sweep
+
+    from torchrl_tawm.report import write_csv
+
+    run = tmp_path / "run"
+    (run / "checkpoints" / "checkpoint-000000000100").mkdir(parents=True)
+    dts, variants = [0.01, 0.05, 0.2], ["baseline-repeat", "baseline-adjusted"]
+    path = write_csv(_sweep_rows(variants, dts, 3), tmp_path / "sweep.csv")
+    assert finished_sweep(path, run, dts, episodes=3, models=2)
+    assert not finished_sweep(path, run, dts, episodes=4, models=2)  # other episodes
+    assert not finished_sweep(path, run, [*dts, 0.5], episodes=3, models=2)  # a Δt missing
+    assert not finished_sweep(path, run, dts, episodes=3, models=1)  # other models
+    assert not finished_sweep(tmp_path / "none.csv", run, dts, episodes=3, models=2)
+    assert not finished_sweep(path, tmp_path / "untrained", dts, episodes=3, models=2)
+    cut = write_csv(_sweep_rows(variants, dts, 3)[:-1], tmp_path / "cut.csv")  # interrupted
+    assert not finished_sweep(cut, run, dts, episodes=3, models=2)
+    # a checkpoint written after the sweep: the sweep is of older weights
+    newer = run / "checkpoints" / "checkpoint-000000000200"
+    newer.mkdir()
+    os.utime(newer, ns=(path.stat().st_mtime_ns + 10**9,) * 2)
+    assert not finished_sweep(path, run, dts, episodes=3, models=2)
+
 
 def test_main_job_skip_training_without_runs_writes_nothing(tmp_path):
     (tmp_path / "out").mkdir()
@@ -324,9 +373,11 @@ def test_main_job_skip_training_without_runs_writes_nothing(tmp_path):
 
 
 def test_main_job_takes_the_task_from_an_env_config(tmp_path):
-    # the runs' and results' default folders are named after the env config
-    result = run_main_job("--skip-training", "env=pde-wave", cwd=tmp_path)
+    # the runs' and results' default folders are named after the env config; Hydra
+    # overrides may come before and after the options
+    result = run_main_job("env=pde-wave", "--skip-training", "num_envs=2", cwd=tmp_path)
     assert result.returncode != 0
+    assert "unrecognized arguments" not in result.stderr
     assert re.search(r"FileNotFoundError: .*runs/pde-wave_main/tawm-euler-seed0", result.stderr)
     assert not (tmp_path / "results").exists()
 

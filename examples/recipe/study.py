@@ -10,8 +10,12 @@ from __future__ import annotations
 import shlex
 import subprocess
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
+from torchrl_tawm.report import read_csv
+
+from .checkpoints import checkpoints_in
 from .checkpoints import has_checkpoints as _has_checkpoints
 
 
@@ -23,6 +27,36 @@ def has_checkpoints(run_dir: Path) -> bool:
     return _has_checkpoints(Path(run_dir) / "checkpoints")
 
 
+def finished_sweep(
+    csv_path: Path, run_dir: Path, eval_dts: Sequence[float], episodes: int, models: int
+) -> bool:
+    """Whether ``csv_path`` holds a whole sweep of ``run_dir``'s last checkpoint.
+
+    Whole: ``models`` models (a baseline's variants, or the time-aware model), each with
+    ``episodes`` episodes at every Δt of ``eval_dts``, written after the run's newest
+    checkpoint. ``main_job.py --resume`` keeps such a sweep instead of running it again;
+    a sweep cut short, of other Δt or episodes, or of older weights, runs again.
+    """
+    csv_path = Path(csv_path)
+    saved = checkpoints_in(Path(run_dir) / "checkpoints")
+    if not csv_path.is_file() or not saved:
+        return False
+    if csv_path.stat().st_mtime <= saved[-1].stat().st_mtime:
+        return False
+    episodes_at: dict[tuple[str, float], set[str]] = {}
+    for row in read_csv(csv_path):
+        episodes_at.setdefault((row["model"], round(float(row["dt"]), 9)), set()).add(
+            row["episode"]
+        )
+    names = {model for model, _ in episodes_at}
+    wanted = {(model, round(float(dt), 9)) for model in names for dt in eval_dts}
+    return (
+        len(names) == models
+        and set(episodes_at) == wanted
+        and all(len(found) == episodes for found in episodes_at.values())
+    )
+
+
 def _last_line(path: Path) -> str:
     if not path.exists():
         return ""
@@ -32,7 +66,7 @@ def _last_line(path: Path) -> str:
 
 
 def run_pool(commands: dict[str, list[str]], logs: Path, jobs: int, poll: float = 20.0) -> None:
-    """Run the commands, ``jobs`` at a time, printing each one's last progress line now and then.
+    """Run the commands, ``jobs`` at a time, printing each one's last progress line every ``poll`` s.
 
     Each command's output goes to ``<logs>/<name>.log``. Ctrl-C terminates the
     running ones (``train.py`` checkpoints on SIGTERM) and waits for them.
@@ -44,6 +78,7 @@ def run_pool(commands: dict[str, list[str]], logs: Path, jobs: int, poll: float 
     pending = list(commands.items())
     running: dict[str, tuple[subprocess.Popen, Path]] = {}
     failed: dict[str, Path] = {}
+    next_report = time.monotonic() + poll
     try:
         while pending or running:
             while pending and len(running) < jobs:
@@ -54,14 +89,19 @@ def run_pool(commands: dict[str, list[str]], logs: Path, jobs: int, poll: float 
                     subprocess.Popen(cmd, stdout=log.open("w"), stderr=subprocess.STDOUT),
                     log,
                 )
-            time.sleep(poll)
+            time.sleep(min(poll, 0.5))  # a finished command's slot is refilled at once
+            report = time.monotonic() >= next_report
+            if report:
+                next_report = time.monotonic() + poll
             for name, (proc, log) in list(running.items()):
-                state = "running" if proc.poll() is None else f"exit {proc.returncode}"
-                print(f"[{name}] {state}: {_last_line(log)[:150]}", flush=True)
-                if proc.poll() is not None:
-                    del running[name]
-                    if proc.returncode != 0:
-                        failed[name] = log
+                if proc.poll() is None:
+                    if report:
+                        print(f"[{name}] running: {_last_line(log)[:150]}", flush=True)
+                    continue
+                print(f"[{name}] exit {proc.returncode}: {_last_line(log)[:150]}", flush=True)
+                del running[name]
+                if proc.returncode != 0:
+                    failed[name] = log
     except KeyboardInterrupt:
         for proc, _ in running.values():
             proc.terminate()  # train.py checkpoints on SIGTERM before it exits
