@@ -319,7 +319,10 @@ def test_main_job_trains_sweeps_and_writes_the_verdict(tmp_path):
         cwd=tmp_path,
     )  # fmt: skip
     assert again.returncode == 0, again.stderr[-3000:]
-    assert re.findall(r"\[sweep-(\S+)\] kept", again.stdout) == ["baseline-seed0", "tawm-euler-seed0"]
+    assert re.findall(r"\[sweep-(\S+)\] kept", again.stdout) == [
+        "baseline-seed0",
+        "tawm-euler-seed0",
+    ]
     assert "evaluate.py" not in again.stdout
     assert {p.name: (p.read_bytes(), p.stat().st_mtime_ns) for p in sweeps} == before
     with (tmp_path / "out" / "sweep.csv").open() as file:
