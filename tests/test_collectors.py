@@ -86,15 +86,20 @@ def test_multi_trains_and_each_worker_draws_its_own_dt(multi_run):
 def test_multi_killed_and_resumed_reaches_the_weights_of_the_run_straight_through(
     multi_run, tmp_path
 ):
+    _assert_same_run(multi_run, _killed_and_resumed(tmp_path, MULTI))
+
+
+def _killed_and_resumed(tmp_path, args):
+    """Start a run, kill it after its first checkpoint (at an episode boundary), resume it."""
     run_dir = tmp_path / "killed"
     checkpoints = run_dir / "checkpoints"
-    proc = _start(run_dir, *MULTI)
+    proc = _start(run_dir, *args)
     _kill_after_a_new_checkpoint(proc, checkpoints, set())
     saved = Checkpoint.read_component(resolve_checkpoint_path(checkpoints), "run_state")
     assert 40 <= saved["collected_frames"] < 200 and saved["episode_boundary"]
-    result = run_train(*MULTI, "resume=true", f"run_dir={run_dir}", cwd=tmp_path)
+    result = run_train(*args, "resume=true", f"run_dir={run_dir}", cwd=tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]
-    _assert_same_run(multi_run, run_dir)
+    return run_dir
 
 
 def _assert_same_run(expected_dir, run_dir):
@@ -115,15 +120,7 @@ def test_ray_killed_and_resumed_reaches_the_weights_of_the_multi_run(
 ):
     # the same two workers as Ray actors on the test's cluster: the same run, bit for bit
     ray_args = [*WORKERS, "collector=ray", f"collector.ray_address={ray_cluster}"]
-    run_dir = tmp_path / "killed"
-    checkpoints = run_dir / "checkpoints"
-    proc = _start(run_dir, *ray_args)
-    _kill_after_a_new_checkpoint(proc, checkpoints, set())
-    saved = Checkpoint.read_component(resolve_checkpoint_path(checkpoints), "run_state")
-    assert 40 <= saved["collected_frames"] < 200 and saved["episode_boundary"]
-    result = run_train(*ray_args, "resume=true", f"run_dir={run_dir}", cwd=tmp_path)
-    assert result.returncode == 0, result.stderr[-3000:]
-    _assert_same_run(multi_run, run_dir)
+    _assert_same_run(multi_run, _killed_and_resumed(tmp_path, ray_args))
 
 
 def test_resume_with_another_collector_is_refused(multi_run):
