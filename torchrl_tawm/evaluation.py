@@ -526,14 +526,17 @@ def _episodes(
 ) -> Iterator[dict]:
     """``episodes`` episodes of ``policy`` at ``dt``, yielded as each batch of ``make_env`` ends.
 
-    Batch ``b`` (its environment and torch's generator) is seeded
-    ``env_seed + 1000 * dt_index + b``, the same for every agent. ``bar`` advances
-    by the batch's recorded episodes at each step, and by the rest of their
-    ``steps`` decisions when the batch ends.
+    A batch whose first episode is episode ``k`` (its environment and torch's
+    generator) is seeded ``env_seed + 1000 * dt_index + k``, the same for every
+    agent. An environment that seeds its element ``j`` with ``seed + j`` (a
+    ``SerialEnv`` of the recipe's) so gives episode ``i`` the seed
+    ``env_seed + 1000 * dt_index + i`` however the episodes are batched, and no two
+    batches share an initial state. ``bar`` advances by the batch's recorded episodes at each
+    step, and by the rest of their ``steps`` decisions when the batch ends.
     """
-    done, batch_index = 0, 0
+    done = 0
     while done < episodes:
-        seed = env_seed + 1000 * dt_index + batch_index
+        seed = env_seed + 1000 * dt_index + done
         with torch.random.fork_rng(), closing(make_env(dt, seed)) as env:
             torch.manual_seed(seed)
             width = int(env.batch_size.numel()) if len(env.batch_size) else 1
@@ -549,7 +552,6 @@ def _episodes(
             )
         if bar is not None:
             bar.update(counted * (steps - advanced[0]))
-        batch_index += 1
         for result in results[: episodes - done]:
             done += 1
             yield result
