@@ -574,3 +574,24 @@ def test_recipe_trains_a_few_hundred_steps_on_dmc(tmp_path):
     assert state["collected_frames"] == 300
     assert state["updates"] == (300 - 100 + 1) + 10
     assert state["episodes"] >= 2
+
+
+def test_zero_action_sweep_runs_the_evaluation_episodes_with_zero_actions(tmp_path):
+    import zero_action_sweep
+
+    from torchrl_tawm.report import read_csv
+
+    zero_action_sweep.main(
+        ["env.episode_time=1.0", "--out", str(tmp_path), "--episodes", "3", "--num-envs", "2",
+         "--dts", "0.1", "0.2"]
+    )  # fmt: skip
+    rows = read_csv(tmp_path / "zero-action.csv")
+    assert [(r["model"], r["integrator"], r["dt"], r["episode"], r["steps"]) for r in rows] == [
+        ("zero-action", "reference", dt, str(e), str(steps))
+        for dt, steps in (("0.1", 10), ("0.2", 5))
+        for e in range(3)
+    ]
+    # Pendulum's reward is -(θ² + 0.1 θ̇² + 0.001 u²): the episodes differ by their initial state
+    assert len({r["return"] for r in rows}) == len(rows)
+    with pytest.raises(SystemExit):
+        zero_action_sweep.main(["--out", str(tmp_path), "--episodes", "0"])
