@@ -1,0 +1,18 @@
+#!/bin/bash
+# Issue 13's probe of the training range: TAWM-Euler trained with Δt uniform per episode in
+# [0.05, 0.2] s (env.dt_min = plan_dt: with plan_dt = 0.05 the planner never queries the model
+# below 0.05 s, and the default range puts 40 % of the transitions there), 3 seeds, 8000 steps
+# and updates, 10 episodes per seed and Δt; compared with results/pendulum_seeds/ (the default
+# range [0.01, 0.2] s and TD-MPC2, the same seeds and episodes). Rejected: docs/decisions.md,
+# "Pendulum's TAWM plans with model steps of at least 0.05 s". Run from the repository root.
+set -e
+python examples/main_job.py env.dt_min=0.05 --variants tawm-euler --seeds 0 1 2 --episodes 10 \
+    --out results/pendulum_dt_from_plan --runs runs/pendulum_dt_from_plan --resume
+out=results/pendulum_dt_min_ablation
+mkdir -p $out/runs
+for seed in 0 1 2; do
+    sed 's/^tawm-euler,/tawm-euler-dt0.05-0.2,/' results/pendulum_dt_from_plan/runs/tawm-euler-seed$seed.csv \
+        > $out/runs/tawm-euler-dt0.05-0.2-seed$seed.csv
+done
+python examples/merge_sweeps.py results/pendulum_seeds/sweep.csv $out/runs/*.csv --out $out \
+    --reference tawm-euler --title "Pendulum-v1: TAWM trained on Δt in [0.05, 0.2] s (3 seeds)"
