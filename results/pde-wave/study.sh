@@ -1,0 +1,16 @@
+#!/bin/bash
+# The Wave study (issues 14 and 18), run from the repository root in the environment of the
+# README's commands. 8000 steps and updates per model, 3 seeds, 10 episodes per seed and Δt.
+set -e
+# 1. TAWM-Euler and TD-MPC2 (issue 14; 3121 s on the two shared cores)
+python examples/main_job.py env=pde-wave --seeds 0 1 2 --episodes 10 --out results/pde-wave \
+    --runs runs/pde-wave --resume
+# 2. TAWM-RK4 (issue 18), the paper's integrator on the PDEs; --resume keeps the runs and the
+#    whole sweeps of step 1 (1159 s for the RK4 sweeps after the RK4 runs had trained)
+python examples/main_job.py env=pde-wave --variants tawm-euler tawm-rk4 baseline --seeds 0 1 2 \
+    --episodes 10 --out results/pde-wave --runs runs/pde-wave --resume --jobs 1
+# 3. the zero-action reference on the same episodes
+python examples/zero_action_sweep.py env=pde-wave --out results/pde-wave/runs --episodes 10
+# 4. one report of all four (the reference left out of the verdict)
+python examples/merge_sweeps.py results/pde-wave/runs/*.csv --env pde-wave --exclude zero-action \
+    --out results/pde-wave --title "PDE Wave Δt sweep (3 seeds)"
