@@ -5,7 +5,7 @@
 On the PDE tasks the reward is ``−(xᵀQx + aᵀRa)``: a controller that applies no
 force keeps the uncontrolled state's cost, and a learned one is only doing something
 useful where it gets more than that. This sweep runs zero actions with the
-evaluation's protocol (:func:`torchrl_tawm.dt_sweep`, the env config's ``eval_dts``
+evaluation's protocol (``recipe.sweep.run_agents``, as ``evaluate.py``: the env config's ``eval_dts``
 and episode lengths, the same ``--env-seed`` as ``evaluate.py``'s, so the same
 initial states and episodes) and writes ``<out>/<name>.csv`` (model ``zero-action``,
 integrator ``reference``, seed 0), to merge into a study's report with
@@ -26,9 +26,10 @@ from tensordict import TensorDictBase
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from recipe.config import compose_config  # noqa: E402
-from recipe.envs import episode_steps, make_env  # noqa: E402
+from recipe.envs import make_env  # noqa: E402
+from recipe.sweep import run_agents  # noqa: E402
 
-from torchrl_tawm import FixedDt, SweepAgent, dt_sweep  # noqa: E402
+from torchrl_tawm import FixedDt, SweepAgent  # noqa: E402
 from torchrl_tawm.evaluation import closing  # noqa: E402
 from torchrl_tawm.report import write_csv  # noqa: E402
 
@@ -83,14 +84,12 @@ def main(argv: list[str] | None = None) -> None:
         records.append(record)
         write_csv(records, out / f"{args.name}.csv")
 
-    dt_sweep(
-        lambda dt, seed: make_env(
-            cfg, FixedDt(dt), seed, num_envs=min(args.num_envs, args.episodes)
-        ),
+    run_agents(
+        cfg,
         [agent],
         eval_dts,
         episodes=args.episodes,
-        max_steps=lambda dt: episode_steps(cfg, dt),
+        num_envs=args.num_envs,
         env_seed=args.env_seed,
         on_record=save,
     )

@@ -6,15 +6,17 @@ once per run of a study.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import torch
 from omegaconf import DictConfig
+from torchrl.envs import EnvBase, Transform
 
 from torchrl_tawm import FixedDt
 from torchrl_tawm.evaluation import (
     BASELINE_VARIANTS,
+    EpisodeRecord,
     SweepAgent,
     closing,
     dt_sweep,
@@ -45,6 +47,42 @@ def agents_for(
             time_aware_agent(name, parts.planner, integrator=str(cfg.model.integrator), seed=seed)
         ]
     return fixed_dt_agents(name, parts.planner, train_dt(cfg), seed=seed, variants=variants)
+
+
+def run_agents(
+    cfg: DictConfig,
+    agents: Sequence[SweepAgent],
+    eval_dts: Sequence[float],
+    *,
+    episodes: int,
+    num_envs: int,
+    env_seed: int,
+    progress: bool = True,
+    on_record: Callable[[EpisodeRecord], None] | None = None,
+    make_transform: Callable[[], Transform] | None = None,
+) -> list[EpisodeRecord]:
+    """:func:`~torchrl_tawm.dt_sweep` of ``agents`` on ``cfg``'s task and episode lengths.
+
+    ``min(num_envs, episodes)`` episodes run side by side; ``make_transform()``, if
+    given, is appended to each evaluation environment (a planner's primer).
+    """
+
+    def make_eval_env(dt: float, seed: int) -> EnvBase:
+        env = make_env(cfg, FixedDt(dt), seed, num_envs=min(num_envs, episodes))
+        if make_transform is not None:
+            env.append_transform(make_transform())
+        return env
+
+    return dt_sweep(
+        make_eval_env,
+        agents,
+        eval_dts,
+        episodes=episodes,
+        max_steps=lambda dt: episode_steps(cfg, dt),
+        env_seed=env_seed,
+        progress=progress,
+        on_record=on_record,
+    )
 
 
 def sweep(
@@ -92,22 +130,17 @@ def sweep(
         if plan_dt is not None and cfg.model.time_aware:
             parts.planner.plan_dt = None if plan_dt == "off" else plan_dt
         agents = agents_for(cfg, parts, tuple(baseline_variants))
-
-        def make_eval_env(dt: float, seed: int, cfg=cfg, parts=parts):
-            env = make_env(cfg, FixedDt(dt), seed, num_envs=min(num_envs, episodes))
-            env.append_transform(parts.planner.make_tensordict_primer())
-            return env
-
         with torch.no_grad():
-            dt_sweep(
-                make_eval_env,
+            run_agents(
+                cfg,
                 agents,
                 eval_dts,
                 episodes=episodes,
-                max_steps=lambda dt, cfg=cfg: episode_steps(cfg, dt),
+                num_envs=num_envs,
                 env_seed=env_seed,
                 progress=progress,
                 on_record=save,
+                make_transform=parts.planner.make_tensordict_primer,
             )
     rows = read_csv(csv_path)
     write_report(
