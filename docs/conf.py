@@ -135,6 +135,7 @@ API_MODULES = (
     "torchrl_tawm.integrators",
     "torchrl_tawm.layers",
     "torchrl_tawm.evaluation",
+    "torchrl_tawm.records",
     "torchrl_tawm.report",
     "torchrl_tawm.envs.pde",
     "torchrl_tawm.envs.metaworld",

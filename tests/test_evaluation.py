@@ -340,6 +340,11 @@ def test_old_report_imports_still_work():
         "paired_difference", "markdown_table", "plot_sweep",
     ):  # fmt: skip
         assert getattr(evaluation, name) is getattr(report, name)
+    # the CSV moved on to torchrl_tawm.records; the report re-exports it
+    import torchrl_tawm.records as records
+
+    for name in ("FIELDS", "write_csv", "read_csv"):
+        assert getattr(report, name) is getattr(records, name)
 
 
 def test_report_imports_none_of_its_extras():

@@ -22,7 +22,8 @@ ALLOWED = {
     "planner": {"dt", "_dispatch"},
     "loss": {"dt", "_dispatch"},
     "builders": {"dt", "integrators", "layers", "world_model", "planner", "loss"},
-    "report": {"dt"},
+    "records": set(),
+    "report": {"dt", "records"},
 }
 #: evaluation sits on top of the core (but runs any environment it is given)
 ALLOWED["evaluation"] = set(ALLOWED) - {"envs"}

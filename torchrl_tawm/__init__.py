@@ -43,14 +43,8 @@ from torchrl_tawm.evaluation import (
 )
 from torchrl_tawm.loss import TAWMLoss, tdmpc2_discount
 from torchrl_tawm.planner import TAWMPlanner, TimeAwarePlanner
-from torchrl_tawm.report import (
-    paired_difference,
-    plot_sweep,
-    read_csv,
-    verdict,
-    write_csv,
-    write_report,
-)
+from torchrl_tawm.records import read_csv, write_csv
+from torchrl_tawm.report import paired_difference, plot_sweep, verdict, write_report
 from torchrl_tawm.transforms import VariableDtTransform
 from torchrl_tawm.world_model import (
     TAWMDynamics,

@@ -1,7 +1,9 @@
 """Reporting a Δt sweep: CSV, summary, table, plot and the paired verdict, for any task.
 
-The sweep's records are tidy rows (one per episode, columns :data:`FIELDS`):
-:func:`write_csv` and :func:`read_csv` store them, :func:`summarize`,
+The sweep's records are tidy rows (one per episode, columns
+:data:`~torchrl_tawm.records.FIELDS`): :func:`~torchrl_tawm.records.write_csv` and
+:func:`~torchrl_tawm.records.read_csv` (:mod:`torchrl_tawm.records`, re-exported
+here) store them, :func:`summarize`,
 :func:`paired_difference` and :func:`markdown_table` condense them,
 :func:`plot_sweep` draws them, :func:`verdict` checks the paper's claims on them
 and :func:`write_report` does all of it for one output folder.
@@ -14,7 +16,6 @@ scipy are imported by the functions that need them.
 
 from __future__ import annotations
 
-import csv
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -23,8 +24,11 @@ from typing import Any
 
 from torchrl_tawm.dt import DT_RTOL
 
+# FIELDS and the CSV I/O lived here before torchrl_tawm.records: importable from here still.
+from torchrl_tawm.records import FIELDS, read_csv, write_csv  # noqa: F401
+from torchrl_tawm.records import rows_of as _rows
+
 __all__ = [
-    "FIELDS",
     "NOT_SHOWN",
     "write_csv",
     "read_csv",
@@ -38,74 +42,9 @@ __all__ = [
     "write_report",
 ]
 
-#: The columns of a sweep's CSV, in order.
-FIELDS = (
-    "model",
-    "integrator",
-    "seed",
-    "dt",
-    "episode",
-    "return",
-    "time_avg_reward",
-    "success",
-    "steps",
-)
-
 #: The words a verdict line ends with when its claim is not shown: not clearly above a
 #: baseline above the training Δt, or below it at the training Δt.
 NOT_SHOWN = ("NOT clearly above", "BELOW")
-
-
-def _rows(records: Iterable[Any]) -> list[dict]:
-    return [r.row() if hasattr(r, "row") else dict(r) for r in records]
-
-
-def write_csv(records: Iterable[Any], path: str | Path) -> Path:
-    """Write the records as CSV (columns :data:`FIELDS`) atomically.
-
-    Args:
-        records: rows (mappings) or records with a ``row()`` method.
-        path: the CSV file; its folder is made if missing.
-
-    Returns:
-        ``path`` as a :class:`~pathlib.Path`.
-
-    Examples:
-        >>> import tempfile
-        >>> from pathlib import Path
-        >>> from torchrl_tawm.report import read_csv, write_csv
-        >>> rows = [{"model": "a", "seed": 0, "dt": 0.1, "episode": 0, "time_avg_reward": -0.5}]
-        >>> path = write_csv(rows, Path(tempfile.mkdtemp()) / "sweep.csv")
-        >>> read_csv(path)[0]["time_avg_reward"]
-        '-0.5'
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    with tmp.open("w", newline="") as file:
-        writer = csv.DictWriter(file, fieldnames=FIELDS, extrasaction="ignore")
-        writer.writeheader()
-        for row in _rows(records):
-            writer.writerow({k: ("" if row.get(k) is None else row.get(k)) for k in FIELDS})
-    tmp.replace(path)
-    return path
-
-
-def read_csv(path: str | Path) -> list[dict]:
-    """Read a sweep CSV back as rows (every value a string, as :mod:`csv` reads it).
-
-    Examples:
-        >>> import tempfile
-        >>> from pathlib import Path
-        >>> from torchrl_tawm import read_csv, write_csv
-        >>> rows = [{"model": "a", "dt": 0.1, "episode": 0, "time_avg_reward": -0.5}]
-        >>> path = write_csv(rows, Path(tempfile.mkdtemp()) / "sweep.csv")
-        >>> row = read_csv(path)[0]
-        >>> row["model"], row["dt"], row["time_avg_reward"]
-        ('a', '0.1', '-0.5')
-    """
-    with Path(path).open(newline="") as file:
-        return list(csv.DictReader(file))
 
 
 def confidence_interval(values: Sequence[float], level: float = 0.95) -> tuple[float, float, int]:

@@ -1,0 +1,82 @@
+"""A Δt sweep's records as rows: the CSV a sweep writes as episodes finish, and reads back.
+
+A row is a mapping, or any object with a ``row()`` method returning one (an
+:class:`~torchrl_tawm.evaluation.EpisodeRecord`); :data:`FIELDS` are the CSV's
+columns. :mod:`torchrl_tawm.report` condenses the rows (summary, table, plot, verdict)
+and re-exports these names.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+__all__ = ["FIELDS", "rows_of", "write_csv", "read_csv"]
+
+#: The columns of a sweep's CSV, in order.
+FIELDS = (
+    "model",
+    "integrator",
+    "seed",
+    "dt",
+    "episode",
+    "return",
+    "time_avg_reward",
+    "success",
+    "steps",
+)
+
+
+def rows_of(records: Iterable[Any]) -> list[dict]:
+    """The records as rows (dicts): each record's ``row()``, or a copy of the mapping."""
+    return [r.row() if hasattr(r, "row") else dict(r) for r in records]
+
+
+def write_csv(records: Iterable[Any], path: str | Path) -> Path:
+    """Write the records as CSV (columns :data:`FIELDS`) atomically.
+
+    Args:
+        records: rows (mappings) or records with a ``row()`` method.
+        path: the CSV file; its folder is made if missing.
+
+    Returns:
+        ``path`` as a :class:`~pathlib.Path`.
+
+    Examples:
+        >>> import tempfile
+        >>> from pathlib import Path
+        >>> from torchrl_tawm.records import read_csv, write_csv
+        >>> rows = [{"model": "a", "seed": 0, "dt": 0.1, "episode": 0, "time_avg_reward": -0.5}]
+        >>> path = write_csv(rows, Path(tempfile.mkdtemp()) / "sweep.csv")
+        >>> read_csv(path)[0]["time_avg_reward"]
+        '-0.5'
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    with tmp.open("w", newline="") as file:
+        writer = csv.DictWriter(file, fieldnames=FIELDS, extrasaction="ignore")
+        writer.writeheader()
+        for row in rows_of(records):
+            writer.writerow({k: ("" if row.get(k) is None else row.get(k)) for k in FIELDS})
+    tmp.replace(path)
+    return path
+
+
+def read_csv(path: str | Path) -> list[dict]:
+    """Read a sweep CSV back as rows (every value a string, as :mod:`csv` reads it).
+
+    Examples:
+        >>> import tempfile
+        >>> from pathlib import Path
+        >>> from torchrl_tawm import read_csv, write_csv
+        >>> rows = [{"model": "a", "dt": 0.1, "episode": 0, "time_avg_reward": -0.5}]
+        >>> path = write_csv(rows, Path(tempfile.mkdtemp()) / "sweep.csv")
+        >>> row = read_csv(path)[0]
+        >>> row["model"], row["dt"], row["time_avg_reward"]
+        ('a', '0.1', '-0.5')
+    """
+    with Path(path).open(newline="") as file:
+        return list(csv.DictReader(file))
