@@ -64,6 +64,14 @@ def main(argv: list[str] | None = None) -> None:
         "(TAWMPlanner.plan_dt) instead of the run's own, or at the control Δt with 'off'; "
         "recorded as <model>-plan_dt<PLAN_DT> or <model>-plan_dt-off",
     )
+    parser.add_argument(
+        "--baseline-plan-steps",
+        type=int,
+        default=1,
+        help="fixed-Δt baselines take at least this many model steps per planning step "
+        "(a search as far ahead as TAWM's with plan_dt = this times their training Δt); "
+        "recorded as <model>-<variant>-plan_steps<K>",
+    )
     args = parser.parse_args(argv)
     configure_torch(args.threads)
     sweep(
@@ -76,6 +84,7 @@ def main(argv: list[str] | None = None) -> None:
         name=args.name,
         baseline_variants=tuple(args.baseline_variants),
         plan_dt=args.plan_dt,
+        baseline_plan_steps=args.baseline_plan_steps,
         command=shlex.join(["python", *(sys.argv if argv is None else ["evaluate.py", *argv])]),
     )
 

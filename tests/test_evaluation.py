@@ -3,6 +3,7 @@ import math
 import pytest
 import torch
 from scipy import stats
+from tensordict import TensorDict
 from torchrl.collectors import RandomPolicy
 from torchrl.envs import GymEnv, SerialEnv, TransformedEnv
 
@@ -329,6 +330,38 @@ def test_fixed_dt_agents_repeat_or_adjust_the_model_steps():
         fixed_dt_agents("base", planner, 0.05, variants=[])
     with pytest.raises(ValueError, match="dt_train must be finite and positive"):
         fixed_dt_agents("base", planner, 0.0)
+
+
+def test_fixed_dt_agents_plan_steps_plan_further_ahead():
+    from torchrl_tawm.evaluation import fixed_dt_agents
+
+    planner = tiny_planner(time_aware=False)
+    repeat, adjusted = fixed_dt_agents("base", planner, 0.05, plan_steps=2)
+    assert (repeat.name, adjusted.name) == ("base-repeat-plan_steps2", "base-adjusted-plan_steps2")
+
+    def steps(agent, dt):
+        agent.policy_for(dt)
+        return planner.model_steps_per_action
+
+    # at least two model steps per planning step; more where the decision spans more
+    assert [steps(adjusted, dt) for dt in (0.01, 0.05, 0.1, 0.15, 0.2)] == [2, 2, 2, 3, 4]
+    assert [steps(repeat, dt) for dt in (0.01, 0.05, 0.2)] == [2, 2, 2]
+    # it changes the plan: the same state planned with one and with two steps per action (the
+    # reward head starts at zero, as TD-MPC2's: give it weights, so that plans have values)
+    torch.manual_seed(0)
+    with torch.no_grad():
+        for parameter in planner.world_model.reward_head.parameters():
+            parameter.normal_()
+    td = TensorDict({"observation": torch.randn(4, 3)}, [4])
+    (own,) = fixed_dt_agents("base", planner, 0.05, variants=["adjusted"])
+    torch.manual_seed(0)
+    one = own.policy_for(0.05)(td.clone())["action"]
+    torch.manual_seed(0)
+    two = adjusted.policy_for(0.05)(td.clone())["action"]
+    assert not torch.allclose(one, two)
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ValueError, match="plan_steps must be a positive integer"):
+            fixed_dt_agents("base", planner, 0.05, plan_steps=bad)
 
 
 def test_old_report_imports_still_work():

@@ -140,6 +140,8 @@ def test_resume_errors(tmp_path):
 def test_sweep_writes_csv_and_plot(tmp_path):
     from recipe.sweep import sweep
 
+    from torchrl_tawm import read_csv
+
     for model in ("tawm", "baseline"):
         result = run_train(f"model={model}", "total_steps=60", f"run_dir={model}", cwd=tmp_path)
         assert result.returncode == 0, result.stderr[-3000:]
@@ -171,16 +173,26 @@ def test_sweep_writes_csv_and_plot(tmp_path):
         return [r["return"] for r in rows if r["model"] == model and float(r["dt"]) == dt]
 
     assert returns("baseline-repeat", 0.05) == returns("baseline-adjusted", 0.05)
+    # evaluate.py --baseline-plan-steps: the baseline plans with two model steps per action
+    result = run_example(
+        "evaluate.py", "baseline", "--out", "far", "--dts", "0.05", "--episodes", "2",
+        "--num-envs", "2", "--baseline-variants", "adjusted", "--baseline-plan-steps", "2",
+        cwd=tmp_path,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-3000:]
+    far = read_csv(tmp_path / "far" / "sweep.csv")
+    assert {r["model"] for r in far} == {"baseline-adjusted-plan_steps2"}
+    assert [r["return"] for r in far] != returns("baseline-adjusted", 0.05)[:2]
 
 
 def test_run_plans_with_its_plan_dt_and_the_sweep_can_change_it(tmp_path):
     from recipe.models import load_run
     from recipe.sweep import sweep
 
-    result = run_train("total_steps=60", "run_dir=run", cwd=tmp_path)  # Pendulum: plan_dt 0.05
+    result = run_train("total_steps=60", "run_dir=run", cwd=tmp_path)  # Pendulum: plan_dt 0.1
     assert result.returncode == 0, result.stderr[-3000:]
     cfg, parts, _ = load_run(tmp_path / "run")
-    assert cfg.model.plan_dt == 0.05 and parts.planner.plan_dt == 0.05
+    assert cfg.model.plan_dt == 0.1 and parts.planner.plan_dt == 0.1
 
     def returns(**kwargs):
         rows = sweep(
@@ -404,7 +416,8 @@ def test_study_budget_is_stated_against_the_published_one():
 # overrides of model=tawm or model=baseline): the entries that differ from TAWM-Euler's, and
 # the Δt sampler of the time-aware ones. Each config must compose to the same settings, with
 # make_tawm's defaults (dt_encoding, simnorm, discount_dt_ref) left null; since issue 13 the
-# time-aware ones plan with Pendulum's plan_dt (0.05 s) unless they say otherwise.
+# time-aware ones plan with Pendulum's plan_dt (0.1 s since its second change) unless they say
+# otherwise.
 PREVIOUS_VARIANTS = {
     "tawm-euler": ({}, "uniform"),
     "tawm-rk4": ({"integrator": "rk4"}, "uniform"),
@@ -413,6 +426,7 @@ PREVIOUS_VARIANTS = {
     "tawm-euler-dt-tau": ({"dt_encoding": "tau"}, "uniform"),
     "tawm-euler-discount-rate": ({"discount_dt_ref": 0.05}, "uniform"),
     "tawm-euler-no-plan-dt": ({"plan_dt": None}, "uniform"),
+    "tawm-euler-plan-dt0.05": ({"plan_dt": 0.05}, "uniform"),
     "baseline": (
         {"time_aware": False, "integrator": "none", "fixed_dt": 0.05, "plan_dt": None},
         None,
@@ -439,7 +453,7 @@ def test_model_configs_are_the_main_jobs_models(variant):
     differs, sampler = PREVIOUS_VARIANTS[variant]
     expected = dict(
         time_aware=True, integrator="euler", dt_encoding=None, simnorm=None,
-        discount_dt_ref=None, fixed_dt=None, plan_dt=0.05,
+        discount_dt_ref=None, fixed_dt=None, plan_dt=0.1,
     )  # fmt: skip
     expected.update(differs)
     assert {key: cfg.model.get(key) for key in expected} == expected
@@ -468,7 +482,7 @@ def test_make_model_passes_only_the_options_a_config_sets(monkeypatch):
     tawm, baseline = calls
     assert tawm["dt_encoding"] == "tau" and tawm["integrator"] == "euler"
     assert "simnorm" not in tawm and "discount_dt_ref" not in tawm
-    assert tawm["plan_dt"] == 0.05  # Pendulum's env config
+    assert tawm["plan_dt"] == 0.1  # Pendulum's env config
     assert baseline["integrator"] == "none" and baseline["time_aware"] is False
     assert "dt_encoding" not in baseline and "simnorm" not in baseline
     assert "plan_dt" not in baseline

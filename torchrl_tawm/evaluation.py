@@ -204,6 +204,7 @@ def fixed_dt_agents(
     *,
     seed: int = 0,
     variants: Sequence[str] = BASELINE_VARIANTS,
+    plan_steps: int = 1,
 ) -> list[SweepAgent]:
     """A fixed-Δt baseline as the sweep runs it: one agent per variant, ``<name>-<variant>``.
 
@@ -224,13 +225,22 @@ def fixed_dt_agents(
         seed (int, optional): the training seed, recorded as is. Defaults to ``0``.
         variants (sequence of str, optional): some of :data:`BASELINE_VARIANTS`.
             Defaults to both.
+        plan_steps (int, optional): the fewest model steps per planning step, each
+            with the planning step's action: a search that looks ``horizon ·
+            plan_steps · dt_train`` ahead, the fixed-Δt counterpart of
+            :attr:`TAWMPlanner.plan_dt <torchrl_tawm.TAWMPlanner.plan_dt>` ``=
+            plan_steps · dt_train``. A variant then takes
+            ``max(plan_steps, its own count)`` and is named
+            ``<name>-<variant>-plan_steps<plan_steps>``. Defaults to ``1``
+            (TD-MPC2's own search).
 
     Returns:
         A list of :class:`SweepAgent`, one per variant, in the order given.
 
     Raises:
         ValueError: if ``name`` is empty, ``dt_train`` is not a positive number of
-            seconds, or ``variants`` is empty, repeats one, or names an unknown one.
+            seconds, ``variants`` is empty, repeats one, or names an unknown one, or
+            ``plan_steps`` is not a positive integer.
 
     Examples:
         >>> from types import SimpleNamespace
@@ -250,6 +260,9 @@ def fixed_dt_agents(
         4
         >>> repeat.policy_key(0.02) == adjusted.policy_key(0.02)
         True
+        >>> (far,) = fixed_dt_agents("baseline", planner, 0.05, variants=["adjusted"], plan_steps=2)
+        >>> far.name, far.policy_for(0.05).model_steps_per_action
+        ('baseline-adjusted-plan_steps2', 2)
     """
     _check_name(name)
     check_dt(dt_train, "dt_train")
@@ -261,12 +274,16 @@ def fixed_dt_agents(
             f"variants must be distinct entries of {list(BASELINE_VARIANTS)}, at least one, "
             f"got {variants!r}."
         )
+    if isinstance(plan_steps, bool) or not isinstance(plan_steps, int) or plan_steps < 1:
+        raise ValueError(f"plan_steps must be a positive integer, got {plan_steps!r}.")
+    suffix = "" if plan_steps == 1 else f"-plan_steps{plan_steps}"
     planner.eval()
     agents = []
     for variant in variants:
 
         def model_steps(dt: float, variant: str = variant) -> int:
-            return 1 if variant == "repeat" else _adjusted_steps(dt, dt_train)
+            own = 1 if variant == "repeat" else _adjusted_steps(dt, dt_train)
+            return max(plan_steps, own)
 
         def policy_for(dt: float, model_steps: Callable[[float], int] = model_steps):
             planner.model_steps_per_action = model_steps(dt)
@@ -274,7 +291,7 @@ def fixed_dt_agents(
 
         agents.append(
             SweepAgent(
-                f"{name}-{variant}",
+                f"{name}-{variant}{suffix}",
                 policy_for,
                 "none",
                 int(seed),

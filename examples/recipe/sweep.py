@@ -31,9 +31,11 @@ from .models import load_run
 
 
 def agents_for(
-    cfg: DictConfig, parts, variants: Sequence[str] = BASELINE_VARIANTS
+    cfg: DictConfig, parts, variants: Sequence[str] = BASELINE_VARIANTS, plan_steps: int = 1
 ) -> list[SweepAgent]:
     """The sweep's agents for one run: itself if time-aware, else its baseline variants.
+
+    ``plan_steps`` goes to :func:`~torchrl_tawm.evaluation.fixed_dt_agents`.
 
     A time-aware planner whose ``plan_dt`` is not the run's own (``model.plan_dt``) is
     named ``<model>-plan_dt<value>``, or ``<model>-plan_dt-off`` without one.
@@ -46,7 +48,9 @@ def agents_for(
         return [
             time_aware_agent(name, parts.planner, integrator=str(cfg.model.integrator), seed=seed)
         ]
-    return fixed_dt_agents(name, parts.planner, train_dt(cfg), seed=seed, variants=variants)
+    return fixed_dt_agents(
+        name, parts.planner, train_dt(cfg), seed=seed, variants=variants, plan_steps=plan_steps
+    )
 
 
 def run_agents(
@@ -99,6 +103,7 @@ def sweep(
     command: str | None = None,
     echo: bool = True,
     plan_dt: float | str | None = None,
+    baseline_plan_steps: int = 1,
 ) -> list[dict]:
     """Evaluate ``runs`` over ``eval_dts`` (default: the first run's ``env.eval_dts``).
 
@@ -107,7 +112,8 @@ def sweep(
     :func:`torchrl_tawm.report.write_report`. ``plan_dt`` sets the time-aware
     planners' :attr:`~torchrl_tawm.TAWMPlanner.plan_dt` (``"off"``: none), in place
     of the run's own; ``None`` keeps it (the fixed-Δt baselines have their own
-    variants). Returns the rows.
+    variants); ``baseline_plan_steps`` is theirs
+    (:func:`~torchrl_tawm.evaluation.fixed_dt_agents`'s ``plan_steps``). Returns the rows.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -129,7 +135,7 @@ def sweep(
     for cfg, parts, _ in loaded:
         if plan_dt is not None and cfg.model.time_aware:
             parts.planner.plan_dt = None if plan_dt == "off" else plan_dt
-        agents = agents_for(cfg, parts, tuple(baseline_variants))
+        agents = agents_for(cfg, parts, tuple(baseline_variants), baseline_plan_steps)
         with torch.no_grad():
             run_agents(
                 cfg,
