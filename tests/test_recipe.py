@@ -397,6 +397,20 @@ def test_main_job_takes_the_task_from_an_env_config(tmp_path):
     assert not (tmp_path / "results").exists()
 
 
+def test_study_notes_say_how_each_model_drew_and_plans_at_dt():
+    from recipe.config import compose_config
+    from recipe.study import describe_training
+
+    models = {v: compose_config([f"model={v}"]) for v in ("tawm-euler", "baseline")}
+    assert describe_training(models, 0.05, (0.01, 0.2)) == (
+        "tawm-euler trained with Δt ~ uniform per episode in [0.01, 0.2] s; fixed-Δt models at "
+        "0.05 s; tawm-euler planning with model steps of at least 0.1 s (plan_dt) (the "
+        "environment's default Δt: 0.05 s)."
+    )
+    models = {v: compose_config([f"model={v}"]) for v in ("tawm-euler-no-plan-dt", "baseline")}
+    assert "plan_dt" not in describe_training(models, 0.05, (0.01, 0.2))
+
+
 def test_study_budget_is_stated_against_the_published_one():
     from recipe.config import compose_config
     from recipe.study import describe_budget

@@ -138,6 +138,14 @@ def describe_training(models: dict, default_dt: float, dt_range: tuple[float, fl
     ]
     if fixed:
         parts.append(f"fixed-Δt models at {', '.join(f'{dt:g}' for dt in fixed)} s")
+    plan_dts: dict[float, list[str]] = {}
+    for variant, cfg in models.items():
+        if cfg.model.time_aware and cfg.model.get("plan_dt") is not None:
+            plan_dts.setdefault(float(cfg.model.plan_dt), []).append(variant)
+    parts += [
+        f"{', '.join(variants)} planning with model steps of at least {plan_dt:g} s (plan_dt)"
+        for plan_dt, variants in sorted(plan_dts.items())
+    ]
     return "; ".join(parts) + f" (the environment's default Δt: {default_dt:g} s)."
 
 
