@@ -12,8 +12,10 @@ default_dt: 0.05
 dt_min: 0.01
 dt_max: 0.2
 episode_time: 10.0
-# TAWM's planner searches with model steps of at least 0.05 s (TAWMPlanner.plan_dt): at 0.01 s
-# a 3-step search at the control Δt looks 0.03 s ahead and lost to TD-MPC2 (docs/decisions.md,
-# "Planning below the training Δt").
-plan_dt: 0.05
+# TAWM's planner searches with model steps of at least 0.1 s (TAWMPlanner.plan_dt), twice the
+# task's default Δt: 3 steps look 0.3 s ahead where TD-MPC2 at 0.05 s looks 0.15 s. At 0.01 s a
+# 3-step search at the control Δt looks 0.03 s ahead and lost to TD-MPC2; 0.05-s steps closed
+# most of that gap, 0.1-s steps put TAWM above the baseline at and below 0.05 s (docs/decisions.md,
+# "Pendulum's TAWM plans with model steps of at least 0.1 s").
+plan_dt: 0.1
 eval_dts: [0.01, 0.02, 0.05, 0.1, 0.2]
