@@ -17,6 +17,7 @@ scipy are imported by the functions that need them.
 from __future__ import annotations
 
 import math
+import textwrap
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -263,8 +264,8 @@ def plot_sweep(
     ax.set_xscale("log")
     ax.set_xlabel("evaluation Δt [s]")
     ax.set_ylabel(metric.replace("_", " ") + " (mean, 95% CI)")
-    if title:
-        ax.set_title(title)
+    if title:  # wrapped: a study's long title would run off the figure
+        ax.set_title("\n".join(textwrap.wrap(title, 64)))
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()

@@ -4,7 +4,10 @@
 # below 0.05 s, and the default range puts 40 % of the transitions there), 3 seeds, 8000 steps
 # and updates, 10 episodes per seed and Δt; compared with results/pendulum_seeds/ (the default
 # range [0.01, 0.2] s and TD-MPC2, the same seeds and episodes). Rejected: docs/decisions.md,
-# "Pendulum's TAWM plans with model steps of at least 0.05 s". Run from the repository root.
+# "Pendulum's TAWM plans with model steps of at least 0.1 s", its first change. Run from the repository root.
+# Made with the defaults of commit 766fb3d, when Pendulum's plan_dt was 0.05 s (since then it is
+# 0.1 s: results/pendulum_plan_dt_reach_ablation/); run it again at that commit
+# (git checkout 766fb3d), where results/pendulum_seeds/ is the 3-seed study it compares with.
 set -e
 python examples/main_job.py env.dt_min=0.05 --variants tawm-euler --seeds 0 1 2 --episodes 10 \
     --out results/pendulum_dt_from_plan --runs runs/pendulum_dt_from_plan --resume

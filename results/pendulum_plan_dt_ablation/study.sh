@@ -1,8 +1,11 @@
 #!/bin/bash
 # Issue 13's ablation of plan_dt on Pendulum: TAWM-Euler trained with plan_dt = 0.05 s (the
-# default since issue 13) or without it, and evaluated with or without it; 3 seeds x 10 episodes
+# default between issue 13's two changes) or without it, and evaluated with or without it; 3 seeds x 10 episodes
 # per Δt, 8000 environment steps and updates per model, the same initial states for every model.
 # Run from the repository root.
+# Made with the defaults of commit 766fb3d, when Pendulum's plan_dt was 0.05 s (since then it is
+# 0.1 s: results/pendulum_plan_dt_reach_ablation/); run it again at that commit
+# (git checkout 766fb3d), where results/pendulum_seeds/ is the 3-seed study it compares with.
 set -euo pipefail
 out=results/pendulum_plan_dt_ablation
 # 1. trained and evaluated with plan_dt, and the baseline: the 3-seed study
