@@ -39,6 +39,17 @@ def plan_dt_option(text: str) -> float | str:
         raise argparse.ArgumentTypeError(f"expected seconds or 'off', got {text!r}") from None
 
 
+def plan_steps_option(text: str) -> int:
+    """``--baseline-plan-steps``: a positive integer."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="+", help="run directories or checkpoint paths")
@@ -66,7 +77,7 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument(
         "--baseline-plan-steps",
-        type=int,
+        type=plan_steps_option,
         default=1,
         help="fixed-Δt baselines take at least this many model steps per planning step "
         "(a search as far ahead as TAWM's with plan_dt = this times their training Δt); "

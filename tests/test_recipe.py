@@ -183,6 +183,13 @@ def test_sweep_writes_csv_and_plot(tmp_path):
     far = read_csv(tmp_path / "far" / "sweep.csv")
     assert {r["model"] for r in far} == {"baseline-adjusted-plan_steps2"}
     assert [r["return"] for r in far] != returns("baseline-adjusted", 0.05)[:2]
+    for bad in ("0", "two"):
+        result = run_example(
+            "evaluate.py", "baseline", "--out", "bad", "--baseline-plan-steps", bad, cwd=tmp_path
+        )
+        assert result.returncode == 2
+        assert f"expected a positive integer, got '{bad}'" in result.stderr
+    assert not (tmp_path / "bad").exists()
 
 
 def test_run_plans_with_its_plan_dt_and_the_sweep_can_change_it(tmp_path):
