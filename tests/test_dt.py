@@ -121,3 +121,12 @@ def test_bad_inputs():
         check_dt(torch.tensor([0.1, float("nan")]))
     with pytest.raises(ValueError, match="must be finite and positive.*-0.5"):
         check_dt(-0.5)
+
+
+@pytest.mark.parametrize("bad", [0, -3, 1.5, 2.0, True, "2", None])
+def test_check_positive_int_refuses_what_is_not_a_positive_int(bad):
+    from torchrl_tawm.dt import check_positive_int
+
+    assert check_positive_int("steps", 3) == 3
+    with pytest.raises(ValueError, match=r"steps must be a positive integer, got "):
+        check_positive_int("steps", bad)

@@ -25,6 +25,7 @@ __all__ = [
     "tau",
     "check_dt",
     "check_seconds",
+    "check_positive_int",
     "DT_RTOL",
     "episode_steps",
 ]
@@ -171,6 +172,22 @@ def check_seconds(name: str, value: float) -> float:
         raise ValueError(f"{name} must be finite, got {value!r}.")
     if value <= 0:
         raise ValueError(f"{name} must be positive (in seconds), got {value!r}.")
+    return value
+
+
+def check_positive_int(name: str, value: int) -> int:
+    """A count (steps, sizes, repeats) checked to be a positive ``int``, ``bool`` refused.
+
+    Raises:
+        ValueError: if it is not a positive integer; the message names it.
+
+    Examples:
+        >>> from torchrl_tawm.dt import check_positive_int
+        >>> check_positive_int("plan_steps", 2)
+        2
+    """
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ValueError(f"{name} must be a positive integer, got {value!r}.")
     return value
 
 

@@ -27,7 +27,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 if TYPE_CHECKING:
     from torchrl_tawm.planner import TAWMPlanner
 
-from torchrl_tawm.dt import DT_RTOL, check_dt
+from torchrl_tawm.dt import DT_RTOL, check_dt, check_positive_int
 
 # The reporting functions lived here before torchrl_tawm.report: importable from here still.
 from torchrl_tawm.report import (  # noqa: F401
@@ -274,8 +274,7 @@ def fixed_dt_agents(
             f"variants must be distinct entries of {list(BASELINE_VARIANTS)}, at least one, "
             f"got {variants!r}."
         )
-    if isinstance(plan_steps, bool) or not isinstance(plan_steps, int) or plan_steps < 1:
-        raise ValueError(f"plan_steps must be a positive integer, got {plan_steps!r}.")
+    check_positive_int("plan_steps", plan_steps)
     suffix = "" if plan_steps == 1 else f"-plan_steps{plan_steps}"
     planner.eval()
     agents = []

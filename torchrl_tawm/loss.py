@@ -15,7 +15,7 @@ from torchrl.objectives import TdMpc2Loss
 from torchrl.objectives.tdmpc2 import _tdmpc2_next_key
 
 from torchrl_tawm._dispatch import call_module, call_world_model, missing_dt_error
-from torchrl_tawm.dt import check_dt, check_seconds
+from torchrl_tawm.dt import check_dt, check_positive_int, check_seconds
 
 __all__ = ["TAWMLoss", "resolve_discount", "tdmpc2_discount"]
 
@@ -28,12 +28,7 @@ def tdmpc2_discount(episode_length: int) -> float:
         >>> tdmpc2_discount(100), tdmpc2_discount(200), tdmpc2_discount(1000)
         (0.95, 0.975, 0.995)
     """
-    if (
-        isinstance(episode_length, bool)
-        or not isinstance(episode_length, int)
-        or episode_length <= 0
-    ):
-        raise ValueError(f"episode_length must be a positive integer, got {episode_length!r}.")
+    check_positive_int("episode_length", episode_length)
     frac = episode_length / 5
     return float(min(max((frac - 1) / frac, 0.95), 0.995))
 

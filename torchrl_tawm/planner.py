@@ -19,7 +19,7 @@ from torchrl_tawm._dispatch import (
     make_tensordict,
     missing_dt_error,
 )
-from torchrl_tawm.dt import check_dt, check_seconds
+from torchrl_tawm.dt import check_dt, check_positive_int, check_seconds
 
 __all__ = ["TAWMPlanner", "TimeAwarePlanner"]
 
@@ -117,14 +117,7 @@ class TAWMPlanner(TdMpc2Planner):
     ) -> None:
         with _two_q_input_keys(q_ensemble):
             super().__init__(world_model, policy_prior, q_ensemble, **kwargs)
-        if (
-            isinstance(model_steps_per_action, bool)
-            or not isinstance(model_steps_per_action, int)
-            or model_steps_per_action < 1
-        ):
-            raise ValueError(
-                f"model_steps_per_action must be a positive integer, got {model_steps_per_action!r}."
-            )
+        check_positive_int("model_steps_per_action", model_steps_per_action)
         if discount_dt_ref is not None:
             discount_dt_ref = check_seconds("discount_dt_ref", discount_dt_ref)
         self.dt_key = dt_key

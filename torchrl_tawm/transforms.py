@@ -10,7 +10,7 @@ from torchrl.data import Bounded, Categorical, Composite
 from torchrl.envs import Transform
 
 from torchrl_tawm.adapters import DtAdapter, check_adapter_name, make_adapter
-from torchrl_tawm.dt import DT_RTOL, DtSampler, FixedDt, check_dt
+from torchrl_tawm.dt import DT_RTOL, DtSampler, FixedDt, check_dt, check_positive_int
 
 __all__ = ["VariableDtTransform"]
 
@@ -96,10 +96,8 @@ class VariableDtTransform(Transform):
         if max_time is not None:
             max_time = float(check_dt(max_time, "max_time"))
         for name, value in (("min_steps", min_steps), ("max_steps", max_steps)):
-            if value is not None and (
-                isinstance(value, bool) or not isinstance(value, int) or value < 1
-            ):
-                raise ValueError(f"{name} must be a positive integer, got {value!r}.")
+            if value is not None:
+                check_positive_int(name, value)
         if min_steps is not None and max_time is None:
             raise ValueError("min_steps only applies with max_time: pass max_time too.")
         if min_steps is not None and max_steps is not None and min_steps > max_steps:

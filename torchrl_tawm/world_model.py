@@ -30,7 +30,7 @@ from torchrl.modules.models.tdmpc2 import (
 )
 
 from torchrl_tawm._compat import moved_names
-from torchrl_tawm.dt import check_dt, log_time
+from torchrl_tawm.dt import check_dt, check_positive_int, log_time
 from torchrl_tawm.integrators import DEFAULT_INTEGRATOR, INTEGRATORS, get_integrator
 from torchrl_tawm.layers import (
     DT_ENCODINGS,
@@ -354,8 +354,7 @@ class TAWMWorldModel(WorldModel):
             ("encoder_dim", encoder_dim),
             ("mlp_dim", mlp_dim),
         ):
-            if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
-                raise ValueError(f"{name} must be a positive integer, got {value!r}.")
+            check_positive_int(name, value)
         if simnorm_dim <= 0 or latent_dim % simnorm_dim:
             raise ValueError(
                 f"simnorm_dim must be a positive divisor of latent_dim={latent_dim}, "

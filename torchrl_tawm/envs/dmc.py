@@ -52,7 +52,7 @@ from torchrl.envs import DMControlEnv, EnvBase
 from torchrl.envs.batched_envs import BatchedEnvBase
 
 from torchrl_tawm.adapters import DtAdapter
-from torchrl_tawm.dt import DT_RTOL
+from torchrl_tawm.dt import DT_RTOL, check_positive_int
 
 __all__ = [
     "ACTION_REPEAT",
@@ -157,8 +157,7 @@ def recipe_dts(domain: str, task: str, *, action_repeat: int = ACTION_REPEAT) ->
         >>> recipe_dts("cartpole", "swingup")
         {'default_dt': 0.02, 'dt_min': 0.01, 'dt_max': 0.16, 'eval_dts': [0.01, 0.02, 0.04, 0.08, 0.16]}
     """
-    if isinstance(action_repeat, bool) or not isinstance(action_repeat, int) or action_repeat < 1:
-        raise ValueError(f"action_repeat must be a positive integer, got {action_repeat!r}.")
+    check_positive_int("action_repeat", action_repeat)
     default = default_control_timestep(domain, task) * action_repeat
     return {
         "default_dt": _round(default),
