@@ -57,7 +57,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--dts", type=float, nargs="+", default=None, help="evaluation Δt [s]")
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--num-envs", type=int, default=5, help="episodes run side by side")
-    parser.add_argument("--env-seed", type=int, default=12345)
+    parser.add_argument(
+        "--episode-set",
+        choices=["dev", "test"],
+        default="dev",
+        help="the initial states (config.yaml's episode_seeds): dev to choose settings on, "
+        "test (held out) for a headline study",
+    )
     parser.add_argument("--name", default="sweep")
     parser.add_argument("--threads", type=int, default=None)
     parser.add_argument(
@@ -91,7 +97,7 @@ def main(argv: list[str] | None = None) -> None:
         eval_dts=args.dts,
         episodes=args.episodes,
         num_envs=args.num_envs,
-        env_seed=args.env_seed,
+        episode_set=args.episode_set,
         name=args.name,
         baseline_variants=tuple(args.baseline_variants),
         plan_dt=args.plan_dt,

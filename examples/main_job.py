@@ -53,7 +53,21 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--steps", type=int, default=None, help="environment steps per model (config.yaml's)"
     )
-    parser.add_argument("--seeds", type=int, nargs="+", default=[0])
+    parser.add_argument(
+        "--seeds",
+        type=int,
+        nargs="+",
+        default=None,
+        help="training seeds (default: 0 with --episode-set dev, config.yaml's test_seeds "
+        "with test)",
+    )
+    parser.add_argument(
+        "--episode-set",
+        choices=["dev", "test"],
+        default="dev",
+        help="the sweep's initial states (config.yaml's episode_seeds): dev to choose settings "
+        "on, test (held out) for a headline study",
+    )
     parser.add_argument(
         "--variants",
         nargs="+",
@@ -82,6 +96,8 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_intermixed_args(argv)  # Hydra overrides may follow the options
 
     cfg = compose_config(args.overrides)
+    if args.seeds is None:
+        args.seeds = [0] if args.episode_set == "dev" else [int(s) for s in cfg.test_seeds]
     models = {v: compose_config([*args.overrides, f"model={v}"]) for v in args.variants}
     study = f"{cfg.hydra.runtime.choices.env}_main"
     out = Path(args.out or Path("results") / study)
@@ -165,6 +181,8 @@ def main(argv: list[str] | None = None) -> None:
             name,
             "--threads",
             "1",
+            "--episode-set",
+            args.episode_set,
             *(["--baseline-variants", *BASELINE_VARIANTS] if fixed_dt else []),
         ]  # fmt: skip
         for name, _, run_dir, fixed_dt in sweeps
@@ -181,7 +199,8 @@ def main(argv: list[str] | None = None) -> None:
     elapsed = time.perf_counter() - started
     notes = (
         f"{steps} environment steps and updates per model, preset `{preset}`, seeds "
-        f"{args.seeds}, {episodes} episodes per seed and Δt; time-averaged reward, mean ± "
+        f"{args.seeds}, {episodes} episodes per seed and Δt from the {args.episode_set} "
+        f"initial states; time-averaged reward, mean ± "
         f"95% CI (n episodes). "
         + describe_training(models, float(cfg.env.default_dt), train_range(cfg))
         + describe_budget(cfg.env, steps)

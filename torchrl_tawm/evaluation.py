@@ -28,6 +28,7 @@ if TYPE_CHECKING:
     from torchrl_tawm.planner import TAWMPlanner
 
 from torchrl_tawm.dt import DT_RTOL, check_dt, check_positive_int
+from torchrl_tawm.records import ROLES
 
 # The reporting functions lived here before torchrl_tawm.report: importable from here still.
 from torchrl_tawm.report import (  # noqa: F401
@@ -66,9 +67,7 @@ class SweepAgent:
             ``"baseline-repeat"``.
         policy_for (callable): ``policy_for(dt)`` returns the policy to run at the
             evaluation time step ``dt``.
-        integrator (str, optional): recorded as is; :func:`~torchrl_tawm.report.verdict`
-            takes a model that records ``"none"`` for a fixed-Δt baseline and one that
-            records another integrator for a time-aware model. Defaults to ``""``.
+        integrator (str, optional): recorded as is. Defaults to ``""``.
         seed (int, optional): the training seed, recorded as is. Defaults to ``0``.
         policy_key (callable, optional): ``policy_key(dt)`` names the policy that
             ``policy_for(dt)`` runs; :func:`dt_sweep` asks it once per Δt before
@@ -80,14 +79,22 @@ class SweepAgent:
             Δt, where both take one model step per decision. Defaults to ``None``
             (always run).
 
+    Keyword Args:
+        role (str): what the model is to :func:`~torchrl_tawm.report.verdict`, one of
+            :data:`~torchrl_tawm.records.ROLES` (``"time-aware"``, ``"fixed-dt"``,
+            ``"reference"``), recorded in every row.
+
+    Raises:
+        ValueError: if ``role`` is not one of :data:`~torchrl_tawm.records.ROLES`.
+
     Examples:
         >>> from torchrl.envs import GymEnv
         >>> from torchrl.envs.utils import RandomPolicy
         >>> from torchrl_tawm import SweepAgent
         >>> policy = RandomPolicy(GymEnv("Pendulum-v1").action_spec)
-        >>> agent = SweepAgent("random", lambda dt: policy, integrator="none")
-        >>> agent.policy_for(0.1) is policy, agent.seed
-        (True, 0)
+        >>> agent = SweepAgent("random", lambda dt: policy, integrator="none", role="reference")
+        >>> agent.policy_for(0.1) is policy, agent.seed, agent.role
+        (True, 0, 'reference')
     """
 
     name: str
@@ -95,6 +102,14 @@ class SweepAgent:
     integrator: str = ""
     seed: int = 0
     policy_key: Callable[[float], Hashable | None] | None = None
+    role: str = field(kw_only=True)
+
+    def __post_init__(self) -> None:
+        if self.role not in ROLES:
+            raise ValueError(
+                f"role must be one of {list(ROLES)} (what the model is to the verdict), "
+                f"got {self.role!r} for the agent {self.name!r}."
+            )
 
 
 @dataclass
@@ -103,9 +118,11 @@ class EpisodeRecord:
 
     Examples:
         >>> from torchrl_tawm.evaluation import EpisodeRecord
-        >>> record = EpisodeRecord("tawm-euler", "euler", 0, 0.1, 3, -55.0, -0.55, steps=100)
-        >>> record.row()["return"], record.row()["time_avg_reward"]
-        (-55.0, -0.55)
+        >>> record = EpisodeRecord(
+        ...     "tawm-euler", "euler", 0, 0.1, 3, -55.0, -0.55, steps=100, role="time-aware"
+        ... )
+        >>> record.row()["return"], record.row()["time_avg_reward"], record.row()["role"]
+        (-55.0, -0.55, 'time-aware')
     """
 
     model: str
@@ -118,6 +135,8 @@ class EpisodeRecord:
     success: float | None = None
     steps: int = 0
     extra: dict = field(default_factory=dict)
+    role: str = ""
+    episode_set: str = ""
 
     def row(self) -> dict:
         row = asdict(self)
@@ -189,7 +208,7 @@ def time_aware_agent(
         planner.model_steps_per_action = 1
         return planner
 
-    return SweepAgent(name, policy_for, integrator, int(seed))
+    return SweepAgent(name, policy_for, integrator, int(seed), role="time-aware")
 
 
 def _adjusted_steps(dt: float, dt_train: float) -> int:
@@ -205,6 +224,7 @@ def fixed_dt_agents(
     seed: int = 0,
     variants: Sequence[str] = BASELINE_VARIANTS,
     plan_steps: int = 1,
+    role: str = "fixed-dt",
 ) -> list[SweepAgent]:
     """A fixed-Δt baseline as the sweep runs it: one agent per variant, ``<name>-<variant>``.
 
@@ -233,6 +253,9 @@ def fixed_dt_agents(
             ``max(plan_steps, its own count)`` and is named
             ``<name>-<variant>-plan_steps<plan_steps>``. Defaults to ``1``
             (TD-MPC2's own search).
+        role (str, optional): the agents' :attr:`SweepAgent.role`. Defaults to
+            ``"fixed-dt"`` (a baseline); ``"reference"`` for a fixed-rate model
+            reported beside the comparison, e.g. one trained at another Δt.
 
     Returns:
         A list of :class:`SweepAgent`, one per variant, in the order given.
@@ -240,7 +263,8 @@ def fixed_dt_agents(
     Raises:
         ValueError: if ``name`` is empty, ``dt_train`` is not a positive number of
             seconds, ``variants`` is empty, repeats one, or names an unknown one, or
-            ``plan_steps`` is not a positive integer.
+            ``plan_steps`` is not a positive integer, or ``role`` is not
+            ``"fixed-dt"`` or ``"reference"``.
 
     Examples:
         >>> from types import SimpleNamespace
@@ -275,6 +299,11 @@ def fixed_dt_agents(
             f"got {variants!r}."
         )
     check_positive_int("plan_steps", plan_steps)
+    if role not in ("fixed-dt", "reference"):
+        raise ValueError(
+            f"role must be 'fixed-dt' (a baseline) or 'reference' for a fixed-Δt model, "
+            f"got {role!r}; a time-aware model is built by time_aware_agent."
+        )
     suffix = "" if plan_steps == 1 else f"-plan_steps{plan_steps}"
     planner.eval()
     agents = []
@@ -296,6 +325,7 @@ def fixed_dt_agents(
                 int(seed),
                 # the same planner with as many model steps per decision is the same policy
                 policy_key=lambda dt, model_steps=model_steps: (id(planner), model_steps(dt)),
+                role=role,
             )
         )
     return agents
@@ -410,6 +440,7 @@ def dt_sweep(
     env_seed: int = 0,
     progress: bool | Callable[..., Any] = True,
     on_record: Callable[[EpisodeRecord], None] | None = None,
+    episode_set: str = "",
 ) -> list[EpisodeRecord]:
     """Run every agent at every evaluation Δt.
 
@@ -440,6 +471,10 @@ def dt_sweep(
             ``set_postfix`` and ``close``. Defaults to ``True`` (tqdm).
         on_record (callable, optional): called with each record as it is made (for
             writing results incrementally, so an interrupted sweep loses nothing).
+        episode_set (str, optional): recorded as is in every record's
+            ``episode_set``: which initial states ``env_seed`` stands for, e.g.
+            ``"dev"`` (settings are chosen on them) or ``"test"`` (held out).
+            Defaults to ``""``.
 
     Returns:
         The records, one per agent and episode; the episodes of agents that share a
@@ -455,7 +490,9 @@ def dt_sweep(
         ...     )
         ...     env.set_seed(seed)
         ...     return env
-        >>> random = SweepAgent("random", lambda dt: RandomPolicy(make_env(dt, 0).action_spec))
+        >>> random = SweepAgent(
+        ...     "random", lambda dt: RandomPolicy(make_env(dt, 0).action_spec), role="reference"
+        ... )
         >>> records = dt_sweep(
         ...     make_env, [random], [0.05, 0.2], episodes=2, max_steps=100, progress=False
         ... )
@@ -517,6 +554,8 @@ def dt_sweep(
                 time_avg_reward=result["time_avg_reward"],
                 success=result.get("success"),
                 steps=result["steps"],
+                role=agent.role,
+                episode_set=episode_set,
             )
             records.append(record)
             if on_record is not None:

@@ -13,11 +13,18 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-__all__ = ["FIELDS", "rows_of", "write_csv", "read_csv"]
+__all__ = ["FIELDS", "ROLES", "rows_of", "write_csv", "read_csv"]
 
-#: The columns of a sweep's CSV, in order.
+#: What a model is to the verdict, recorded in the ``role`` column: a ``time-aware``
+#: model (a candidate), a ``fixed-dt`` model (a baseline it is compared with), or a
+#: ``reference`` (e.g. zero action, an oracle trained at another Δt), reported beside them.
+ROLES = ("time-aware", "fixed-dt", "reference")
+
+#: The columns of a sweep's CSV, in order. ``episode_set`` names the initial states the
+#: episodes were drawn from (``"dev"``: settings are chosen on them; ``"test"``: held out).
 FIELDS = (
     "model",
+    "role",
     "integrator",
     "seed",
     "dt",
@@ -26,6 +33,7 @@ FIELDS = (
     "time_avg_reward",
     "success",
     "steps",
+    "episode_set",
 )
 
 

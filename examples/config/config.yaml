@@ -10,6 +10,16 @@ defaults:
   - _self_
 
 seed: 0
+# The protocol's two sets (docs/results.md, "How a claim is judged"). Settings are chosen on the
+# development training seeds and initial states; a headline study trains fresh seeds (the first
+# n of test_seeds) and is evaluated once on the test initial states, used for nothing else.
+# Episode i of a sweep's k-th evaluation Δt starts from the seed episode_seeds.<set> + 1000 k + i
+# (evaluate.py / main_job.py --episode-set); training environments are seeded with `seed`.
+dev_seeds: [0, 1, 2]
+test_seeds: [100, 101, 102, 103, 104, 105, 106, 107, 108, 109]
+episode_seeds:
+  dev: 12345
+  test: 7100000
 device: cpu
 threads: null            # torch threads; null: 1 for the tiny and cpu presets (faster), else torch's default
 total_steps: 8000        # environment steps (decisions); docs/decisions.md, "8000 steps and 30 episodes"

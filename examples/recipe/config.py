@@ -27,3 +27,18 @@ def task_name(env_cfg: DictConfig) -> str:
     """The task an ``env`` config describes, for titles: its ``name``, else its kind and task."""
     name = env_cfg.get("name")
     return str(name) if name else f"{env_cfg.kind} {env_cfg.get('task', '')}".strip()
+
+
+def episode_seed(episode_set: str) -> int:
+    """The base seed of the sweep's initial states ``episode_set`` (``config.yaml``'s ``episode_seeds``).
+
+    Raises:
+        ValueError: naming the sets there, if ``episode_set`` is not one of them.
+    """
+    seeds = compose_config().episode_seeds
+    if episode_set not in seeds:
+        raise ValueError(
+            f"episode_set must be one of {sorted(seeds)} (config.yaml's episode_seeds), "
+            f"got {episode_set!r}."
+        )
+    return int(seeds[episode_set])

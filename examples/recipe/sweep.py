@@ -25,7 +25,7 @@ from torchrl_tawm.evaluation import (
 )
 from torchrl_tawm.report import read_csv, write_csv, write_report
 
-from .config import task_name
+from .config import episode_seed, task_name
 from .envs import episode_steps, make_env, train_dt, train_range
 from .models import load_run
 
@@ -38,7 +38,9 @@ def agents_for(
     ``plan_steps`` goes to :func:`~torchrl_tawm.evaluation.fixed_dt_agents`.
 
     A time-aware planner whose ``plan_dt`` is not the run's own (``model.plan_dt``) is
-    named ``<model>-plan_dt<value>``, or ``<model>-plan_dt-off`` without one.
+    named ``<model>-plan_dt<value>``, or ``<model>-plan_dt-off`` without one. A fixed-Δt
+    model whose config says ``reference: true`` (an oracle trained at another Δt) has the
+    role ``reference``, any other the role ``fixed-dt``.
     """
     name, seed = str(cfg.model.name), int(cfg.seed)
     if cfg.model.time_aware:
@@ -49,7 +51,13 @@ def agents_for(
             time_aware_agent(name, parts.planner, integrator=str(cfg.model.integrator), seed=seed)
         ]
     return fixed_dt_agents(
-        name, parts.planner, train_dt(cfg), seed=seed, variants=variants, plan_steps=plan_steps
+        name,
+        parts.planner,
+        train_dt(cfg),
+        seed=seed,
+        variants=variants,
+        plan_steps=plan_steps,
+        role="reference" if cfg.model.get("reference", False) else "fixed-dt",
     )
 
 
@@ -60,16 +68,19 @@ def run_agents(
     *,
     episodes: int,
     num_envs: int,
-    env_seed: int,
+    episode_set: str,
     progress: bool = True,
     on_record: Callable[[EpisodeRecord], None] | None = None,
     make_transform: Callable[[], Transform] | None = None,
 ) -> list[EpisodeRecord]:
     """:func:`~torchrl_tawm.dt_sweep` of ``agents`` on ``cfg``'s task and episode lengths.
 
-    ``min(num_envs, episodes)`` episodes run side by side; ``make_transform()``, if
-    given, is appended to each evaluation environment (a planner's primer).
+    The episodes start from the initial states ``episode_set`` (``"dev"`` or ``"test"``,
+    :func:`~recipe.config.episode_seed`), recorded in each row. ``min(num_envs,
+    episodes)`` episodes run side by side; ``make_transform()``, if given, is appended
+    to each evaluation environment (a planner's primer).
     """
+    env_seed = episode_seed(episode_set)
 
     def make_eval_env(dt: float, seed: int) -> EnvBase:
         env = make_env(cfg, FixedDt(dt), seed, num_envs=min(num_envs, episodes))
@@ -86,6 +97,7 @@ def run_agents(
         env_seed=env_seed,
         progress=progress,
         on_record=on_record,
+        episode_set=episode_set,
     )
 
 
@@ -96,7 +108,7 @@ def sweep(
     eval_dts: Sequence[float] | None = None,
     episodes: int = 10,
     num_envs: int = 5,
-    env_seed: int = 12345,
+    episode_set: str = "dev",
     progress: bool = True,
     name: str = "sweep",
     baseline_variants: Sequence[str] = BASELINE_VARIANTS,
@@ -107,7 +119,9 @@ def sweep(
 ) -> list[dict]:
     """Evaluate ``runs`` over ``eval_dts`` (default: the first run's ``env.eval_dts``).
 
-    Writes ``<out>/<name>.csv`` as episodes finish (an interrupted sweep keeps what
+    The episodes start from the initial states ``episode_set`` (``"dev"``: settings are
+    chosen on them; ``"test"``: held out for headline studies). Writes
+    ``<out>/<name>.csv`` as episodes finish (an interrupted sweep keeps what
     it ran), then the report (``.csv``, ``.png``, ``.md`` with the verdict) by
     :func:`torchrl_tawm.report.write_report`. ``plan_dt`` sets the time-aware
     planners' :attr:`~torchrl_tawm.TAWMPlanner.plan_dt` (``"off"``: none), in place
@@ -121,6 +135,7 @@ def sweep(
     cfg0 = loaded[0][0]
     if eval_dts is None:
         eval_dts = [float(dt) for dt in cfg0.env.eval_dts]
+    env_seed = episode_seed(episode_set)  # refuses an unknown set before anything runs
     # Refuse an evaluation Δt the environment cannot honour before anything runs.
     for dt in eval_dts:
         with closing(make_env(cfg0, FixedDt(dt), env_seed, num_envs=1)) as probe:
@@ -143,7 +158,7 @@ def sweep(
                 eval_dts,
                 episodes=episodes,
                 num_envs=num_envs,
-                env_seed=env_seed,
+                episode_set=episode_set,
                 progress=progress,
                 on_record=save,
                 make_transform=parts.planner.make_tensordict_primer,
@@ -158,7 +173,7 @@ def sweep(
         train_range=train_range(cfg0),
         command=command,
         notes=f"Runs: {', '.join(str(run) for run in runs)}; {episodes} episodes per model and Δt; "
-        "time-averaged reward, mean ± 95% CI (n episodes).",
+        f"{episode_set} initial states; time-averaged reward, mean ± 95% CI (n episodes).",
         echo=echo,
     )
     return rows

@@ -20,3 +20,8 @@ eval_dts: [0.01, 0.02, 0.04, 0.08, 0.16]  # octaves across the training range
 episode_time: 10.0      # dm_control's episode: 1000 control steps of 10 ms (500 decisions at default_dt)
 published_steps: 4000000   # the budget a study's note compares its steps with (main_job.py)
 published_by: TD-MPC2 on DMC (its results/tdmpc2/*.csv run to 4M steps)
+# The practical-equivalence margin δ of the verdict's "not below" (docs/results.md, "How a claim
+# is judged"), by the one rule of every task: 2 % of what the fixed-Δt baseline gains over
+# random actions at its training Δt on the development set, stated before the test studies ran
+# (results/margins: baseline 0.4142 over dev seeds 0-2, random 0.0445, 10 episodes each).
+margin: 0.0074

@@ -1,0 +1,21 @@
+#!/bin/bash
+# The DMC cartpole-swingup headline study under the evidence protocol (docs/results.md, "How a
+# claim is judged"): TAWM-Euler (Δt log-uniform per episode in [0.01, 0.16] s) against TD-MPC2 at
+# 0.02 s, 5 fresh training seeds (the first five of config.yaml's test_seeds), 8000 steps and
+# updates per model, evaluated on the test initial states (10 episodes per seed and Δt). Two
+# seeds at a time, so that a session that stops keeps every pair it finished; --resume
+# continues a killed one. Run from the repository root in the README's environment.
+set -e
+OUT=${OUT:-results/dmc-cartpole-swingup-test}
+RUNS=${RUNS:-runs/dmc-cartpole-swingup-test}
+start=$(date +%s)
+for seeds in "100 101" "102 103" "104"; do
+    python examples/main_job.py env=dmc-cartpole-swingup --seeds $seeds --episodes 10 \
+        --episode-set test --out "$OUT" --runs "$RUNS" --resume
+    for s in $seeds; do
+        python examples/coverage.py "$RUNS"/*-seed$s --out "$OUT/coverage"
+    done
+    echo "seeds $seeds done $(( $(date +%s) - start ))s"
+done
+python examples/merge_sweeps.py "$OUT"/runs/*.csv --env dmc-cartpole-swingup --out "$OUT" --title "dmc-cartpole-swingup Δt sweep (5 test seeds, test initial states)"
+echo "done $(( $(date +%s) - start ))s"
