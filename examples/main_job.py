@@ -11,7 +11,7 @@
 2. runs the Δt sweep (the env config's ``eval_dts``) for TAWM and for both baseline
    variants (``repeat`` and ``adjusted``), ``eval_episodes`` episodes per Δt;
 3. writes ``sweep.csv``, ``sweep.png``, ``sweep.md`` and ``command.txt`` under ``--out``
-   and prints the table and the verdict (:func:`torchrl_tawm.report.verdict`).
+   and prints the table and the verdict (:func:`torchrl_tawm.verdict`).
 
 Training logs and checkpoints go to ``--runs``; a killed job continues where it
 stopped when run again with ``--resume``. Hydra overrides after the options go to
@@ -32,7 +32,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-from recipe.config import CONFIG_DIR, compose_config, task_name  # noqa: E402
+from recipe.config import CONFIG_DIR, compose_config, env_margin, task_name  # noqa: E402
 from recipe.envs import train_range  # noqa: E402
 from recipe.study import (  # noqa: E402
     describe_budget,
@@ -40,11 +40,13 @@ from recipe.study import (  # noqa: E402
     finished_sweep,
     has_checkpoints,
     model_variants,
+    provenance,
     run_pool,
 )
 
 from torchrl_tawm.evaluation import BASELINE_VARIANTS  # noqa: E402
-from torchrl_tawm.report import read_csv, write_report  # noqa: E402
+from torchrl_tawm.records import read_csv  # noqa: E402
+from torchrl_tawm.report import write_report  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -74,7 +76,7 @@ def main(argv: list[str] | None = None) -> None:
         default=["tawm-euler", "baseline"],
         choices=variants,
         help="model configs (examples/config/model); a config with reference: true is "
-        "swept but left out of the verdict",
+        "swept and reported beside the verdict (role reference), not compared",
     )
     parser.add_argument("--preset", default=None, help="model size (the model config's)")
     parser.add_argument(
@@ -190,22 +192,19 @@ def main(argv: list[str] | None = None) -> None:
     }
     run_pool(sweep_commands, runs / "logs", args.jobs)
 
-    rows, references = [], set()
-    for name, variant, _, _ in sweeps:
-        run_rows = read_csv(out / "runs" / f"{name}.csv")
-        rows += run_rows
-        if models[variant].model.get("reference", False):
-            references |= {row["model"] for row in run_rows}
+    rows = []
+    for name, _, _, _ in sweeps:
+        rows += read_csv(out / "runs" / f"{name}.csv")
     elapsed = time.perf_counter() - started
     notes = (
-        f"{steps} environment steps and updates per model, preset `{preset}`, seeds "
+        provenance(cfg.hydra.runtime.choices.env, wall_time=elapsed)
+        + f" {steps} environment steps and updates per model, preset `{preset}`, seeds "
         f"{args.seeds}, {episodes} episodes per seed and Δt from the {args.episode_set} "
         f"initial states; time-averaged reward, mean ± "
         f"95% CI (n episodes). "
         + describe_training(models, float(cfg.env.default_dt), train_range(cfg))
         + describe_budget(cfg.env, steps)
-        + (f" Left out of the verdict (references): {sorted(references)}." if references else "")
-        + f" Wall time {elapsed:.0f} s."
+        + f" Margin of the claims at and below the training Δt: {env_margin(cfg.env):g}."
     )
     write_report(
         rows,
@@ -215,7 +214,7 @@ def main(argv: list[str] | None = None) -> None:
         train_range=train_range(cfg),
         command=command,
         notes=notes,
-        exclude=sorted(references),
+        margin=env_margin(cfg.env),
     )
     print(f"wrote {out}/sweep.csv, sweep.png, sweep.md in {elapsed:.0f} s")
 

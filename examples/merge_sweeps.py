@@ -3,13 +3,16 @@
 Studies run at different times (other variants, other seeds) are compared in one table::
 
     python examples/merge_sweeps.py results/study_a/runs/tawm-euler-seed*.csv \\
-        results/study_b/runs/*.csv --out results/merged \\
-        --reference tawm-euler --exclude oracle-dt0.1-repeat oracle-dt0.1-adjusted
+        results/study_b/runs/*.csv --out results/merged --reference zero-action
 
-writes ``sweep.csv``, ``sweep.png``, ``sweep.md`` (table, verdict) and ``command.txt``
+writes ``sweep.csv``, ``sweep.png``, ``sweep.md`` (table, claims) and ``command.txt``
 under ``--out``. Rows are kept as they are; a (model, seed, Δt, episode) found in two
-files is an error, not a silent duplicate. The task's training Δt, range and name come
-from an env config (``--env``, Pendulum's by default).
+files is an error, not a silent duplicate. Each row's ``role`` says what its model is to
+the verdict (a reference such as ``zero-action`` is reported beside it). ``--reference``
+adds the table of every model's paired difference from one model: a reference swept once
+(zero action) is paired by episode with every training seed, since episode ``i`` starts
+from the same initial state for all of them. The task's training Δt, range, name and
+margin come from an env config (``--env``, Pendulum's by default).
 """
 
 from __future__ import annotations
@@ -21,10 +24,12 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from recipe.config import compose_config, task_name  # noqa: E402
+from recipe.config import compose_config, env_margin, task_name  # noqa: E402
 from recipe.envs import train_range  # noqa: E402
+from recipe.study import provenance  # noqa: E402
 
-from torchrl_tawm.report import read_csv, write_report  # noqa: E402
+from torchrl_tawm.records import read_csv  # noqa: E402
+from torchrl_tawm.report import write_report  # noqa: E402
 
 
 def merge(paths: list[str | Path]) -> list[dict]:
@@ -52,19 +57,21 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument("--title", default=None, help="default: '<task> Δt sweep (merged)'")
     parser.add_argument(
-        "--reference",
-        help="a model: also tabulate every other model's per-episode difference from it",
+        "--commit", default=None, help="the commit the records were made at (default: HEAD's)"
     )
     parser.add_argument(
-        "--exclude", nargs="+", default=[], help="models the verdict leaves out (references)"
+        "--wall-time", type=float, default=None, help="the study's wall time, in seconds"
+    )
+    parser.add_argument("--notes", default="", help="a sentence on the study's settings")
+    parser.add_argument(
+        "--reference",
+        help="a model: also tabulate every other model's per-episode difference from it",
     )
     args = parser.parse_args(argv)
     rows = merge(args.csvs)
     models = sorted({row["model"] for row in rows})
-    for option, names in (("--reference", [args.reference]), ("--exclude", args.exclude)):
-        unknown = [name for name in names if name is not None and name not in models]
-        if unknown:
-            parser.error(f"{option} {unknown} not among the models {models}")
+    if args.reference is not None and args.reference not in models:
+        parser.error(f"--reference {args.reference!r} not among the models {models}")
     cfg = compose_config([f"env={args.env}"])
     out = Path(args.out)
     command = shlex.join(["python", *sys.argv])
@@ -75,9 +82,11 @@ def main(argv: list[str] | None = None) -> None:
         train_dt=float(cfg.env.default_dt if args.train_dt is None else args.train_dt),
         train_range=train_range(cfg),
         command=command,
-        notes=f"From: {', '.join(args.csvs)}",
+        notes=provenance(args.env, commit=args.commit, wall_time=args.wall_time)
+        + (f" {args.notes.strip()}" if args.notes else "")
+        + f" From: {', '.join(args.csvs)}.",
         reference=args.reference,
-        exclude=args.exclude,
+        margin=env_margin(cfg.env),
     )
     (out / "command.txt").write_text(command + "\n")
 

@@ -36,7 +36,7 @@ from recipe.sweep import run_agents  # noqa: E402
 
 from torchrl_tawm import FixedDt, SweepAgent  # noqa: E402
 from torchrl_tawm.evaluation import closing  # noqa: E402
-from torchrl_tawm.report import write_csv  # noqa: E402
+from torchrl_tawm.records import write_csv  # noqa: E402
 
 #: each reference's model name in the sweep's records
 REFERENCES = {"zero": "zero-action", "random": "random-action"}

@@ -8,17 +8,14 @@ from torchrl.collectors import RandomPolicy
 from torchrl.envs import GymEnv, SerialEnv, TransformedEnv
 
 from torchrl_tawm import FixedDt, VariableDtTransform
-from torchrl_tawm.evaluation import (
-    SweepAgent,
+from torchrl_tawm.evaluation import SweepAgent, dt_sweep, run_episodes
+from torchrl_tawm.records import read_csv, write_csv
+from torchrl_tawm.report import (
     confidence_interval,
-    dt_sweep,
     markdown_table,
     paired_difference,
     plot_sweep,
-    read_csv,
-    run_episodes,
     summarize,
-    write_csv,
 )
 
 
@@ -49,11 +46,12 @@ def test_sweep_records_csv_plot(tmp_path):
     env0 = make_env(0.05, 0)
     policy = RandomPolicy(env0.full_action_spec)
     env0.close()
-    agents = [SweepAgent("random", lambda dt: policy, "none", 0)]
+    agents = [SweepAgent("random", lambda dt: policy, "none", 0, role="reference")]
     # 3 episodes with 2 environments side by side: the second batch contributes one episode
     records = dt_sweep(
-        make_env, agents, [0.05, 0.1], episodes=3, max_steps=lambda dt: 1000, progress=False
-    )
+        make_env, agents, [0.05, 0.1], episodes=3, max_steps=lambda dt: 1000, progress=False,
+        episode_set="test",
+    )  # fmt: skip
     assert len(records) == 6
     by_dt = {dt: [r for r in records if r.dt == dt] for dt in (0.05, 0.1)}
     assert [r.steps for r in by_dt[0.05]] == [20, 20, 20]
@@ -63,6 +61,7 @@ def test_sweep_records_csv_plot(tmp_path):
     csv_path = write_csv(records, tmp_path / "sweep.csv")
     rows = read_csv(csv_path)
     assert len(rows) == 6 and set(rows[0]) >= {"model", "dt", "return", "time_avg_reward", "seed"}
+    assert {(row["role"], row["episode_set"]) for row in rows} == {("reference", "test")}
     summary = summarize(rows)
     assert [s["n"] for s in summary] == [3, 3]
     values = [r.time_avg_reward for r in by_dt[0.1]]
@@ -108,13 +107,23 @@ def test_paired_difference_matches_episodes_and_uses_their_n():
             )
     rows.append(dict(model="tawm", seed=2, dt=0.1, episode=0, time_avg_reward=5.0))  # unmatched
     rows.append(dict(model="base", seed=0, dt=0.2, episode=0, time_avg_reward=-9.0))  # other Δt
-    d = paired_difference(rows, "tawm", "base", 0.1)
+    d = paired_difference(rows, "tawm", "base", 0.1, unit="episode")
     diffs = [0.02 * e for _ in (0, 1) for e in range(4)]
     mean = sum(diffs) / 8
     half = stats.t.ppf(0.975, 7) * stats.tstd(diffs) / math.sqrt(8)
-    assert d["n"] == 8
+    assert d["n"] == 8 and d["unit"] == "episode"
     assert d["mean"] == pytest.approx(mean) and d["ci95"] == pytest.approx(half)
+    # two training seeds: by default each seed's mean difference is one observation
+    by_seed = paired_difference(rows, "tawm", "base", 0.1)
+    assert (by_seed["n"], by_seed["unit"]) == (2, "seed")
+    assert by_seed["mean"] == pytest.approx(mean) and by_seed["ci95"] == pytest.approx(0.0)
     assert paired_difference(rows, "tawm", "base", 0.05) is None
+    # a reference swept once (zero action) pairs by episode with every training seed
+    once = [dict(r, model="zero", seed=0) for r in rows if r["model"] == "base" and r["seed"] == 0]
+    d = paired_difference(rows + once, "tawm", "zero", 0.1, unit="episode")
+    assert d["n"] == 9  # seeds 0 and 1 (4 episodes each) and seed 2's episode 0
+    with pytest.raises(ValueError, match="unit must be one of"):
+        paired_difference(rows, "tawm", "base", 0.1, unit="run")
 
 
 def test_agents_sharing_a_policy_at_a_dt_run_it_once():
@@ -128,9 +137,14 @@ def test_agents_sharing_a_policy_at_a_dt_run_it_once():
     policy = RandomPolicy(env0.full_action_spec)
     env0.close()
     # "b" runs a's policy at 0.05 s only; "c" has no key and always runs
-    a = SweepAgent("a", lambda dt: policy, policy_key=lambda dt: "one")
-    b = SweepAgent("b", lambda dt: policy, policy_key=lambda dt: "one" if dt < 0.1 else "two")
-    c = SweepAgent("c", lambda dt: policy)
+    a = SweepAgent("a", lambda dt: policy, policy_key=lambda dt: "one", role="reference")
+    b = SweepAgent(
+        "b",
+        lambda dt: policy,
+        policy_key=lambda dt: "one" if dt < 0.1 else "two",
+        role="reference",
+    )
+    c = SweepAgent("c", lambda dt: policy, role="reference")
     records = dt_sweep(
         counting_env, [a, b, c], [0.05, 0.1], episodes=3, max_steps=100, progress=False
     )
@@ -151,7 +165,7 @@ def test_sweep_is_seeded_and_leaves_the_global_generator_alone():
     env0 = make_env(0.05, 0)
     policy = RandomPolicy(env0.full_action_spec)  # draws from torch's global generator
     env0.close()
-    agent = SweepAgent("random", lambda dt: policy)
+    agent = SweepAgent("random", lambda dt: policy, role="reference")
 
     def sweep(env_seed):
         records = dt_sweep(
@@ -180,14 +194,14 @@ def test_sweep_keeps_the_thread_count():
         env.set_seed(seed)
         return env
 
-    agent = SweepAgent("random", lambda dt: RandomPolicy(make_env(dt, 0).full_action_spec), "none")
+    agent = SweepAgent(
+        "random", lambda dt: RandomPolicy(make_env(dt, 0).full_action_spec), role="reference"
+    )
     dt_sweep(make_env, [agent], [0.1, 0.2], episodes=2, max_steps=3, progress=False)
     assert torch.get_num_threads() == threads
 
 
 def test_markdown_table_of_differences_from_a_reference():
-    from torchrl_tawm.evaluation import markdown_table
-
     rows = [
         dict(model=m, seed=0, dt=dt, episode=e, time_avg_reward=-1.0 * e + bonus)
         for m, bonus in (("ref", 0.0), ("better", 0.25), ("worse", -0.5))
@@ -225,8 +239,13 @@ def test_progress_counts_the_decisions_the_sweep_runs():
     policy = RandomPolicy(env0.full_action_spec)
     env0.close()
     # "b" shares a's episodes at 0.05 s: they are not run again and not counted again
-    a = SweepAgent("a", lambda dt: policy, policy_key=lambda dt: "one")
-    b = SweepAgent("b", lambda dt: policy, policy_key=lambda dt: "one" if dt < 0.1 else "two")
+    a = SweepAgent("a", lambda dt: policy, policy_key=lambda dt: "one", role="reference")
+    b = SweepAgent(
+        "b",
+        lambda dt: policy,
+        policy_key=lambda dt: "one" if dt < 0.1 else "two",
+        role="reference",
+    )
     bars = []
 
     def progress(**kwargs):
@@ -259,7 +278,7 @@ def test_progress_total_is_the_decision_budget_even_when_episodes_end_early():
     # 1-s episodes end after 10 decisions at 0.1 s, within a budget of 25: the bar still
     # reaches its total (3 episodes x 25) when the sweep ends
     dt_sweep(
-        make_env, [SweepAgent("a", lambda dt: policy)], [0.1], episodes=3, max_steps=25,
+        make_env, [SweepAgent("a", lambda dt: policy, role="reference")], [0.1], episodes=3, max_steps=25,
         progress=progress,
     )  # fmt: skip
     (bar,) = bars
@@ -293,6 +312,7 @@ def test_time_aware_agent_is_told_the_dt():
         "tawm-rk4", "rk4", 2, None,
     )  # fmt: skip
     assert agent.policy_for(0.2) is planner and planner.model_steps_per_action == 1
+    assert agent.role == "time-aware"
     with pytest.raises(ValueError, match="integrator must be one of .*'euler'.*got 'none'"):
         time_aware_agent("x", planner, integrator="none")
     with pytest.raises(ValueError, match="name must be a non-empty string"):
@@ -306,6 +326,13 @@ def test_fixed_dt_agents_repeat_or_adjust_the_model_steps():
     repeat, adjusted = fixed_dt_agents("base", planner, 0.05, seed=1)
     assert (repeat.name, adjusted.name) == ("base-repeat", "base-adjusted")
     assert repeat.integrator == adjusted.integrator == "none" and repeat.seed == 1
+    assert repeat.role == adjusted.role == "fixed-dt"
+    (oracle,) = fixed_dt_agents("oracle", planner, 0.1, variants=["repeat"], role="reference")
+    assert oracle.role == "reference"
+    with pytest.raises(ValueError, match="role must be 'fixed-dt' .* got 'time-aware'"):
+        fixed_dt_agents("base", planner, 0.05, role="time-aware")
+    with pytest.raises(ValueError, match=r"role must be one of \['time-aware', 'fixed-dt', 'refe"):
+        SweepAgent("x", lambda dt: None, role="baseline")
 
     def steps(agent, dt):
         assert agent.policy_for(dt) is planner
@@ -364,20 +391,18 @@ def test_fixed_dt_agents_plan_steps_plan_further_ahead():
             fixed_dt_agents("base", planner, 0.05, plan_steps=bad)
 
 
-def test_old_report_imports_still_work():
+def test_each_reporting_name_has_one_import_path():
+    import torchrl_tawm.claims as claims
     import torchrl_tawm.evaluation as evaluation
+    import torchrl_tawm.records as records
     import torchrl_tawm.report as report
 
-    for name in (
-        "FIELDS", "write_csv", "read_csv", "summarize", "confidence_interval",
-        "paired_difference", "markdown_table", "plot_sweep",
-    ):  # fmt: skip
-        assert getattr(evaluation, name) is getattr(report, name)
-    # the CSV moved on to torchrl_tawm.records; the report re-exports it
-    import torchrl_tawm.records as records
-
-    for name in ("FIELDS", "write_csv", "read_csv"):
-        assert getattr(report, name) is getattr(records, name)
+    for name in ("FIELDS", "write_csv", "read_csv", "summarize", "markdown_table", "verdict"):
+        assert not hasattr(evaluation, name), name
+    for name in ("FIELDS", "write_csv", "read_csv", "NOT_SHOWN", "Verdict", "verdict"):
+        assert not hasattr(report, name), name
+    assert records.FIELDS[:2] == ("model", "role") and records.FIELDS[-1] == "episode_set"
+    assert claims.verdict.__module__ == "torchrl_tawm.claims"
 
 
 def test_report_imports_none_of_its_extras():
@@ -392,112 +417,3 @@ def test_report_imports_none_of_its_extras():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
-
-
-def verdict_rows(models, dts, episodes=3, seed=0):
-    """Rows where model m's time-averaged reward is ``score(dt) + 0.01 * episode``."""
-    return [
-        dict(model=m, integrator=i, seed=seed, dt=dt, episode=e,
-             time_avg_reward=score(dt) + 0.01 * e)
-        for m, i, score in models for dt in dts for e in range(episodes)
-    ]  # fmt: skip
-
-
-def test_verdict_lines_keep_their_format():
-    from torchrl_tawm.report import verdict
-
-    rows = verdict_rows(
-        [
-            ("tawm-euler", "euler", lambda dt: -0.5 - dt),
-            ("baseline-repeat", "none", lambda dt: -0.5 - 10 * dt * dt),
-        ],
-        [0.01, 0.05, 0.1, 0.2],
-    )
-    result = verdict(rows, train_dt=0.05)
-    assert result.claims == [
-        "Δt=0.1: tawm-euler -0.590±0.025 vs baseline-repeat -0.590±0.025; "
-        "paired difference +0.000±0.000 (n=3): NOT clearly above",
-        "Δt=0.2: tawm-euler -0.690±0.025 vs baseline-repeat -0.890±0.025; "
-        "paired difference +0.200±0.000 (n=3): clearly above",
-        "Δt=0.05 (training): tawm-euler -0.540±0.025 vs baseline-repeat -0.515±0.025; "
-        "paired difference -0.025±0.000 (n=3): BELOW",
-        # below the training Δt the claim is "not below" too (issue 13)
-        "Δt=0.01: tawm-euler -0.500±0.025 vs baseline-repeat -0.491±0.025; "
-        "paired difference -0.009±0.000 (n=3): BELOW",
-    ]
-    assert result.summary == "3 of 4 claims not shown" and not result.shown
-    assert len(result.failed) == 3
-    assert result.lines() == [*result.claims, result.summary]
-
-
-def test_verdict_without_a_comparison_says_so():
-    from torchrl_tawm.report import verdict
-
-    alone = verdict_rows([("tawm-euler", "euler", lambda dt: -dt)], [0.05, 0.1, 0.2])
-    result = verdict(alone, train_dt=0.05)
-    assert result.claims == [] and not result.shown
-    assert result.summary.startswith("no comparison made: no baseline")
-    assert "every claim shown" not in result.summary
-    baselines = verdict_rows([("baseline-repeat", "none", lambda dt: -dt)], [0.05])
-    assert verdict(baselines, train_dt=0.05).summary.startswith(
-        "no comparison made: no time-aware model"
-    )
-    # both, but never at the same Δt: no claim
-    apart = verdict_rows([("tawm", "euler", lambda dt: -dt)], [0.01]) + verdict_rows(
-        [("base", "none", lambda dt: -2 * dt)], [0.02]
-    )
-    result = verdict(apart, train_dt=0.05)
-    assert result.claims == []
-    assert result.summary == (
-        "no comparison made: no Δt holds episodes of both ['tawm'] and ['base']"
-    )
-
-
-def test_verdict_of_another_task_and_models_chosen_by_integrator():
-    from torchrl_tawm.report import verdict
-
-    # a PDE-like task trained at 0.1 s; names say nothing, integrators say everything
-    rows = verdict_rows(
-        [
-            ("ours", "rk4", lambda dt: -1.0 + dt),
-            ("tawm-lookalike", "none", lambda dt: -1.0),
-            ("oracle-dt1.0", "none", lambda dt: 0.0),
-        ],
-        [0.05, 0.1, 0.5, 1.0],
-    )
-    result = verdict(rows, train_dt=0.1, exclude=["oracle-dt1.0"])
-    assert [line.split(":")[0] for line in result.claims] == [
-        "Δt=0.5", "Δt=1", "Δt=0.1 (training)", "Δt=0.05",
-    ]  # fmt: skip
-    assert all(" ours " in f" {line}" and "vs tawm-lookalike" in line for line in result.claims)
-    assert result.summary == "every claim shown (4 comparisons)"
-    # without leaving the reference out, it is a baseline the candidate does not beat
-    assert verdict(rows, train_dt=0.1).summary == "4 of 8 claims not shown"
-    # explicit choices override the integrators
-    chosen = verdict(rows, train_dt=0.1, candidates=["oracle-dt1.0"], baselines=["ours"])
-    assert all("oracle-dt1.0 0.010±0.025 vs ours" in line for line in chosen.claims[:1])
-    assert chosen.summary == "1 of 4 claims not shown"  # ours reaches it at 1 s
-    with pytest.raises(ValueError, match=r"exclude names \['nope'\], which are not among"):
-        verdict(rows, train_dt=0.1, exclude=["nope"])
-    with pytest.raises(ValueError, match="train_dt must be a positive number of seconds"):
-        verdict(rows, train_dt=0)
-
-
-def test_write_report_writes_csv_plot_and_markdown(tmp_path, capsys):
-    from torchrl_tawm.report import read_csv, write_report
-
-    rows = verdict_rows(
-        [("tawm", "euler", lambda dt: -1.0 + dt), ("base", "none", lambda dt: -1.0)],
-        [0.05, 0.1, 0.2],
-    )
-    result = write_report(
-        rows, tmp_path, title="Toy-v0 Δt sweep", train_dt=0.1, train_range=(0.05, 0.2),
-        command="python run.py", notes="Three episodes.", name="toy",
-    )  # fmt: skip
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["toy.csv", "toy.md", "toy.png"]
-    assert len(read_csv(tmp_path / "toy.csv")) == len(rows)
-    md = (tmp_path / "toy.md").read_text()
-    assert md.startswith("# Toy-v0 Δt sweep\n\nCommand: `python run.py`\n\nThree episodes.\n\n|")
-    assert f"- {result.summary}\n" in md and md.count("paired difference") == len(result.claims)
-    printed = capsys.readouterr().out
-    assert "| Δt [s] | base | tawm |" in printed and result.summary in printed

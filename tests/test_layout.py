@@ -23,7 +23,8 @@ ALLOWED = {
     "loss": {"dt", "_dispatch"},
     "builders": {"dt", "integrators", "layers", "world_model", "planner", "loss"},
     "records": set(),
-    "report": {"dt", "records"},
+    "claims": {"dt", "records"},
+    "report": {"dt", "records", "claims"},
 }
 #: evaluation sits on top of the core (but runs any environment it is given)
 ALLOWED["evaluation"] = set(ALLOWED) - {"envs"}

@@ -160,11 +160,16 @@ def test_sweep_writes_csv_and_plot(tmp_path):
     assert (tmp_path / "out" / "sweep.png").stat().st_size > 10_000
     report = (tmp_path / "out" / "sweep.md").read_text()
     assert report.startswith("# Pendulum-v1 Δt sweep\n")
-    table = [line for line in report.splitlines() if line.startswith("|")]
-    assert sum(line.count("(n=3)") for line in table) == 6
-    # the verdict: 0.2 s above the training Δt, 0.05 s at it, against both variants
-    assert report.count("- Δt=0.2: tawm-euler") == 2
-    assert report.count("- Δt=0.05 (training): tawm-euler") == 2
+    table = report.split("## Claims")[0].splitlines()
+    assert sum(line.count("(n=3)") for line in table if line.startswith("|")) == 6
+    # the claims: 0.2 s above the training Δt against both variants; at 0.05 s the two
+    # variants are one policy on the same episodes, one claim
+    assert report.count("| 0.2 | tawm-euler | baseline-") == 2
+    assert report.count("| 0.05 (train) | tawm-euler | baseline-adjusted = baseline-repeat |") == 1
+    assert "dev initial states" in report
+    assert {(r["role"], r["episode_set"]) for r in rows} == {
+        ("time-aware", "dev"), ("fixed-dt", "dev")
+    }  # fmt: skip
     steps = {(r["model"], float(r["dt"])): int(r["steps"]) for r in rows}
     assert steps[("tawm-euler", 0.05)] == 40 and steps[("tawm-euler", 0.2)] == 10
 
@@ -292,8 +297,6 @@ def test_configure_torch_threads_by_preset():
 def test_main_job_trains_sweeps_and_writes_the_verdict(tmp_path):
     import csv
 
-    from torchrl_tawm.report import NOT_SHOWN
-
     result = run_main_job(
         "--steps", "120",
         "--preset", "tiny",
@@ -312,19 +315,18 @@ def test_main_job_trains_sweeps_and_writes_the_verdict(tmp_path):
     assert len(rows) == len(models) * 5 * 2  # five evaluation Δt, two episodes each
     report = (tmp_path / "out" / "sweep.md").read_text()
     assert report.startswith("# Pendulum-v1 Δt sweep\n")
-    assert "paired difference" in report and "Δt=0.05 (training)" in report
+    assert "## Claims" in report and "| 0.05 (train) | tawm-euler |" in report
     assert "120 environment steps" in report and "uniform" in report
-    bullets = [line[2:] for line in report.splitlines() if line.startswith("- ")]
-    # ten claims against both variants: 0.1 and 0.2 s above, 0.05 s at the training Δt,
-    # 0.01 and 0.02 s below it; then the count
-    claims, summary = bullets[:10], bullets[10]
-    failed = sum(line.endswith(NOT_SHOWN) for line in claims)
-    assert NOT_SHOWN == ("NOT clearly above", "BELOW")
-    expected = (
-        f"{failed} of 10 claims not shown" if failed else "every claim shown (10 comparisons)"
-    )
-    assert summary == expected and len(bullets) == 11
-    assert sorted(line.split(":")[0] for line in claims[6:]) == ["Δt=0.01"] * 2 + ["Δt=0.02"] * 2
+    assert "from the dev initial states" in report and "Margin of the claims" in report
+    claims = [line for line in report.split("## Claims")[1].splitlines() if line.startswith("| 0")]
+    # seven claims: 0.1 and 0.2 s above against both variants, then 0.05 s at the training Δt,
+    # 0.01 and 0.02 s below it, where the variants are one policy (one claim each)
+    assert [line.split(" | ")[0] for line in claims] == [
+        "| 0.1", "| 0.1", "| 0.2", "| 0.2", "| 0.05 (train)", "| 0.01", "| 0.02",
+    ]  # fmt: skip
+    # one trained model per method: the episodes are the unit, and the summary says so
+    assert all(" 2 episodes |" in line for line in claims)
+    assert "speaks for those models only" in report
     assert (tmp_path / "out" / "sweep.png").stat().st_size > 0
 
     # run again with --resume: the runs are finished and their sweeps whole, so both are kept
@@ -543,25 +545,28 @@ def test_gym_actions_are_scaled_by_torchrl():
 def test_merge_sweeps_joins_studies_and_refuses_duplicates(tmp_path):
     import merge_sweeps
 
-    from torchrl_tawm.report import write_csv
+    from torchrl_tawm.records import write_csv
 
-    def rows(model, integrator, offset):
+    def rows(model, role, offset):
         return [
-            dict(model=model, integrator=integrator, seed=0, dt=dt, episode=e, return_=0.0,
-                 time_avg_reward=-1.0 + offset + 0.01 * e, steps=10)
-            for dt in (0.05, 0.1) for e in range(3)
+            dict(model=model, role=role, integrator="", seed=s, dt=dt, episode=e, return_=0.0,
+                 time_avg_reward=-1.0 + offset * (1 + 0.1 * s) + 0.01 * e, steps=10)
+            for s in (0, 1, 2) for dt in (0.05, 0.1) for e in range(3)
         ]  # fmt: skip
 
-    write_csv(rows("tawm-euler", "euler", 0.2), tmp_path / "a.csv")
-    write_csv(rows("baseline-adjusted", "none", 0.0), tmp_path / "b.csv")
-    write_csv(rows("oracle-dt0.1-adjusted", "none", 0.5), tmp_path / "c.csv")
+    write_csv(rows("tawm-euler", "time-aware", 0.2), tmp_path / "a.csv")
+    write_csv(rows("baseline-adjusted", "fixed-dt", 0.0), tmp_path / "b.csv")
+    write_csv(rows("zero-action", "reference", 0.5), tmp_path / "c.csv")
     merge_sweeps.main(
         [str(tmp_path / "a.csv"), str(tmp_path / "b.csv"), "--out", str(tmp_path / "m")]
     )
     report = (tmp_path / "m" / "sweep.md").read_text()
     assert report.startswith("# Pendulum-v1 Δt sweep (merged)\n")
-    assert "paired difference +0.200" in report and "clearly above" in report
-    assert "- every claim shown (2 comparisons)" in report
+    assert "| 0.1 | tawm-euler | baseline-adjusted | +0.220 | [+0.170, +0.270] |" in report
+    assert "clearly above" in report and "(n=3 seeds)" in report
+    # the margin is Pendulum's env config's
+    assert "every claim shown (2 claims; unit: training seed, n=3; 95% intervals, " in report
+    assert "margin 0.118" in report
     assert (tmp_path / "m" / "sweep.png").stat().st_size > 0
     assert (tmp_path / "m" / "command.txt").exists()
     with pytest.raises(ValueError, match="is in both"):
@@ -571,20 +576,20 @@ def test_merge_sweeps_joins_studies_and_refuses_duplicates(tmp_path):
         + ["--reference", "baseline-adjusted"]
     )
     report = (tmp_path / "r" / "sweep.md").read_text()
-    assert "Per-episode difference from baseline-adjusted" in report
-    assert "| 0.1 | +0.200 ± 0.000 (n=3) |" in report
-    # a reference model is left out of the verdict when named
+    assert "Paired difference from baseline-adjusted" in report
+    assert "| 0.1 | +0.220 ± 0.050 (n=3 seeds) |" in report
+    # a reference (its role) is reported beside the verdict, never compared
     csvs = [str(tmp_path / f"{name}.csv") for name in "abc"]
-    merge_sweeps.main([*csvs, "--out", str(tmp_path / "o")])
-    assert "- 2 of 4 claims not shown" in (tmp_path / "o" / "sweep.md").read_text()
-    merge_sweeps.main([*csvs, "--out", str(tmp_path / "e"), "--exclude", "oracle-dt0.1-adjusted"])
-    report = (tmp_path / "e" / "sweep.md").read_text()
-    assert "- every claim shown (2 comparisons)" in report and "vs oracle" not in report
+    merge_sweeps.main([*csvs, "--out", str(tmp_path / "o"), "--reference", "zero-action"])
+    report = (tmp_path / "o" / "sweep.md").read_text()
+    assert "References (beside the comparison, not in it): zero-action." in report
+    assert "| zero-action |" not in report.split("## Claims")[1]
+    assert "every claim shown (2 claims;" in report
     # another task: its training Δt from its env config
     merge_sweeps.main([*csvs[:2], "--out", str(tmp_path / "w"), "--env", "pde-wave"])
     report = (tmp_path / "w" / "sweep.md").read_text()
     assert report.startswith("# pde-wave Δt sweep (merged)\n")
-    assert "Δt=0.1 (training)" in report and "Δt=0.05: tawm-euler" in report
+    assert "| 0.1 (train) | tawm-euler |" in report and "| 0.05 | tawm-euler |" in report
     with pytest.raises(SystemExit):
         merge_sweeps.main(
             [str(tmp_path / "a.csv"), "--out", str(tmp_path / "x"), "--reference", "nope"]
@@ -611,22 +616,33 @@ def test_recipe_trains_a_few_hundred_steps_on_dmc(tmp_path):
     assert state["episodes"] >= 2
 
 
-def test_zero_action_sweep_runs_the_evaluation_episodes_with_zero_actions(tmp_path):
-    import zero_action_sweep
+def test_reference_sweep_runs_the_evaluation_episodes_with_zero_or_random_actions(tmp_path):
+    import reference_sweep
 
-    from torchrl_tawm.report import read_csv
+    from torchrl_tawm.records import read_csv
 
-    zero_action_sweep.main(
-        ["env.episode_time=1.0", "--out", str(tmp_path), "--episodes", "3", "--num-envs", "2",
-         "--dts", "0.1", "0.2"]
-    )  # fmt: skip
+    common = ["env.episode_time=1.0", "--episodes", "3", "--num-envs", "2", "--dts", "0.1", "0.2"]
+    reference_sweep.main([*common, "--out", str(tmp_path)])
     rows = read_csv(tmp_path / "zero-action.csv")
-    assert [(r["model"], r["integrator"], r["dt"], r["episode"], r["steps"]) for r in rows] == [
+    assert [(r["model"], r["role"], r["dt"], r["episode"], r["steps"]) for r in rows] == [
         ("zero-action", "reference", dt, str(e), str(steps))
         for dt, steps in (("0.1", 10), ("0.2", 5))
         for e in range(3)
     ]
+    assert {r["episode_set"] for r in rows} == {"dev"}
     # Pendulum's reward is -(θ² + 0.1 θ̇² + 0.001 u²): the episodes differ by their initial state
     assert len({r["return"] for r in rows}) == len(rows)
-    with pytest.raises(SystemExit):
-        zero_action_sweep.main(["--out", str(tmp_path), "--episodes", "0"])
+    # random actions, seeded by the sweep: the same records twice, other than zero action's
+    for out in ("r1", "r2"):
+        reference_sweep.main([*common, "--policy", "random", "--out", str(tmp_path / out)])
+    first, again = (read_csv(tmp_path / out / "random-action.csv") for out in ("r1", "r2"))
+    assert first == again and {r["model"] for r in first} == {"random-action"}
+    assert [r["return"] for r in first] != [r["return"] for r in rows]
+    # the test initial states are other initial states
+    reference_sweep.main([*common, "--episode-set", "test", "--out", str(tmp_path / "t")])
+    test = read_csv(tmp_path / "t" / "zero-action.csv")
+    assert {r["episode_set"] for r in test} == {"test"}
+    assert not {r["return"] for r in test} & {r["return"] for r in rows}
+    for bad in (["--episodes", "0"], ["--policy", "noise"], ["--episode-set", "val"]):
+        with pytest.raises(SystemExit):
+            reference_sweep.main(["--out", str(tmp_path), *bad])

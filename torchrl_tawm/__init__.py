@@ -23,6 +23,7 @@ from torchrl_tawm.builders import (
     make_q_ensemble,
     make_tawm,
 )
+from torchrl_tawm.claims import Claim, Verdict, verdict
 from torchrl_tawm.dt import (
     ChoiceDt,
     DtSampler,
@@ -44,7 +45,7 @@ from torchrl_tawm.evaluation import (
 from torchrl_tawm.loss import TAWMLoss, tdmpc2_discount
 from torchrl_tawm.planner import TAWMPlanner, TimeAwarePlanner
 from torchrl_tawm.records import read_csv, write_csv
-from torchrl_tawm.report import paired_difference, plot_sweep, verdict, write_report
+from torchrl_tawm.report import paired_difference, plot_sweep, write_report
 from torchrl_tawm.transforms import VariableDtTransform
 from torchrl_tawm.world_model import (
     TAWMDynamics,
@@ -99,6 +100,8 @@ __all__ = [
     "read_csv",
     "paired_difference",
     "verdict",
+    "Verdict",
+    "Claim",
     "plot_sweep",
     "write_report",
 ]

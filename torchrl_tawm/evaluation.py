@@ -7,8 +7,8 @@ fixed-Δt baseline's two variants: ``repeat`` holds its action for the whole
 decision (one model step per decision, as if Δt were its training Δt) and
 ``adjusted`` applies its dynamics ``ceil(Δt/Δt_train)`` times per planning step.
 :func:`dt_sweep` runs agents at every evaluation Δt with paired episodes and
-returns tidy records (one per episode); :mod:`torchrl_tawm.report` writes,
-summarises, plots and judges them (its names are importable from here too).
+returns tidy records (one per episode); :mod:`torchrl_tawm.records` writes them,
+:mod:`torchrl_tawm.report` summarises and plots them, :mod:`torchrl_tawm.claims` judges them.
 """
 
 from __future__ import annotations
@@ -29,18 +29,6 @@ if TYPE_CHECKING:
 
 from torchrl_tawm.dt import DT_RTOL, check_dt, check_positive_int
 from torchrl_tawm.records import ROLES
-
-# The reporting functions lived here before torchrl_tawm.report: importable from here still.
-from torchrl_tawm.report import (  # noqa: F401
-    FIELDS,
-    confidence_interval,
-    markdown_table,
-    paired_difference,
-    plot_sweep,
-    read_csv,
-    summarize,
-    write_csv,
-)
 
 __all__ = [
     "SweepAgent",

@@ -1,12 +1,12 @@
-"""Reporting a Δt sweep: CSV, summary, table, plot and the paired verdict, for any task.
+"""Reporting a Δt sweep: summary, table, plot and the report with its verdict, for any task.
 
 The sweep's records are tidy rows (one per episode, columns
 :data:`~torchrl_tawm.records.FIELDS`): :func:`~torchrl_tawm.records.write_csv` and
-:func:`~torchrl_tawm.records.read_csv` (:mod:`torchrl_tawm.records`, re-exported
-here) store them, :func:`summarize`,
-:func:`paired_difference` and :func:`markdown_table` condense them,
-:func:`plot_sweep` draws them, :func:`verdict` checks the paper's claims on them
-and :func:`write_report` does all of it for one output folder.
+:func:`~torchrl_tawm.records.read_csv` store them, :func:`summarize`,
+:func:`paired_difference` and :func:`markdown_table` condense them (over training seeds
+where there are several), :func:`plot_sweep` draws them,
+:func:`~torchrl_tawm.claims.verdict` judges the paper's claims on them and
+:func:`write_report` does all of it for one output folder.
 
 This module knows rows, not how they were made: it imports nothing of the
 evaluation's runners. A row is a mapping, or any object with a ``row()`` method
@@ -19,33 +19,26 @@ from __future__ import annotations
 import math
 import textwrap
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from torchrl_tawm.dt import DT_RTOL
-
-# FIELDS and the CSV I/O lived here before torchrl_tawm.records: importable from here still.
-from torchrl_tawm.records import FIELDS, read_csv, write_csv  # noqa: F401
+from torchrl_tawm import claims as _claims
 from torchrl_tawm.records import rows_of as _rows
 
+if TYPE_CHECKING:
+    from torchrl_tawm.claims import Verdict
+
 __all__ = [
-    "NOT_SHOWN",
-    "write_csv",
-    "read_csv",
     "confidence_interval",
     "summarize",
     "paired_difference",
     "markdown_table",
     "plot_sweep",
-    "Verdict",
-    "verdict",
     "write_report",
 ]
 
-#: The words a verdict line ends with when its claim is not shown: not clearly above a
-#: baseline above the training Δt, or below it at the training Δt.
-NOT_SHOWN = ("NOT clearly above", "BELOW")
+#: how :func:`summarize` and :func:`paired_difference` pool a model's rows
+UNITS = ("auto", "seed", "episode")
 
 
 def confidence_interval(values: Sequence[float], level: float = 0.95) -> tuple[float, float, int]:
@@ -73,25 +66,56 @@ def confidence_interval(values: Sequence[float], level: float = 0.95) -> tuple[f
     return mean, half, n
 
 
-def summarize(records: Iterable[Any], metric: str = "time_avg_reward") -> list[dict]:
-    """Mean, 95% interval and n of ``metric`` per (model, Δt), n being the episodes run.
+def _unit(seeds: int, unit: str) -> str:
+    if unit not in UNITS:
+        raise ValueError(f"unit must be one of {list(UNITS)}, got {unit!r}.")
+    if unit == "auto":
+        return "seed" if seeds >= 2 else "episode"
+    return unit
+
+
+def _pooled(by_seed: dict[int, list[float]], unit: str) -> tuple[float, float, int, str]:
+    """Mean, half-width and n over the seeds' means (``seed``) or over every episode."""
+    unit = _unit(len(by_seed), unit)
+    if unit == "seed":
+        values = [sum(v) / len(v) for _, v in sorted(by_seed.items())]
+    else:
+        values = [x for _, v in sorted(by_seed.items()) for x in v]
+    mean, half, n = confidence_interval(values)
+    return mean, half, n, unit
+
+
+def summarize(
+    records: Iterable[Any], metric: str = "time_avg_reward", unit: str = "auto"
+) -> list[dict]:
+    """Mean, 95% interval and n of ``metric`` per (model, Δt).
+
+    With ``unit="seed"`` each training seed's mean over its episodes is one observation
+    and n counts seeds; with ``unit="episode"`` every episode is one and n counts
+    episodes; ``"auto"`` (the default) takes seeds for a model with two or more, else
+    episodes. Each entry says its ``unit``.
 
     Examples:
         >>> from torchrl_tawm.report import summarize
         >>> rows = [{"model": "a", "dt": 0.1, "time_avg_reward": r} for r in (-1.0, -0.5)]
-        >>> [(s["model"], s["dt"], s["mean"], s["n"]) for s in summarize(rows)]
-        [('a', 0.1, -0.75, 2)]
+        >>> [(s["model"], s["dt"], s["mean"], s["n"], s["unit"]) for s in summarize(rows)]
+        [('a', 0.1, -0.75, 2, 'episode')]
+        >>> rows = [{"model": "a", "seed": s, "dt": 0.1, "episode": e, "time_avg_reward": s + e}
+        ...         for s in range(3) for e in range(2)]
+        >>> [(s["mean"], s["n"], s["unit"]) for s in summarize(rows)]
+        [(1.5, 3, 'seed')]
     """
-    groups: dict[tuple[str, float], list[float]] = {}
+    groups: dict[tuple[str, float], dict[int, list[float]]] = {}
     for row in _rows(records):
         value = row.get(metric)
         if value is None or value == "":
             continue
-        groups.setdefault((row["model"], float(row["dt"])), []).append(float(value))
+        key = (row["model"], float(row["dt"]))
+        groups.setdefault(key, {}).setdefault(int(row.get("seed", 0)), []).append(float(value))
     out = []
-    for (model, dt), values in sorted(groups.items(), key=lambda kv: (kv[0][0], kv[0][1])):
-        mean, half, n = confidence_interval(values)
-        out.append({"model": model, "dt": dt, "mean": mean, "ci95": half, "n": n})
+    for (model, dt), by_seed in sorted(groups.items(), key=lambda kv: (kv[0][0], kv[0][1])):
+        mean, half, n, used = _pooled(by_seed, unit)
+        out.append({"model": model, "dt": dt, "mean": mean, "ci95": half, "n": n, "unit": used})
     return out
 
 
@@ -101,13 +125,17 @@ def paired_difference(
     reference: str,
     dt: float,
     metric: str = "time_avg_reward",
+    unit: str = "auto",
 ) -> dict | None:
     """``model`` minus ``reference`` at ``dt``, episode by episode: mean, 95% interval, n.
 
-    The sweep seeds episode ``i`` of a Δt identically for every model (same
-    initial state), so the per-episode difference removes the spread of initial
-    states that dominates each model's own interval. Episodes are matched on
-    (training seed, episode); ``None`` when no episode is in both.
+    The sweep seeds episode ``i`` of a Δt identically for every model and training
+    seed (same initial state), so the per-episode difference removes the spread of
+    initial states. Episodes are matched on (training seed, episode); a ``reference``
+    with a single training seed (zero action, or one trained model) is matched on the
+    episode alone, with every seed of ``model``. ``unit`` pools as in
+    :func:`summarize`: with ``"seed"`` each seed's mean difference is one observation.
+    ``None`` when no episode is in both.
 
     Examples:
         >>> from torchrl_tawm.report import paired_difference
@@ -116,8 +144,8 @@ def paired_difference(
         ...     for m, r in (("a", -0.5), ("b", -0.6)) for i in range(3)
         ... ]
         >>> d = paired_difference(rows, "a", "b", 0.1)
-        >>> round(d["mean"], 6), d["n"]
-        (0.1, 3)
+        >>> round(d["mean"], 6), d["n"], d["unit"]
+        (0.1, 3, 'episode')
     """
     values: dict[str, dict[tuple[int, int], float]] = {model: {}, reference: {}}
     for row in _rows(records):
@@ -126,10 +154,15 @@ def paired_difference(
             if value is not None and value != "":
                 key = (int(row.get("seed", 0)), int(row["episode"]))
                 values[row["model"]][key] = float(value)
-    common = sorted(values[model].keys() & values[reference].keys())
-    if not common:
+    ref_seeds = {seed for seed, _ in values[reference]}
+    by_seed: dict[int, list[float]] = {}
+    for (seed, episode), value in sorted(values[model].items()):
+        ref_key = (next(iter(ref_seeds)), episode) if len(ref_seeds) == 1 else (seed, episode)
+        if ref_key in values[reference]:
+            by_seed.setdefault(seed, []).append(value - values[reference][ref_key])
+    if not by_seed:
         return None
-    mean, half, n = confidence_interval([values[model][k] - values[reference][k] for k in common])
+    mean, half, n, used = _pooled(by_seed, unit)
     return {
         "model": model,
         "reference": reference,
@@ -137,6 +170,7 @@ def paired_difference(
         "mean": mean,
         "ci95": half,
         "n": n,
+        "unit": used,
     }
 
 
@@ -144,12 +178,14 @@ def markdown_table(
     records: Iterable[Any],
     metric: str = "time_avg_reward",
     reference: str | None = None,
+    unit: str = "auto",
 ) -> str:
     """A markdown table: one row per Δt, one column per model, ``mean ± ci95 (n)``.
 
-    With ``reference``, a cell is instead that model's :func:`paired_difference`
-    from ``reference`` (per-episode, at the same training seed and episode), and
-    ``reference`` has no column of its own.
+    ``n`` counts training seeds (``n=10 seeds``) or episodes (``n=30``), as
+    :func:`summarize` pools them (``unit``). With ``reference``, a cell is instead that
+    model's :func:`paired_difference` from ``reference``, and ``reference`` has no
+    column of its own.
 
     Examples:
         >>> from torchrl_tawm.report import markdown_table
@@ -164,7 +200,7 @@ def markdown_table(
         <BLANKLINE>
     """
     records = _rows(records)
-    summary = summarize(records, metric)
+    summary = summarize(records, metric, unit)
     models = sorted({s["model"] for s in summary})
     if reference is not None:
         if reference not in models:
@@ -182,13 +218,15 @@ def markdown_table(
             if reference is None:
                 s, sign = cell.get((model, dt)), ""
             else:
-                s, sign = paired_difference(records, model, reference, dt, metric), "+"
+                s, sign = paired_difference(records, model, reference, dt, metric, unit), "+"
             if s is None:
                 cells.append("")
-            elif math.isnan(s["ci95"]):
-                cells.append(f"{s['mean']:{sign}.3f} (n={s['n']})")
+                continue
+            n = f"n={s['n']}{' seeds' if s['unit'] == 'seed' else ''}"
+            if math.isnan(s["ci95"]):
+                cells.append(f"{s['mean']:{sign}.3f} ({n})")
             else:
-                cells.append(f"{s['mean']:{sign}.3f} ± {s['ci95']:.3f} (n={s['n']})")
+                cells.append(f"{s['mean']:{sign}.3f} ± {s['ci95']:.3f} ({n})")
         lines.append(f"| {dt:g} | {' | '.join(cells)} |")
     return "\n".join(lines) + "\n"
 
@@ -205,6 +243,8 @@ def plot_sweep(
     train_range_label: str = "time-aware training Δt range",
 ) -> Path:
     """Plot ``metric`` against evaluation Δt: one line per model, mean and 95% interval.
+
+    The interval is :func:`summarize`'s: over training seeds for a model with two or more.
 
     Args:
         records: the sweep's records.
@@ -252,7 +292,8 @@ def plot_sweep(
         y = [s["mean"] for s in rows]
         half = [0.0 if math.isnan(s["ci95"]) else s["ci95"] for s in rows]
         n = sorted({s["n"] for s in rows})
-        label = f"{model} (n={n[0]})" if len(n) == 1 else f"{model} (n={n[0]}–{n[-1]})"
+        what = " seeds" if rows[0]["unit"] == "seed" else ""
+        label = f"{model} (n={n[0]}{what})" if len(n) == 1 else f"{model} (n={n[0]}–{n[-1]}{what})"
         (line,) = ax.plot(x, y, marker="o", label=label)
         ax.fill_between(
             x,
@@ -276,197 +317,6 @@ def plot_sweep(
     return path
 
 
-@dataclass
-class Verdict:
-    """What :func:`verdict` found.
-
-    Attributes:
-        claims (list of str): one line per comparison, above the training Δt,
-            at it, then below it; a claim not shown ends with one of :data:`NOT_SHOWN`.
-        summary (str): ``"every claim shown (N comparisons)"``, ``"K of N claims
-            not shown"``, or ``"no comparison made: <why>"`` when there is no claim.
-
-    Examples:
-        >>> from torchrl_tawm import verdict
-        >>> rows = [
-        ...     {"model": m, "integrator": i, "seed": 0, "dt": 0.2, "episode": e,
-        ...      "time_avg_reward": r + 0.01 * e}
-        ...     for m, i, r in (("tawm", "euler", -0.8), ("base", "none", -1.6)) for e in range(3)
-        ... ]
-        >>> result = verdict(rows, train_dt=0.1)
-        >>> result.shown, result.failed, result.summary
-        (True, [], 'every claim shown (1 comparison)')
-    """
-
-    claims: list[str]
-    summary: str
-
-    @property
-    def failed(self) -> list[str]:
-        """The claims not shown."""
-        return [line for line in self.claims if line.endswith(NOT_SHOWN)]
-
-    @property
-    def shown(self) -> bool:
-        """Whether there was at least one claim and every one was shown."""
-        return bool(self.claims) and not self.failed
-
-    def lines(self) -> list[str]:
-        """The claims, then the summary."""
-        return [*self.claims, self.summary]
-
-    def markdown(self) -> str:
-        """The claims and summary as a bullet list."""
-        return "".join(f"- {line}\n" for line in self.lines())
-
-
-def _model_integrators(rows: list[dict]) -> dict[str, set[str]]:
-    found: dict[str, set[str]] = {}
-    for row in rows:
-        found.setdefault(str(row["model"]), set()).add(str(row.get("integrator") or ""))
-    return found
-
-
-def _check_names(argument: str, names: Iterable[str], models: list[str]) -> list[str]:
-    names = list(names)
-    unknown = [name for name in names if name not in models]
-    if unknown:
-        raise ValueError(
-            f"{argument} names {unknown}, which are not among the sweep's models {models}."
-        )
-    return names
-
-
-def verdict(
-    records: Iterable[Any],
-    *,
-    train_dt: float,
-    candidates: Sequence[str] | None = None,
-    baselines: Sequence[str] | None = None,
-    exclude: Sequence[str] = (),
-    metric: str = "time_avg_reward",
-) -> Verdict:
-    """The paper's claims, checked episode by episode on a sweep's rows.
-
-    Every model meets the same initial states (episode ``i`` of a Δt is seeded
-    alike), so the test is the paired one. A time-aware model (a *candidate*) is
-    compared with each fixed-Δt model (a *baseline*) at every Δt where both ran:
-
-    - above the training Δt, the claim is that the candidate is *clearly above*:
-      the 95% interval of the per-episode difference lies above zero (else the
-      line ends with ``NOT clearly above``);
-    - at and below the training Δt, that it is *not below*: *within noise* (the
-      interval contains zero) or above (else the line ends with ``BELOW``).
-
-    Each line also gives both models' own intervals.
-
-    Args:
-        records: the sweep's rows (or records).
-
-    Keyword Args:
-        train_dt (float): the baselines' training Δt, in seconds.
-        candidates (sequence of str, optional): the time-aware models. Defaults to
-            the models whose rows record an integrator other than ``"none"``.
-        baselines (sequence of str, optional): the models they are compared with.
-            Defaults to the models whose rows record the integrator ``"none"``.
-        exclude (sequence of str, optional): models left out of both, e.g. a
-            reference trained at another Δt. Defaults to ``()``.
-        metric (str, optional): the column compared. Defaults to ``"time_avg_reward"``.
-
-    Returns:
-        A :class:`Verdict`.
-
-    Raises:
-        ValueError: if ``train_dt`` is not a positive number of seconds, or
-            ``candidates``, ``baselines`` or ``exclude`` name a model the rows do
-            not hold.
-
-    Examples:
-        >>> from torchrl_tawm.report import verdict
-        >>> rows = [
-        ...     {"model": m, "integrator": i, "seed": 0, "dt": dt, "episode": e,
-        ...      "time_avg_reward": -1.0 + bonus * dt + 0.01 * e}
-        ...     for m, i, bonus in (("tawm", "euler", 2.0), ("base", "none", 0.0))
-        ...     for dt in (0.1, 0.2) for e in range(3)
-        ... ]
-        >>> result = verdict(rows, train_dt=0.1)
-        >>> result.summary
-        'every claim shown (2 comparisons)'
-        >>> result.claims[1]
-        'Δt=0.1 (training): tawm -0.790±0.025 vs base -0.990±0.025; paired difference +0.200±0.000 (n=3): above'
-        >>> verdict([r for r in rows if r["model"] == "tawm"], train_dt=0.1).summary
-        "no comparison made: no baseline (a model whose integrator is 'none') among ['tawm']"
-    """
-    if isinstance(train_dt, bool) or not isinstance(train_dt, (int, float)) or not train_dt > 0:
-        raise ValueError(f"train_dt must be a positive number of seconds, got {train_dt!r}.")
-    rows = _rows(records)
-    integrators = _model_integrators(rows)
-    models = sorted(integrators)
-    left_out = set(_check_names("exclude", exclude, models))
-    if candidates is None:
-        candidates = [m for m in models if integrators[m] - {"none", ""}]
-    if baselines is None:
-        baselines = [m for m in models if integrators[m] == {"none"}]
-    candidates = [m for m in _check_names("candidates", candidates, models) if m not in left_out]
-    baselines = [m for m in _check_names("baselines", baselines, models) if m not in left_out]
-    kept = sorted(m for m in models if m not in left_out)
-
-    by = {(s["model"], s["dt"]): s for s in summarize(rows, metric)}
-    dts = sorted({dt for _, dt in by})
-
-    def line(t: str, b: str, dt: float, label: str) -> str | None:
-        a, s = by.get((t, dt)), by.get((b, dt))
-        d = paired_difference(rows, t, b, dt, metric)
-        if a is None or s is None or d is None:
-            return None
-        low, high = d["mean"] - d["ci95"], d["mean"] + d["ci95"]
-        if label == "above":
-            word = "clearly above" if low > 0 else NOT_SHOWN[0]
-        else:
-            within = low <= 0 <= high
-            word = "within noise" if within else ("above" if low > 0 else NOT_SHOWN[1])
-        return (
-            f"Δt={dt:g}{' (training)' if label == 'train' else ''}: {t} "
-            f"{a['mean']:.3f}±{a['ci95']:.3f} vs {b} {s['mean']:.3f}±{s['ci95']:.3f}; "
-            f"paired difference {d['mean']:+.3f}±{d['ci95']:.3f} (n={d['n']}): {word}"
-        )
-
-    def is_train(dt: float) -> bool:
-        return abs(dt - train_dt) <= DT_RTOL * train_dt
-
-    claims: list[str | None] = []
-    for t in candidates:
-        for dt in dts:
-            if dt > train_dt and not is_train(dt):
-                claims += [line(t, b, dt, "above") for b in baselines]
-        for dt in dts:
-            if is_train(dt):
-                claims += [line(t, b, dt, "train") for b in baselines]
-        for dt in dts:
-            if dt < train_dt and not is_train(dt):
-                claims += [line(t, b, dt, "below") for b in baselines]
-    shown = [x for x in claims if x is not None]
-    if not candidates:
-        summary = (
-            f"no comparison made: no time-aware model (an integrator other than 'none') "
-            f"among {kept}"
-        )
-    elif not baselines:
-        summary = (
-            f"no comparison made: no baseline (a model whose integrator is 'none') among {kept}"
-        )
-    elif not shown:
-        summary = f"no comparison made: no Δt holds episodes of both {candidates} and {baselines}"
-    else:
-        failed = [x for x in shown if x.endswith(NOT_SHOWN)]
-        summary = (
-            f"{len(failed)} of {len(shown)} claims not shown"
-            if failed
-            else f"every claim shown ({len(shown)} comparison{'s' if len(shown) > 1 else ''})"
-        )
-    return Verdict(claims=shown, summary=summary)
-
-
 def write_report(
     records: Iterable[Any],
     out: str | Path,
@@ -478,18 +328,19 @@ def write_report(
     command: str | None = None,
     notes: str = "",
     reference: str | None = None,
-    exclude: Sequence[str] = (),
+    margin: float = 0.0,
+    correction: str = "holm",
     metric: str = "time_avg_reward",
     echo: bool = True,
 ) -> Verdict:
     """Write a sweep's report under ``out``: ``<name>.csv``, ``<name>.png`` and ``<name>.md``.
 
     The markdown holds ``title`` as its heading, the command and notes when given,
-    the :func:`markdown_table`, optionally the table of per-episode differences from
-    ``reference``, and the :func:`verdict`.
+    the :func:`markdown_table`, optionally the table of paired differences from
+    ``reference``, and the :func:`~torchrl_tawm.claims.verdict` as a table of claims.
 
     Args:
-        records: the sweep's rows (or records).
+        records: the sweep's rows (or records), each with a ``role``.
         out: the output folder; made if missing.
 
     Keyword Args:
@@ -502,30 +353,33 @@ def write_report(
         command (str, optional): the command that made the sweep.
         notes (str, optional): a paragraph on the settings.
         reference (str, optional): a model to tabulate every other one's
-            per-episode difference from.
-        exclude (sequence of str, optional): models the verdict leaves out.
+            paired difference from.
+        margin (float, optional): the verdict's margin δ. Defaults to ``0``.
+        correction (str, optional): the verdict's correction. Defaults to ``"holm"``.
         metric (str, optional): the column reported. Defaults to ``"time_avg_reward"``.
         echo (bool, optional): print the table and the verdict. Defaults to ``True``.
 
     Returns:
-        The :class:`Verdict`.
+        The :class:`~torchrl_tawm.claims.Verdict`.
 
     Examples:
         >>> import tempfile
         >>> from pathlib import Path
         >>> from torchrl_tawm.report import write_report
         >>> rows = [
-        ...     {"model": m, "integrator": i, "seed": 0, "dt": dt, "episode": e,
-        ...      "time_avg_reward": -1.0 + bonus * dt + 0.01 * e}
-        ...     for m, i, bonus in (("tawm", "euler", 2.0), ("base", "none", 0.0))
+        ...     {"model": m, "role": r, "seed": 0, "dt": dt, "episode": e,
+        ...      "time_avg_reward": -1.0 + bonus * dt + 0.01 * e * (1 + bonus)}
+        ...     for m, r, bonus in (("tawm", "time-aware", 2.0), ("base", "fixed-dt", 0.0))
         ...     for dt in (0.1, 0.2) for e in range(3)
         ... ]
         >>> out = Path(tempfile.mkdtemp())
-        >>> write_report(rows, out, title="Toy Δt sweep", train_dt=0.1, echo=False).summary
-        'every claim shown (2 comparisons)'
+        >>> write_report(rows, out, title="Toy Δt sweep", train_dt=0.1, echo=False).shown
+        True
         >>> sorted(p.name for p in out.iterdir())
         ['sweep.csv', 'sweep.md', 'sweep.png']
     """
+    from torchrl_tawm.records import write_csv
+
     rows = _rows(records)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -539,19 +393,25 @@ def write_report(
         train_label=f"fixed-Δt training Δt ({float(train_dt):g} s)",
         train_range=train_range,
     )
-    result = verdict(rows, train_dt=float(train_dt), exclude=exclude, metric=metric)
+    result = _claims.verdict(
+        rows, train_dt=float(train_dt), margin=margin, correction=correction, metric=metric
+    )
     table = markdown_table(rows, metric)
     if reference is not None:
         table += (
-            f"\nPer-episode difference from {reference} (same training seed and episode):"
-            f"\n\n{markdown_table(rows, metric, reference=reference)}"
+            f"\nPaired difference from {reference} (same episode; same training seed where "
+            f"{reference} has several):\n\n{markdown_table(rows, metric, reference=reference)}"
         )
     head = f"# {title}\n\n"
     if command is not None:
         head += f"Command: `{command}`\n\n"
     if notes:
         head += notes.strip() + "\n\n"
-    (out / f"{name}.md").write_text(head + table + "\n" + result.markdown())
+    if result.references:
+        head += (
+            f"References (beside the comparison, not in it): {', '.join(result.references)}.\n\n"
+        )
+    (out / f"{name}.md").write_text(head + table + "\n## Claims\n\n" + result.table())
     if echo:
         print(table)
         print("\n".join(result.lines()))

@@ -42,3 +42,15 @@ def episode_seed(episode_set: str) -> int:
             f"got {episode_set!r}."
         )
     return int(seeds[episode_set])
+
+
+def env_margin(env_cfg: DictConfig) -> float:
+    """The env config's ``margin`` δ for the verdict's *not below*; ``0`` where it states none.
+
+    Each task's margin follows one rule (docs/results.md, "How a claim is judged") and is
+    stated in its config before a study runs; a task whose baseline has not been trained
+    yet states ``null``, and its claims at and below the training Δt then need the
+    interval above zero.
+    """
+    margin = env_cfg.get("margin")
+    return 0.0 if margin is None else float(margin)

@@ -7,13 +7,14 @@ core each; this module runs such commands and says how they go.
 
 from __future__ import annotations
 
+import math
 import shlex
 import subprocess
 import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from torchrl_tawm.report import read_csv
+from torchrl_tawm.records import read_csv
 
 from .checkpoints import checkpoints_in
 from .checkpoints import has_checkpoints as _has_checkpoints
@@ -147,6 +148,75 @@ def describe_training(models: dict, default_dt: float, dt_range: tuple[float, fl
         for plan_dt, variants in sorted(plan_dts.items())
     ]
     return "; ".join(parts) + f" (the environment's default Δt: {default_dt:g} s)."
+
+
+def current_commit() -> str:
+    """The repository's commit (``git describe --always --dirty``), or ``unknown`` outside git."""
+    try:
+        out = subprocess.run(
+            ["git", "describe", "--always", "--dirty", "--abbrev=7"],
+            capture_output=True,
+            text=True,
+            check=True,
+            cwd=Path(__file__).resolve().parent,
+        )
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return out.stdout.strip()
+
+
+def provenance(env: str, commit: str | None = None, wall_time: float | None = None) -> str:
+    """The line a study's report starts its notes with: env config, commit and wall time.
+
+    ``tests/test_results.py`` reads the env config back to judge the report's claims again.
+
+    Examples:
+        >>> provenance("pendulum", commit="abc1234", wall_time=12.3)
+        'Env config: `pendulum`. Commit: `abc1234`. Wall time: 12 s.'
+    """
+    line = f"Env config: `{env}`. Commit: `{commit or current_commit()}`."
+    return line + (
+        " Wall time: not recorded." if wall_time is None else f" Wall time: {wall_time:.0f} s."
+    )
+
+
+#: the share of what a fixed-Δt baseline gains over random actions that a margin δ is
+MARGIN_FRACTION = 0.02
+
+
+def margin_by_rule(
+    baseline_rows: Sequence[dict], random_rows: Sequence[dict], train_dt: float
+) -> tuple[float, float, float]:
+    """The margin δ of every task's rule, and the two means it comes from.
+
+    δ = :data:`MARGIN_FRACTION` × |baseline − random|, each the mean time-averaged reward at
+    the baseline's training Δt on the development set: the baseline's rows (role
+    ``fixed-dt``) over the development training seeds, the random actions' over the same
+    initial states (``reference_sweep.py --policy random``). Rounded to four decimals, as the
+    env configs state it.
+
+    Examples:
+        >>> base = [{"role": "fixed-dt", "dt": "0.05", "time_avg_reward": v} for v in (-0.3, -0.5)]
+        >>> rand = [{"role": "reference", "dt": "0.05", "time_avg_reward": -6.4}]
+        >>> margin_by_rule(base, rand, 0.05)
+        (0.12, -0.4, -6.4)
+        >>> margin_by_rule(base[:1], rand, 0.05)[0]
+        0.122
+    """
+
+    def mean(rows: Sequence[dict], role: str) -> float:
+        values = [
+            float(r["time_avg_reward"])
+            for r in rows
+            if r["role"] == role and math.isclose(float(r["dt"]), train_dt, rel_tol=1e-6)
+        ]
+        if not values:
+            raise ValueError(f"No {role} rows at the training Δt {train_dt:g} s.")
+        return sum(values) / len(values)
+
+    baseline, random = mean(baseline_rows, "fixed-dt"), mean(random_rows, "reference")
+    margin = round(MARGIN_FRACTION * abs(baseline - random), 4)
+    return margin, baseline, random
 
 
 def describe_budget(env_cfg, steps: int) -> str:

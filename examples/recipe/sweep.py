@@ -23,9 +23,10 @@ from torchrl_tawm.evaluation import (
     fixed_dt_agents,
     time_aware_agent,
 )
-from torchrl_tawm.report import read_csv, write_csv, write_report
+from torchrl_tawm.records import read_csv, write_csv
+from torchrl_tawm.report import write_report
 
-from .config import episode_seed, task_name
+from .config import env_margin, episode_seed, task_name
 from .envs import episode_steps, make_env, train_dt, train_range
 from .models import load_run
 
@@ -175,5 +176,6 @@ def sweep(
         notes=f"Runs: {', '.join(str(run) for run in runs)}; {episodes} episodes per model and Δt; "
         f"{episode_set} initial states; time-averaged reward, mean ± 95% CI (n episodes).",
         echo=echo,
+        margin=env_margin(cfg0.env),
     )
     return rows

@@ -1,4 +1,5 @@
 #!/bin/bash
+# Its report (sweep.md) is the records judged again by the evidence protocol: results/rejudge.sh.
 # The Allen-Cahn study (issue 18), run from the repository root in the environment of the
 # README's commands: TAWM-RK4 against TD-MPC2, 8000 steps and updates per model, 4 environments
 # per collector batch, 3 seeds, 10 episodes per seed and Δt (5622 s on the two shared cores).
@@ -6,7 +7,7 @@ set -e
 python examples/main_job.py env=pde-allen-cahn num_envs=4 --variants tawm-rk4 baseline \
     --seeds 0 1 2 --episodes 10 --out results/pde-allen-cahn --runs runs/pde-allen-cahn --resume
 # the zero-action reference on the same episodes
-python examples/zero_action_sweep.py env=pde-allen-cahn --out results/pde-allen-cahn/runs --episodes 10
+python examples/reference_sweep.py env=pde-allen-cahn --out results/pde-allen-cahn/runs --episodes 10
 # one report of all three (the reference left out of the verdict)
 python examples/merge_sweeps.py results/pde-allen-cahn/runs/*.csv --env pde-allen-cahn \
-    --exclude zero-action --out results/pde-allen-cahn --title "PDE Allen-Cahn Δt sweep (3 seeds)"
+    --out results/pde-allen-cahn --reference zero-action --title "PDE Allen-Cahn Δt sweep (3 seeds)"

@@ -1,4 +1,5 @@
 #!/bin/bash
+# Its report (sweep.md) is the records judged again by the evidence protocol: results/rejudge.sh.
 # The Wave study (issues 14 and 18), run from the repository root in the environment of the
 # README's commands. 8000 steps and updates per model, 3 seeds, 10 episodes per seed and Δt.
 set -e
@@ -10,7 +11,7 @@ python examples/main_job.py env=pde-wave --seeds 0 1 2 --episodes 10 --out resul
 python examples/main_job.py env=pde-wave --variants tawm-euler tawm-rk4 baseline --seeds 0 1 2 \
     --episodes 10 --out results/pde-wave --runs runs/pde-wave --resume --jobs 1
 # 3. the zero-action reference on the same episodes
-python examples/zero_action_sweep.py env=pde-wave --out results/pde-wave/runs --episodes 10
+python examples/reference_sweep.py env=pde-wave --out results/pde-wave/runs --episodes 10
 # 4. one report of all four (the reference left out of the verdict)
-python examples/merge_sweeps.py results/pde-wave/runs/*.csv --env pde-wave --exclude zero-action \
-    --out results/pde-wave --title "PDE Wave Δt sweep (3 seeds)"
+python examples/merge_sweeps.py results/pde-wave/runs/*.csv --env pde-wave \
+    --out results/pde-wave --reference zero-action --title "PDE Wave Δt sweep (3 seeds)"

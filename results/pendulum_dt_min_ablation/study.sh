@@ -1,4 +1,5 @@
 #!/bin/bash
+# Its report (sweep.md) is the records judged again by the evidence protocol: results/rejudge.sh.
 # Issue 13's probe of the training range: TAWM-Euler trained with Δt uniform per episode in
 # [0.05, 0.2] s (env.dt_min = plan_dt: with plan_dt = 0.05 the planner never queries the model
 # below 0.05 s, and the default range puts 40 % of the transitions there), 3 seeds, 8000 steps

@@ -1,4 +1,5 @@
 #!/bin/bash
+# Its report (sweep.md) is the records judged again by the evidence protocol: results/rejudge.sh.
 # Issue 13's ablation of plan_dt on Pendulum: TAWM-Euler trained with plan_dt = 0.05 s (the
 # default between issue 13's two changes) or without it, and evaluated with or without it; 3 seeds x 10 episodes
 # per Δt, 8000 environment steps and updates per model, the same initial states for every model.

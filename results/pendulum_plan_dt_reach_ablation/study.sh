@@ -1,4 +1,5 @@
 #!/bin/bash
+# Its report (sweep.md) is the records judged again by the evidence protocol: results/rejudge.sh.
 # Issue 13's second change on Pendulum: TAWM-Euler's planner takes model steps of at least 0.1 s
 # (env/pendulum.yaml's plan_dt, the default now) instead of 0.05 s (the default before, as
 # model=tawm-euler-plan-dt0.05 trains it), in training and evaluation; 3 seeds x 10 episodes per
@@ -28,7 +29,7 @@ for seed in 0 1 2; do
         --baseline-variants adjusted --baseline-plan-steps 2 --name baseline-plan_steps2-seed$seed
 done
 python examples/merge_sweeps.py results/pendulum_seeds/sweep.csv $out/runs/*-seed?.csv \
-    --out $out --reference tawm-euler --exclude baseline-adjusted-plan_steps2 \
+    --out $out --reference tawm-euler \
     --title "Pendulum-v1: TAWM-Euler planning with model steps of at least 0.1 s or 0.05 s (3 seeds)"
 # 4. other step lengths, evaluation only, on the 0.05-s model of seed 0 with the main job's 30
 #    episodes, beside the main job's models (results/pendulum_main/sweep.csv, the same episodes)
@@ -41,5 +42,5 @@ python examples/evaluate.py runs/pendulum_main/baseline-seed0 --out $out/step_le
     --dts 0.01 0.02 0.05 --episodes 30 --num-envs 30 --threads 1 \
     --baseline-variants adjusted --baseline-plan-steps 2 --name baseline-plan_steps2
 python examples/merge_sweeps.py results/pendulum_main/sweep.csv $out/step_lengths/runs/*.csv \
-    --out $out/step_lengths --reference tawm-euler-plan-dt0.05 --exclude baseline-adjusted-plan_steps2 \
+    --out $out/step_lengths --reference tawm-euler-plan-dt0.05 \
     --title "Pendulum-v1, seed 0: TAWM-Euler trained with 0.05-s plan steps, evaluated with others"

@@ -1,4 +1,5 @@
 #!/bin/bash
+# Its report (sweep.md) is the records judged again by the evidence protocol: results/rejudge.sh.
 # The Pendulum study at the current defaults (since issue 13's second change TAWM plans with model
 # steps of at least 0.1 s, env/pendulum.yaml's plan_dt): 3 seeds of TAWM-Euler and TD-MPC2, 8000
 # steps and updates per model, 10 episodes per seed and Δt. Run from the repository root in the

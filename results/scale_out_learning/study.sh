@@ -1,4 +1,5 @@
 #!/bin/bash
+# Its report (sweep.md) is the records judged again by the evidence protocol: results/rejudge.sh.
 # Issue 16's learning check: TAWM-Euler on Pendulum trained with collector=multi (2 worker
 # processes) against the single collector, the same 8000 environment steps (8008 updates against
 # 8001: multi's come in batches of 32), seed 0, both evaluated on the same 30 paired episodes

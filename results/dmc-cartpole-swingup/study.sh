@@ -1,0 +1,10 @@
+#!/bin/bash
+# Its report (sweep.md) is the records judged again by the evidence protocol: results/rejudge.sh.
+# The first DMC cartpole-swingup study (issue 15), as run at commit 5bf53b0's parent on the
+# development seeds and initial states: TAWM-Euler (Δt log-uniform per episode in [0.01, 0.16] s)
+# against TD-MPC2 at 0.02 s, 8000 steps and updates each, 10 episodes per seed and Δt (1800 s).
+# Run from the repository root in the README's environment. The headline study is
+# results/dmc-cartpole-swingup-test.
+set -e
+python examples/main_job.py env=dmc-cartpole-swingup --seeds 0 1 2 --episodes 10 \
+    --out results/dmc-cartpole-swingup --runs runs/dmc-cartpole-swingup --resume

@@ -1,0 +1,18 @@
+#!/bin/bash
+# The margin δ of each task's "not below" claims (docs/results.md, "How a claim is judged"), by
+# one rule for every task: 2 % of what the fixed-Δt baseline gains over random actions at its
+# training Δt, both measured on the development set (seeds 0-2 and the dev initial states, the
+# same ones its settings were chosen on), stated in the env config before a test study runs
+# (recipe.study.margin_by_rule; tests/test_results.py checks each config against these records).
+# Pendulum's and cartpole's were stated at commit 9038221, before their test studies ran; the PDE
+# tasks' after their (development) studies, which they judge again (results/rejudge.sh).
+# 10 random-action episodes each; the baselines' rows are those of the tasks' 3-seed studies.
+set -e
+python examples/reference_sweep.py --policy random --dts 0.05 --episodes 10 \
+    --out results/margins --name pendulum-random-action
+python examples/reference_sweep.py env=dmc-cartpole-swingup --policy random --dts 0.02 \
+    --episodes 10 --out results/margins --name dmc-cartpole-swingup-random-action
+for task in wave:0.1 allen-cahn:0.01 burgers:0.05; do
+    python examples/reference_sweep.py env=pde-${task%:*} --policy random --dts ${task#*:} \
+        --episodes 10 --out results/margins --name pde-${task%:*}-random-action
+done

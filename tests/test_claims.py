@@ -1,0 +1,248 @@
+"""The verdict judges claims with the trained model as the unit, a stated margin, roles read
+from the records, and every comparison accounted for (torchrl_tawm.claims)."""
+
+import math
+
+import pytest
+from scipy import stats
+
+from torchrl_tawm import Claim, Verdict, verdict
+from torchrl_tawm.claims import holm, roles_of
+from torchrl_tawm.report import paired_difference
+
+TAWM, BASE = ("tawm", "time-aware"), ("base", "fixed-dt")
+
+
+def wiggle(seed, episode):
+    """A deterministic spread of -0.02 to +0.02 (so that no interval has zero width)."""
+    return 0.01 * ((7 * episode + 3 * seed) % 5 - 2)
+
+
+def rows_of(models, dts, seeds=(0,), episodes=10):
+    """``models``: (name, role, score(dt, seed, episode)) → one row per seed, Δt and episode."""
+    return [
+        dict(model=name, role=role, seed=s, dt=dt, episode=e, time_avg_reward=score(dt, s, e))
+        for name, role, score in models
+        for s in seeds
+        for dt in dts
+        for e in range(episodes)
+    ]
+
+
+def start(seed, episode):
+    """The initial state's share of the reward: the same for every model (paired episodes)."""
+    return -1.0 - 0.1 * episode
+
+
+def test_the_training_seed_is_the_unit():
+    # TAWM beats the baseline by +1.0, -0.2 and +0.5 on three training seeds, tightly within
+    # each seed: 30 episodes would say "clearly above", three trained models do not
+    shift = {0: 1.0, 1: -0.2, 2: 0.5}
+    rows = rows_of(
+        [
+            (*TAWM, lambda dt, s, e: start(s, e) + shift[s] + wiggle(s, e)),
+            (*BASE, lambda dt, s, e: start(s, e)),
+        ],
+        [0.2],
+        seeds=(0, 1, 2),
+    )
+    episodes = paired_difference(rows, "tawm", "base", 0.2, unit="episode")
+    assert episodes["n"] == 30 and episodes["mean"] - episodes["ci95"] > 0  # the old rule
+    (claim,) = verdict(rows, train_dt=0.1).claims
+    means = [shift[s] + sum(wiggle(s, e) for e in range(10)) / 10 for s in (0, 1, 2)]
+    half = stats.t.ppf(0.975, 2) * stats.tstd(means) / math.sqrt(3)
+    assert (claim.n, claim.unit, claim.regime) == (3, "seed", "above")
+    assert claim.difference == pytest.approx(sum(means) / 3)
+    assert claim.low == pytest.approx(claim.difference - half)
+    assert claim.high == pytest.approx(claim.difference + half)
+    assert [s for s, _ in claim.per_seed] == [0, 1, 2]
+    assert claim.p_value == pytest.approx(stats.ttest_1samp(means, 0, alternative="greater").pvalue)
+    assert claim.outcome == "not shown" and claim.word == "NOT clearly above"
+    # the same seeds, each better: shown
+    rows = rows_of(
+        [
+            (*TAWM, lambda dt, s, e: start(s, e) + 0.5 + 0.1 * s + wiggle(s, e)),
+            (*BASE, lambda dt, s, e: start(s, e)),
+        ],
+        [0.2],
+        seeds=(0, 1, 2),
+    )
+    (claim,) = verdict(rows, train_dt=0.1).claims
+    assert claim.shown and claim.word == "clearly above" and claim.low > 0
+
+
+def test_one_training_seed_speaks_for_that_model_only():
+    rows = rows_of(
+        [
+            (*TAWM, lambda dt, s, e: start(s, e) + 0.3 + wiggle(s, e)),
+            (*BASE, lambda dt, s, e: start(s, e)),
+        ],
+        [0.2],
+    )
+    result = verdict(rows, train_dt=0.1)
+    (claim,) = result.claims
+    assert (claim.n, claim.unit) == (10, "episode") and claim.shown
+    assert "speaks for those models only" in result.summary
+
+
+def test_not_below_needs_the_interval_above_minus_the_margin():
+    # at the training Δt TAWM is 0.01 below, measured tightly over 5 seeds
+    rows = rows_of(
+        [
+            (*TAWM, lambda dt, s, e: start(s, e) - 0.01 + 0.002 * s + wiggle(s, e)),
+            (*BASE, lambda dt, s, e: start(s, e)),
+        ],
+        [0.1],
+        seeds=range(5),
+    )
+    (tight,) = verdict(rows, train_dt=0.1, margin=0.05).claims
+    assert tight.high < 0 and tight.low > -0.05  # below zero, within the margin
+    assert tight.shown and tight.word == "not below" and tight.threshold == -0.05
+    (strict,) = verdict(rows, train_dt=0.1).claims  # the default margin is 0
+    assert not strict.shown and strict.word == "BELOW"
+    # a noisy difference around zero: "within noise" under the old rule, not shown now
+    noisy = rows_of(
+        [
+            (*TAWM, lambda dt, s, e: start(s, e) + (0.3 if s % 2 else -0.3) + wiggle(s, e)),
+            (*BASE, lambda dt, s, e: start(s, e)),
+        ],
+        [0.05],
+        seeds=range(4),
+    )
+    (claim,) = verdict(noisy, train_dt=0.1, margin=0.05).claims
+    assert claim.regime == "below" and claim.low < 0 < claim.high
+    assert not claim.shown and claim.word == "NOT shown not below"
+    # and far below: BELOW
+    far = rows_of(
+        [
+            (*TAWM, lambda dt, s, e: start(s, e) - 1 + wiggle(s, e)),
+            (*BASE, lambda dt, s, e: start(s, e)),
+        ],
+        [0.05],
+        seeds=range(3),
+    )
+    assert verdict(far, train_dt=0.1, margin=0.05).claims[0].word == "BELOW"
+
+
+def test_a_comparison_that_cannot_be_made_counts_as_not_shown():
+    rows = rows_of(
+        [(*TAWM, lambda dt, s, e: start(s, e) + 1 + wiggle(s, e))], [0.1, 0.2], seeds=(0, 1)
+    ) + rows_of([(*BASE, lambda dt, s, e: start(s, e))], [0.1], seeds=(0, 1))
+    result = verdict(rows, train_dt=0.1)
+    assert [(c.dt, c.outcome) for c in result.claims] == [(0.2, "not made"), (0.1, "shown")]
+    missing = result.claims[0]
+    assert missing.reason == "no rows of base at this Δt" and missing.word == "not made"
+    assert not result.shown and result.failed == [missing]
+    assert result.summary.startswith("1 of 2 claims not shown, 1 not made")
+    assert "not made (no rows of base at this Δt)" in missing.line()
+
+
+def test_identical_baseline_variants_are_one_claim():
+    # repeat and adjusted are the same policy at and below the training Δt (same rows there)
+    def base(dt, s, e):
+        return start(s, e) - (0 if dt <= 0.1 else dt)
+
+    rows = rows_of(
+        [
+            (*TAWM, lambda dt, s, e: start(s, e) + 0.2 + wiggle(s, e)),
+            ("base-repeat", "fixed-dt", base),
+            (
+                "base-adjusted",
+                "fixed-dt",
+                lambda dt, s, e: base(dt, s, e) + (0.1 if dt > 0.1 else 0),
+            ),
+        ],
+        [0.05, 0.1, 0.2],
+        seeds=(0, 1, 2),
+    )
+    result = verdict(rows, train_dt=0.1, margin=0.01)
+    assert [(c.dt, c.baseline) for c in result.claims] == [
+        (0.2, "base-adjusted"),
+        (0.2, "base-repeat"),
+        (0.1, "base-adjusted = base-repeat"),
+        (0.05, "base-adjusted = base-repeat"),
+    ]
+    assert result.shown and result.summary.startswith("every claim shown (4 claims;")
+
+
+def test_roles_come_from_the_records():
+    rows = rows_of(
+        [
+            ("tawm-lookalike", "fixed-dt", lambda dt, s, e: start(s, e)),
+            ("ours", "time-aware", lambda dt, s, e: start(s, e) + 0.5 + wiggle(s, e)),
+            ("zero-action", "reference", lambda dt, s, e: start(s, e) + 5),  # never compared
+        ],
+        [0.2],
+        seeds=(0, 1),
+    )
+    result = verdict(rows, train_dt=0.1)
+    assert [(c.candidate, c.baseline) for c in result.claims] == [("ours", "tawm-lookalike")]
+    assert result.references == ["zero-action"] and result.shown
+    assert roles_of(rows) == {
+        "tawm-lookalike": "fixed-dt", "ours": "time-aware", "zero-action": "reference"
+    }  # fmt: skip
+    with pytest.raises(ValueError, match="The rows of 'x' have role None; every row needs one of"):
+        verdict([dict(model="x", dt=0.1, episode=0, time_avg_reward=0.0)], train_dt=0.1)
+    clash = [dict(rows[0]), dict(rows[0], role="reference")]
+    with pytest.raises(ValueError, match="disagree on its role"):
+        roles_of(clash)
+    alone = verdict([r for r in rows if r["model"] != "tawm-lookalike"], train_dt=0.1)
+    assert alone.claims == [] and not alone.shown
+    assert alone.summary.startswith("no claim made: no fixed-dt model (a baseline)")
+
+
+def test_holm_controls_the_family():
+    assert holm([0.01, 0.04, 0.03]) == pytest.approx([0.03, 0.06, 0.06])
+    assert holm([0.5]) == [0.5] and holm([]) == []
+    # four claims, each alone just significant: Holm over four is not
+    gains = {0.2: 0.02, 0.3: 0.02, 0.4: 0.02, 0.5: 0.02}  # t = 2.74 over 6 seeds
+    rows = rows_of(
+        [
+            (*TAWM, lambda dt, s, e: start(s, e) + gains[dt] + 0.02 * ((s * 5) % 3 - 1)),
+            (*BASE, lambda dt, s, e: start(s, e)),
+        ],
+        list(gains),
+        seeds=range(6),
+        episodes=2,
+    )
+    raw = verdict(rows, train_dt=0.1, correction="none")
+    held = verdict(rows, train_dt=0.1)
+    assert all(c.p_value < 0.025 for c in raw.claims) and raw.shown
+    assert all(c.p_adjusted >= 0.025 for c in held.claims) and not held.shown
+    assert [c.p_adjusted for c in held.claims] == pytest.approx(
+        holm([c.p_value for c in held.claims])
+    )
+    assert "Holm over 4 claims" in held.summary and "Holm" not in raw.summary
+
+
+def test_bad_verdict_arguments():
+    rows = rows_of([(*TAWM, lambda dt, s, e: 0.0), (*BASE, lambda dt, s, e: 0.0)], [0.1])
+    for bad in (0, -1.0, True, "0.1"):
+        with pytest.raises(ValueError, match="train_dt must be a positive number of seconds"):
+            verdict(rows, train_dt=bad)
+    for bad in (-0.1, True, float("nan")):
+        with pytest.raises(ValueError, match="margin must be a number >= 0"):
+            verdict(rows, train_dt=0.1, margin=bad)
+    with pytest.raises(ValueError, match=r"correction must be one of \['holm', 'none'\]"):
+        verdict(rows, train_dt=0.1, correction="bonferroni")
+    with pytest.raises(ValueError, match=r"level must lie in \(0, 1\)"):
+        verdict(rows, train_dt=0.1, level=95)
+
+
+def test_a_verdict_is_data():
+    rows = rows_of(
+        [
+            (*TAWM, lambda dt, s, e: start(s, e) + 0.1 + wiggle(s, e)),
+            (*BASE, lambda dt, s, e: start(s, e)),
+        ],
+        [0.1, 0.2],
+        seeds=(0, 1, 2),
+    )
+    result = verdict(rows, train_dt=0.1, margin=0.02)
+    assert isinstance(result, Verdict) and all(isinstance(c, Claim) for c in result.claims)
+    assert result.unit == "seed" and result.margin == 0.02 and result.level == 0.95
+    table = result.table()
+    assert table.splitlines()[0].startswith("| Δt [s] | candidate | baseline | difference |")
+    assert "| 0.1 (train) | tawm | base | +0.100 |" in table and result.summary in table
+    assert result.lines()[-1] == result.summary
+    assert result.markdown() == "".join(f"- {line}\n" for line in result.lines())

@@ -1,0 +1,58 @@
+"""The committed reports say what their records say: each results/**/sweep.md is made again
+from its sweep.csv by today's code, and each env config's margin follows the rule from the
+records in results/margins (numbers that cannot drift)."""
+
+import re
+import sys
+from pathlib import Path
+
+import pytest
+
+from torchrl_tawm import read_csv, verdict
+from torchrl_tawm.report import markdown_table
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "examples"))
+REPORTS = sorted(p for p in (ROOT / "results").rglob("sweep.md"))
+
+
+def env_of(report: Path) -> str:
+    found = re.search(r"Env config: `([\w-]+)`", report.read_text())
+    assert found, f"{report} does not name its env config (recipe.study.provenance)"
+    return found.group(1)
+
+
+@pytest.mark.parametrize("report", REPORTS, ids=lambda p: str(p.parent.relative_to(ROOT)))
+def test_each_report_is_its_records_judged_by_todays_verdict(report):
+    from recipe.config import compose_config, env_margin
+
+    text = report.read_text()
+    assert re.search(r"Commit: `[0-9a-f]{7}", text), f"{report} names no commit"
+    assert "Wall time: " in text and "Command: `" in text
+    cfg = compose_config([f"env={env_of(report)}"])
+    rows = read_csv(report.with_suffix(".csv"))
+    claims = verdict(rows, train_dt=float(cfg.env.default_dt), margin=env_margin(cfg.env))
+    assert markdown_table(rows) in text
+    assert "## Claims\n\n" + claims.table() in text
+
+
+def test_reports_are_found():
+    assert len(REPORTS) >= 10
+
+
+@pytest.mark.parametrize(
+    "env, baseline_rows",
+    [("pendulum", "pendulum_seeds"), ("dmc-cartpole-swingup", "dmc-cartpole-swingup")],
+)
+def test_each_margin_follows_the_rule_from_development_records(env, baseline_rows):
+    from recipe.config import compose_config
+    from recipe.study import margin_by_rule
+
+    cfg = compose_config([f"env={env}"])
+    baseline = read_csv(ROOT / "results" / baseline_rows / "sweep.csv")
+    assert {row["episode_set"] for row in baseline} == {"dev"}
+    assert {row["seed"] for row in baseline} == {"0", "1", "2"}  # config.yaml's dev_seeds
+    random = read_csv(ROOT / "results" / "margins" / f"{env}-random-action.csv")
+    assert {row["episode_set"] for row in random} == {"dev"} and len(random) == 10
+    margin, _, _ = margin_by_rule(baseline, random, float(cfg.env.default_dt))
+    assert cfg.env.margin == margin

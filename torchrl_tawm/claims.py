@@ -1,0 +1,507 @@
+"""The paper's claims as typed data, judged with the trained model as the unit.
+
+A sweep's rows (:mod:`torchrl_tawm.records`) say what each model is in their ``role``
+column: ``time-aware`` models are the candidates, ``fixed-dt`` models the baselines they
+are compared with, and ``reference`` models (zero action, an oracle trained at another Δt)
+are reported beside the comparison, never one of its sides. :func:`verdict` makes one
+:class:`Claim` per candidate, baseline and evaluation Δt:
+
+- **The unit is the trained model.** Every model meets the same initial states (episode
+  ``i`` of a Δt is seeded alike for every model and training seed), so the difference is
+  paired per episode; each training seed's mean paired difference is one observation,
+  and the interval is the Student-t interval over seeds. With a single training seed the
+  episodes are the unit and the claim speaks for that one model only (``unit="episode"``).
+- **Above the training Δt** the claim is that the candidate is *clearly above*: the test
+  of ``difference > 0``. **At and below it**, that it is *not below* within the margin
+  ``δ``: the test of ``difference > −δ``, δ a practical-equivalence margin stated
+  before the study (each env config's ``margin``).
+- **One family.** Each claim's one-sided p-value is adjusted by Holm's step-down method
+  over every claim the verdict makes (``correction="holm"``), and a claim is shown when
+  its adjusted p-value is below ``(1 − level) / 2``; without correction that is the
+  lower end of its ``level`` interval lying above the threshold.
+- **Nothing vanishes.** A candidate, baseline and Δt where one of the two has no rows is
+  a claim *not made*, which counts as not shown; baselines whose rows are identical at a
+  Δt (TD-MPC2's ``repeat`` and ``adjusted`` at and below its training Δt, the same policy
+  on the same episodes) make one claim, named ``a = b``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from torchrl_tawm.dt import DT_RTOL
+from torchrl_tawm.records import ROLES
+from torchrl_tawm.records import rows_of as _rows
+
+__all__ = ["Claim", "Verdict", "verdict", "holm", "seed_means", "roles_of"]
+
+#: the regimes of a claim: above the training Δt, at it, below it
+REGIMES = ("above", "train", "below")
+#: the outcomes of a claim
+OUTCOMES = ("shown", "not shown", "not made")
+#: the family-wise corrections :func:`verdict` knows
+CORRECTIONS = ("holm", "none")
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One comparison of a candidate with a baseline at one evaluation Δt.
+
+    Attributes:
+        candidate (str): the time-aware model.
+        baseline (str): the fixed-Δt model, or ``"a = b"`` for baselines whose rows are
+            identical at this Δt.
+        dt (float): the evaluation Δt, in seconds.
+        regime (str): ``"above"``, ``"train"`` or ``"below"`` the training Δt.
+        threshold (float): what the difference must exceed: ``0`` above the training
+            Δt, ``−margin`` at and below it.
+        difference (float or None): the mean paired difference, candidate minus
+            baseline (the mean of the seeds' means with ``unit="seed"``).
+        low, high (float or None): the interval of ``difference`` at the verdict's level.
+        n (int): the observations: training seeds, or episodes with ``unit="episode"``.
+        unit (str): ``"seed"`` or ``"episode"``.
+        p_value (float or None): the one-sided p-value of ``difference > threshold``.
+        p_adjusted (float or None): ``p_value`` after the family's correction.
+        outcome (str): ``"shown"``, ``"not shown"`` or ``"not made"``.
+        per_seed (tuple of (int, float)): each training seed's mean paired difference.
+        candidate_mean, baseline_mean (float or None): each model's mean at ``dt``
+            (over the same observations).
+        reason (str): why a claim was not made; empty otherwise.
+    """
+
+    candidate: str
+    baseline: str
+    dt: float
+    regime: str
+    threshold: float
+    difference: float | None
+    low: float | None
+    high: float | None
+    n: int
+    unit: str
+    p_value: float | None
+    p_adjusted: float | None
+    outcome: str
+    per_seed: tuple[tuple[int, float], ...] = ()
+    candidate_mean: float | None = None
+    baseline_mean: float | None = None
+    reason: str = ""
+
+    @property
+    def shown(self) -> bool:
+        """Whether the claim was made and shown."""
+        return self.outcome == "shown"
+
+    @property
+    def word(self) -> str:
+        """What the claim found, in words.
+
+        ``clearly above`` / ``NOT clearly above`` above the training Δt; ``not below``
+        (``not below, above`` when the interval lies above zero), ``BELOW`` (the whole
+        interval lies below the threshold) or ``NOT shown not below`` at and below it;
+        ``not made`` for a claim that could not be made.
+        """
+        if self.outcome == "not made":
+            return "not made"
+        if self.regime == "above":
+            return "clearly above" if self.shown else "NOT clearly above"
+        if self.shown:
+            return "not below, above" if self.low is not None and self.low > 0 else "not below"
+        if self.high is not None and self.high < self.threshold:
+            return "BELOW"
+        return "NOT shown not below"
+
+    def line(self) -> str:
+        """The claim in one line, e.g. for a report's bullet list."""
+        where = f"Δt={self.dt:g}{' (training)' if self.regime == 'train' else ''}"
+        if self.outcome == "not made":
+            return f"{where}: {self.candidate} vs {self.baseline}: not made ({self.reason})"
+        test = "> 0" if self.regime == "above" else f"> −{-self.threshold:g}"
+        p = "" if self.p_adjusted is None else f", p={self.p_adjusted:.3g}"
+        interval = "" if self.low is None else f" [{self.low:+.3f}, {self.high:+.3f}]"
+        return (
+            f"{where}: {self.candidate} {self.candidate_mean:.3f} vs {self.baseline} "
+            f"{self.baseline_mean:.3f}; difference {self.difference:+.3f}{interval} "
+            f"(n={self.n} {self.unit}{'s' if self.n != 1 else ''}, test {test}{p}): {self.word}"
+        )
+
+
+@dataclass
+class Verdict:
+    """What :func:`verdict` found: its claims and how they were judged.
+
+    Attributes:
+        claims (list of Claim): above the training Δt, at it, then below it, per
+            candidate.
+        margin (float): the margin δ of the claims at and below the training Δt.
+        level (float): the confidence level of the intervals.
+        correction (str): ``"holm"`` or ``"none"``.
+        unit (str): ``"seed"``, ``"episode"``, or ``"mixed"`` if claims differ.
+        references (list of str): the models reported beside the comparison.
+        reason (str): why no claim was made at all; empty otherwise.
+
+    Examples:
+        >>> from torchrl_tawm import verdict
+        >>> rows = [
+        ...     {"model": m, "role": r, "seed": s, "dt": 0.2, "episode": e,
+        ...      "time_avg_reward": base + 0.1 * s + 0.01 * e + (0.02 * s if m == "tawm" else 0)}
+        ...     for m, r, base in (("tawm", "time-aware", -0.8), ("base", "fixed-dt", -1.6))
+        ...     for s in range(3) for e in range(3)
+        ... ]
+        >>> result = verdict(rows, train_dt=0.1)
+        >>> result.shown, result.summary
+        (True, 'every claim shown (1 claim; unit: training seed, n=3; 95% intervals, Holm over 1 claim)')
+        >>> claim = result.claims[0]
+        >>> claim.word, claim.n, claim.unit, round(claim.difference, 3)
+        ('clearly above', 3, 'seed', 0.82)
+    """
+
+    claims: list[Claim]
+    margin: float = 0.0
+    level: float = 0.95
+    correction: str = "holm"
+    references: list[str] = field(default_factory=list)
+    reason: str = ""
+
+    @property
+    def failed(self) -> list[Claim]:
+        """The claims not shown, those not made included."""
+        return [claim for claim in self.claims if not claim.shown]
+
+    @property
+    def shown(self) -> bool:
+        """Whether there was at least one claim and every one was shown."""
+        return bool(self.claims) and not self.failed
+
+    @property
+    def unit(self) -> str:
+        units = {claim.unit for claim in self.claims if claim.outcome != "not made"}
+        return units.pop() if len(units) == 1 else ("mixed" if units else "")
+
+    @property
+    def summary(self) -> str:
+        """``every claim shown (…)``, ``K of N claims not shown (…)``, or ``no claim made: …``."""
+        if not self.claims:
+            return f"no claim made: {self.reason}"
+        n = len(self.claims)
+        made = [c for c in self.claims if c.outcome != "not made"]
+        units = {c.unit for c in made}
+        ns = sorted({c.n for c in made})
+        if units == {"seed"}:
+            unit = (
+                f"unit: training seed, n={ns[0]}"
+                if len(ns) == 1
+                else (f"unit: training seed, n={ns[0]}–{ns[-1]}")
+            )
+        elif units == {"episode"}:
+            unit = "unit: episode (one trained model per method: speaks for those models only)"
+        else:
+            unit = "units: mixed"
+        how = f"{self.level:.0%} intervals"
+        if self.correction == "holm":
+            how += f", Holm over {len(made)} claim{'s' if len(made) != 1 else ''}"
+        if self.margin:
+            how += f", margin {self.margin:g}"
+        context = f"{n} claim{'s' if n != 1 else ''}; {unit}; {how}"
+        failed = self.failed
+        if not failed:
+            return f"every claim shown ({context})"
+        not_made = sum(c.outcome == "not made" for c in failed)
+        extra = f", {not_made} not made" if not_made else ""
+        return f"{len(failed)} of {n} claims not shown{extra} ({context})"
+
+    def lines(self) -> list[str]:
+        """Each claim's line, then the summary."""
+        return [claim.line() for claim in self.claims] + [self.summary]
+
+    def markdown(self) -> str:
+        """The claims and the summary as a bullet list."""
+        return "".join(f"- {line}\n" for line in self.lines())
+
+    def table(self) -> str:
+        """The claims as a markdown table (one row each), then the summary."""
+        lines = [
+            "| Δt [s] | candidate | baseline | difference | interval | n | p (adj.) | outcome |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for c in self.claims:
+            if c.outcome == "not made":
+                lines.append(f"| {c.dt:g} | {c.candidate} | {c.baseline} | | | | | not made |")
+                continue
+            interval = "" if c.low is None else f"[{c.low:+.3f}, {c.high:+.3f}]"
+            p = "" if c.p_adjusted is None else f"{c.p_adjusted:.3g}"
+            lines.append(
+                f"| {c.dt:g}{' (train)' if c.regime == 'train' else ''} | {c.candidate} | "
+                f"{c.baseline} | {c.difference:+.3f} | {interval} | {c.n} {c.unit}s | {p} | "
+                f"{c.word} |"
+            )
+        return "\n".join(lines) + f"\n\n{self.summary}\n"
+
+
+def roles_of(records: Iterable[Any]) -> dict[str, str]:
+    """Each model's role, read from the rows' ``role`` column.
+
+    Raises:
+        ValueError: if a row has no role, a role is not one of
+            :data:`~torchrl_tawm.records.ROLES`, or a model's rows disagree.
+
+    Examples:
+        >>> roles_of([{"model": "a", "role": "time-aware"}, {"model": "b", "role": "reference"}])
+        {'a': 'time-aware', 'b': 'reference'}
+    """
+    roles: dict[str, str] = {}
+    for row in _rows(records):
+        model, role = str(row["model"]), row.get("role")
+        if role not in ROLES:
+            raise ValueError(
+                f"The rows of {model!r} have role {role!r}; every row needs one of "
+                f"{list(ROLES)} in its 'role' column (SweepAgent(role=...) records it)."
+            )
+        if roles.setdefault(model, role) != role:
+            raise ValueError(
+                f"The rows of {model!r} disagree on its role: {roles[model]!r}, {role!r}."
+            )
+    return roles
+
+
+def seed_means(
+    records: Iterable[Any], model: str, dt: float, metric: str = "time_avg_reward"
+) -> dict[int, dict[int, float]]:
+    """``{training seed: {episode: value}}`` of ``model`` at ``dt``.
+
+    Examples:
+        >>> rows = [{"model": "a", "seed": s, "dt": 0.1, "episode": e, "time_avg_reward": s + e}
+        ...         for s in (0, 1) for e in (0, 1)]
+        >>> seed_means(rows, "a", 0.1)
+        {0: {0: 0.0, 1: 1.0}, 1: {0: 1.0, 1: 2.0}}
+    """
+    found: dict[int, dict[int, float]] = {}
+    for row in _rows(records):
+        if str(row["model"]) == model and _same_dt(float(row["dt"]), dt):
+            value = row.get(metric)
+            if value is not None and value != "":
+                found.setdefault(int(row.get("seed", 0)), {})[int(row["episode"])] = float(value)
+    return found
+
+
+def holm(p_values: Sequence[float]) -> list[float]:
+    """Holm's step-down adjustment of ``p_values`` (family-wise error control).
+
+    Examples:
+        >>> [round(p, 3) for p in holm([0.01, 0.04, 0.03])]
+        [0.03, 0.06, 0.06]
+    """
+    m = len(p_values)
+    order = sorted(range(m), key=lambda i: p_values[i])
+    adjusted = [0.0] * m
+    running = 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (m - rank) * p_values[i]))
+        adjusted[i] = running
+    return adjusted
+
+
+def _same_dt(a: float, b: float) -> bool:
+    return abs(a - b) <= DT_RTOL * max(abs(a), abs(b))
+
+
+def _t_test(
+    values: Sequence[float], threshold: float, level: float
+) -> tuple[float, float, float, float]:
+    """Mean, interval ends and the one-sided p-value of ``mean > threshold`` (Student t)."""
+    from scipy import stats
+
+    n = len(values)
+    mean = sum(values) / n
+    var = sum((v - mean) ** 2 for v in values) / (n - 1)
+    se = math.sqrt(var / n)
+    half = float(stats.t.ppf((1 + level) / 2, n - 1)) * se
+    if se == 0:
+        p = 0.0 if mean > threshold else 1.0
+    else:
+        p = float(stats.t.sf((mean - threshold) / se, n - 1))
+    return mean, mean - half, mean + half, p
+
+
+def _regime(dt: float, train_dt: float) -> str:
+    if _same_dt(dt, train_dt):
+        return "train"
+    return "above" if dt > train_dt else "below"
+
+
+def verdict(
+    records: Iterable[Any],
+    *,
+    train_dt: float,
+    margin: float = 0.0,
+    level: float = 0.95,
+    correction: str = "holm",
+    metric: str = "time_avg_reward",
+) -> Verdict:
+    """The paper's claims on a sweep's rows, with the trained model as the unit.
+
+    Args:
+        records: the sweep's rows (or records), each with a ``role``.
+
+    Keyword Args:
+        train_dt (float): the baselines' training Δt, in seconds.
+        margin (float, optional): the practical-equivalence margin δ ≥ 0 of the claims
+            at and below the training Δt (*not below* means ``difference > −δ``), in
+            the metric's units. Defaults to ``0``: with no margin, *not below* is shown
+            only when the interval lies above zero; state the task's.
+        level (float, optional): the confidence level of the intervals; a claim's
+            one-sided test is at ``(1 − level) / 2``. Defaults to ``0.95``.
+        correction (str, optional): ``"holm"`` (Holm's method over every claim made)
+            or ``"none"``. Defaults to ``"holm"``.
+        metric (str, optional): the column compared. Defaults to ``"time_avg_reward"``.
+
+    Returns:
+        A :class:`Verdict`.
+
+    Raises:
+        ValueError: if ``train_dt`` is not a positive number of seconds, ``margin``
+            is negative, ``level`` is not in (0, 1), ``correction`` is unknown, or a
+            row has no valid role.
+
+    Examples:
+        >>> from torchrl_tawm.claims import verdict
+        >>> rows = [
+        ...     {"model": m, "role": r, "seed": 0, "dt": dt, "episode": e,
+        ...      "time_avg_reward": -1.0 + bonus * dt + 0.01 * e * (1 + bonus)}
+        ...     for m, r, bonus in (("tawm", "time-aware", 2.0), ("base", "fixed-dt", 0.0))
+        ...     for dt in (0.1, 0.2) for e in range(4)
+        ... ]
+        >>> result = verdict(rows, train_dt=0.1, margin=0.05)
+        >>> [(c.dt, c.regime, c.unit, c.word) for c in result.claims]
+        [(0.2, 'above', 'episode', 'clearly above'), (0.1, 'train', 'episode', 'not below, above')]
+        >>> verdict([r for r in rows if r["model"] == "tawm"], train_dt=0.1).summary
+        "no claim made: no fixed-dt model (a baseline) among the models {'tawm': 'time-aware'}"
+    """
+    if isinstance(train_dt, bool) or not isinstance(train_dt, (int, float)) or not train_dt > 0:
+        raise ValueError(f"train_dt must be a positive number of seconds, got {train_dt!r}.")
+    if isinstance(margin, bool) or not isinstance(margin, (int, float)) or not margin >= 0:
+        raise ValueError(
+            f"margin must be a number >= 0 (the practical-equivalence margin, in the metric's "
+            f"units), got {margin!r}."
+        )
+    if not 0 < level < 1:
+        raise ValueError(f"level must lie in (0, 1), got {level!r}.")
+    if correction not in CORRECTIONS:
+        raise ValueError(f"correction must be one of {list(CORRECTIONS)}, got {correction!r}.")
+    rows = _rows(records)
+    roles = roles_of(rows)
+    candidates = sorted(m for m, r in roles.items() if r == "time-aware")
+    baselines = sorted(m for m, r in roles.items() if r == "fixed-dt")
+    references = sorted(m for m, r in roles.items() if r == "reference")
+    result = Verdict([], float(margin), level, correction, references)
+    if not candidates:
+        result.reason = f"no time-aware model (a candidate) among the models {roles}"
+        return result
+    if not baselines:
+        result.reason = f"no fixed-dt model (a baseline) among the models {roles}"
+        return result
+    compared = set(candidates) | set(baselines)
+    dts = sorted({float(r["dt"]) for r in rows if r["model"] in compared})
+    dts = [dt for i, dt in enumerate(dts) if i == 0 or not _same_dt(dt, dts[i - 1])]
+    data = {(m, dt): seed_means(rows, m, dt, metric) for m in compared for dt in dts}
+
+    pending: list[dict] = []
+    for candidate in candidates:
+        for regime in REGIMES:
+            for dt in dts:
+                if _regime(dt, train_dt) != regime:
+                    continue
+                for group in _baseline_groups(baselines, dt, data):
+                    pending.append(_claim(candidate, group, dt, regime, data, margin, level))
+    made = [c for c in pending if c["outcome"] != "not made"]
+    if correction == "holm" and made:
+        for c, p in zip(made, holm([c["p_value"] for c in made]), strict=True):
+            c["p_adjusted"] = p
+    else:
+        for c in made:
+            c["p_adjusted"] = c["p_value"]
+    alpha = (1 - level) / 2
+    for c in made:
+        c["outcome"] = "shown" if c["p_adjusted"] < alpha else "not shown"
+    result.claims = [Claim(**c) for c in pending]
+    return result
+
+
+def _baseline_groups(
+    baselines: list[str], dt: float, data: dict[tuple[str, float], dict[int, dict[int, float]]]
+) -> list[tuple[str, ...]]:
+    """The baselines at ``dt``, those with identical rows (non-empty) in one group."""
+    groups: list[tuple[str, ...]] = []
+    for b in baselines:
+        for i, group in enumerate(groups):
+            if data[(b, dt)] and data[(b, dt)] == data[(group[0], dt)]:
+                groups[i] = (*group, b)
+                break
+        else:
+            groups.append((b,))
+    return groups
+
+
+def _claim(
+    candidate: str,
+    group: tuple[str, ...],
+    dt: float,
+    regime: str,
+    data: dict[tuple[str, float], dict[int, dict[int, float]]],
+    margin: float,
+    level: float,
+) -> dict:
+    threshold = 0.0 if regime == "above" else -float(margin)
+    name = " = ".join(group)
+    a, b = data[(candidate, dt)], data[(group[0], dt)]
+    claim = {
+        "candidate": candidate,
+        "baseline": name,
+        "dt": dt,
+        "regime": regime,
+        "threshold": threshold,
+        "difference": None,
+        "low": None,
+        "high": None,
+        "n": 0,
+        "unit": "seed",
+        "p_value": None,
+        "p_adjusted": None,
+        "outcome": "not made",
+    }
+    missing = [m for m, d in ((candidate, a), (name, b)) if not d]
+    if missing:
+        claim["reason"] = f"no rows of {' or '.join(missing)} at this Δt"
+        return claim
+    per_seed, means_a, means_b = [], [], []
+    for seed in sorted(a.keys() & b.keys()):
+        common = sorted(a[seed].keys() & b[seed].keys())
+        if common:
+            per_seed.append((seed, sum(a[seed][e] - b[seed][e] for e in common) / len(common)))
+            means_a.append(sum(a[seed][e] for e in common) / len(common))
+            means_b.append(sum(b[seed][e] for e in common) / len(common))
+    if not per_seed:
+        claim["reason"] = "no training seed and episode in both"
+        return claim
+    if len(per_seed) >= 2:
+        values = [d for _, d in per_seed]
+        claim["n"], claim["unit"] = len(values), "seed"
+    else:
+        (seed,) = [s for s, _ in per_seed]
+        common = sorted(a[seed].keys() & b[seed].keys())
+        values = [a[seed][e] - b[seed][e] for e in common]
+        claim["n"], claim["unit"] = len(values), "episode"
+    claim["per_seed"] = tuple(per_seed)
+    claim["candidate_mean"] = sum(means_a) / len(means_a)
+    claim["baseline_mean"] = sum(means_b) / len(means_b)
+    if len(values) < 2:
+        claim["difference"] = values[0]
+        claim["reason"] = "one observation: no interval"
+        claim["outcome"] = "not made"
+        return claim
+    mean, low, high, p = _t_test(values, threshold, level)
+    claim.update(difference=mean, low=low, high=high, p_value=p, outcome="pending")
+    return claim
