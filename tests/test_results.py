@@ -42,7 +42,13 @@ def test_reports_are_found():
 
 @pytest.mark.parametrize(
     "env, baseline_rows",
-    [("pendulum", "pendulum_seeds"), ("dmc-cartpole-swingup", "dmc-cartpole-swingup")],
+    [
+        ("pendulum", "pendulum_seeds"),
+        ("dmc-cartpole-swingup", "dmc-cartpole-swingup"),
+        ("pde-wave", "pde-wave"),
+        ("pde-allen-cahn", "pde-allen-cahn"),
+        ("pde-burgers", "pde-burgers"),
+    ],
 )
 def test_each_margin_follows_the_rule_from_development_records(env, baseline_rows):
     from recipe.config import compose_config
@@ -53,6 +59,7 @@ def test_each_margin_follows_the_rule_from_development_records(env, baseline_row
     assert {row["episode_set"] for row in baseline} == {"dev"}
     assert {row["seed"] for row in baseline} == {"0", "1", "2"}  # config.yaml's dev_seeds
     random = read_csv(ROOT / "results" / "margins" / f"{env}-random-action.csv")
+    assert {row["model"] for row in random} == {"random-action"}
     assert {row["episode_set"] for row in random} == {"dev"} and len(random) == 10
     margin, _, _ = margin_by_rule(baseline, random, float(cfg.env.default_dt))
     assert cfg.env.margin == margin
