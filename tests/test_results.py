@@ -63,3 +63,20 @@ def test_each_margin_follows_the_rule_from_development_records(env, baseline_row
     assert {row["episode_set"] for row in random} == {"dev"} and len(random) == 10
     margin, _, _ = margin_by_rule(baseline, random, float(cfg.env.default_dt))
     assert cfg.env.margin == margin
+
+
+def _reports_text() -> str:
+    return "\n".join(report.read_text() for report in REPORTS)
+
+
+@pytest.mark.parametrize("page", ["README.md", "docs/results.md"])
+def test_numbers_in_prose_come_from_the_reports(page):
+    # every claim row a page quotes is a report's row, and every signed figure (a difference
+    # or a seed's) and every "mean ± half-width" it quotes is in a report
+    text = (ROOT / page).read_text().replace("−", "-")
+    reports = _reports_text()
+    rows = [line for line in text.splitlines() if re.match(r"\| \d", line)]
+    for row in rows:
+        assert row in reports, f"{page}: the row {row!r} is in no report under results/"
+    for figure in re.findall(r"[+-]\d+\.\d{3}\b|\d+\.\d+ ± \d+\.\d+", text):
+        assert figure in reports, f"{page} quotes {figure}, which no report under results/ holds"

@@ -222,21 +222,24 @@ class Verdict:
         return "".join(f"- {line}\n" for line in self.lines())
 
     def table(self) -> str:
-        """The claims as a markdown table (one row each), then the summary."""
+        """The claims as a markdown table (one row each, with each training seed's mean
+        difference where the seeds are the unit), then the summary."""
         lines = [
-            "| Δt [s] | candidate | baseline | difference | interval | n | p (adj.) | outcome |",
-            "|---|---|---|---|---|---|---|---|",
+            "| Δt [s] | candidate | baseline | difference | interval | n | p (adj.) | outcome "
+            "| per seed |",
+            "|---|---|---|---|---|---|---|---|---|",
         ]
         for c in self.claims:
             if c.outcome == "not made":
-                lines.append(f"| {c.dt:g} | {c.candidate} | {c.baseline} | | | | | not made |")
+                lines.append(f"| {c.dt:g} | {c.candidate} | {c.baseline} | | | | | not made | |")
                 continue
             interval = "" if c.low is None else f"[{c.low:+.3f}, {c.high:+.3f}]"
             p = "" if c.p_adjusted is None else f"{c.p_adjusted:.3g}"
+            seeds = " ".join(f"{d:+.3f}" for _, d in c.per_seed) if c.unit == "seed" else ""
             lines.append(
                 f"| {c.dt:g}{' (train)' if c.regime == 'train' else ''} | {c.candidate} | "
                 f"{c.baseline} | {c.difference:+.3f} | {interval} | {c.n} {c.unit}s | {p} | "
-                f"{c.word} |"
+                f"{c.word} | {seeds} |"
             )
         return "\n".join(lines) + f"\n\n{self.summary}\n"
 
