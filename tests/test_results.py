@@ -69,7 +69,7 @@ def _reports_text() -> str:
     return "\n".join(report.read_text() for report in REPORTS)
 
 
-@pytest.mark.parametrize("page", ["README.md", "docs/results.md"])
+@pytest.mark.parametrize("page", ["README.md", "docs/results.md", "docs/dmc.md"])
 def test_numbers_in_prose_come_from_the_reports(page):
     # every claim row a page quotes is a report's row, and every signed figure (a difference
     # or a seed's) and every "mean ± half-width" it quotes is in a report

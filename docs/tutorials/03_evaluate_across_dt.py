@@ -117,7 +117,8 @@ print(path.name, len(read_csv(path)), "rows")
 #
 # ``python examples/main_job.py`` trains TAWM-Euler (Δt drawn uniformly in [0.01, 0.2] s per
 # episode) and TorchRL's TD-MPC2 (at 0.05 s) on Pendulum, sweeps Δt from 0.01 to 0.2 s with 30
-# episodes of 10 s each, and writes ``results/pendulum_main/sweep.csv``. Its records:
+# episodes of 10 s each, and writes ``results/pendulum_main/sweep.csv``. Its records (one
+# trained model per method, so each model's interval is over its 30 episodes):
 from torchrl_tawm.report import markdown_table
 
 candidates = [
@@ -149,16 +150,20 @@ for dt in (0.05, 0.1, 0.2):
 # The verdict
 # -----------
 #
-# :func:`~torchrl_tawm.verdict` checks the paper's claims on those differences: above the
-# baseline's training Δt the time-aware model is *clearly above* each baseline (the interval of
-# the paired difference lies above zero), and at the training Δt it is within noise or above.
-# It tells the models apart by the integrator their records name (``"none"``: a fixed-Δt
-# baseline).
+# :func:`~torchrl_tawm.verdict` checks the paper's claims on those differences, one
+# :class:`~torchrl_tawm.Claim` per time-aware model, baseline and Δt: above the baseline's
+# training Δt that the time-aware model is *clearly above* it (a one-sided test of
+# difference > 0), at and below it that it is *not below* within a margin δ (difference > −δ;
+# Pendulum's env config states 0.118), with Holm's method over the claims. It reads what each
+# model is from the records' ``role`` column. With several training seeds each seed's mean
+# difference is one observation; this study has one trained model per method, so the episodes
+# are the unit and the summary says its claims speak for these two models only.
 from torchrl_tawm import verdict
 
-result = verdict(study, train_dt=0.05)
-print("\n".join(result.claims))
-print(result.summary)
+result = verdict(study, train_dt=0.05, margin=0.118)
+claim = result.claims[0]
+print(claim.dt, claim.baseline, f"{claim.difference:+.3f}", claim.unit, claim.word)
+print(result.table())
 
 # %%
 # The plot
