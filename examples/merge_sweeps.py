@@ -47,6 +47,49 @@ def merge(paths: list[str | Path]) -> list[dict]:
     return rows
 
 
+def budget_table(path: str | Path) -> str:
+    """Each model's runs, steps, updates, episodes and simulated time (mean, min–max over runs).
+
+    Examples:
+        >>> import tempfile
+        >>> path = Path(tempfile.mkdtemp()) / "budgets.csv"
+        >>> _ = path.write_text(
+        ...     "run,model,seed,steps,updates,episodes,simulated_time,mean_dt,buffer_transitions\\n"
+        ...     "a-seed0,a,0,100,90,3,5.0,0.05,100\\na-seed1,a,1,100,90,4,7.0,0.07,100\\n"
+        ... )
+        >>> print(budget_table(path))
+        | model | runs | steps | updates | episodes | simulated time [s] |
+        |---|---|---|---|---|---|
+        | a | 2 | 100 | 90 | 3.5 (3.0–4.0) | 6.0 (5.0–7.0) |
+        <BLANKLINE>
+    """
+    import csv
+
+    by_model: dict[str, list[dict]] = {}
+    with Path(path).open() as file:
+        for row in csv.DictReader(file):
+            by_model.setdefault(row["model"], []).append(row)
+
+    def spread(rows: list[dict], key: str, fmt: str) -> str:
+        values = [float(r[key]) for r in rows]
+        mean = sum(values) / len(values)
+        if min(values) == max(values):
+            return f"{mean:{fmt}}"
+        return f"{mean:{fmt}} ({min(values):{fmt}}–{max(values):{fmt}})"
+
+    lines = [
+        "| model | runs | steps | updates | episodes | simulated time [s] |",
+        "|---|---|---|---|---|---|",
+    ]
+    for model, rows in sorted(by_model.items()):
+        lines.append(
+            f"| {model} | {len(rows)} | {spread(rows, 'steps', '.0f')} | "
+            f"{spread(rows, 'updates', '.0f')} | {spread(rows, 'episodes', '.1f')} | "
+            f"{spread(rows, 'simulated_time', '.1f')} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("csvs", nargs="+", help="sweep CSV files")
@@ -63,6 +106,11 @@ def main(argv: list[str] | None = None) -> None:
         "--wall-time", type=float, default=None, help="the study's wall time, in seconds"
     )
     parser.add_argument("--notes", default="", help="a sentence on the study's settings")
+    parser.add_argument(
+        "--budgets",
+        default=None,
+        help="a coverage/budgets.csv (examples/coverage.py): its per-model means go in the report",
+    )
     parser.add_argument(
         "--reference",
         help="a model: also tabulate every other model's per-episode difference from it",
@@ -84,7 +132,12 @@ def main(argv: list[str] | None = None) -> None:
         command=command,
         notes=provenance(args.env, commit=args.commit, wall_time=args.wall_time)
         + (f" {args.notes.strip()}" if args.notes else "")
-        + f" From: {', '.join(args.csvs)}.",
+        + f" From: {', '.join(args.csvs)}."
+        + (
+            f"\n\nThe training runs' budgets ({args.budgets}):\n\n{budget_table(args.budgets)}"
+            if args.budgets
+            else ""
+        ),
         reference=args.reference,
         margin=env_margin(cfg.env),
     )

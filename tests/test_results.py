@@ -80,3 +80,14 @@ def test_numbers_in_prose_come_from_the_reports(page):
         assert row in reports, f"{page}: the row {row!r} is in no report under results/"
     for figure in re.findall(r"[+-]\d+\.\d{3}\b|\d+\.\d+ ± \d+\.\d+", text):
         assert figure in reports, f"{page} quotes {figure}, which no report under results/ holds"
+
+
+@pytest.mark.parametrize("module", ["recipe.study", "recipe.coverage", "merge_sweeps"])
+def test_the_protocol_helpers_examples_hold(module):
+    # the examples/ tree is not collected as doctests (pyproject's testpaths): these are the
+    # Examples of the protocol's helpers there (margin rule, provenance, octaves, budgets)
+    import doctest
+    import importlib
+
+    result = doctest.testmod(importlib.import_module(module))
+    assert result.attempted > 0 and result.failed == 0
