@@ -56,6 +56,14 @@ def main(argv: list[str] | None = None) -> None:
         "--steps", type=int, default=None, help="environment steps per model (config.yaml's)"
     )
     parser.add_argument(
+        "--simulated-time",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="instead of --steps: train each run for the steps whose data span SECONDS of "
+        "simulated time (its own Δt draws; recipe.coverage.steps_for_simulated_time)",
+    )
+    parser.add_argument(
         "--seeds",
         type=int,
         nargs="+",
@@ -97,6 +105,10 @@ def main(argv: list[str] | None = None) -> None:
     )
     args = parser.parse_intermixed_args(argv)  # Hydra overrides may follow the options
 
+    if args.steps is not None and args.simulated_time is not None:
+        parser.error("--steps and --simulated-time are two budgets: give one")
+    if args.simulated_time is not None and not args.simulated_time > 0:
+        parser.error(f"--simulated-time must be positive seconds, got {args.simulated_time}")
     cfg = compose_config(args.overrides)
     if args.seeds is None:
         args.seeds = [0] if args.episode_set == "dev" else [int(s) for s in cfg.test_seeds]
@@ -124,6 +136,19 @@ def main(argv: list[str] | None = None) -> None:
     command = shlex.join(["python", *sys.argv])
     (out / "command.txt").write_text(command + "\n")
     started = time.perf_counter()
+    run_steps: dict[str, list[str]] = {}
+    if args.simulated_time is not None:
+        from recipe.coverage import steps_for_simulated_time
+
+        for name, (variant, _) in run_dirs.items():
+            run_cfg = compose_config(
+                [*args.overrides, f"model={variant}", f"seed={name.rsplit('seed', 1)[1]}"]
+            )
+            n = steps_for_simulated_time(run_cfg, args.simulated_time)
+            run_steps[name] = [f"total_steps={n}"]
+            print(f"[{name}] {n} steps span {args.simulated_time:g} s of simulated time")
+    elif args.steps is not None:
+        run_steps = {name: [f"total_steps={args.steps}"] for name in run_dirs}
     if not args.skip_training:
         commands = {
             name: [
@@ -133,7 +158,7 @@ def main(argv: list[str] | None = None) -> None:
                 f"model.name={variant}",
                 f"seed={name.rsplit('seed', 1)[1]}",
                 f"run_dir={run_dir}",
-                *([] if args.steps is None else [f"total_steps={args.steps}"]),
+                *run_steps.get(name, []),
                 "threads=1",
                 *([] if args.preset is None else [f"model.preset={args.preset}"]),
                 *(["resume=true"] if args.resume and has_checkpoints(run_dir) else []),
@@ -198,12 +223,18 @@ def main(argv: list[str] | None = None) -> None:
     elapsed = time.perf_counter() - started
     notes = (
         provenance(cfg.hydra.runtime.choices.env, wall_time=elapsed)
-        + f" {steps} environment steps and updates per model, preset `{preset}`, seeds "
+        + (
+            f" Each run trained for the environment steps (and updates) whose data span "
+            f"{args.simulated_time:g} s of simulated time (coverage/budgets.csv has each run's),"
+            if args.simulated_time is not None
+            else f" {steps} environment steps and updates per model,"
+        )
+        + f" preset `{preset}`, seeds "
         f"{args.seeds}, {episodes} episodes per seed and Δt from the {args.episode_set} "
         f"initial states; time-averaged reward, mean ± "
         f"95% CI (n episodes). "
         + describe_training(models, float(cfg.env.default_dt), train_range(cfg))
-        + describe_budget(cfg.env, steps)
+        + ("" if args.simulated_time is not None else describe_budget(cfg.env, steps))
         + f" Margin of the claims at and below the training Δt: {env_margin(cfg.env):g}."
     )
     write_report(

@@ -646,3 +646,32 @@ def test_reference_sweep_runs_the_evaluation_episodes_with_zero_or_random_action
     for bad in (["--episodes", "0"], ["--policy", "noise"], ["--episode-set", "val"]):
         with pytest.raises(SystemExit):
             reference_sweep.main(["--out", str(tmp_path), *bad])
+
+
+def test_a_simulated_time_budget_is_the_steps_whose_data_span_it(tmp_path):
+    from recipe.coverage import run_coverage, steps_for_simulated_time
+
+    cfg = compose_cfg("seed=3")  # TAWM, Δt uniform per 2-s episode in [0.01, 0.2] s
+    steps = steps_for_simulated_time(cfg, 9.0)
+    result = run_train("seed=3", f"total_steps={steps}", "run_dir=run", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    budget, bins = run_coverage(tmp_path / "run")
+    # the run's own data: the steps asked for, spanning 9 s to within its last decision
+    assert budget["steps"] == budget["buffer_transitions"] == steps
+    assert 9.0 <= budget["simulated_time"] < 9.0 + 0.2
+    assert steps_for_simulated_time(cfg, budget["simulated_time"]) == steps
+    assert sum(b["transitions"] for b in bins) == steps
+    assert sum(b["time"] for b in bins) == pytest.approx(budget["simulated_time"], abs=1e-3)
+    assert [(b["dt_low"], b["dt_high"]) for b in bins] == [
+        (0.01, 0.02), (0.02, 0.04), (0.04, 0.08), (0.08, 0.16), (0.16, 0.2)
+    ]  # fmt: skip
+    # another seed draws other Δt: other steps for the same time
+    assert steps_for_simulated_time(compose_cfg("seed=4"), 9.0) != steps
+    # a fixed-Δt baseline needs time / Δt
+    assert steps_for_simulated_time(compose_cfg("model=baseline"), 9.0) == 180
+    with pytest.raises(ValueError, match="seconds must be positive"):
+        steps_for_simulated_time(cfg, 0.0)
+    with pytest.raises(ValueError, match="counted for one environment in one process"):
+        steps_for_simulated_time(compose_cfg("num_envs=2"), 9.0)
+    result = run_main_job("--steps", "10", "--simulated-time", "9", cwd=tmp_path)
+    assert result.returncode == 2 and "two budgets: give one" in result.stderr

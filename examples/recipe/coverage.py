@@ -20,7 +20,7 @@ from tensordict import TensorDict
 from torchrl.checkpoint import Checkpoint
 
 from .checkpoints import intact_checkpoint
-from .envs import train_range
+from .envs import episode_steps, make_env, make_sampler, train_range
 
 #: the columns of a run's budget row (``budgets.csv``)
 BUDGET_FIELDS = (
@@ -136,3 +136,46 @@ def run_coverage(run_dir: str | Path) -> tuple[dict, list[dict]]:
         for low, high, n, k, t in histogram(dt, episode, octave_edges(*train_range(cfg)))
     ]
     return budget, bins
+
+
+def steps_for_simulated_time(cfg, seconds: float) -> int:
+    """The fewest environment steps whose transitions span ``seconds`` of simulated time.
+
+    A training run of ``cfg`` (its model, seed and Δt sampler) meets its episodes in a
+    fixed order: the training environment draws episode ``k``'s Δt at its ``k``-th reset,
+    from the run's seed, and an episode at Δt lasts :func:`~recipe.envs.episode_steps`
+    decisions. So the simulated time of the first ``n`` steps is known before training:
+    this replays the resets of the run's own environment (the sampler, its seed and the
+    transform as :class:`~recipe.training.TrainingRun` builds them) and counts. A run
+    given these steps (``main_job.py --simulated-time``) holds ``seconds`` of simulated
+    time to within its last decision's Δt, whatever its sampler draws.
+
+    Raises:
+        ValueError: if ``seconds`` is not positive, or the run collects from more than one
+            environment (their episodes interleave in the collector's order, not the
+            resets').
+    """
+    if not seconds > 0:
+        raise ValueError(f"seconds must be positive, got {seconds!r}.")
+    workers = int(cfg.collector.get("workers", 1) or 1)
+    if int(cfg.num_envs) != 1 or workers != 1:
+        raise ValueError(
+            "A simulated-time budget is counted for one environment in one process "
+            f"(num_envs=1, collector=single); this run has num_envs={cfg.num_envs} and "
+            f"{workers} worker(s)."
+        )
+    seed = int(cfg.seed)
+    env = make_env(cfg, make_sampler(cfg, seed), seed)
+    spanned, steps = 0.0, 0
+    try:
+        while spanned < seconds * (1 - 1e-9):
+            dt = env.reset()["dt"].reshape(-1)[:1].double()  # float32, as the buffer holds it
+            per_step = float(dt)
+            length = episode_steps(cfg, per_step)
+            needed = math.ceil((seconds - spanned) / per_step * (1 - 1e-9))
+            take = min(length, needed)
+            spanned += float(dt.expand(take).sum())
+            steps += take
+    finally:
+        env.close()
+    return steps

@@ -1,8 +1,9 @@
-# TAWM-Euler as trained by default, run for fewer environment steps so that its training data
-# spans the baseline's simulated time: the other budget unit of a study (docs/results.md,
-# "Both budgets"). The steps are the study's (main_job.py --steps): on Pendulum, TD-MPC2's
-# 8000 steps at 0.05 s are 400 s, and TAWM's transitions (log-uniform in [0.01, 0.2] s,
-# mean 0.19 / ln 20 = 0.0634 s) reach 400 s in about 6300 steps.
+# TAWM-Euler as trained by default, given the baseline's simulated time instead of its steps: the
+# other budget unit of a study (docs/results.md, "Both budgets"). Train it with
+# `main_job.py --simulated-time SECONDS` (each run then takes the steps whose data span SECONDS
+# of simulated time under its own Δt draws): on Pendulum TD-MPC2's 8000 steps at 0.05 s span
+# 400 s, which TAWM's draws reach in fewer steps and updates (its transitions average more than
+# 0.05 s).
 defaults:
   - tawm
   - _self_
