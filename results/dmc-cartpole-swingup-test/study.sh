@@ -10,6 +10,12 @@ OUT=${OUT:-results/dmc-cartpole-swingup-test}
 RUNS=${RUNS:-runs/dmc-cartpole-swingup-test}
 start=$(date +%s)
 for seeds in "100 101" "102 103" "104"; do
+    # seeds whose sweeps are committed are done (runs/ does not outlive a session)
+    missing=0
+    for s in $seeds; do for m in tawm-euler baseline; do
+        [ -f "$OUT/runs/$m-seed$s.csv" ] && [ -f "$OUT/coverage/$m-seed$s.csv" ] || missing=1
+    done; done
+    if [ $missing -eq 0 ]; then echo "seeds $seeds: committed, skipped"; continue; fi
     python examples/main_job.py env=dmc-cartpole-swingup --seeds $seeds --episodes 10 \
         --episode-set test --out "$OUT" --runs "$RUNS" --resume
     for s in $seeds; do
@@ -17,5 +23,7 @@ for seeds in "100 101" "102 103" "104"; do
     done
     echo "seeds $seeds done $(( $(date +%s) - start ))s"
 done
-python examples/merge_sweeps.py "$OUT"/runs/*.csv --env dmc-cartpole-swingup --out "$OUT" --title "dmc-cartpole-swingup Δt sweep (5 test seeds, test initial states)"
+python examples/merge_sweeps.py "$OUT"/runs/*.csv --env dmc-cartpole-swingup --out "$OUT" \
+    --budgets "$OUT/coverage/budgets.csv" --wall-time $(( $(date +%s) - start )) \
+    --title "dmc-cartpole-swingup Δt sweep (5 test seeds, test initial states)"
 echo "done $(( $(date +%s) - start ))s"

@@ -16,12 +16,26 @@ set -e
 OUT=${OUT:-results/pendulum_test}
 RUNS=${RUNS:-runs/pendulum_test}
 start=$(date +%s)
+# committed: whether each run of a pair has its sweep and coverage under $OUT (runs/ does not
+# outlive a session, so a later session skips what an earlier one committed)
+committed() {
+    for s in $pair; do for m in "$@"; do
+        [ -f "$OUT/runs/$m-seed$s.csv" ] && [ -f "$OUT/coverage/$m-seed$s.csv" ] || return 1
+    done; done
+}
 for pair in "100 101" "102 103" "104 105" "106 107" "108 109"; do
-    python examples/main_job.py --variants tawm-euler baseline --seeds $pair --episodes 10 \
-        --episode-set test --out "$OUT" --runs "$RUNS" --resume
-    python examples/main_job.py --variants tawm-euler-time-matched --simulated-time 400 --seeds $pair \
-        --episodes 10 --episode-set test --out "$OUT" --runs "$RUNS" --resume
-    python examples/coverage.py "$RUNS"/*-seed${pair% *} "$RUNS"/*-seed${pair#* } --out "$OUT/coverage"
+    if ! committed tawm-euler baseline; then
+        python examples/main_job.py --variants tawm-euler baseline --seeds $pair --episodes 10 \
+            --episode-set test --out "$OUT" --runs "$RUNS" --resume
+        python examples/coverage.py $(for s in $pair; do echo "$RUNS/tawm-euler-seed$s $RUNS/baseline-seed$s"; done) \
+            --out "$OUT/coverage"
+    fi
+    if ! committed tawm-euler-time-matched; then
+        python examples/main_job.py --variants tawm-euler-time-matched --simulated-time 400 \
+            --seeds $pair --episodes 10 --episode-set test --out "$OUT" --runs "$RUNS" --resume
+        python examples/coverage.py $(for s in $pair; do echo "$RUNS/tawm-euler-time-matched-seed$s"; done) \
+            --out "$OUT/coverage"
+    fi
     echo "pair $pair done $(( $(date +%s) - start ))s"
 done
 python examples/merge_sweeps.py "$OUT"/runs/*.csv --out "$OUT" --budgets "$OUT/coverage/budgets.csv" \
