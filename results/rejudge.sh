@@ -39,5 +39,5 @@ python $merge results/pendulum_main/sweep.csv results/pendulum_plan_dt_reach_abl
     --out results/pendulum_plan_dt_reach_ablation/step_lengths --reference tawm-euler-plan-dt0.05 \
     --commit cc7f087 --title "Pendulum-v1, seed 0: TAWM-Euler trained with 0.05-s plan steps, evaluated with others"
 python $merge results/scale_out_learning/sweep.csv --out results/scale_out_learning \
-    --commit e6a4d32 --title "Pendulum-v1 Δt sweep" \
+    --reference tawm-euler --commit e6a4d32 --title "Pendulum-v1 Δt sweep" \
     --notes "Both trained 8000 environment steps from seed 0 and evaluated on the same 30 dev initial states per Δt (study.sh)."

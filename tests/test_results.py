@@ -69,15 +69,22 @@ def _reports_text() -> str:
     return "\n".join(report.read_text() for report in REPORTS)
 
 
-@pytest.mark.parametrize("page", ["README.md", "docs/results.md", "docs/dmc.md"])
+#: the pages whose figures are all checked; the PDE page and the decisions still quote tables
+#: with the episodes as the unit (the rule before the protocol) and older runs
+CHECKED_PAGES = ["README.md", "docs/results.md", "docs/dmc.md", "docs/scale-out.md"]
+
+
+@pytest.mark.parametrize("page", CHECKED_PAGES)
 def test_numbers_in_prose_come_from_the_reports(page):
     # every claim row a page quotes is a report's row, and every signed figure (a difference
     # or a seed's) and every "mean ± half-width" it quotes is in a report
     text = (ROOT / page).read_text().replace("−", "-")
     reports = _reports_text()
-    rows = [line for line in text.splitlines() if re.match(r"\| \d", line)]
+    rows = [
+        line for line in text.splitlines() if re.match(r"\| \d", line) and line.count("|") == 10
+    ]
     for row in rows:
-        assert row in reports, f"{page}: the row {row!r} is in no report under results/"
+        assert row in reports, f"{page}: the claim row {row!r} is in no report under results/"
     for figure in re.findall(r"[+-]\d+\.\d{3}\b|\d+\.\d+ ± \d+\.\d+", text):
         assert figure in reports, f"{page} quotes {figure}, which no report under results/ holds"
 

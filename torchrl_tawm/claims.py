@@ -223,7 +223,10 @@ class Verdict:
 
     def table(self) -> str:
         """The claims as a markdown table (one row each, with each training seed's mean
-        difference where the seeds are the unit), then the summary."""
+        difference where the seeds are the unit), then the summary; the summary alone when
+        there is no claim."""
+        if not self.claims:
+            return f"{self.summary}\n"
         lines = [
             "| Δt [s] | candidate | baseline | difference | interval | n | p (adj.) | outcome "
             "| per seed |",
