@@ -361,7 +361,7 @@ def _sweep_rows(models, dts, episodes):
 def test_finished_sweep_is_whole_and_newer_than_the_runs_last_checkpoint(tmp_path):
     from recipe.study import finished_sweep
 
-    from torchrl_tawm.report import write_csv
+    from torchrl_tawm.records import write_csv
 
     run = tmp_path / "run"
     (run / "checkpoints" / "checkpoint-000000000100").mkdir(parents=True)
