@@ -137,7 +137,7 @@ def main(argv: list[str] | None = None) -> None:
     (out / "command.txt").write_text(command + "\n")
     started = time.perf_counter()
     run_steps: dict[str, list[str]] = {}
-    if args.simulated_time is not None:
+    if args.simulated_time is not None and not args.skip_training:
         from recipe.coverage import steps_for_simulated_time
 
         for name, (variant, _) in run_dirs.items():

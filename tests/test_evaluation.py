@@ -126,6 +126,18 @@ def test_paired_difference_matches_episodes_and_uses_their_n():
         paired_difference(rows, "tawm", "base", 0.1, unit="run")
 
 
+def sharing_agents(policy):
+    """Agents "a" and "b" that run the same policy at Δt below 0.1 s and two policies above."""
+    a = SweepAgent("a", lambda dt: policy, policy_key=lambda dt: "one", role="reference")
+    b = SweepAgent(
+        "b",
+        lambda dt: policy,
+        policy_key=lambda dt: "one" if dt < 0.1 else "two",
+        role="reference",
+    )
+    return a, b
+
+
 def test_agents_sharing_a_policy_at_a_dt_run_it_once():
     made = []
 
@@ -137,13 +149,7 @@ def test_agents_sharing_a_policy_at_a_dt_run_it_once():
     policy = RandomPolicy(env0.full_action_spec)
     env0.close()
     # "b" runs a's policy at 0.05 s only; "c" has no key and always runs
-    a = SweepAgent("a", lambda dt: policy, policy_key=lambda dt: "one", role="reference")
-    b = SweepAgent(
-        "b",
-        lambda dt: policy,
-        policy_key=lambda dt: "one" if dt < 0.1 else "two",
-        role="reference",
-    )
+    a, b = sharing_agents(policy)
     c = SweepAgent("c", lambda dt: policy, role="reference")
     records = dt_sweep(
         counting_env, [a, b, c], [0.05, 0.1], episodes=3, max_steps=100, progress=False
@@ -239,13 +245,7 @@ def test_progress_counts_the_decisions_the_sweep_runs():
     policy = RandomPolicy(env0.full_action_spec)
     env0.close()
     # "b" shares a's episodes at 0.05 s: they are not run again and not counted again
-    a = SweepAgent("a", lambda dt: policy, policy_key=lambda dt: "one", role="reference")
-    b = SweepAgent(
-        "b",
-        lambda dt: policy,
-        policy_key=lambda dt: "one" if dt < 0.1 else "two",
-        role="reference",
-    )
+    a, b = sharing_agents(policy)
     bars = []
 
     def progress(**kwargs):

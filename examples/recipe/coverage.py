@@ -19,6 +19,8 @@ from omegaconf import OmegaConf
 from tensordict import TensorDict
 from torchrl.checkpoint import Checkpoint
 
+from torchrl_tawm.dt import DT_RTOL
+
 from .checkpoints import intact_checkpoint
 from .envs import episode_steps, make_env, make_sampler, train_range
 
@@ -72,7 +74,7 @@ def histogram(
         [(2, 1), (0, 0), (2, 1), (0, 0), (1, 1)]
     """
     dt, episode = dt.reshape(-1).double(), episode.reshape(-1)
-    tol = 1e-6
+    tol = DT_RTOL  # Δt is float32
     inside = (dt >= edges[0] * (1 - tol)) & (dt <= edges[-1] * (1 + tol))
     rows = []
     for i, (low, high) in enumerate(zip(edges[:-1], edges[1:], strict=True)):

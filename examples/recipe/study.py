@@ -14,6 +14,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from torchrl_tawm.dt import DT_RTOL
 from torchrl_tawm.records import read_csv
 
 from .checkpoints import checkpoints_in
@@ -208,7 +209,7 @@ def margin_by_rule(
         values = [
             float(r["time_avg_reward"])
             for r in rows
-            if r["role"] == role and math.isclose(float(r["dt"]), train_dt, rel_tol=1e-6)
+            if r["role"] == role and math.isclose(float(r["dt"]), train_dt, rel_tol=DT_RTOL)
         ]
         if not values:
             raise ValueError(f"No {role} rows at the training Δt {train_dt:g} s.")
