@@ -9,10 +9,12 @@ from torchrl_tawm import (
     FixedDt,
     LogUniformDt,
     PiecewiseConstantSchedule,
+    TransitionBalancedDt,
     UniformDt,
     check_dt,
     tau,
 )
+from torchrl_tawm.dt import episode_steps
 
 
 def test_tau_values():
@@ -130,3 +132,71 @@ def test_check_positive_int_refuses_what_is_not_a_positive_int(bad):
     assert check_positive_int("steps", 3) == 3
     with pytest.raises(ValueError, match=r"steps must be a positive integer, got "):
         check_positive_int("steps", bad)
+
+
+def transitions_cdf(episode_dt, limits, grid):
+    """The fraction of the transitions of episodes at ``episode_dt`` that lie at or below each Δt."""
+    steps = torch.tensor(
+        [episode_steps(d, **limits) for d in episode_dt.tolist()], dtype=torch.float64
+    )
+    return torch.stack([steps[episode_dt.double() <= g].sum() / steps.sum() for g in grid])
+
+
+@pytest.mark.parametrize(
+    "target, limits",
+    [
+        (LogUniformDt(0.01, 0.16, seed=0), {"max_time": 10.0}),
+        (UniformDt(0.01, 0.2, seed=1), {"max_time": 10.0}),
+        # the PDE rule: clip(ceil(T / dt), min, max) decisions
+        (LogUniformDt(0.01, 1.0, seed=2), {"max_time": 10.0, "min_steps": 100, "max_steps": 500}),
+    ],
+)
+def test_transition_balanced_draws_make_the_transitions_follow_the_target(target, limits):
+    draws = TransitionBalancedDt(target, **limits).sample((6000,))
+    assert draws.dtype == torch.float32 and draws.min() >= target.low and draws.max() <= target.high
+    grid = torch.linspace(target.low, target.high, 9, dtype=torch.float64)[1:-1]
+    reference = type(target)(target.low, target.high, seed=7).sample((200_000,)).double()
+    expected = torch.stack([(reference <= g).double().mean() for g in grid])
+    balanced = transitions_cdf(draws, limits, grid)
+    torch.testing.assert_close(balanced, expected, atol=0.02, rtol=0)
+    # the target's own per-episode draws do not: the top of the range is rare among transitions
+    plain = transitions_cdf(
+        type(target)(target.low, target.high, seed=3).sample((6000,)), limits, grid
+    )
+    assert (plain - expected).abs().max() > 0.05
+
+
+def test_transition_balanced_log_uniform_is_uniform_episodes():
+    # with T / dt decisions an episode at dt weighs dt: log-uniform transitions, uniform episodes
+    draws = TransitionBalancedDt(LogUniformDt(0.01, 0.2, seed=0), max_time=10.0).sample((4000,))
+    assert (
+        stats.kstest(draws.double().numpy(), stats.uniform(loc=0.01, scale=0.19).cdf).pvalue > 0.01
+    )
+
+
+def test_transition_balanced_shares_the_target_state():
+    a = TransitionBalancedDt(LogUniformDt(0.01, 0.2, seed=5), max_time=10.0)
+    b = TransitionBalancedDt(LogUniformDt(0.01, 0.2, seed=5), max_time=10.0)
+    torch.testing.assert_close(a.sample((50,)), b.sample((50,)))
+    state = a.state_dict()
+    first = a.sample((20,))
+    a.load_state_dict(state)
+    torch.testing.assert_close(a.sample((20,)), first)
+    a.set_seed(6)
+    assert a.target._seed == 6 and not torch.equal(a.sample((20,)), b.sample((20,)))
+    schedule = PiecewiseConstantSchedule({0: 0.05, 100: 0.2})
+    c = TransitionBalancedDt(LogUniformDt(0.01, 0.2, seed=0, schedule=schedule), max_time=10.0)
+    assert (c.high, c.dt_max) == (0.05, 0.2) and c.sample((200,)).max() <= 0.05
+    c.set_progress(100)
+    assert c.target.progress == 100 and c.high == 0.2
+
+
+def test_transition_balanced_bad_inputs():
+    with pytest.raises(TypeError, match="target must be a DtSampler"):
+        TransitionBalancedDt(0.05, max_time=10.0)
+    with pytest.raises(ValueError, match="balance it once"):
+        TransitionBalancedDt(TransitionBalancedDt(FixedDt(0.1), max_time=1.0), max_time=1.0)
+    with pytest.raises(ValueError, match="max_time must be positive"):
+        TransitionBalancedDt(FixedDt(0.1), max_time=0.0)
+    with pytest.raises(ValueError, match="min_steps=5 must not exceed max_steps=4"):
+        TransitionBalancedDt(FixedDt(0.1), max_time=1.0, min_steps=5, max_steps=4)

@@ -166,3 +166,72 @@ def test_set_keys_and_bad_inputs():
         loss(data)
     with pytest.raises(ValueError, match="either discount or episode_length"):
         TAWMLoss(wm, pi, q, discount=0.9, episode_length=100)
+
+
+def test_slices_that_cross_a_dt_change_train_each_step_with_its_own_dt():
+    # Δt redrawn every 2 decisions: a replay buffer's slices of H steps cross changes
+    from torchrl.collectors import Collector
+    from torchrl.data import LazyTensorStorage, SliceSampler, TensorDictReplayBuffer
+    from torchrl.envs import GymEnv, TransformedEnv
+
+    from torchrl_tawm import LogUniformDt, VariableDtTransform
+
+    env = TransformedEnv(
+        GymEnv("Pendulum-v1"), VariableDtTransform(LogUniformDt(0.01, 0.2, seed=0), segment_steps=2)
+    )
+    env.set_seed(0)
+    torch.manual_seed(0)
+    collector = Collector(env, None, frames_per_batch=64, total_frames=64)
+    data = next(iter(collector)).reshape(-1)
+    collector.shutdown()
+    buffer = TensorDictReplayBuffer(
+        storage=LazyTensorStorage(64),
+        sampler=SliceSampler(
+            slice_len=H,
+            traj_key=("collector", "traj_ids"),
+            strict_length=True,
+            output_layout="batch_time",
+        ),
+        batch_size=B * H,
+    )
+    buffer.extend(data)
+    torch.manual_seed(1)
+    batch = buffer.sample()
+    dt, next_dt = batch["dt"], batch["next", "dt"]
+    assert batch.shape == (B, H)
+    # a slice's next Δt is the following transition's Δt, and slices hold several Δt
+    torch.testing.assert_close(next_dt[:, :-1], dt[:, 1:], rtol=0, atol=0)
+    assert (dt[:, 1:] != dt[:, :-1]).any(1).sum() >= B // 2
+
+    torch.manual_seed(0)
+    wm = TAWMWorldModel(3, 1, LATENT, encoder_dim=MLP, mlp_dim=MLP)
+    q = make_q_ensemble(LATENT, 1, mlp_dim=MLP, num_q=3)
+    pi = make_policy_prior(LATENT, 1, mlp_dim=MLP)
+    loss = TAWMLoss(wm, pi, q, discount=0.9, discount_dt_ref=0.05)
+    seen = {"dyn": [], "q": [], "discount": []}
+    wm.dynamics.register_forward_pre_hook(
+        lambda mod, args, kw: seen["dyn"].append(args[0]["dt"].clone()), with_kwargs=True
+    )
+
+    def spy(name, method):
+        def call(*args, **kwargs):
+            seen[name].append((kwargs.get("source"), kwargs.get("dt", args[-1])))
+            return method(*args, **kwargs)
+
+        return call
+
+    loss._q_value = spy("q", loss._q_value)
+    loss._q_logits = spy("q", loss._q_logits)
+    loss._transition_discount = spy("discount", loss._transition_discount)
+    loss.model_loss(batch.select("observation", "action", "dt", "next"))
+    # the consistency rollout: model step h runs the slice's Δt at h
+    assert len(seen["dyn"]) == H
+    for h, step_dt in enumerate(seen["dyn"]):
+        torch.testing.assert_close(step_dt, dt[:, h], rtol=0, atol=0)
+    # the TD targets: the next state's value at its own Δt, each transition discounted by its own
+    targets = [d for source, d in seen["q"] if source == "target"]
+    assert targets and all(torch.equal(d, next_dt) for d in targets)
+    assert len(seen["discount"]) == 1
+    torch.testing.assert_close(seen["discount"][0][1], dt, rtol=0, atol=0)
+    online = [d for source, d in seen["q"] if source == "online"]
+    assert online and torch.equal(online[0], dt)

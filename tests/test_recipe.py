@@ -675,3 +675,52 @@ def test_a_simulated_time_budget_is_the_steps_whose_data_span_it(tmp_path):
         steps_for_simulated_time(compose_cfg("num_envs=2"), 9.0)
     result = run_main_job("--steps", "10", "--simulated-time", "9", cwd=tmp_path)
     assert result.returncode == 2 and "two budgets: give one" in result.stderr
+
+
+def test_dt_configs_for_balanced_and_within_episode_draws(tmp_path):
+    from recipe.collectors import DtSamplers
+    from recipe.coverage import run_coverage, steps_for_simulated_time
+    from recipe.envs import make_env, make_sampler
+
+    def transform(env):
+        (found,) = DtSamplers(env).transforms()
+        return found
+
+    from torchrl_tawm import LogUniformDt, TransitionBalancedDt
+
+    # the paper's per-episode draw is kept as it is
+    plain = compose_cfg("dt=loguniform")
+    assert type(make_sampler(plain, 0)) is LogUniformDt
+    assert transform(make_env(plain, make_sampler(plain, 0), 0)).redraws is False
+    # balanced per episode: weighed by the env config's episode (2 s here)
+    cfg = compose_cfg("dt=loguniform-balanced")
+    sampler = make_sampler(cfg, 0)
+    assert isinstance(sampler, TransitionBalancedDt) and sampler.limits["max_time"] == 2.0
+    assert 0.01 <= make_env(cfg, sampler, 0).reset()["dt"].item() <= 0.2
+    # within-episode redraws: every decision, or segments of a span, balanced over it
+    cfg = compose_cfg("dt=loguniform-segments")
+    env = make_env(cfg, make_sampler(cfg, 0), 0)
+    assert transform(env).segment_steps == 1
+    dt = env.rollout(5)["dt"].flatten()
+    assert (dt[1:] != dt[:-1]).all()
+    cfg = compose_cfg(
+        "dt=loguniform-segments", "dt.segment_steps=null", "dt.segment_time=0.5", "dt.balanced=true"
+    )
+    sampler = make_sampler(cfg, 0)
+    assert sampler.limits == {"max_time": 0.5, "min_steps": None, "max_steps": None}
+    assert transform(make_env(cfg, sampler, 0)).segment_time == 0.5
+    with pytest.raises(ValueError, match="every 1 decision"):
+        cfg = compose_cfg("dt=loguniform-segments", "dt.balanced=true")
+        make_env(cfg, make_sampler(cfg, 0), 0)
+    with pytest.raises(ValueError, match="episode_decisions"):
+        make_sampler(compose_cfg("env=metaworld", "dt=loguniform-balanced"), 0)
+    with pytest.raises(ValueError, match="redraws Δt within episodes"):
+        steps_for_simulated_time(compose_cfg("dt=loguniform-segments"), 9.0)
+    # a run with segments trains, and its coverage counts its transitions
+    result = run_train(
+        "dt=loguniform-segments", "dt.segment_steps=7", "total_steps=120", "run_dir=run",
+        cwd=tmp_path,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-3000:]
+    budget, bins = run_coverage(tmp_path / "run")
+    assert budget["steps"] == sum(b["transitions"] for b in bins) == 120

@@ -89,7 +89,9 @@ def test_numbers_in_prose_come_from_the_reports(page):
         assert figure in reports, f"{page} quotes {figure}, which no report under results/ holds"
 
 
-@pytest.mark.parametrize("module", ["recipe.study", "recipe.coverage", "merge_sweeps"])
+@pytest.mark.parametrize(
+    "module", ["recipe.study", "recipe.coverage", "recipe.envs", "merge_sweeps"]
+)
 def test_the_protocol_helpers_examples_hold(module):
     # the examples/ tree is not collected as doctests (pyproject's testpaths): these are the
     # Examples of the protocol's helpers there (margin rule, provenance, octaves, budgets)

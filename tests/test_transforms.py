@@ -238,3 +238,106 @@ def test_inside_compose_built_before_the_env():
     env.set_seed(0)
     torch.testing.assert_close(env.reset()["dt"], first)
     assert env.rollout(10).shape == (5,)
+
+
+def segments(dt):
+    """The runs of equal Δt in a 1-D tensor, as (value, length) pairs."""
+    values, counts = torch.unique_consecutive(dt, return_counts=True)
+    return list(zip(values.tolist(), counts.tolist(), strict=True))
+
+
+def test_segment_steps_redraw_within_the_episode_and_reach_the_simulator():
+    env = inverted_pendulum(LogUniformDt(0.005, 0.05, seed=0), segment_steps=3)
+    env.set_seed(0)
+    times, td = zero_steps(env, 10)
+    dt = td["dt"].squeeze(-1)
+    assert [n for _, n in segments(dt)] == [3, 3, 3, 1]
+    assert len({v for v, _ in segments(dt)}) == 4
+    # each decision ran the Δt written for it, and "next" names the Δt of the next decision
+    steps = torch.diff(torch.tensor([0.0, *times], dtype=torch.float64))
+    torch.testing.assert_close(steps, dt.double(), rtol=1e-5, atol=1e-9)
+    torch.testing.assert_close(td["next", "dt"][:-1], td["dt"][1:])
+    check_env_specs(env)
+
+
+def test_segment_time_redraws_after_its_span_and_the_episode_ends_at_max_time():
+    env = pendulum(LogUniformDt(0.01, 0.2, seed=2), segment_time=0.3, max_time=2.0)
+    env.set_seed(2)
+    td = env.rollout(1000)
+    dt = td["dt"].squeeze(-1).double()
+    runs = segments(td["dt"].squeeze(-1))
+    assert len(runs) >= 4
+    for value, length in runs[:-1]:
+        # the first decision whose elapsed time reaches 0.3 s ends the segment
+        assert value * length >= 0.3 * (1 - 1e-6) and value * (length - 1) < 0.3
+    # the episode (several Δt) still ends at the first decision that reaches 2 s
+    assert dt.sum() >= 2.0 * (1 - 1e-6) and dt[:-1].sum() < 2.0
+    assert td["next", "truncated"][-1].item() and not td["next", "truncated"][:-1].any()
+
+
+def test_segments_restart_at_reset_and_draw_reproducibly():
+    def rollout(seed):
+        env = pendulum(LogUniformDt(0.01, 0.2, seed=0), segment_steps=4, max_time=0.5)
+        env.set_seed(seed)
+        return env.rollout(120, break_when_any_done=False)
+
+    td = rollout(1)
+    torch.testing.assert_close(td["dt"], rollout(1)["dt"], rtol=0, atol=0)
+    assert not torch.equal(td["dt"], rollout(2)["dt"])
+    starts = torch.nonzero(td["next", "done"].squeeze(-1)).squeeze(-1) + 1
+    for episode in torch.tensor_split(td["dt"].squeeze(-1), starts.tolist()):
+        if len(episode) > 4:
+            lengths = [n for _, n in segments(episode)]
+            assert all(n == 4 for n in lengths[:-1]) and lengths[-1] <= 4
+
+
+def test_batched_segment_time_redraws_each_element_on_its_own_clock():
+    from torchrl_tawm.envs.pde import make_pde_env
+
+    env = TransformedEnv(
+        make_pde_env("burgers", num_envs=3, seed=0),
+        VariableDtTransform(LogUniformDt(0.01, 0.2, seed=0), segment_time=0.25),
+    )
+    env.set_seed(0)
+    td = env.rollout(40)
+    dt = td["dt"].squeeze(-1)  # [3, 40]
+    for row in dt:
+        runs = segments(row)
+        assert len(runs) >= 3
+        for value, length in runs[:-1]:
+            assert value * length >= 0.25 * (1 - 1e-6) and value * (length - 1) < 0.25
+    # elements change Δt at different steps, and the simulator runs each element's own
+    changes = dt[:, 1:] != dt[:, :-1]
+    assert (changes.any(0) & ~changes.all(0)).any()
+    torch.testing.assert_close(env.base_env.sample_time, td["next", "dt"][:, -1, 0].double())
+
+
+def test_balanced_sampler_must_count_what_the_transform_runs():
+    target = LogUniformDt(0.01, 0.2, seed=0)
+    from torchrl_tawm import TransitionBalancedDt
+
+    env = pendulum(TransitionBalancedDt(target, max_time=10.0), max_time=10.0)
+    assert env.reset()["dt"].item() >= 0.01
+    with pytest.raises(ValueError, match="runs the episode limits max_time=5.0"):
+        pendulum(TransitionBalancedDt(target, max_time=10.0), max_time=5.0)
+    with pytest.raises(ValueError, match="every 1 decision"):
+        pendulum(TransitionBalancedDt(target, max_time=10.0), per_step=True, max_time=10.0)
+    # balanced segments: the sampler's span is the segment's
+    pendulum(TransitionBalancedDt(target, max_time=0.5), segment_time=0.5, max_time=10.0)
+    transform = pendulum(target, segment_time=0.5).transform
+    with pytest.raises(ValueError, match="segment_time=0.5"):
+        transform.set_sampler(TransitionBalancedDt(target, max_time=10.0))
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"per_step": True, "segment_steps": 2}, "at most one of per_step, segment_steps"),
+        ({"segment_steps": 2, "segment_time": 0.5}, "at most one of per_step, segment_steps"),
+        ({"segment_steps": 0}, "segment_steps must be a positive integer"),
+        ({"segment_time": -1.0}, "segment_time must be finite and positive"),
+    ],
+)
+def test_segment_bad_settings(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        VariableDtTransform(FixedDt(0.05), **kwargs)

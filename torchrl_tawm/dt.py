@@ -20,6 +20,7 @@ __all__ = [
     "UniformDt",
     "FixedDt",
     "ChoiceDt",
+    "TransitionBalancedDt",
     "PiecewiseConstantSchedule",
     "log_time",
     "tau",
@@ -501,3 +502,134 @@ class ChoiceDt(DtSampler):
 
     def __repr__(self) -> str:
         return f"ChoiceDt({self.values.tolist()})"
+
+
+class TransitionBalancedDt(DtSampler):
+    """Per-episode Δt drawn so that the *transitions*, not the episodes, follow ``target``.
+
+    An episode of ``max_time`` seconds at Δt holds ``n(Δt) = clip(ceil(T / Δt), min, max)``
+    decisions (:func:`episode_steps`), so drawing the episodes' Δt from ``target`` leaves
+    large Δt rare among the transitions a replay buffer holds. This sampler draws an
+    episode's Δt with density proportional to ``target(Δt) / n(Δt)``: over many
+    episodes, the transitions at each Δt are then in the proportions of ``target``. With
+    ``n = T / Δt`` a log-uniform target gives uniform episodes.
+
+    Draws are exact (rejection from ``target``, accepting Δt with probability
+    ``n(Δt_max) / n(Δt)``) and use ``target``'s generator, so seeding, ``state_dict``,
+    the range and a ``schedule`` are the target's.
+
+    Args:
+        target (DtSampler): the distribution the transitions should follow, e.g.
+            ``LogUniformDt(0.01, 0.16)``.
+
+    Keyword Args:
+        max_time (float): the episode's duration in seconds (the
+            :class:`~torchrl_tawm.VariableDtTransform`'s ``max_time``, which must
+            match).
+        min_steps (int, optional): the least decisions of an episode. Defaults to ``None``.
+        max_steps (int, optional): the most decisions of an episode. Defaults to ``None``.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_tawm import LogUniformDt, TransitionBalancedDt
+        >>> from torchrl_tawm.dt import episode_steps
+        >>> sampler = TransitionBalancedDt(LogUniformDt(0.01, 0.16, seed=0), max_time=10.0)
+        >>> dt = sampler.sample((4000,))
+        >>> steps = torch.tensor([episode_steps(d, 10.0) for d in dt.tolist()])
+        >>> at_top = steps[dt >= 0.08].sum() / steps.sum()  # log-uniform: 1/4 of transitions
+        >>> abs(at_top.item() - 0.25) < 0.02
+        True
+    """
+
+    def __init__(
+        self,
+        target: DtSampler,
+        *,
+        max_time: float,
+        min_steps: int | None = None,
+        max_steps: int | None = None,
+    ) -> None:
+        if not isinstance(target, DtSampler):
+            raise TypeError(f"target must be a DtSampler, got {type(target).__name__}.")
+        if isinstance(target, TransitionBalancedDt):
+            raise ValueError("target is already a TransitionBalancedDt: balance it once.")
+        super().__init__(seed=None)
+        self.target = target
+        self.max_time = check_seconds("max_time", max_time)
+        for name, value in (("min_steps", min_steps), ("max_steps", max_steps)):
+            if value is not None:
+                check_positive_int(name, value)
+        if min_steps is not None and max_steps is not None and min_steps > max_steps:
+            raise ValueError(f"min_steps={min_steps} must not exceed max_steps={max_steps}.")
+        self.min_steps = min_steps
+        self.max_steps = max_steps
+
+    @property
+    def limits(self) -> dict:
+        """The episode-length rule, as ``VariableDtTransform`` takes it."""
+        return {"max_time": self.max_time, "min_steps": self.min_steps, "max_steps": self.max_steps}
+
+    # The target owns the randomness and the progress: one generator, one state.
+    @property
+    def generator(self) -> torch.Generator:
+        return self.target.generator
+
+    def set_seed(self, seed: int) -> None:
+        self.target.set_seed(seed)
+
+    def state_dict(self) -> dict:
+        return self.target.state_dict()
+
+    def load_state_dict(self, state_dict: dict) -> None:
+        self.target.load_state_dict(state_dict)
+
+    def set_progress(self, progress: int) -> None:
+        self.target.set_progress(progress)
+
+    @property
+    def progress(self) -> int:
+        return self.target.progress
+
+    @progress.setter
+    def progress(self, value: int) -> None:
+        # DtSampler.__init__ sets it before the target is attached.
+        if "target" in self.__dict__:
+            self.target.progress = value
+
+    @property
+    def low(self) -> float:
+        return self.target.low
+
+    @property
+    def high(self) -> float:
+        return self.target.high
+
+    @property
+    def dt_max(self) -> float:
+        """The largest Δt over the whole schedule (the target's)."""
+        return float(getattr(self.target, "dt_max", self.target.high))
+
+    def _steps(self, dt: torch.Tensor) -> torch.Tensor:
+        # episode_steps, elementwise: clip(ceil(T / Δt), min, max)
+        steps = torch.ceil(self.max_time / dt * (1 - DT_RTOL))
+        if self.min_steps is None and self.max_steps is None:
+            return steps
+        return steps.clamp(min=self.min_steps, max=self.max_steps)
+
+    def _sample(self, shape: torch.Size) -> torch.Tensor:
+        n = shape.numel()
+        # The float32 Δt the transform applies, as episode_steps counts it.
+        fewest = self._steps(torch.tensor(self.high, dtype=torch.float32).double())
+        out = torch.empty(0, dtype=torch.float64)
+        while out.numel() < n:
+            candidates = self.target._sample(torch.Size([max(n - out.numel(), 1)]))
+            steps = self._steps(candidates.to(torch.float32).double())
+            accept = self._uniform(candidates.shape) * steps < fewest
+            out = torch.cat([out, candidates[accept]])
+        return out[:n].reshape(shape)
+
+    def __repr__(self) -> str:
+        limits = "".join(
+            f", {k}={v}" for k, v in self.limits.items() if v is not None and k != "max_time"
+        )
+        return f"{type(self).__name__}({self.target!r}, max_time={self.max_time}{limits})"

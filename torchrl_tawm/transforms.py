@@ -10,7 +10,14 @@ from torchrl.data import Bounded, Categorical, Composite
 from torchrl.envs import Transform
 
 from torchrl_tawm.adapters import DtAdapter, check_adapter_name, make_adapter
-from torchrl_tawm.dt import DT_RTOL, DtSampler, FixedDt, check_dt, check_positive_int
+from torchrl_tawm.dt import (
+    DT_RTOL,
+    DtSampler,
+    FixedDt,
+    TransitionBalancedDt,
+    check_dt,
+    check_positive_int,
+)
 
 __all__ = ["VariableDtTransform"]
 
@@ -35,7 +42,14 @@ class VariableDtTransform(Transform):
     ``sampler`` and applied through ``adapter``, so that the reset itself runs at
     the new Δt. The transform writes ``"dt"`` (float32, shape ``[*batch, 1]``,
     seconds) at the root of the reset output and under ``"next"`` at every step:
-    the time between an observation and the next decision's observation.
+    the time between an observation and the next decision's observation. With
+    ``segment_steps`` or ``segment_time`` a new Δt is drawn within the episode too:
+    it is applied to the simulator at the step that ends a segment and written
+    under ``"next"`` there, so each transition's ``"dt"`` is the span it ran.
+
+    A :class:`~torchrl_tawm.TransitionBalancedDt` sampler balances what each draw
+    lasts: its episode limits must be the transform's (per-episode draws) or its
+    ``max_time`` the ``segment_time`` (segment draws).
 
     Args:
         sampler (DtSampler): where Δt comes from, e.g. ``LogUniformDt(0.01, 0.2)``.
@@ -45,7 +59,15 @@ class VariableDtTransform(Transform):
             ``"auto"`` (the default) picks one from the base environment; see
             :mod:`torchrl_tawm.adapters`.
         per_step (bool, optional): draw a new Δt at every step (irregular
-            sampling) instead of once per episode. Defaults to ``False``.
+            sampling) instead of once per episode: ``segment_steps=1``. Defaults to
+            ``False``.
+        segment_steps (int, optional): draw a new Δt every ``segment_steps``
+            decisions within an episode (Δt piecewise constant, redrawn at each
+            reset too). Defaults to ``None`` (one Δt per episode).
+        segment_time (float, optional): draw a new Δt once a segment has lasted
+            ``segment_time`` seconds (its first decision whose elapsed time reaches
+            it, as ``max_time`` ends an episode). Defaults to ``None``. At most one
+            of ``per_step``, ``segment_steps`` and ``segment_time``.
         max_time (float, optional): an episode limit in physical time, in seconds:
             the episode is truncated at the first step where the elapsed time
             reaches ``max_time``, so episodes at different Δt cover the same span
@@ -73,6 +95,12 @@ class VariableDtTransform(Transform):
         (torch.Size([5, 1]), torch.float32)
         >>> bool((td["dt"] == td["dt"][0]).all())  # constant within the episode
         True
+        >>> env = TransformedEnv(
+        ...     GymEnv("Pendulum-v1"), VariableDtTransform(LogUniformDt(0.01, 0.2), segment_steps=2)
+        ... )
+        >>> dt = env.rollout(6)["dt"].flatten()
+        >>> bool((dt[0::2] == dt[1::2]).all() and dt[1] != dt[2])  # a new Δt every 2 decisions
+        True
     """
 
     def __init__(
@@ -81,6 +109,8 @@ class VariableDtTransform(Transform):
         *,
         adapter: str | DtAdapter = "auto",
         per_step: bool = False,
+        segment_steps: int | None = None,
+        segment_time: float | None = None,
         max_time: float | None = None,
         min_steps: int | None = None,
         max_steps: int | None = None,
@@ -102,11 +132,22 @@ class VariableDtTransform(Transform):
             raise ValueError("min_steps only applies with max_time: pass max_time too.")
         if min_steps is not None and max_steps is not None and min_steps > max_steps:
             raise ValueError(f"min_steps={min_steps} must not exceed max_steps={max_steps}.")
+        if sum((bool(per_step), segment_steps is not None, segment_time is not None)) > 1:
+            raise ValueError(
+                "Pass at most one of per_step, segment_steps and segment_time: each says when "
+                f"a new Δt is drawn (got per_step={per_step}, segment_steps={segment_steps}, "
+                f"segment_time={segment_time}); per_step=True is segment_steps=1."
+            )
+        if segment_steps is not None:
+            check_positive_int("segment_steps", segment_steps)
+        if segment_time is not None:
+            segment_time = float(check_dt(segment_time, "segment_time"))
         super().__init__(in_keys=[], out_keys=[dt_key])
-        self.sampler = sampler
         self._adapter_arg = adapter
         self.adapter: DtAdapter | None = adapter if isinstance(adapter, DtAdapter) else None
         self.per_step = bool(per_step)
+        self.segment_steps = 1 if per_step else segment_steps
+        self.segment_time = segment_time
         self.max_time = max_time
         self.min_steps = min_steps
         self.max_steps = max_steps
@@ -117,6 +158,10 @@ class VariableDtTransform(Transform):
         self.num_steps = 0
         self._dt: torch.Tensor | None = None
         self._elapsed: torch.Tensor | None = None
+        # the decisions and seconds of the segment in progress (segment redraws only)
+        self._segment: tuple[torch.Tensor, torch.Tensor] | None = None
+        self._check_balanced(sampler)
+        self.sampler = sampler
         if isinstance(adapter, str):
             # validate the name now; the adapter itself is resolved once a parent exists.
             check_adapter_name(adapter)
@@ -136,7 +181,7 @@ class VariableDtTransform(Transform):
         clone.adapter = None if self.adapter is None else self.adapter.unbound_copy()
         if isinstance(self._adapter_arg, DtAdapter):
             clone._adapter_arg = clone.adapter
-        clone._dt = clone._elapsed = clone._steps = None
+        clone._dt = clone._elapsed = clone._steps = clone._segment = None
         return clone
 
     def get_extra_state(self) -> dict:
@@ -162,6 +207,7 @@ class VariableDtTransform(Transform):
         """Draw Δt from ``sampler`` from the next reset on."""
         if not isinstance(sampler, DtSampler):
             raise TypeError(f"sampler must be a DtSampler, got {type(sampler).__name__}.")
+        self._check_balanced(sampler)
         self.sampler = sampler
         if self.parent is not None:
             self._bound_adapter()
@@ -172,6 +218,38 @@ class VariableDtTransform(Transform):
             container = container.container
         if container is not None:
             container.empty_cache()
+
+    @property
+    def redraws(self) -> bool:
+        """Whether Δt is redrawn within episodes (``per_step``, ``segment_steps``, ``segment_time``)."""
+        return self.segment_steps is not None or self.segment_time is not None
+
+    def _check_balanced(self, sampler: DtSampler) -> None:
+        """A balanced sampler must count a draw's decisions as this transform runs them."""
+        if not isinstance(sampler, TransitionBalancedDt):
+            return
+        if self.segment_steps is not None:
+            raise ValueError(
+                f"{sampler!r} balances draws that last a span of time, but this transform "
+                f"redraws Δt every {self.segment_steps} decision(s): every draw already holds "
+                "the same number of transitions. Pass its target sampler instead."
+            )
+        if self.segment_time is not None:
+            expected = {"max_time": self.segment_time, "min_steps": None, "max_steps": None}
+            what = f"segment_time={self.segment_time}"
+        else:
+            expected = {
+                "max_time": self.max_time,
+                "min_steps": self.min_steps,
+                "max_steps": self.max_steps,
+            }
+            what = "the episode limits " + ", ".join(f"{k}={v}" for k, v in expected.items())
+        if sampler.limits != expected:
+            raise ValueError(
+                f"{sampler!r} counts each draw's decisions with {sampler.limits}, but this "
+                f"transform runs {what}: build it with those, so that the transitions it "
+                "balances are the ones collected."
+            )
 
     def _base_env(self):
         parent = self.parent
@@ -270,11 +348,17 @@ class VariableDtTransform(Transform):
             self._dt = new_dt
             self._elapsed = torch.zeros(new_dt.shape, dtype=torch.float64, device=new_dt.device)
             self._steps = torch.zeros(new_dt.shape, dtype=torch.int64, device=new_dt.device)
+            self._segment = (self._steps.clone(), self._elapsed.clone())
             mask = None
         else:
             self._dt = torch.where(mask, new_dt, self._dt)
             self._elapsed = torch.where(mask, torch.zeros_like(self._elapsed), self._elapsed)
             self._steps = torch.where(mask, torch.zeros_like(self._steps), self._steps)
+            steps, elapsed = self._segment
+            self._segment = (
+                torch.where(mask, torch.zeros_like(steps), steps),
+                torch.where(mask, torch.zeros_like(elapsed), elapsed),
+            )
         adapter.apply(self._dt, mask)
         if tensordict is not None and self.dt_key in tensordict.keys():
             # A stale "dt" in the reset input must not override the Δt just applied.
@@ -313,11 +397,29 @@ class VariableDtTransform(Transform):
             truncated = over if truncated is None else truncated | over
             next_tensordict.set(self.truncated_key, truncated)
             next_tensordict.set("done", next_tensordict.get("done") | over)
-        if self.per_step:
-            self._dt = self._draw(self._dt.shape[:-1], self._dt.device)
-            self.adapter.apply(self._dt, None)
+        if self.redraws:
+            self._redraw()
         next_tensordict.set(self.dt_key, self._dt.clone())
         return next_tensordict
+
+    def _redraw(self) -> None:
+        """Draw a new Δt where a segment has just ended and apply it from the next decision."""
+        steps, elapsed = self._segment
+        steps = steps + 1
+        if self.segment_steps is not None:
+            due = steps >= self.segment_steps
+        else:
+            elapsed = elapsed + self._dt.to(torch.float64)
+            due = elapsed >= self.segment_time * (1 - DT_RTOL)
+        if due.any():
+            # a draw for every element, as at a reset, so the stream does not depend on which
+            new_dt = self._draw(self._dt.shape[:-1], self._dt.device)
+            everywhere = bool(due.all())
+            self._dt = new_dt if everywhere else torch.where(due, new_dt, self._dt)
+            self.adapter.apply(self._dt, None if everywhere else due)
+            steps = torch.where(due, torch.zeros_like(steps), steps)
+            elapsed = torch.where(due, torch.zeros_like(elapsed), elapsed)
+        self._segment = (steps, elapsed)
 
     # ------------------------------------------------------------------ specs
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
@@ -356,6 +458,13 @@ class VariableDtTransform(Transform):
         )
 
     def __repr__(self) -> str:
-        extra = ", per_step=True" if self.per_step else ""
+        if self.per_step:
+            extra = ", per_step=True"
+        elif self.segment_steps is not None:
+            extra = f", segment_steps={self.segment_steps}"
+        elif self.segment_time is not None:
+            extra = f", segment_time={self.segment_time}"
+        else:
+            extra = ""
         extra += f", max_time={self.max_time}" if self.max_time is not None else ""
         return f"{type(self).__name__}(sampler={self.sampler!r}, adapter={self.adapter!r}{extra})"

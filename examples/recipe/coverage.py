@@ -22,7 +22,7 @@ from torchrl.checkpoint import Checkpoint
 from torchrl_tawm.dt import DT_RTOL
 
 from .checkpoints import intact_checkpoint
-from .envs import episode_steps, make_env, make_sampler, train_range
+from .envs import describe_draw, episode_steps, make_env, make_sampler, redraws, train_range
 
 #: the columns of a run's budget row (``budgets.csv``)
 BUDGET_FIELDS = (
@@ -159,6 +159,12 @@ def steps_for_simulated_time(cfg, seconds: float) -> int:
     """
     if not seconds > 0:
         raise ValueError(f"seconds must be positive, got {seconds!r}.")
+    draws = redraws(cfg.dt)
+    if draws["per_step"] or draws["segment_steps"] is not None or draws["segment_time"] is not None:
+        raise ValueError(
+            "A simulated-time budget is counted from each episode's Δt, drawn at its reset; "
+            f"this run redraws Δt within episodes ({describe_draw(cfg.dt)})."
+        )
     workers = int(cfg.collector.get("workers", 1) or 1)
     if int(cfg.num_envs) != 1 or workers != 1:
         raise ValueError(

@@ -33,6 +33,7 @@ from torchrl_tawm import (
     FixedDt,
     LogUniformDt,
     PiecewiseConstantSchedule,
+    TransitionBalancedDt,
     UniformDt,
     VariableDtTransform,
 )
@@ -97,7 +98,11 @@ class EpisodeStartRecorder(VariableDtTransform):
 
 
 def make_sampler(cfg: DictConfig, seed: int | None) -> DtSampler:
-    """The training Δt sampler: the model's ``fixed_dt`` if it has one, else the ``dt`` group."""
+    """The training Δt sampler: the model's ``fixed_dt`` if it has one, else the ``dt`` group.
+
+    ``dt.balanced: true`` wraps the ``dt.kind`` draw in :class:`~torchrl_tawm.TransitionBalancedDt`
+    over what each draw lasts: the env config's episode or ``dt.segment_time``.
+    """
     if cfg.model.get("fixed_dt") is not None:
         return FixedDt(float(cfg.model.fixed_dt))
     kind = cfg.dt.kind
@@ -111,7 +116,53 @@ def make_sampler(cfg: DictConfig, seed: int | None) -> DtSampler:
         raise ValueError(
             f"dt.kind must be one of ['fixed', 'loguniform', 'uniform'], got {kind!r}."
         )
-    return classes[kind](float(cfg.env.dt_min), float(cfg.env.dt_max), seed=seed, schedule=schedule)
+    sampler = classes[kind](
+        float(cfg.env.dt_min), float(cfg.env.dt_max), seed=seed, schedule=schedule
+    )
+    if not cfg.dt.get("balanced", False):
+        return sampler
+    segment_time = cfg.dt.get("segment_time")
+    if segment_time is not None:
+        return TransitionBalancedDt(sampler, max_time=float(segment_time))
+    limits = episode_limits(cfg.env)
+    if limits["max_time"] is None:
+        raise ValueError(
+            f"dt.balanced=true weighs each episode by its decisions, but the env config "
+            f"{cfg.env.name!r} gives every episode {limits['max_steps']} (episode_decisions): "
+            "the draws are balanced already. Use dt.balanced=false."
+        )
+    return TransitionBalancedDt(sampler, **limits)
+
+
+def redraws(dt_cfg: DictConfig) -> dict:
+    """``VariableDtTransform``'s within-episode redraws from a ``dt`` config."""
+    return {
+        "per_step": bool(dt_cfg.get("per_step", False)),
+        "segment_steps": dt_cfg.get("segment_steps"),
+        "segment_time": None if dt_cfg.get("segment_time") is None else float(dt_cfg.segment_time),
+    }
+
+
+def describe_draw(dt_cfg: DictConfig) -> str:
+    """How a ``dt`` config draws Δt, in words: ``"loguniform per episode"``.
+
+    Examples:
+        >>> from omegaconf import OmegaConf
+        >>> from recipe.envs import describe_draw
+        >>> describe_draw(OmegaConf.create({"kind": "loguniform", "per_step": False}))
+        'loguniform per episode'
+        >>> describe_draw(OmegaConf.create({"kind": "loguniform", "segment_time": 0.5, "balanced": True}))
+        'loguniform over transitions, redrawn every 0.5 s'
+    """
+    kind = f"{dt_cfg.kind} over transitions" if dt_cfg.get("balanced", False) else dt_cfg.kind
+    segment_steps = 1 if dt_cfg.get("per_step", False) else dt_cfg.get("segment_steps")
+    if segment_steps == 1:
+        return f"{kind} per decision"
+    if segment_steps is not None:
+        return f"{kind}, redrawn every {segment_steps} decisions"
+    if dt_cfg.get("segment_time") is not None:
+        return f"{kind}, redrawn every {float(dt_cfg.segment_time):g} s"
+    return f"{kind} per episode"
 
 
 def episode_limits(env_cfg: DictConfig) -> dict:
@@ -190,7 +241,7 @@ def _task_env(cfg: DictConfig, sampler: DtSampler, seed: int) -> EnvBase:
         base = make_pde_env(env_cfg.task, num_envs=int(cfg.num_envs), device=cfg.device, seed=seed)
     else:
         raise ValueError(f"env.kind must be one of {list(ENV_KINDS)}, got {env_cfg.kind!r}.")
-    transform = EpisodeStartRecorder(sampler, per_step=cfg.dt.per_step, **episode_limits(env_cfg))
+    transform = EpisodeStartRecorder(sampler, **redraws(cfg.dt), **episode_limits(env_cfg))
     return TransformedEnv(base, transform)
 
 

@@ -19,6 +19,7 @@ from torchrl_tawm.records import read_csv
 
 from .checkpoints import checkpoints_in
 from .checkpoints import has_checkpoints as _has_checkpoints
+from .envs import describe_draw
 
 
 def has_checkpoints(run_dir: Path) -> bool:
@@ -129,8 +130,7 @@ def describe_training(models: dict, default_dt: float, dt_range: tuple[float, fl
     samplers: dict[str, list[str]] = {}
     for variant, cfg in models.items():
         if cfg.model.time_aware and cfg.model.get("fixed_dt") is None:
-            unit = "step" if cfg.dt.per_step else "episode"
-            samplers.setdefault(f"{cfg.dt.kind} per {unit}", []).append(variant)
+            samplers.setdefault(describe_draw(cfg.dt), []).append(variant)
     fixed = sorted(
         {float(cfg.model.fixed_dt) for cfg in models.values() if cfg.model.get("fixed_dt")}
     )
