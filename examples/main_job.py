@@ -11,7 +11,9 @@
 2. runs the Δt sweep (the env config's ``eval_dts``) for TAWM and for both baseline
    variants (``repeat`` and ``adjusted``), ``eval_episodes`` episodes per Δt;
 3. writes ``sweep.csv``, ``sweep.png``, ``sweep.md`` and ``command.txt`` under ``--out``
-   and prints the table and the verdict (:func:`torchrl_tawm.verdict`).
+   and prints the table and the verdict (:func:`torchrl_tawm.verdict`); ``coverage/``
+   beside them holds each run's budgets (steps, updates, episodes, simulated time) and
+   its transitions by octave of Δt (``examples/coverage.py``), which the report lists.
 
 Training logs and checkpoints go to ``--runs``; a killed job continues where it
 stopped when run again with ``--resume``. Hydra overrides after the options go to
@@ -33,6 +35,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 from recipe.config import CONFIG_DIR, compose_config, env_margin, task_name  # noqa: E402
+from recipe.coverage import BUDGETS, budget_table, write_coverage  # noqa: E402
 from recipe.envs import train_range  # noqa: E402
 from recipe.study import (  # noqa: E402
     describe_budget,
@@ -168,6 +171,16 @@ def main(argv: list[str] | None = None) -> None:
         }
         run_pool(commands, runs / "logs", args.jobs)
         print(f"training done in {time.perf_counter() - started:.0f} s", flush=True)
+    # Both budgets of every run, and its data by Δt, beside the sweep (docs/results.md).
+    coverage = out / "coverage"
+    try:
+        write_coverage([run_dir for _, run_dir in run_dirs.values()], coverage)
+        budgets = budget_table(
+            coverage / BUDGETS, runs={Path(d).name for _, d in run_dirs.values()}
+        )
+    except ValueError as err:  # a run kept no replay buffer: its data cannot be counted
+        print(f"coverage not written: {err}", flush=True)
+        budgets = None
 
     # One sweep per run; a baseline's sweeps both variants and runs the Δt at or below its
     # training Δt once for both, where they are the same policy. Baselines first: they take
@@ -236,6 +249,11 @@ def main(argv: list[str] | None = None) -> None:
         + describe_training(models, float(cfg.env.default_dt), train_range(cfg))
         + ("" if args.simulated_time is not None else describe_budget(cfg.env, steps))
         + f" Margin of the claims at and below the training Δt: {env_margin(cfg.env):g}."
+        + (
+            ""
+            if budgets is None
+            else f"\n\nThe training runs' budgets ({coverage / BUDGETS}):\n\n{budgets}"
+        )
     )
     write_report(
         rows,

@@ -25,6 +25,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from recipe.config import compose_config, env_margin, task_name  # noqa: E402
+from recipe.coverage import budget_table  # noqa: E402
 from recipe.envs import train_range  # noqa: E402
 from recipe.study import provenance  # noqa: E402
 
@@ -45,49 +46,6 @@ def merge(paths: list[str | Path]) -> list[dict]:
     if not rows:
         raise ValueError(f"No rows in {[str(p) for p in paths]}.")
     return rows
-
-
-def budget_table(path: str | Path) -> str:
-    """Each model's runs, steps, updates, episodes and simulated time (mean, min–max over runs).
-
-    Examples:
-        >>> import tempfile
-        >>> path = Path(tempfile.mkdtemp()) / "budgets.csv"
-        >>> _ = path.write_text(
-        ...     "run,model,seed,steps,updates,episodes,simulated_time,mean_dt,buffer_transitions\\n"
-        ...     "a-seed0,a,0,100,90,3,5.0,0.05,100\\na-seed1,a,1,100,90,4,7.0,0.07,100\\n"
-        ... )
-        >>> print(budget_table(path))
-        | model | runs | steps | updates | episodes | simulated time [s] |
-        |---|---|---|---|---|---|
-        | a | 2 | 100 | 90 | 3.5 (3.0–4.0) | 6.0 (5.0–7.0) |
-        <BLANKLINE>
-    """
-    import csv
-
-    by_model: dict[str, list[dict]] = {}
-    with Path(path).open() as file:
-        for row in csv.DictReader(file):
-            by_model.setdefault(row["model"], []).append(row)
-
-    def spread(rows: list[dict], key: str, fmt: str) -> str:
-        values = [float(r[key]) for r in rows]
-        mean = sum(values) / len(values)
-        if min(values) == max(values):
-            return f"{mean:{fmt}}"
-        return f"{mean:{fmt}} ({min(values):{fmt}}–{max(values):{fmt}})"
-
-    lines = [
-        "| model | runs | steps | updates | episodes | simulated time [s] |",
-        "|---|---|---|---|---|---|",
-    ]
-    for model, rows in sorted(by_model.items()):
-        lines.append(
-            f"| {model} | {len(rows)} | {spread(rows, 'steps', '.0f')} | "
-            f"{spread(rows, 'updates', '.0f')} | {spread(rows, 'episodes', '.1f')} | "
-            f"{spread(rows, 'simulated_time', '.1f')} |"
-        )
-    return "\n".join(lines) + "\n"
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -328,6 +328,14 @@ def test_main_job_trains_sweeps_and_writes_the_verdict(tmp_path):
     assert all(" 2 episodes |" in line for line in claims)
     assert "speaks for those models only" in report
     assert (tmp_path / "out" / "sweep.png").stat().st_size > 0
+    # both budgets of each run, and its data by Δt, beside the sweep and in its report
+    coverage = tmp_path / "out" / "coverage"
+    with (coverage / "budgets.csv").open() as file:
+        budgets = {r["run"]: r for r in csv.DictReader(file)}
+    assert sorted(budgets) == ["baseline-seed0", "tawm-euler-seed0"]
+    assert {r["steps"] for r in budgets.values()} == {"120"}
+    assert (coverage / "tawm-euler-seed0.csv").exists() and (coverage / "coverage.png").exists()
+    assert "The training runs' budgets" in report and "| tawm-euler | 1 | 120 |" in report
 
     # run again with --resume: the runs are finished and their sweeps whole, so both are kept
     sweeps = sorted((tmp_path / "out" / "runs").glob("*.csv"))

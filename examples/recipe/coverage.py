@@ -10,8 +10,11 @@ a run whose ``buffer_size`` is its ``total_steps``, the recipe's default).
 
 from __future__ import annotations
 
+import csv
 import json
 import math
+from collections import defaultdict
+from collections.abc import Collection
 from pathlib import Path
 
 import torch
@@ -38,6 +41,8 @@ BUDGET_FIELDS = (
 )
 #: the columns of a run's histogram rows (``<run>.csv``)
 BIN_FIELDS = ("run", "model", "seed", "dt_low", "dt_high", "transitions", "episodes", "time")
+#: the budgets' file in a coverage folder
+BUDGETS = "budgets.csv"
 
 
 def octave_edges(dt_min: float, dt_max: float) -> list[float]:
@@ -187,3 +192,123 @@ def steps_for_simulated_time(cfg, seconds: float) -> int:
     finally:
         env.close()
     return steps
+
+
+def _write(path: Path, fields: tuple[str, ...], rows: list[dict]) -> None:
+    tmp = path.with_suffix(".tmp")
+    with tmp.open("w", newline="") as file:
+        writer = csv.DictWriter(file, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows(rows)
+    tmp.replace(path)
+
+
+def plot_coverage(out: Path) -> Path:
+    """``<out>/coverage.png`` from the run CSVs in ``out``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    shares: dict[str, dict[tuple[float, float], list[float]]] = defaultdict(dict)
+    for path in sorted(out.glob("*.csv")):
+        if path.name == BUDGETS:
+            continue
+        with path.open() as file:
+            rows = list(csv.DictReader(file))
+        total = sum(int(r["transitions"]) for r in rows)
+        for r in rows:
+            key = (float(r["dt_low"]), float(r["dt_high"]))
+            shares[r["model"]].setdefault(key, []).append(int(r["transitions"]) / max(1, total))
+    bins = sorted({key for model in shares.values() for key in model})
+    fig, ax = plt.subplots(figsize=(6.4, 3.8), dpi=120)
+    width = 0.8 / max(1, len(shares))
+    for m, (model, by_bin) in enumerate(sorted(shares.items())):
+        xs = [i + (m - (len(shares) - 1) / 2) * width for i in range(len(bins))]
+        means = [sum(by_bin.get(b, [0])) / max(1, len(by_bin.get(b, [0]))) for b in bins]
+        seeds = max(len(v) for v in by_bin.values())
+        ax.bar(xs, means, width, label=f"{model} ({seeds} run{'s' if seeds > 1 else ''})")
+        for x, b in zip(xs, bins, strict=True):
+            values = by_bin.get(b, [])
+            ax.plot([x] * len(values), values, ".", color="k", ms=3)
+    ax.set_xticks(range(len(bins)))
+    ax.set_xticklabels([f"{lo:g}" if lo == hi else f"[{lo:g}, {hi:g})" for lo, hi in bins])
+    ax.set_xlabel("training Δt [s]")
+    ax.set_ylabel("share of the run's transitions")
+    ax.set_title("Training data by Δt (bars: mean over runs; dots: each run)")
+    ax.grid(True, axis="y", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = out / "coverage.png"
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def write_coverage(runs: list[str | Path], out: str | Path) -> Path:
+    """Write each run's histogram ``<out>/<run>.csv``, its row of ``<out>/budgets.csv``, the plot.
+
+    Rows of other runs already in ``budgets.csv`` are kept, a run's own replaced; the
+    plot ``<out>/coverage.png`` is drawn from every run CSV in ``out``. Returns the plot's path.
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    budgets_path = out / BUDGETS
+    budgets = {}
+    if budgets_path.exists():
+        with budgets_path.open() as file:
+            budgets = {row["run"]: row for row in csv.DictReader(file)}
+    for run in runs:
+        budget, bins = run_coverage(run)
+        budgets[budget["run"]] = budget
+        _write(out / f"{budget['run']}.csv", BIN_FIELDS, bins)
+        print(
+            f"{budget['run']}: {budget['steps']} steps, {budget['updates']} updates, "
+            f"{budget['episodes']} episodes, {budget['simulated_time']:.1f} s simulated"
+        )
+    _write(budgets_path, BUDGET_FIELDS, [budgets[k] for k in sorted(budgets)])
+    return plot_coverage(out)
+
+
+def budget_table(path: str | Path, runs: Collection[str] | None = None) -> str:
+    """Each model's runs, steps, updates, episodes and simulated time (mean, min–max over runs).
+
+    ``runs`` (run names) keeps only those rows of ``path``; by default every row.
+
+    Examples:
+        >>> import tempfile
+        >>> path = Path(tempfile.mkdtemp()) / "budgets.csv"
+        >>> _ = path.write_text(
+        ...     "run,model,seed,steps,updates,episodes,simulated_time,mean_dt,buffer_transitions\\n"
+        ...     "a-seed0,a,0,100,90,3,5.0,0.05,100\\na-seed1,a,1,100,90,4,7.0,0.07,100\\n"
+        ... )
+        >>> print(budget_table(path))
+        | model | runs | steps | updates | episodes | simulated time [s] |
+        |---|---|---|---|---|---|
+        | a | 2 | 100 | 90 | 3.5 (3.0–4.0) | 6.0 (5.0–7.0) |
+        <BLANKLINE>
+    """
+    by_model: dict[str, list[dict]] = {}
+    with Path(path).open() as file:
+        for row in csv.DictReader(file):
+            if runs is None or row["run"] in runs:
+                by_model.setdefault(row["model"], []).append(row)
+
+    def spread(rows: list[dict], key: str, fmt: str) -> str:
+        values = [float(r[key]) for r in rows]
+        mean = sum(values) / len(values)
+        if min(values) == max(values):
+            return f"{mean:{fmt}}"
+        return f"{mean:{fmt}} ({min(values):{fmt}}–{max(values):{fmt}})"
+
+    lines = [
+        "| model | runs | steps | updates | episodes | simulated time [s] |",
+        "|---|---|---|---|---|---|",
+    ]
+    for model, rows in sorted(by_model.items()):
+        lines.append(
+            f"| {model} | {len(rows)} | {spread(rows, 'steps', '.0f')} | "
+            f"{spread(rows, 'updates', '.0f')} | {spread(rows, 'episodes', '.1f')} | "
+            f"{spread(rows, 'simulated_time', '.1f')} |"
+        )
+    return "\n".join(lines) + "\n"
