@@ -90,7 +90,7 @@ def test_numbers_in_prose_come_from_the_reports(page):
 
 
 @pytest.mark.parametrize(
-    "module", ["recipe.study", "recipe.coverage", "recipe.envs", "merge_sweeps"]
+    "module", ["recipe.study", "recipe.coverage", "recipe.envs", "pde_action_scale"]
 )
 def test_the_protocol_helpers_examples_hold(module):
     # the examples/ tree is not collected as doctests (pyproject's testpaths): these are the
