@@ -69,9 +69,9 @@ def _reports_text() -> str:
     return "\n".join(report.read_text() for report in REPORTS)
 
 
-#: the pages whose figures are all checked; the PDE page and the decisions still quote tables
-#: with the episodes as the unit (the rule before the protocol) and older runs
-CHECKED_PAGES = ["README.md", "docs/results.md", "docs/dmc.md", "docs/scale-out.md"]
+#: the pages whose figures are all checked; the decisions page quotes the studies behind each
+#: default, several of them superseded runs that live in git history, not under results/
+CHECKED_PAGES = ["README.md", "docs/results.md", "docs/dmc.md", "docs/scale-out.md", "docs/pde.md"]
 
 
 @pytest.mark.parametrize("page", CHECKED_PAGES)
@@ -80,8 +80,13 @@ def test_numbers_in_prose_come_from_the_reports(page):
     # or a seed's) and every "mean ± half-width" it quotes is in a report
     text = (ROOT / page).read_text().replace("−", "-")
     reports = _reports_text()
+    # a claim row: ten cells, the Δt first and the unit's count ("3 seeds", "30 episodes") in one
     rows = [
-        line for line in text.splitlines() if re.match(r"\| \d", line) and line.count("|") == 10
+        line
+        for line in text.splitlines()
+        if re.match(r"\| \d", line)
+        and line.count("|") == 10
+        and re.search(r"\| \d+ (seeds|episodes) \|", line)
     ]
     for row in rows:
         assert row in reports, f"{page}: the claim row {row!r} is in no report under results/"
