@@ -131,6 +131,16 @@ def measure(task: str, dt: float, scale: float | str, episodes: int, seed: int) 
     }
 
 
+def _number(value: str) -> float | int | str:
+    """A CSV cell back as the number it was written from."""
+    for kind in (int, float):
+        try:
+            return kind(value)
+        except ValueError:
+            pass
+    return value
+
+
 def markdown(rows: list[dict]) -> str:
     lines = []
     for task in dict.fromkeys(r["env"] for r in rows):
@@ -191,19 +201,32 @@ def main(argv: list[str] | None = None) -> None:
     except ValueError as err:
         parser.error(str(err))
     args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / "action_scale.csv"
+    # cells already measured (a run that stopped) are kept: each cell is appended when done
+    done: dict[tuple, dict] = {}
+    if path.exists():
+        with path.open() as file:
+            for row in csv.DictReader(file):
+                done[row["env"], row["policy"], float(row["dt"]), int(row["episodes"])] = row
+    else:
+        with path.open("w", newline="") as file:
+            csv.DictWriter(file, fieldnames=FIELDS).writeheader()
     start, rows = time.time(), []
     for task in args.tasks:
         for dt in compose_config([f"env={task}"]).env.eval_dts:
             for name, scale in POLICIES:
+                key = (task, name, float(dt), args.episodes)
+                if key in done:
+                    rows.append({k: _number(v) for k, v in done[key].items()})
+                    continue
                 rows.append(measure(task, float(dt), scale, args.episodes, seed))
+                with path.open("a", newline="") as file:
+                    csv.DictWriter(file, fieldnames=FIELDS).writerow(rows[-1])
                 print(f"{task} Δt={dt:g} {name}: return {rows[-1]['return']:.1f}", flush=True)
-    with (args.out / "action_scale.csv").open("w", newline="") as file:
-        writer = csv.DictWriter(file, fieldnames=FIELDS)
-        writer.writeheader()
-        writer.writerows(rows)
     command = shlex.join(["python", "examples/pde_action_scale.py", *(argv or sys.argv[1:])])
     text = f"# Open-loop actions of known size on the PDE tasks\n\nCommand: `{command}`\n\n"
-    text += f"Wall time: {time.time() - start:.0f} s.\n\n" + markdown(rows)
+    text += f"Wall time: {time.time() - start:.0f} s (this run; cells kept from an earlier one not counted).\n\n"
+    text += markdown(rows)
     (args.out / "action_scale.md").write_text(text)
     plot(rows, args.out / "action_scale.png")
     print(f"wrote {args.out}/action_scale.csv, .md and .png")
