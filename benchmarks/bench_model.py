@@ -5,7 +5,7 @@ count (2 by default):
 
 - one update (``TdMpc2OptimizationStepper.step``, horizon 3) with
   ``TAWMLoss`` (Euler, then paper RK4) against ``TdMpc2Loss``;
-- one plan for one environment, ``TimeAwarePlanner`` (Euler) against
+- one plan for one environment, ``TAWMPlanner`` (Euler) against
   ``TdMpc2Planner``;
 - one plan for 8 environments at once against ``TdMpc2Planner`` (which loops);
 - environment steps per second of a training loop at the ``cpu`` preset:

@@ -47,8 +47,8 @@ from recipe.study import (  # noqa: E402
     run_pool,
 )
 
+from torchrl_tawm import read_csv  # noqa: E402
 from torchrl_tawm.evaluation import BASELINE_VARIANTS  # noqa: E402
-from torchrl_tawm.records import read_csv  # noqa: E402
 from torchrl_tawm.report import write_report  # noqa: E402
 
 

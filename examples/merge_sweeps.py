@@ -29,7 +29,7 @@ from recipe.coverage import budget_table  # noqa: E402
 from recipe.envs import train_range  # noqa: E402
 from recipe.study import provenance  # noqa: E402
 
-from torchrl_tawm.records import read_csv  # noqa: E402
+from torchrl_tawm import read_csv  # noqa: E402
 from torchrl_tawm.report import write_report  # noqa: E402
 
 

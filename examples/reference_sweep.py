@@ -34,9 +34,8 @@ from recipe.config import compose_config  # noqa: E402
 from recipe.envs import make_env  # noqa: E402
 from recipe.sweep import run_agents  # noqa: E402
 
-from torchrl_tawm import FixedDt, SweepAgent  # noqa: E402
+from torchrl_tawm import FixedDt, SweepAgent, write_csv  # noqa: E402
 from torchrl_tawm.evaluation import closing  # noqa: E402
-from torchrl_tawm.records import write_csv  # noqa: E402
 
 #: each reference's model name in the sweep's records
 REFERENCES = {"zero": "zero-action", "random": "random-action"}

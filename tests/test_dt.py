@@ -12,18 +12,18 @@ from torchrl_tawm import (
     TransitionBalancedDt,
     UniformDt,
     check_dt,
-    tau,
+    log_time,
 )
 from torchrl_tawm.dt import episode_steps
 
 
-def test_tau_values():
+def test_log_time_values():
     dt = torch.tensor([1e-7, 1e-5, 1e-4, 2.5e-3, 0.1, 1.0])
     expected = torch.tensor([0.0, 0.0, 1.0, math.log10(2.5e-3) + 5, 4.0, 5.0])
-    torch.testing.assert_close(tau(dt), expected)
-    assert tau(0.01).item() == pytest.approx(3.0)
-    # tau(dt/2) is tau(dt) - log10(2), not tau(dt)/2
-    assert (tau(torch.tensor(0.02)) - tau(torch.tensor(0.01))).item() == pytest.approx(
+    torch.testing.assert_close(log_time(dt), expected)
+    assert log_time(0.01).item() == pytest.approx(3.0)
+    # log_time(dt/2) is log_time(dt) - log10(2), not log_time(dt)/2
+    assert (log_time(torch.tensor(0.02)) - log_time(torch.tensor(0.01))).item() == pytest.approx(
         math.log10(2), rel=1e-6
     )
 

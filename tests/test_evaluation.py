@@ -7,9 +7,8 @@ from tensordict import TensorDict
 from torchrl.collectors import RandomPolicy
 from torchrl.envs import GymEnv, SerialEnv, TransformedEnv
 
-from torchrl_tawm import FixedDt, VariableDtTransform
+from torchrl_tawm import FixedDt, VariableDtTransform, read_csv, write_csv
 from torchrl_tawm.evaluation import SweepAgent, dt_sweep, run_episodes
-from torchrl_tawm.records import read_csv, write_csv
 from torchrl_tawm.report import (
     confidence_interval,
     markdown_table,

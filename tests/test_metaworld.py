@@ -226,29 +226,6 @@ def test_dt_out_of_range_refused_later():
 
 
 @pytest.mark.parametrize(
-    "kwargs, wrap",
-    [
-        (
-            {"dt_sampler": FixedDt(0.01)},
-            r"VariableDtTransform\(dt_sampler, max_steps=EPISODE_DECISIONS\)",
-        ),
-        (
-            {"episode_decisions": 50},
-            r"VariableDtTransform\(dt_sampler, max_steps=episode_decisions\)",
-        ),
-    ],
-)
-def test_transform_arguments_refused(kwargs, wrap):
-    with pytest.raises(TypeError, match=rf"no longer takes .*{wrap}"):
-        make_metaworld_env("reach", seed=0, **kwargs)
-
-
-def test_unknown_argument_refused():
-    with pytest.raises(TypeError, match=r"unexpected keyword argument\(s\) \['frame_skip'\]"):
-        make_metaworld_env("reach", frame_skip=2)
-
-
-@pytest.mark.parametrize(
     "task, close", [("asembly", "assembly"), ("box_close", "box-close"), ("hammer-v2", "hammer")]
 )
 def test_unknown_task_lists_close_matches(task, close):

@@ -1,5 +1,5 @@
 """The package's shape: a core that imports without the extras, builders equal to
-upstream's, and the former names kept as aliases."""
+upstream's, and public names that import without warnings."""
 
 import subprocess
 import sys
@@ -10,8 +10,7 @@ import pytest
 import torch
 
 import torchrl_tawm
-from torchrl_tawm import TAWMPlanner, TimeAwarePlanner, log_time, make_policy_prior, make_q_ensemble
-from torchrl_tawm.integrators import euler
+from torchrl_tawm import make_policy_prior, make_q_ensemble
 
 # Python code that makes the named top-level packages unimportable, then imports the core.
 _HIDE = """
@@ -102,18 +101,6 @@ def test_baseline_policy_prior_and_world_model_are_upstreams():
         assert repr(getattr(ours, name).module) == repr(getattr(theirs, name).module), name
     for a, b in zip(ours.parameters(), theirs.parameters(), strict=True):
         assert torch.equal(a, b)
-
-
-def test_former_names_are_aliases():
-    assert TimeAwarePlanner is TAWMPlanner
-    assert torchrl_tawm.tau is log_time
-    with pytest.warns(FutureWarning, match="torchrl_tawm.integrators.euler"):
-        assert torchrl_tawm.euler is euler
-    with pytest.warns(FutureWarning, match="torchrl_tawm.builders.make_q_ensemble"):
-        from torchrl_tawm.world_model import make_q_ensemble as moved
-    assert moved is make_q_ensemble
-    with pytest.raises(AttributeError, match="no attribute 'nonexistent'"):
-        torchrl_tawm.nonexistent  # noqa: B018
 
 
 def test_public_names_import_without_warning():

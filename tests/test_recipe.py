@@ -369,7 +369,7 @@ def _sweep_rows(models, dts, episodes):
 def test_finished_sweep_is_whole_and_newer_than_the_runs_last_checkpoint(tmp_path):
     from recipe.study import finished_sweep
 
-    from torchrl_tawm.records import write_csv
+    from torchrl_tawm import write_csv
 
     run = tmp_path / "run"
     (run / "checkpoints" / "checkpoint-000000000100").mkdir(parents=True)
@@ -553,7 +553,7 @@ def test_gym_actions_are_scaled_by_torchrl():
 def test_merge_sweeps_joins_studies_and_refuses_duplicates(tmp_path):
     import merge_sweeps
 
-    from torchrl_tawm.records import write_csv
+    from torchrl_tawm import write_csv
 
     def rows(model, role, offset):
         return [
@@ -627,7 +627,7 @@ def test_recipe_trains_a_few_hundred_steps_on_dmc(tmp_path):
 def test_reference_sweep_runs_the_evaluation_episodes_with_zero_or_random_actions(tmp_path):
     import reference_sweep
 
-    from torchrl_tawm.records import read_csv
+    from torchrl_tawm import read_csv
 
     common = ["env.episode_time=1.0", "--episodes", "3", "--num-envs", "2", "--dts", "0.1", "0.2"]
     reference_sweep.main([*common, "--out", str(tmp_path)])

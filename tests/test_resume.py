@@ -62,32 +62,15 @@ def test_resume_with_another_seed_is_refused(tmp_path):
         )
 
 
-def _as_written_before_model_identity(checkpoint):
-    """Make ``checkpoint`` look like one written before checkpoints held the model's settings."""
-    manifest_path = checkpoint / "manifest.json"
-    manifest = json.loads(manifest_path.read_text())
-    record = manifest["components"].pop("model", None)
-    if record is not None:
-        shutil.rmtree(checkpoint / record["path"])
-    manifest_path.write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
-    for extra in ("checksums.json",):
-        (checkpoint / extra).unlink(missing_ok=True)
-
-
-def test_a_checkpoint_from_before_null_defaults_resumes_by_the_resolved_model(tmp_path):
+def test_resume_compares_the_model_by_its_resolved_settings(tmp_path):
     from recipe.training import TrainingRun
 
-    # the model configs used to say dt_encoding: raw; they now say null (the library's default)
+    # null in a model config stands for the library's default: raw, as this run says
     result = run_train("total_steps=60", "model.dt_encoding=raw", "run_dir=run", cwd=tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]
-    checkpoints = tmp_path / "run" / "checkpoints"
-    for checkpoint in checkpoints.iterdir():
-        _as_written_before_model_identity(checkpoint)
-    saved = Checkpoint.read_component(resolve_checkpoint_path(checkpoints), "config")
-    assert saved["model"]["dt_encoding"] == "raw"
     run = TrainingRun(compose_cfg("total_steps=60", f"run_dir={tmp_path / 'run'}", "resume=true"))
     assert run.cfg.model.dt_encoding is None and run.run_state["collected_frames"] == 60
-    # another encoding is another model, with or without the saved model settings
+    # another encoding is another model
     with pytest.raises(ValueError, match="model.dt_encoding: checkpoint has 'raw', this run 'tau'"):
         TrainingRun(
             compose_cfg(
@@ -95,19 +78,6 @@ def test_a_checkpoint_from_before_null_defaults_resumes_by_the_resolved_model(tm
                 f"run_dir={tmp_path / 'run'}",
                 "resume=true",
                 "model.dt_encoding=tau",
-            )
-        )
-    result = run_train("total_steps=60", "run_dir=new", cwd=tmp_path)
-    assert result.returncode == 0, result.stderr[-3000:]
-    with pytest.raises(
-        ValueError, match="model.dt_encoding: checkpoint has 'raw', this run 'log10'"
-    ):
-        TrainingRun(
-            compose_cfg(
-                "total_steps=60",
-                f"run_dir={tmp_path / 'new'}",
-                "resume=true",
-                "model.dt_encoding=log10",
             )
         )
 
@@ -220,6 +190,14 @@ def test_checkpoints_carry_the_size_and_sha256_of_each_file(two_checkpoints):
         }
         assert set(files) == listed - {CHECKSUMS} and "manifest.json" in files
         assert checkpoint_problem(checkpoint) is None
+
+
+def test_a_checkpoint_without_its_checksums_is_damaged(two_checkpoints, tmp_path):
+    from recipe.checkpoints import CHECKSUMS, checkpoint_problem
+
+    _, latest = _copy(two_checkpoints, tmp_path)
+    (latest / CHECKSUMS).unlink()
+    assert checkpoint_problem(latest) == f"its {CHECKSUMS} is missing"
 
 
 def test_a_truncated_tensor_file_is_named_and_the_run_resumes_from_the_one_before(

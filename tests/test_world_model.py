@@ -84,8 +84,8 @@ def test_time_aware_model_refuses_no_integration():
 
 @pytest.mark.parametrize("integrator", ["euler", "rk4", "rk4_classic"])
 def test_tiny_dt_is_identity(integrator):
-    # tau(1e-6) = 0: the integrated state is the input; with SimNorm on the state, the next
-    # latent is SimNorm of it (a softmax, so not the input itself: see TimeAwareDynamics)
+    # log_time(1e-6) = 0: the integrated state is the input; with SimNorm on the state, the next
+    # latent is SimNorm of it (a softmax, so not the input itself: see TAWMDynamics)
     from torchrl_tawm.layers import SimNorm
 
     kwargs = dict(encoder_dim=MLP, mlp_dim=MLP, integrator=integrator)

@@ -9,7 +9,6 @@ The integrators (chosen by name: ``make_tawm(..., integrator="rk4")``) live in
 environments in :mod:`torchrl_tawm.envs`.
 """
 
-from torchrl_tawm._compat import moved_names
 from torchrl_tawm.adapters import (
     AttributeAdapter,
     DtAdapter,
@@ -34,7 +33,6 @@ from torchrl_tawm.dt import (
     UniformDt,
     check_dt,
     log_time,
-    tau,
 )
 from torchrl_tawm.evaluation import (
     SweepAgent,
@@ -44,7 +42,7 @@ from torchrl_tawm.evaluation import (
     time_aware_agent,
 )
 from torchrl_tawm.loss import TAWMLoss, tdmpc2_discount
-from torchrl_tawm.planner import TAWMPlanner, TimeAwarePlanner
+from torchrl_tawm.planner import TAWMPlanner
 from torchrl_tawm.records import read_csv, write_csv
 from torchrl_tawm.report import paired_difference, plot_sweep, write_report
 from torchrl_tawm.transforms import VariableDtTransform
@@ -67,7 +65,6 @@ __all__ = [
     "TransitionBalancedDt",
     "PiecewiseConstantSchedule",
     "log_time",
-    "tau",
     "check_dt",
     # environments: the transform and the adapters a user subclasses or picks
     "VariableDtTransform",
@@ -82,7 +79,6 @@ __all__ = [
     "TAWMPolicyPrior",
     # planning and training
     "TAWMPlanner",
-    "TimeAwarePlanner",
     "TAWMLoss",
     "tdmpc2_discount",
     # building
@@ -107,15 +103,3 @@ __all__ = [
     "plot_sweep",
     "write_report",
 ]
-
-#: Names that left the top level, and the module that holds each now.
-_MOVED = {
-    "INTEGRATORS": "torchrl_tawm.integrators",
-    "euler": "torchrl_tawm.integrators",
-    "get_integrator": "torchrl_tawm.integrators",
-    "rk4": "torchrl_tawm.integrators",
-    "rk4_classic": "torchrl_tawm.integrators",
-}
-
-
-__getattr__ = moved_names(__name__, _MOVED)

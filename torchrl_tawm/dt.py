@@ -23,7 +23,6 @@ __all__ = [
     "TransitionBalancedDt",
     "PiecewiseConstantSchedule",
     "log_time",
-    "tau",
     "check_dt",
     "check_seconds",
     "check_positive_int",
@@ -64,12 +63,6 @@ def log_time(dt: torch.Tensor | float) -> torch.Tensor:
     if not dt.is_floating_point():
         dt = dt.to(torch.get_default_dtype())
     return (torch.log10(dt) + LOG_TIME_OFFSET).clamp_min(0.0)
-
-
-#: The paper's name of :func:`log_time`, kept as an alias.
-tau = log_time
-#: The former name of :data:`LOG_TIME_OFFSET`, kept as an alias.
-TAU_OFFSET = LOG_TIME_OFFSET
 
 
 def check_dt(dt: torch.Tensor | float, name: str = "dt") -> torch.Tensor:

@@ -157,7 +157,7 @@ def time_aware_agent(
 
     Keyword Args:
         integrator (str): the model's integrator, recorded as is; one of
-            :data:`~torchrl_tawm.INTEGRATORS` other than ``"none"`` (the
+            :data:`~torchrl_tawm.integrators.INTEGRATORS` other than ``"none"`` (the
             :func:`~torchrl_tawm.report.verdict` tells time-aware models by it).
         seed (int, optional): the training seed, recorded as is. Defaults to ``0``.
 

@@ -21,7 +21,7 @@ from torchrl_tawm._dispatch import (
 )
 from torchrl_tawm.dt import check_dt, check_positive_int, check_seconds
 
-__all__ = ["TAWMPlanner", "TimeAwarePlanner"]
+__all__ = ["TAWMPlanner"]
 
 
 @contextmanager
@@ -432,7 +432,3 @@ class TAWMPlanner(TdMpc2Planner):
             fitted_mean.reshape(*batch_shape, self.horizon, self.action_dim),
         )
         return tensordict
-
-
-#: The former name of :class:`TAWMPlanner`, kept as an alias.
-TimeAwarePlanner = TAWMPlanner

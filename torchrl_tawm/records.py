@@ -55,7 +55,7 @@ def write_csv(records: Iterable[Any], path: str | Path) -> Path:
     Examples:
         >>> import tempfile
         >>> from pathlib import Path
-        >>> from torchrl_tawm.records import read_csv, write_csv
+        >>> from torchrl_tawm import read_csv, write_csv
         >>> rows = [{"model": "a", "seed": 0, "dt": 0.1, "episode": 0, "time_avg_reward": -0.5}]
         >>> path = write_csv(rows, Path(tempfile.mkdtemp()) / "sweep.csv")
         >>> read_csv(path)[0]["time_avg_reward"]

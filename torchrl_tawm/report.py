@@ -1,8 +1,8 @@
 """Reporting a Δt sweep: summary, table, plot and the report with its verdict, for any task.
 
 The sweep's records are tidy rows (one per episode, columns
-:data:`~torchrl_tawm.records.FIELDS`): :func:`~torchrl_tawm.records.write_csv` and
-:func:`~torchrl_tawm.records.read_csv` store them, :func:`summarize`,
+:data:`~torchrl_tawm.records.FIELDS`): :func:`~torchrl_tawm.write_csv` and
+:func:`~torchrl_tawm.read_csv` store them, :func:`summarize`,
 :func:`paired_difference` and :func:`markdown_table` condense them (over training seeds
 where there are several), :func:`plot_sweep` draws them,
 :func:`~torchrl_tawm.claims.verdict` judges the paper's claims on them and

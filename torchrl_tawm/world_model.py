@@ -29,7 +29,6 @@ from torchrl.modules.models.tdmpc2 import (
     symlog_two_hot_decode,
 )
 
-from torchrl_tawm._compat import moved_names
 from torchrl_tawm.dt import check_dt, check_positive_int, log_time
 from torchrl_tawm.integrators import DEFAULT_INTEGRATOR, INTEGRATORS, get_integrator
 from torchrl_tawm.layers import (
@@ -447,21 +446,3 @@ class TAWMWorldModel(WorldModel):
         self.dt_encoding = dt_encoding
         self.simnorm = simnorm
         self.dt_key = dt_key if time_aware else None
-
-
-# Former names, kept as aliases.
-TimeAwareDynamics = TAWMDynamics
-TimeAwarePolicyPrior = TAWMPolicyPrior
-
-#: Names that moved out of this module, and where each lives now.
-_MOVED = {
-    "make_q_ensemble": "torchrl_tawm.builders",
-    "make_policy_prior": "torchrl_tawm.builders",
-    "call_module": "torchrl_tawm._dispatch",
-    "call_world_model": "torchrl_tawm._dispatch",
-    "make_tensordict": "torchrl_tawm._dispatch",
-    "mish": "torchrl_tawm.layers",
-}
-
-
-__getattr__ = moved_names(__name__, _MOVED)

@@ -4,8 +4,8 @@ Train a time-aware world model in your own TorchRL script
 
 The pieces of this package drop into a TorchRL training script where TD-MPC2's go: the
 environment gains :class:`~torchrl_tawm.VariableDtTransform`, :func:`~torchrl_tawm.make_tawm`
-builds the world model, the :class:`~torchrl_tawm.TimeAwarePlanner` (an alias of
-:class:`~torchrl_tawm.TAWMPlanner`) and the :class:`~torchrl_tawm.TAWMLoss`, and everything
+builds the world model, the :class:`~torchrl_tawm.TAWMPlanner` and the
+:class:`~torchrl_tawm.TAWMLoss`, and everything
 else is TorchRL's: the :class:`~torchrl.collectors.Collector`, a replay buffer with a
 :class:`~torchrl.data.replay_buffers.samplers.SliceSampler`, and the
 :class:`~torchrl.trainers.algorithms.TdMpc2Trainer`.

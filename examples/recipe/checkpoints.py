@@ -216,19 +216,15 @@ def write_checksums(checkpoint: str | Path) -> Path:
 
 
 def checkpoint_problem(checkpoint: str | Path) -> str | None:
-    """What is wrong with a checkpoint's files, or ``None`` when they are as written.
-
-    A checkpoint without ``checksums.json`` (written before they were kept) is checked
-    for a valid manifest only.
-    """
+    """What is wrong with a checkpoint's files, or ``None`` when they are as written."""
     checkpoint = Path(checkpoint)
     try:
         Checkpoint.manifest(checkpoint)
     except Exception as err:  # any unreadable manifest makes the checkpoint unusable
         return f"its manifest.json is unreadable: {err}"
     path = checkpoint / CHECKSUMS
-    if not path.exists():
-        return None
+    if not path.is_file():
+        return f"its {CHECKSUMS} is missing"
     try:
         expected = json.loads(path.read_text())["files"]
         sizes = {name: int(entry["size"]) for name, entry in expected.items()}
@@ -257,7 +253,7 @@ def intact_checkpoint(directory: str | Path, *, set_aside: bool = False) -> Path
     Each newer damaged checkpoint is named on stderr with what is wrong and the
     checkpoint used instead; with ``set_aside=True`` it is renamed with the
     ``.damaged`` suffix, so that neither the next resume nor the rotation takes it
-    for the newest. A checkpoint written without checksums is said to be unverified.
+    for the newest.
 
     Raises:
         FileNotFoundError: there is no checkpoint in ``directory``.
@@ -287,11 +283,6 @@ def intact_checkpoint(directory: str | Path, *, set_aside: bool = False) -> Path
             moved = f"; it is set aside as {aside.name}"
         print(
             f"checkpoint {path} is damaged ({problem}); resuming from {checkpoint}{moved}.",
-            file=sys.stderr,
-        )
-    if not (checkpoint / CHECKSUMS).exists():
-        print(
-            f"checkpoint {checkpoint} was written without {CHECKSUMS}: its files are not verified.",
             file=sys.stderr,
         )
     return checkpoint

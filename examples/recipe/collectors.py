@@ -1,7 +1,7 @@
 """The recipe's collectors (the ``collector`` config group), and the per-environment state a checkpoint keeps.
 
 - ``single``: TorchRL's ``Collector`` in the training process over ``num_envs``
-  environments (the recipe's behaviour before the group existed);
+  environments (the default);
 - ``multi``: TorchRL's ``MultiSyncCollector``, ``collector.workers`` processes;
 - ``ray``: TorchRL's ``RayCollector`` (``sync=True``), ``collector.workers`` Ray actors, on
   a local Ray started for the run or the cluster at ``collector.ray_address``.
@@ -57,9 +57,8 @@ RAY_INSTALL = 'pip install "torchrl_tawm[ray]"'
 
 
 def collector_kind(cfg: DictConfig) -> str:
-    """``cfg.collector.kind``; ``"single"`` for a config written before the group existed."""
-    node = cfg.get("collector")
-    return "single" if node is None else str(node.kind)
+    """``cfg.collector.kind``: ``"single"``, ``"multi"`` or ``"ray"``."""
+    return str(cfg.collector.kind)
 
 
 def num_workers(cfg: DictConfig) -> int:

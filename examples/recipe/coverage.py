@@ -170,7 +170,7 @@ def steps_for_simulated_time(cfg, seconds: float) -> int:
             "A simulated-time budget is counted from each episode's Δt, drawn at its reset; "
             f"this run redraws Δt within episodes ({describe_draw(cfg.dt)})."
         )
-    workers = int(cfg.collector.get("workers", 1) or 1)
+    workers = int(cfg.collector.workers)
     if int(cfg.num_envs) != 1 or workers != 1:
         raise ValueError(
             "A simulated-time budget is counted for one environment in one process "

@@ -14,8 +14,8 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from torchrl_tawm import read_csv
 from torchrl_tawm.dt import DT_RTOL
-from torchrl_tawm.records import read_csv
 
 from .checkpoints import checkpoints_in
 from .checkpoints import has_checkpoints as _has_checkpoints

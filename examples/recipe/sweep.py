@@ -13,7 +13,7 @@ import torch
 from omegaconf import DictConfig
 from torchrl.envs import EnvBase, Transform
 
-from torchrl_tawm import FixedDt
+from torchrl_tawm import FixedDt, read_csv, write_csv
 from torchrl_tawm.evaluation import (
     BASELINE_VARIANTS,
     EpisodeRecord,
@@ -23,7 +23,6 @@ from torchrl_tawm.evaluation import (
     fixed_dt_agents,
     time_aware_agent,
 )
-from torchrl_tawm.records import read_csv, write_csv
 from torchrl_tawm.report import write_report
 
 from .config import env_margin, episode_seed, task_name

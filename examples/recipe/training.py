@@ -28,10 +28,11 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDictBase
 from torchrl.checkpoint import Checkpoint, GlobalRNGState, RunCheckpointer, StopOnSignal
-from torchrl.envs import EnvBase
 from torchrl.record.loggers import get_logger
 from torchrl.trainers import UpdateWeights
 from torchrl.trainers.algorithms import TdMpc2OptimizationStepper, TdMpc2Trainer
+
+from torchrl_tawm import TAWMParts
 
 from .checkpoints import (
     ExtendableReplayBuffer,
@@ -141,8 +142,8 @@ def resolve_resume(cfg: DictConfig) -> Path | None:
         if _select(saved_resolved, key) != _select(current, key)
     ]
     saved_collector = (
-        _select(saved_resolved, "collector.kind") or "single",
-        _select(saved_resolved, "collector.workers") or 1,
+        _select(saved_resolved, "collector.kind"),
+        _select(saved_resolved, "collector.workers"),
     )
     if saved_collector != (collector_kind(cfg), num_workers(cfg)):
         mismatches.append(
@@ -168,12 +169,9 @@ def _refuse_mismatches(path: Path, mismatches: list[str]) -> None:
         )
 
 
-def _check_model_identity(path: Path, parts, env: EnvBase) -> None:
-    """Refuse a checkpoint of another model; one saved before ``model`` was kept is rebuilt."""
-    saved = Checkpoint.read_component(path, "model", default=None)
-    if saved is None:  # written before checkpoints held the model's resolved settings
-        saved_cfg = OmegaConf.create(Checkpoint.read_component(path, "config"))
-        saved = model_identity(make_model(saved_cfg, env).config)
+def _check_model_identity(path: Path, parts: TAWMParts) -> None:
+    """Refuse a checkpoint of another model (its ``model`` component: the resolved settings)."""
+    saved = Checkpoint.read_component(path, "model")
     _refuse_mismatches(path, identity_mismatches(saved, model_identity(parts.config)))
 
 
@@ -230,7 +228,7 @@ class TrainingRun:
         self.env = make_env(cfg, make_sampler(cfg, self.seed), self.seed)
         self.parts = make_model(cfg, self.env)
         if resume_path is not None:
-            _check_model_identity(resume_path, self.parts, self.env)
+            _check_model_identity(resume_path, self.parts)
         self.planner, self.loss = self.parts.planner, self.parts.loss
         if cfg.collect_with == "prior":
             self.planner.mpc = False
@@ -294,10 +292,8 @@ class TrainingRun:
             interval=int(cfg.checkpoint.interval),
             keep_last=int(cfg.checkpoint.keep_last),
             exclude=() if cfg.checkpoint.include_replay_buffer else ("replay_buffer",),
-            # components that checkpoints written before them lack
-            optional=("replay_buffer", "model", "episode_start")[
-                : 3 if self.kind == "single" else 2
-            ],
+            # a checkpoint holds the replay buffer unless checkpoint.include_replay_buffer=false
+            optional=("replay_buffer",),
             resume_path=resume_path,
         )
         # every checkpoint is written with the checksums of its files
@@ -317,7 +313,6 @@ class TrainingRun:
                 self.env.reset()  # builds the workers whose samplers are restored
             self.checkpointer.restore()
             self._restored_rng = self.rng.state_dict()
-            self.run_state.setdefault("episode_boundary", False)  # older checkpoints: mid-episode
         self.trainer: TdMpc2Trainer | None = None
         self._bar = None
         self._last_return, self._last_dt = math.nan, math.nan
@@ -343,14 +338,7 @@ class TrainingRun:
         """
         cfg = self.cfg
         collected, total = int(self.run_state["collected_frames"]), int(cfg.total_steps)
-        restored = (
-            self.episode_start.restored if self.kind == "single" else self.worker_states.restored
-        )
-        exact = (
-            self._restored_rng is not None
-            and bool(self.run_state["episode_boundary"])
-            and restored is not None
-        )
+        exact = self._restored_rng is not None and bool(self.run_state["episode_boundary"])
         resume_workers = None
         if self.worker_states.restored is not None:  # each worker restores its own, as it starts
             resume_workers = [{**state, "exact": exact} for state in self.worker_states.restored]
@@ -359,8 +347,7 @@ class TrainingRun:
         if not exact and self._restored_rng is not None:
             print(
                 f"Resuming from {self.resume_path}, written mid-episode (a final checkpoint, or one "
-                "written when no episode boundary came in time or before checkpoints waited for "
-                "them): the episodes in progress restart, so the run will not be bit-identical "
+                "written when no episode boundary came in time): the episodes in progress restart, so the run will not be bit-identical "
                 "to one run straight through."
             )
         collector = make_collector(

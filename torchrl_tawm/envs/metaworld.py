@@ -424,20 +424,12 @@ def make_metaworld_base_env(
     return base
 
 
-# make_metaworld_env's arguments that went with the transform it no longer builds
-_TRANSFORM_ARGUMENTS = {
-    "dt_sampler": "VariableDtTransform(dt_sampler, max_steps=EPISODE_DECISIONS)",
-    "episode_decisions": "VariableDtTransform(dt_sampler, max_steps=episode_decisions)",
-}
-
-
 def make_metaworld_env(
     task: str,
     *,
     seed: int | None = None,
     device: torch.device | str | None = None,
     action_repeat: int = ACTION_REPEAT,
-    **kwargs,
 ) -> GymWrapper:
     """A Meta-World v3 task as a bare TorchRL environment, ready for the Δt transform.
 
@@ -474,8 +466,6 @@ def make_metaworld_env(
 
     Raises:
         ValueError: for a task Meta-World does not have (the message lists close matches).
-        TypeError: for ``dt_sampler`` or ``episode_decisions``, which went with the
-            transform this function no longer builds (the message says how to wrap).
 
     Examples:
         >>> from torchrl.envs import TransformedEnv
@@ -494,19 +484,6 @@ def make_metaworld_env(
         (torch.Size([100]), 0.009999999776482582, True)
         >>> success = td["next", "success"][-1]  # the episode's success
     """
-    if kwargs:
-        moved = [name for name in kwargs if name in _TRANSFORM_ARGUMENTS]
-        if moved:
-            wrap = _TRANSFORM_ARGUMENTS[moved[0]]
-            raise TypeError(
-                f"make_metaworld_env no longer takes {moved[0]}: it returns the bare "
-                f"environment, without the Δt transform. Wrap it yourself: "
-                f"TransformedEnv(make_metaworld_env({task!r}, seed=seed), {wrap})."
-            )
-        raise TypeError(
-            f"make_metaworld_env got unexpected keyword argument(s) {sorted(kwargs)}; it takes "
-            "task, seed, device and action_repeat."
-        )
     task_id = metaworld_task_id(task)
     env = make_metaworld_base_env(task_id, seed=seed, action_repeat=action_repeat, device=device)
     if seed is not None:

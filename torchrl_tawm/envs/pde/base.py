@@ -118,7 +118,7 @@ class PDEControlEnv(EnvBase):
             integrated soundly (ETDRK4 with a partial last step, or Wave's exact
             propagator); the bounds are practical. Below 1e-4 s (control-gym's Burgers step)
             a decision changes the state by far less than the sensor noise and TAWM's
-            ``tau(Δt) = log10(Δt) + 5`` falls to 1 and then 0 (identity dynamics). Above 10 s a
+            ``log_time(Δt) = log10(Δt) + 5`` falls to 1 and then 0 (identity dynamics). Above 10 s a
             Burgers decision costs 1e4 ETDRK4 steps, Allen-Cahn has long saturated
             (growth rate V = 5 /s) and a Wave crosses the periodic domain. Pass ``dt_range``
             to change it.
