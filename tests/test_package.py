@@ -1,10 +1,12 @@
 """The package's shape: a core that imports without the extras, builders equal to
 upstream's, and public names that import without warnings."""
 
+import re
 import subprocess
 import sys
 import textwrap
 import warnings
+from pathlib import Path
 
 import pytest
 import torch
@@ -108,3 +110,13 @@ def test_public_names_import_without_warning():
         warnings.simplefilter("error")
         for name in torchrl_tawm.__all__:
             getattr(torchrl_tawm, name)
+
+
+def test_the_version_is_pyprojects_and_the_changelog_has_its_section():
+    # docs/releasing.md: the version lives in two places, and every change in CHANGELOG.md
+    root = Path(__file__).resolve().parents[1]
+    # a regex, not tomllib: the package supports Python 3.10
+    version = re.search(r'^version = "([^"]+)"$', (root / "pyproject.toml").read_text(), re.M)
+    assert version is not None and version.group(1) == torchrl_tawm.__version__
+    headings = re.findall(r"^## \[([^\]]+)\]", (root / "CHANGELOG.md").read_text(), re.M)
+    assert headings and headings[0] in {"Unreleased", torchrl_tawm.__version__}, headings
