@@ -11,9 +11,10 @@ PACKAGE = Path(__file__).resolve().parents[1] / "torchrl_tawm"
 #: what each part may import of the package (a part is a module, or the envs package)
 ALLOWED = {
     "dt": set(),
+    "samplers": {"dt"},
     "integrators": set(),
     "adapters": {"dt"},
-    "transforms": {"dt", "adapters"},
+    "transforms": {"dt", "samplers", "adapters"},
     "envs": {"dt", "adapters", "envs"},
     "layers": {"dt"},
     "_dispatch": set(),

@@ -23,17 +23,7 @@ from torchrl_tawm.builders import (
     make_tawm,
 )
 from torchrl_tawm.claims import Claim, Verdict, verdict
-from torchrl_tawm.dt import (
-    ChoiceDt,
-    DtSampler,
-    FixedDt,
-    LogUniformDt,
-    PiecewiseConstantSchedule,
-    TransitionBalancedDt,
-    UniformDt,
-    check_dt,
-    log_time,
-)
+from torchrl_tawm.dt import check_dt, log_time
 from torchrl_tawm.evaluation import (
     SweepAgent,
     dt_sweep,
@@ -45,6 +35,15 @@ from torchrl_tawm.loss import TAWMLoss, tdmpc2_discount
 from torchrl_tawm.planner import TAWMPlanner
 from torchrl_tawm.records import read_csv, write_csv
 from torchrl_tawm.report import paired_difference, plot_sweep, write_report
+from torchrl_tawm.samplers import (
+    ChoiceDt,
+    DtSampler,
+    FixedDt,
+    LogUniformDt,
+    PiecewiseConstantSchedule,
+    TransitionBalancedDt,
+    UniformDt,
+)
 from torchrl_tawm.transforms import VariableDtTransform
 from torchrl_tawm.world_model import (
     TAWMDynamics,

@@ -10,14 +10,8 @@ from torchrl.data import Bounded, Categorical, Composite
 from torchrl.envs import Transform
 
 from torchrl_tawm.adapters import DtAdapter, check_adapter_name, make_adapter
-from torchrl_tawm.dt import (
-    DT_RTOL,
-    DtSampler,
-    FixedDt,
-    TransitionBalancedDt,
-    check_dt,
-    check_positive_int,
-)
+from torchrl_tawm.dt import DT_RTOL, check_dt, check_positive_int
+from torchrl_tawm.samplers import DtSampler, FixedDt, TransitionBalancedDt
 
 __all__ = ["VariableDtTransform"]
 
