@@ -35,7 +35,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 from recipe.config import CONFIG_DIR, compose_config, env_margin, task_name  # noqa: E402
-from recipe.coverage import BUDGETS, budget_table, write_coverage  # noqa: E402
+from recipe.coverage import BUDGETS, budgets_note, write_coverage  # noqa: E402
 from recipe.envs import train_range  # noqa: E402
 from recipe.study import (  # noqa: E402
     describe_budget,
@@ -175,12 +175,12 @@ def main(argv: list[str] | None = None) -> None:
     coverage = out / "coverage"
     try:
         write_coverage([run_dir for _, run_dir in run_dirs.values()], coverage)
-        budgets = budget_table(
+        budgets = budgets_note(
             coverage / BUDGETS, runs={Path(d).name for _, d in run_dirs.values()}
         )
     except ValueError as err:  # a run kept no replay buffer: its data cannot be counted
         print(f"coverage not written: {err}", flush=True)
-        budgets = None
+        budgets = ""
 
     # One sweep per run; a baseline's sweeps both variants and runs the Δt at or below its
     # training Δt once for both, where they are the same policy. Baselines first: they take
@@ -249,11 +249,7 @@ def main(argv: list[str] | None = None) -> None:
         + describe_training(models, float(cfg.env.default_dt), train_range(cfg))
         + ("" if args.simulated_time is not None else describe_budget(cfg.env, steps))
         + f" Margin of the claims at and below the training Δt: {env_margin(cfg.env):g}."
-        + (
-            ""
-            if budgets is None
-            else f"\n\nThe training runs' budgets ({coverage / BUDGETS}):\n\n{budgets}"
-        )
+        + budgets
     )
     write_report(
         rows,

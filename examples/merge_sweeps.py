@@ -25,7 +25,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from recipe.config import compose_config, env_margin, task_name  # noqa: E402
-from recipe.coverage import budget_table  # noqa: E402
+from recipe.coverage import budgets_note  # noqa: E402
 from recipe.envs import train_range  # noqa: E402
 from recipe.study import provenance  # noqa: E402
 
@@ -91,11 +91,7 @@ def main(argv: list[str] | None = None) -> None:
         notes=provenance(args.env, commit=args.commit, wall_time=args.wall_time)
         + (f" {args.notes.strip()}" if args.notes else "")
         + f" From: {', '.join(args.csvs)}."
-        + (
-            f"\n\nThe training runs' budgets ({args.budgets}):\n\n{budget_table(args.budgets)}"
-            if args.budgets
-            else ""
-        ),
+        + (budgets_note(args.budgets) if args.budgets else ""),
         reference=args.reference,
         margin=env_margin(cfg.env),
     )

@@ -16,6 +16,11 @@ from torchrl_tawm.samplers import DtSampler, FixedDt, TransitionBalancedDt
 __all__ = ["VariableDtTransform"]
 
 
+def _restart(mask: torch.Tensor, *clocks: torch.Tensor) -> tuple[torch.Tensor, ...]:
+    """Each clock set to zero where ``mask`` holds (the elements whose episode or segment restarts)."""
+    return tuple(torch.where(mask, torch.zeros_like(clock), clock) for clock in clocks)
+
+
 class _SeedHook:
     """``env.set_seed`` that also seeds a :class:`VariableDtTransform`'s sampler."""
 
@@ -346,13 +351,8 @@ class VariableDtTransform(Transform):
             mask = None
         else:
             self._dt = torch.where(mask, new_dt, self._dt)
-            self._elapsed = torch.where(mask, torch.zeros_like(self._elapsed), self._elapsed)
-            self._steps = torch.where(mask, torch.zeros_like(self._steps), self._steps)
-            steps, elapsed = self._segment
-            self._segment = (
-                torch.where(mask, torch.zeros_like(steps), steps),
-                torch.where(mask, torch.zeros_like(elapsed), elapsed),
-            )
+            self._elapsed, self._steps = _restart(mask, self._elapsed, self._steps)
+            self._segment = _restart(mask, *self._segment)
         adapter.apply(self._dt, mask)
         if tensordict is not None and self.dt_key in tensordict.keys():
             # A stale "dt" in the reset input must not override the Δt just applied.
@@ -411,8 +411,7 @@ class VariableDtTransform(Transform):
             everywhere = bool(due.all())
             self._dt = new_dt if everywhere else torch.where(due, new_dt, self._dt)
             self.adapter.apply(self._dt, None if everywhere else due)
-            steps = torch.where(due, torch.zeros_like(steps), steps)
-            elapsed = torch.where(due, torch.zeros_like(elapsed), elapsed)
+            steps, elapsed = _restart(due, steps, elapsed)
         self._segment = (steps, elapsed)
 
     # ------------------------------------------------------------------ specs

@@ -312,3 +312,8 @@ def budget_table(path: str | Path, runs: Collection[str] | None = None) -> str:
             f"{spread(rows, 'simulated_time', '.1f')} |"
         )
     return "\n".join(lines) + "\n"
+
+
+def budgets_note(path: str | Path, runs: Collection[str] | None = None) -> str:
+    """The report's paragraph on the training runs' budgets: :func:`budget_table` under a heading line."""
+    return f"\n\nThe training runs' budgets ({path}):\n\n{budget_table(path, runs)}"
