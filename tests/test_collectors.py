@@ -17,6 +17,8 @@ from test_recipe import EXAMPLES, compose_cfg, run_train, with_env
 from test_resume import _final_weights, _kill_after_a_new_checkpoint, _start
 from torchrl.checkpoint import Checkpoint, resolve_checkpoint_path
 
+from torchrl_tawm._upstream import post_step_hooks
+
 # two workers of one Pendulum each; episodes of 20 decisions whatever the Δt
 WORKERS = [
     "env=pendulum",
@@ -154,7 +156,7 @@ def test_sync_every_sets_the_trainers_weight_sync_interval(tmp_path):
     run = TrainingRun(compose_cfg(*MULTI, "collector.sync_every=3", f"run_dir={tmp_path / 'run'}"))
     trainer = run.make_trainer()
     try:
-        hooks = [getattr(op, "__wrapped__", op) for op, _ in trainer._post_steps_ops]
+        hooks = post_step_hooks(trainer)
         intervals = [h.update_weights_interval for h in hooks if isinstance(h, UpdateWeights)]
         assert intervals == [3]
     finally:

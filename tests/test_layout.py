@@ -10,18 +10,19 @@ PACKAGE = Path(__file__).resolve().parents[1] / "torchrl_tawm"
 
 #: what each part may import of the package (a part is a module, or the envs package)
 ALLOWED = {
+    "_upstream": set(),  # the private names of TorchRL, tensordict and PyTorch: one door
     "dt": set(),
     "samplers": {"dt"},
     "integrators": set(),
-    "adapters": {"dt"},
+    "adapters": {"dt", "_upstream"},
     "transforms": {"dt", "samplers", "adapters"},
     "envs": {"dt", "adapters", "envs"},
     "layers": {"dt"},
-    "_dispatch": set(),
-    "world_model": {"dt", "integrators", "layers"},
-    "planner": {"dt", "_dispatch"},
-    "loss": {"dt", "_dispatch"},
-    "builders": {"dt", "integrators", "layers", "world_model", "planner", "loss"},
+    "_dispatch": {"_upstream"},
+    "world_model": {"dt", "integrators", "layers", "_upstream"},
+    "planner": {"dt", "_dispatch", "_upstream"},
+    "loss": {"dt", "_dispatch", "_upstream"},
+    "builders": {"dt", "integrators", "layers", "world_model", "planner", "loss", "_upstream"},
     "records": set(),
     "claims": {"dt", "records"},
     "report": {"dt", "records", "claims"},

@@ -11,14 +11,16 @@ directly and falls back to a TensorDict for anything else;
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from typing import Literal
 
 import torch
 import torch.nn as nn
 from tensordict import NestedKey, TensorDict, TensorDictBase, unravel_key
-from tensordict.nn import TensorDictModule, TensorDictSequential
+from tensordict.nn import TensorDictModule
 from torchrl.modules import WorldModel
+
+from torchrl_tawm._upstream import forward_hooked, plain_module, plain_sequence
 
 
 def missing_dt_error(key: NestedKey, owner: str) -> KeyError:
@@ -39,36 +41,10 @@ class _Outputs(dict):
 
 def _plain_parts(module: nn.Module) -> tuple[TensorDictModule, ...] | None:
     """The TensorDictModules of ``module`` when calling them on tensors is what its forward does."""
-    parts = None
-    if type(module) is TensorDictModule:
-        parts = (module,)
-    elif type(module) is TensorDictSequential and not (
-        module.partial_tolerant or module._select_before_return or module.inplace is False
-    ):
-        children = module.module
-        parts = tuple(children.values() if isinstance(children, nn.ModuleDict) else children)
-    if parts is not None and not all(
-        type(part) is TensorDictModule
-        and part._kwargs is None
-        and part.method is None
-        and not part.method_kwargs
-        and part.inplace is True
-        and list(part.out_keys) == list(part.out_keys_source)
-        and "_" not in part.out_keys
-        for part in parts
-    ):
-        parts = None
+    parts = (module,) if type(module) is TensorDictModule else plain_sequence(module)
+    if parts is None or not all(plain_module(part) for part in parts):
+        return None
     return parts
-
-
-def _hooked(modules: Iterable[nn.Module]) -> bool:
-    from torch.nn.modules import module as _module
-
-    if getattr(_module, "_global_forward_hooks", None) or getattr(
-        _module, "_global_forward_pre_hooks", None
-    ):
-        return True
-    return any(m._forward_hooks or m._forward_pre_hooks for m in modules)
 
 
 def make_tensordict(
@@ -114,7 +90,7 @@ def call_module(
         torch.Size([4, 2])
     """
     parts = _plain_parts(module)
-    if parts is None or _hooked((module, *parts)):
+    if parts is None or forward_hooked((module, *parts)):
         return module(make_tensordict(entries, batch_size, device))
     values = _Outputs((unravel_key(key), value) for key, value in entries)
     for part in parts:

@@ -34,6 +34,7 @@ from tensordict import TensorDictBase
 from torchrl.envs import EnvBase
 from torchrl.envs.batched_envs import BatchedEnvBase
 
+from torchrl_tawm._upstream import base_step
 from torchrl_tawm.dt import DT_RTOL
 
 __all__ = [
@@ -497,8 +498,7 @@ class MuJoCoSubstepAdapter(_MuJoCoAdapter):
             if next_tensordict.get("done").any():
                 break
             self._set_timestep(timestep)
-            next_tensordict = env._step(tensordict_in)
-            env._complete_done(env.full_done_spec, next_tensordict)
+            next_tensordict = base_step(env, tensordict_in)
             rewards.append(next_tensordict.get(reward_key))
         self._set_timestep(self._plan[0])
         if self.reward == "sum":

@@ -22,9 +22,10 @@ from tensordict import NestedKey
 from tensordict.nn import TensorDictModule
 from torchrl.data import Bounded
 from torchrl.modules import TdMpc2Planner
-from torchrl.modules.models.tdmpc2 import TdMpc2QEnsemble, _TdMpc2PolicyPrior
+from torchrl.modules.models.tdmpc2 import TdMpc2QEnsemble
 from torchrl.objectives import TdMpc2Loss
 
+from torchrl_tawm._upstream import TdMpc2PolicyPrior
 from torchrl_tawm.layers import Mish, tdmpc2_mlp
 from torchrl_tawm.loss import TAWMLoss, resolve_discount
 from torchrl_tawm.planner import TAWMPlanner
@@ -155,7 +156,7 @@ def make_policy_prior(
     )
     if not time_aware:
         return TensorDictModule(
-            _TdMpc2PolicyPrior(network, log_std_min, log_std_max, device=device),
+            TdMpc2PolicyPrior(network, log_std_min, log_std_max, device=device),
             in_keys=[latent_key],
             out_keys=out_keys,
         )

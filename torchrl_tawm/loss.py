@@ -12,9 +12,9 @@ from tensordict import NestedKey, TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase, dispatch
 from torchrl.modules.models.tdmpc2 import TdMpc2QEnsemble
 from torchrl.objectives import TdMpc2Loss
-from torchrl.objectives.tdmpc2 import _tdmpc2_next_key
 
 from torchrl_tawm._dispatch import call_module, call_world_model, missing_dt_error
+from torchrl_tawm._upstream import next_key, q_templates
 from torchrl_tawm.dt import check_dt, check_positive_int, check_seconds
 
 __all__ = ["TAWMLoss", "resolve_discount", "tdmpc2_discount"]
@@ -170,10 +170,8 @@ class TAWMLoss(TdMpc2Loss):
         super().train(mode)
         modules = list(self.modules())
         # the Q ensemble's templates are not submodules; its train() sets them
-        for name in ("_q_template", "_target_q_template"):
-            template = getattr(self.q_ensemble, name, None)
-            if isinstance(template, torch.nn.Module):
-                modules.extend(template.modules())
+        for template in q_templates(self.q_ensemble):
+            modules.extend(template.modules())
         self.__dict__["_train_flags"] = (mode, [(module, module.training) for module in modules])
         return self
 
@@ -184,7 +182,7 @@ class TAWMLoss(TdMpc2Loss):
         """
         keys = self.tensor_keys
         for key in (keys.observation, keys.reward):
-            for candidate in (key, _tdmpc2_next_key(key)):
+            for candidate in (key, next_key(key)):
                 value = sample.get(candidate, None)
                 if value is not None and not torch.isfinite(value).all():
                     raise ValueError(
@@ -202,9 +200,9 @@ class TAWMLoss(TdMpc2Loss):
         dt = sample.get(key, None)
         if dt is None:
             raise missing_dt_error(key, type(self).__name__)
-        next_dt = sample.get(_tdmpc2_next_key(key), None)
+        next_dt = sample.get(next_key(key), None)
         expected = (*sample.batch_size, 1)
-        for name, value in ((key, dt), (_tdmpc2_next_key(key), next_dt)):
+        for name, value in ((key, dt), (next_key(key), next_dt)):
             if value is None:
                 continue
             if value.ndim == sample.ndim:

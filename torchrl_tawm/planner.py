@@ -11,7 +11,6 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, exploration_type
 from torchrl.modules import TdMpc2Planner
 from torchrl.modules.models.tdmpc2 import TdMpc2QEnsemble, symlog_two_hot_decode
-from torchrl.modules.planners.tdmpc2 import _tdmpc2_next_key
 
 from torchrl_tawm._dispatch import (
     call_module,
@@ -19,6 +18,7 @@ from torchrl_tawm._dispatch import (
     make_tensordict,
     missing_dt_error,
 )
+from torchrl_tawm._upstream import next_key, q_templates
 from torchrl_tawm.dt import check_dt, check_positive_int, check_seconds
 
 __all__ = ["TAWMPlanner"]
@@ -158,11 +158,9 @@ class TAWMPlanner(TdMpc2Planner):
         modules = self.__dict__.get("_flat_modules")
         if modules is None:
             seen, modules = set(), []
-            roots = [self.world_model, self.policy_prior, self.q_ensemble]
             # the Q ensemble's templates are not submodules; their dropout must be switched too
-            for name in ("_q_template", "_target_q_template"):
-                if isinstance(getattr(self.q_ensemble, name, None), torch.nn.Module):
-                    roots.append(getattr(self.q_ensemble, name))
+            roots = [self.world_model, self.policy_prior, self.q_ensemble]
+            roots += q_templates(self.q_ensemble)
             for root in roots:
                 for module in root.modules():
                     if id(module) not in seen:
@@ -207,7 +205,7 @@ class TAWMPlanner(TdMpc2Planner):
         entries = [(self.latent_key, latent), (self.world_model_action_key, action)]
         entries = self._with_dt(entries, self._dynamics_dt or self._reward_dt, dt, latent)
         out = call_world_model(self.world_model, "step", entries, latent.shape[:-1], latent.device)
-        return out.get(self.next_latent_key), out.get(_tdmpc2_next_key(self.reward_logits_key))
+        return out.get(self.next_latent_key), out.get(next_key(self.reward_logits_key))
 
     def _next_latent(
         self, latent: torch.Tensor, action: torch.Tensor, dt: torch.Tensor | None = None

@@ -25,10 +25,10 @@ from torchrl.modules import WorldModel
 from torchrl.modules.models.tdmpc2 import (
     SimplicialNormalization,
     TdMpc2QEnsemble,
-    _TdMpc2PolicyPrior,
     symlog_two_hot_decode,
 )
 
+from torchrl_tawm._upstream import TdMpc2PolicyPrior
 from torchrl_tawm.dt import check_dt, check_positive_int, log_time
 from torchrl_tawm.integrators import DEFAULT_INTEGRATOR, INTEGRATORS, get_integrator
 from torchrl_tawm.layers import (
@@ -106,7 +106,7 @@ class TAWMDynamics(nn.Module):
         return next_latent
 
 
-class TAWMPolicyPrior(_TdMpc2PolicyPrior):
+class TAWMPolicyPrior(TdMpc2PolicyPrior):
     """TD-MPC2's policy prior ``π(z, Δt)``: the Δt feature is concatenated last to the latent.
 
     Takes the arguments of upstream's ``_TdMpc2PolicyPrior`` plus

@@ -34,21 +34,14 @@ from torchrl.envs import EnvBase, SerialEnv, Transform, TransformedEnv
 from torchrl.weight_update import SharedMemWeightSyncScheme
 
 from torchrl_tawm import VariableDtTransform
+from torchrl_tawm._upstream import extend_ray_store_timeout, serial_workers, trajectory_pool
 
 from .envs import EpisodeStartRecorder, make_env, make_sampler
 from .runtime import configure_torch, seed_everything
 
-# TorchRL's Ray weight sync waits 60 s for its TCPStore (a module constant, not an argument); on
-# a loaded machine a worker's first batch can take longer and the run dies with DistStoreError.
-# This module is imported by the driver and by every Ray worker (it defines their collector).
-try:
-    from datetime import timedelta
-
-    import torchrl.weight_update._ray as _torchrl_ray
-
-    _torchrl_ray._DIST_TIMEOUT = max(_torchrl_ray._DIST_TIMEOUT, timedelta(seconds=900))
-except ImportError:  # no Ray: collector=ray refuses to start with its own message
-    pass
+# A worker's first batch can outlast the 60 s that Ray weight sync waits for its store; this
+# module is imported by the driver and by every Ray worker (it defines their collector).
+extend_ray_store_timeout(900)
 
 #: the kinds of the ``collector`` config group
 COLLECTOR_KINDS = ("single", "multi", "ray")
@@ -156,7 +149,7 @@ class DtSamplers:
                 if env.is_closed:  # no workers (not started yet, or closed)
                     closed = True
                     return
-                for worker in env._envs:
+                for worker in serial_workers(env):
                     walk(worker)
 
         walk(self.env)
@@ -269,7 +262,7 @@ class WorkerCollector(Collector):
             "dt_samplers": samplers.state_dict(),
             "episode_start": EpisodeStart(samplers).state_dict()["workers"],
             "rng": GlobalRNGState().state_dict(),
-            "traj_pool": self._traj_pool.state_dict(),
+            "traj_pool": trajectory_pool(self).state_dict(),
         }
 
     def load_worker_state(self, state: dict[str, Any]) -> None:

@@ -37,6 +37,7 @@ from torchrl_tawm import (
     UniformDt,
     VariableDtTransform,
 )
+from torchrl_tawm._upstream import wrapped_env
 from torchrl_tawm.dt import episode_steps as _episode_steps
 
 ENV_KINDS = ("gym", "pde", "metaworld", "dmc")
@@ -51,7 +52,7 @@ def simulator_rng_state(env: EnvBase) -> dict | None:
     A Gymnasium environment's ``np_random`` (once created), a PDE environment's
     ``torch.Generator``; ``None`` for a simulator whose generator is not known here.
     """
-    gym_env = getattr(env, "_env", None)
+    gym_env = wrapped_env(env) if isinstance(env, GymWrapper) else None
     numpy_rng = getattr(getattr(gym_env, "unwrapped", None), "_np_random", None)
     if numpy_rng is not None:
         return {"numpy": copy.deepcopy(numpy_rng.bit_generator.state)}
@@ -66,7 +67,7 @@ def set_simulator_rng_state(env: EnvBase, state: dict | None) -> None:
     if state is None:
         return
     if "numpy" in state:
-        env._env.unwrapped._np_random.bit_generator.state = state["numpy"]
+        wrapped_env(env).unwrapped._np_random.bit_generator.state = state["numpy"]
     else:
         env._rng.set_state(state["torch"])
 

@@ -33,6 +33,7 @@ from torchrl.trainers import UpdateWeights
 from torchrl.trainers.algorithms import TdMpc2OptimizationStepper, TdMpc2Trainer
 
 from torchrl_tawm import TAWMParts
+from torchrl_tawm._upstream import post_step_hooks
 
 from .checkpoints import (
     ExtendableReplayBuffer,
@@ -393,11 +394,9 @@ class TrainingRun:
         trainer.collected_frames = collected
         if self.kind != "single":
             # the trainer registers its UpdateWeights hook with an interval of one batch
-            for hook, _ in trainer._post_steps_ops:
-                if isinstance(getattr(hook, "__wrapped__", hook), UpdateWeights):
-                    getattr(hook, "__wrapped__", hook).update_weights_interval = int(
-                        cfg.collector.sync_every
-                    )
+            for hook in post_step_hooks(trainer):
+                if isinstance(hook, UpdateWeights):
+                    hook.update_weights_interval = int(cfg.collector.sync_every)
         trainer.register_op("batch_process", self._schedule_updates)
         trainer.register_op("pre_steps_log", self._record_episodes)
         trainer.register_op("post_optim", self._count_update)

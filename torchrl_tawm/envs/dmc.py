@@ -447,7 +447,7 @@ class FlatDMControlEnv(DMControlEnv):
 
     def _make_specs(self, env: Any) -> None:
         super()._make_specs(env)
-        specs = self._env.observation_spec()
+        specs = env.observation_spec()
         size = sum(math.prod(spec.shape) for spec in specs.values())
         dtype = np.result_type(*(spec.dtype for spec in specs.values()))
         self.observation_spec = Composite(
@@ -456,7 +456,7 @@ class FlatDMControlEnv(DMControlEnv):
             ),
             device=self.device,
         )
-        action = self._env.action_spec()
+        action = env.action_spec()
         low = np.broadcast_to(np.asarray(action.minimum, np.float64), action.shape)
         high = np.broadcast_to(np.asarray(action.maximum, np.float64), action.shape)
         self._action_bounds = None if (low == -1).all() and (high == 1).all() else (low, high)
