@@ -732,3 +732,73 @@ def test_dt_configs_for_balanced_and_within_episode_draws(tmp_path):
     assert result.returncode == 0, result.stderr[-3000:]
     budget, bins = run_coverage(tmp_path / "run")
     assert budget["steps"] == sum(b["transitions"] for b in bins) == 120
+
+
+@pytest.mark.parametrize(
+    "variant, segment_steps, segment_time, balanced",
+    [
+        ("tawm-euler-loguniform-balanced", None, None, True),
+        ("tawm-euler-loguniform-per-step", 1, None, False),
+        ("tawm-euler-loguniform-segments", None, 1.0, True),
+    ],
+)
+def test_coverage_arm_configs(variant, segment_steps, segment_time, balanced):
+    from recipe.config import compose_config
+    from recipe.envs import make_env, make_sampler, redraws
+
+    from torchrl_tawm import LogUniformDt, TransitionBalancedDt
+
+    cfg = compose_config(["env=dmc-cartpole-swingup", f"model={variant}"])
+    assert cfg.model.name == variant and cfg.model.time_aware and cfg.model.fixed_dt is None
+    assert cfg.dt.kind == "loguniform"
+    assert redraws(cfg.dt) == {
+        "per_step": False, "segment_steps": segment_steps, "segment_time": segment_time
+    }  # fmt: skip
+    sampler = make_sampler(cfg, 0)
+    assert type(sampler) is (TransitionBalancedDt if balanced else LogUniformDt)
+    if balanced:  # each draw weighed by the decisions of what it lasts
+        assert sampler.limits["max_time"] == (segment_time or float(cfg.env.episode_time))
+    cfg = compose_config([f"model={variant}"])  # on Pendulum too (an episode of 200 decisions)
+    dt = make_env(cfg, make_sampler(cfg, 0), 0).rollout(12)["dt"].flatten()
+    assert ((dt >= cfg.env.dt_min) & (dt <= cfg.env.dt_max)).all()
+    assert bool((dt[1:] != dt[:-1]).all()) == (segment_steps == 1)
+
+
+def test_choose_arm_applies_the_stated_rule(tmp_path):
+    import choose_arm
+
+    from torchrl_tawm.records import read_csv, write_csv
+
+    dev = read_csv(EXAMPLES.parent / "results/dmc-cartpole-swingup/sweep.csv")
+    per_episode = [r for r in dev if r["model"] == "tawm-euler" and int(r["seed"]) in (0, 1)]
+
+    def arm(name, shift, seeds=(0, 1)):
+        return [
+            {**r, "model": name, "time_avg_reward": float(r["time_avg_reward"]) + shift}
+            for r in per_episode
+            if int(r["seed"]) in seeds
+        ]
+
+    # a fixed-Δt model far ahead is not a candidate; an arm ahead by less than the margin loses
+    # to the default, one ahead by more wins
+    write_csv(dev + arm("close", 0.005) + arm("far", 0.01), tmp_path / "a.csv")
+    out = tmp_path / "choice.md"
+    args = ["--seeds", "0", "1", "--default", "tawm-euler", "--margin", "0.0074", "--out", str(out)]
+    base = choose_arm.scores(dev, [0, 1])
+    assert list(base) == ["tawm-euler"]  # the baselines (role fixed-dt) do not compete
+    table = choose_arm.scores(read_csv(tmp_path / "a.csv"), [0, 1])
+    for dt, value in table["tawm-euler"].items():
+        assert table["far"][dt] == pytest.approx(value + 0.01)
+    assert choose_arm.choose(table, "tawm-euler", 0.0074) == "far"
+    assert choose_arm.choose(table, "tawm-euler", 0.02) == "tawm-euler"
+    del table["far"]
+    assert choose_arm.choose(table, "tawm-euler", 0.0074) == "tawm-euler"
+    choose_arm.main([str(tmp_path / "a.csv"), *args])
+    text = out.read_text()
+    assert text.startswith("# The choice: `far`") and "| close |" in text
+    # a candidate short of a seed is refused, not averaged over what it has
+    write_csv(dev + arm("short", 1.0, seeds=(0,)), tmp_path / "b.csv")
+    with pytest.raises(ValueError, match="'short' has no rows at Δt 0.01 for seeds \\[1\\]"):
+        choose_arm.main([str(tmp_path / "b.csv"), *args])
+    with pytest.raises(ValueError, match="--default 'tawm' is not among"):
+        choose_arm.choose(table, "tawm", 0.0074)
