@@ -140,10 +140,10 @@ def test_extend_ray_store_timeout():
     ray_sync = pytest.importorskip("torchrl.weight_update._ray")
     before = ray_sync._DIST_TIMEOUT
     try:
-        _upstream.extend_ray_store_timeout(12345)
-        assert ray_sync._DIST_TIMEOUT == max(before, timedelta(seconds=12345))
+        _upstream.extend_ray_store_timeout(4321)
+        assert ray_sync._DIST_TIMEOUT == max(before, timedelta(seconds=4321))
         _upstream.extend_ray_store_timeout(1)  # never shortens
-        assert ray_sync._DIST_TIMEOUT == max(before, timedelta(seconds=12345))
+        assert ray_sync._DIST_TIMEOUT == max(before, timedelta(seconds=4321))
     finally:
         ray_sync._DIST_TIMEOUT = before
 

@@ -32,6 +32,26 @@ def missing_dt_error(key: NestedKey, owner: str) -> KeyError:
     )
 
 
+def with_dt(
+    entries: list[tuple[NestedKey, torch.Tensor]],
+    key: NestedKey,
+    dt: torch.Tensor,
+    reference: torch.Tensor,
+) -> list[tuple[NestedKey, torch.Tensor]]:
+    """``entries`` with ``(key, dt)`` appended, Δt expanded to the batch shape of ``reference``.
+
+    How the planner and the loss give a module the Δt of its call.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_tawm._dispatch import with_dt
+        >>> [(k, v.shape) for k, v in with_dt([], "dt", torch.tensor([[0.05]]), torch.ones(4, 3))]
+        [('dt', torch.Size([4, 1]))]
+    """
+    entries.append((key, dt.expand(*reference.shape[:-1], 1)))
+    return entries
+
+
 class _Outputs(dict):
     """Tensors by unravelled key, read with ``.get(key)`` as a TensorDict's."""
 

@@ -31,6 +31,7 @@ __all__ = [
     "DtConditioned",
     "Mish",
     "SimNorm",
+    "concat_dt",
     "encode_dt",
     "mish",
     "stacked_mlp",
@@ -278,6 +279,25 @@ def tdmpc2_mlp(
     return network
 
 
+def concat_dt(
+    features: Sequence[torch.Tensor], dt: torch.Tensor, encoding: str = "raw", name: str = "dt"
+) -> torch.Tensor:
+    """``features`` concatenated with the Δt feature last: how every TAWM head reads Δt.
+
+    ``dt`` (``[*batch, 1]``, seconds) is checked, cast and broadcast to the batch shape of the
+    first feature, then encoded with :func:`encode_dt`.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_tawm.layers import concat_dt
+        >>> concat_dt([torch.zeros(2, 3)], torch.tensor([[0.01]]), "log10")
+        tensor([[ 0.,  0.,  0., -2.],
+                [ 0.,  0.,  0., -2.]])
+    """
+    dt = _broadcast_dt(dt, features[0], name=name)
+    return torch.cat([*features, encode_dt(dt, encoding)], dim=-1)
+
+
 class DtConditioned(nn.Module):
     """Call a network on its inputs with the Δt feature concatenated last.
 
@@ -303,8 +323,7 @@ class DtConditioned(nn.Module):
 
     def forward(self, *inputs: torch.Tensor) -> torch.Tensor:
         *features, dt = inputs
-        dt = _broadcast_dt(dt, features[0])
-        return self.network(torch.cat([*features, encode_dt(dt, self.dt_encoding)], dim=-1))
+        return self.network(concat_dt(features, dt, self.dt_encoding))
 
 
 #: the layers :func:`stacked_mlp` runs; an ensemble with any other falls back to vmap

@@ -13,7 +13,7 @@ from tensordict.nn import TensorDictModuleBase, dispatch
 from torchrl.modules.models.tdmpc2 import TdMpc2QEnsemble
 from torchrl.objectives import TdMpc2Loss
 
-from torchrl_tawm._dispatch import call_module, call_world_model, missing_dt_error
+from torchrl_tawm._dispatch import call_module, call_world_model, missing_dt_error, with_dt
 from torchrl_tawm._upstream import next_key, q_templates
 from torchrl_tawm.dt import check_dt, check_positive_int, check_seconds
 
@@ -235,7 +235,7 @@ class TAWMLoss(TdMpc2Loss):
             dt = self._call_dt if dt is None else dt
             if dt is None:
                 raise missing_dt_error(self.tensor_keys.dt, type(self).__name__)
-            entries.append((key, dt.expand(*latent.shape[:-1], 1)))
+            with_dt(entries, key, dt, latent)
         return entries
 
     # -- module calls (upstream's, with Δt) ----------------------------------------------

@@ -17,6 +17,7 @@ from torchrl_tawm._dispatch import (
     call_world_model,
     make_tensordict,
     missing_dt_error,
+    with_dt,
 )
 from torchrl_tawm._upstream import next_key, q_templates
 from torchrl_tawm.dt import check_dt, check_positive_int, check_seconds
@@ -188,9 +189,7 @@ class TAWMPlanner(TdMpc2Planner):
     def _with_dt(
         self, entries: list, reads: bool, dt: torch.Tensor | None, latent: torch.Tensor
     ) -> list:
-        if reads:
-            entries.append((self.dt_key, dt.expand(*latent.shape[:-1], 1)))
-        return entries
+        return with_dt(entries, self.dt_key, dt, latent) if reads else entries
 
     def _policy_outputs(self, latent: torch.Tensor, dt: torch.Tensor | None) -> TensorDictBase:
         entries = self._with_dt([(self.policy_latent_key, latent)], self._policy_dt, dt, latent)

@@ -39,7 +39,7 @@ from torchrl_tawm.layers import (
     SimNorm,
     _broadcast_dt,
     _check_choice,
-    encode_dt,
+    concat_dt,
     stacked_mlp,
     tdmpc2_mlp,
 )
@@ -135,8 +135,7 @@ class TAWMPolicyPrior(TdMpc2PolicyPrior):
 
     # Upstream's forward takes the latent only: append the Δt feature, then defer to it.
     def forward(self, latent: torch.Tensor, dt: torch.Tensor):
-        dt = _broadcast_dt(dt, latent)
-        return super().forward(torch.cat([latent, encode_dt(dt, self.dt_encoding)], dim=-1))
+        return super().forward(concat_dt([latent], dt, self.dt_encoding))
 
 
 class TAWMQEnsemble(TdMpc2QEnsemble):
@@ -263,8 +262,7 @@ class TAWMQEnsemble(TdMpc2QEnsemble):
         if missing:
             raise KeyError(f"Missing TAWM Q ensemble input keys: {missing}")
         latent, action, dt = values
-        dt = _broadcast_dt(dt, action, name=str(self.dt_key))
-        return latent, torch.cat([action, encode_dt(dt, self.dt_encoding)], dim=-1)
+        return latent, concat_dt([action], dt, self.dt_encoding, name=str(self.dt_key))
 
 
 def _next_key(key: NestedKey) -> NestedKey:
