@@ -29,11 +29,13 @@ import argparse
 import shlex
 import sys
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
+from omegaconf import DictConfig  # noqa: E402
 from recipe.config import CONFIG_DIR, compose_config, env_margin, task_name  # noqa: E402
 from recipe.coverage import BUDGETS, budgets_note, write_coverage  # noqa: E402
 from recipe.envs import train_range  # noqa: E402
@@ -52,7 +54,8 @@ from torchrl_tawm.evaluation import BASELINE_VARIANTS  # noqa: E402
 from torchrl_tawm.report import write_report  # noqa: E402
 
 
-def main(argv: list[str] | None = None) -> None:
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    """The command line: the options, then Hydra overrides for every training run."""
     variants = model_variants(CONFIG_DIR)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
@@ -107,43 +110,70 @@ def main(argv: list[str] | None = None) -> None:
         "overrides", nargs="*", help="Hydra overrides for train.py, e.g. env=pde-wave"
     )
     args = parser.parse_intermixed_args(argv)  # Hydra overrides may follow the options
-
     if args.steps is not None and args.simulated_time is not None:
         parser.error("--steps and --simulated-time are two budgets: give one")
     if args.simulated_time is not None and not args.simulated_time > 0:
         parser.error(f"--simulated-time must be positive seconds, got {args.simulated_time}")
+    return args
+
+
+@dataclass
+class Study:
+    """What the options resolve to: the task, the models, the runs and where the records go."""
+
+    args: argparse.Namespace
+    cfg: DictConfig
+    models: dict[str, DictConfig]
+    out: Path
+    runs: Path
+    steps: int
+    episodes: int
+    preset: str
+    #: ``{"<variant>-seed<seed>": (variant, run directory)}``
+    run_dirs: dict[str, tuple[str, Path]] = field(default_factory=dict)
+    command: str = ""
+
+
+def plan(args: argparse.Namespace) -> Study:
+    """Resolve the options; refuse ``--skip-training`` without trained runs before writing."""
     cfg = compose_config(args.overrides)
     if args.seeds is None:
         args.seeds = [0] if args.episode_set == "dev" else [int(s) for s in cfg.test_seeds]
-    models = {v: compose_config([*args.overrides, f"model={v}"]) for v in args.variants}
-    study = f"{cfg.hydra.runtime.choices.env}_main"
-    out = Path(args.out or Path("results") / study)
-    runs = Path(args.runs or Path("runs") / study)
-    steps = int(cfg.total_steps if args.steps is None else args.steps)
-    episodes = int(cfg.eval_episodes if args.episodes is None else args.episodes)
-    preset = str(cfg.model.preset if args.preset is None else args.preset)
-
-    run_dirs = {
-        f"{variant}-seed{seed}": (variant, runs / f"{variant}-seed{seed}")
-        for variant in args.variants
-        for seed in args.seeds
-    }
-    untrained = [str(d) for _, d in run_dirs.values() if not has_checkpoints(d)]
-    if args.skip_training and untrained:  # refused before anything under --out is written
+    name = f"{cfg.hydra.runtime.choices.env}_main"
+    runs = Path(args.runs or Path("runs") / name)
+    study = Study(
+        args=args,
+        cfg=cfg,
+        models={v: compose_config([*args.overrides, f"model={v}"]) for v in args.variants},
+        out=Path(args.out or Path("results") / name),
+        runs=runs,
+        steps=int(cfg.total_steps if args.steps is None else args.steps),
+        episodes=int(cfg.eval_episodes if args.episodes is None else args.episodes),
+        preset=str(cfg.model.preset if args.preset is None else args.preset),
+        run_dirs={
+            f"{variant}-seed{seed}": (variant, runs / f"{variant}-seed{seed}")
+            for variant in args.variants
+            for seed in args.seeds
+        },
+    )
+    untrained = [str(d) for _, d in study.run_dirs.values() if not has_checkpoints(d)]
+    if args.skip_training and untrained:
         raise FileNotFoundError(
             f"--skip-training evaluates trained runs, but these hold no checkpoints: "
             f"{', '.join(untrained)}. Train them first (drop --skip-training) or pass the "
             f"--runs directory that holds them."
         )
-    out.mkdir(parents=True, exist_ok=True)
-    command = shlex.join(["python", *sys.argv])
-    (out / "command.txt").write_text(command + "\n")
-    started = time.perf_counter()
+    return study
+
+
+def train(study: Study) -> None:
+    """Train every run with ``train.py``, ``--jobs`` at a time (each continued under ``--resume``)."""
+    args = study.args
     run_steps: dict[str, list[str]] = {}
-    if args.simulated_time is not None and not args.skip_training:
+    if args.simulated_time is not None:
         from recipe.coverage import steps_for_simulated_time
 
-        for name, (variant, _) in run_dirs.items():
+        for name, (variant, _) in study.run_dirs.items():
             run_cfg = compose_config(
                 [*args.overrides, f"model={variant}", f"seed={name.rsplit('seed', 1)[1]}"]
             )
@@ -151,72 +181,80 @@ def main(argv: list[str] | None = None) -> None:
             run_steps[name] = [f"total_steps={n}"]
             print(f"[{name}] {n} steps span {args.simulated_time:g} s of simulated time")
     elif args.steps is not None:
-        run_steps = {name: [f"total_steps={args.steps}"] for name in run_dirs}
-    if not args.skip_training:
-        commands = {
-            name: [
-                sys.executable,
-                str(HERE / "train.py"),
-                f"model={variant}",
-                f"model.name={variant}",
-                f"seed={name.rsplit('seed', 1)[1]}",
-                f"run_dir={run_dir}",
-                *run_steps.get(name, []),
-                "threads=1",
-                *([] if args.preset is None else [f"model.preset={args.preset}"]),
-                *(["resume=true"] if args.resume and has_checkpoints(run_dir) else []),
-                *args.overrides,
-            ]
-            for name, (variant, run_dir) in run_dirs.items()
-        }
-        run_pool(commands, runs / "logs", args.jobs)
-        print(f"training done in {time.perf_counter() - started:.0f} s", flush=True)
-    # Both budgets of every run, and its data by Δt, beside the sweep (docs/results.md).
-    coverage = out / "coverage"
+        run_steps = {name: [f"total_steps={args.steps}"] for name in study.run_dirs}
+    commands = {
+        name: [
+            sys.executable,
+            str(HERE / "train.py"),
+            f"model={variant}",
+            f"model.name={variant}",
+            f"seed={name.rsplit('seed', 1)[1]}",
+            f"run_dir={run_dir}",
+            *run_steps.get(name, []),
+            "threads=1",
+            *([] if args.preset is None else [f"model.preset={args.preset}"]),
+            *(["resume=true"] if args.resume and has_checkpoints(run_dir) else []),
+            *args.overrides,
+        ]
+        for name, (variant, run_dir) in study.run_dirs.items()
+    }
+    run_pool(commands, study.runs / "logs", args.jobs)
+
+
+def record_budgets(study: Study) -> str:
+    """Both budgets of every run and its data by Δt under ``coverage/``; the report's paragraph."""
+    coverage = study.out / "coverage"
     try:
-        write_coverage([run_dir for _, run_dir in run_dirs.values()], coverage)
-        budgets = budgets_note(
-            coverage / BUDGETS, runs={Path(d).name for _, d in run_dirs.values()}
+        write_coverage([run_dir for _, run_dir in study.run_dirs.values()], coverage)
+        return budgets_note(
+            coverage / BUDGETS, runs={Path(d).name for _, d in study.run_dirs.values()}
         )
     except ValueError as err:  # a run kept no replay buffer: its data cannot be counted
         print(f"coverage not written: {err}", flush=True)
-        budgets = ""
+        return ""
 
-    # One sweep per run; a baseline's sweeps both variants and runs the Δt at or below its
-    # training Δt once for both, where they are the same policy. Baselines first: they take
-    # longest (the adjusted variant plans with more model steps), so the pool keeps both
-    # cores busy to the end.
-    sweeps = []
-    for name, (variant, run_dir) in run_dirs.items():
-        fixed_dt = not models[variant].model.time_aware
-        sweeps.append((name, variant, run_dir, fixed_dt))
-    sweeps.sort(key=lambda job: not job[3])
-    eval_dts = [float(dt) for dt in cfg.env.eval_dts]
+
+def sweep(study: Study) -> list[dict]:
+    """Each run's Δt sweep (kept under ``--resume`` when whole and newer than the run); the rows.
+
+    A baseline's sweep runs both variants and the Δt at or below its training Δt once for
+    both, where they are the same policy. Baselines go first: they take longest (the adjusted
+    variant plans with more model steps), so the pool keeps both cores busy to the end.
+    """
+    args = study.args
+    sweeps = [
+        (name, run_dir, not study.models[variant].model.time_aware)
+        for name, (variant, run_dir) in study.run_dirs.items()
+    ]
+    sweeps.sort(key=lambda job: not job[2])
+    eval_dts = [float(dt) for dt in study.cfg.env.eval_dts]
     kept = {
         name
-        for name, _, run_dir, fixed_dt in sweeps
+        for name, run_dir, fixed_dt in sweeps
         if args.resume
         and finished_sweep(
-            out / "runs" / f"{name}.csv",
+            study.out / "runs" / f"{name}.csv",
             run_dir,
             eval_dts,
-            episodes,
+            study.episodes,
             len(BASELINE_VARIANTS) if fixed_dt else 1,
         )
     }
     for name in sorted(kept):
-        print(f"[sweep-{name}] kept: {out / 'runs' / name}.csv is whole and newer than the run")
-    sweep_commands = {
+        print(
+            f"[sweep-{name}] kept: {study.out / 'runs' / name}.csv is whole and newer than the run"
+        )
+    commands = {
         f"sweep-{name}": [
             sys.executable,
             str(HERE / "evaluate.py"),
             str(run_dir),
             "--out",
-            str(out / "runs"),
+            str(study.out / "runs"),
             "--episodes",
-            str(episodes),
+            str(study.episodes),
             "--num-envs",
-            str(episodes),
+            str(study.episodes),
             "--name",
             name,
             "--threads",
@@ -225,43 +263,62 @@ def main(argv: list[str] | None = None) -> None:
             args.episode_set,
             *(["--baseline-variants", *BASELINE_VARIANTS] if fixed_dt else []),
         ]  # fmt: skip
-        for name, _, run_dir, fixed_dt in sweeps
+        for name, run_dir, fixed_dt in sweeps
         if name not in kept
     }
-    run_pool(sweep_commands, runs / "logs", args.jobs)
-
+    run_pool(commands, study.runs / "logs", args.jobs)
     rows = []
-    for name, _, _, _ in sweeps:
-        rows += read_csv(out / "runs" / f"{name}.csv")
-    elapsed = time.perf_counter() - started
+    for name, _, _ in sweeps:
+        rows += read_csv(study.out / "runs" / f"{name}.csv")
+    return rows
+
+
+def report(study: Study, rows: list[dict], budgets: str, elapsed: float) -> None:
+    """``sweep.csv``, ``sweep.png`` and ``sweep.md`` (provenance, table, claims) under ``--out``."""
+    args, cfg = study.args, study.cfg
     notes = (
         provenance(cfg.hydra.runtime.choices.env, wall_time=elapsed)
         + (
             f" Each run trained for the environment steps (and updates) whose data span "
             f"{args.simulated_time:g} s of simulated time (coverage/budgets.csv has each run's),"
             if args.simulated_time is not None
-            else f" {steps} environment steps and updates per model,"
+            else f" {study.steps} environment steps and updates per model,"
         )
-        + f" preset `{preset}`, seeds "
-        f"{args.seeds}, {episodes} episodes per seed and Δt from the {args.episode_set} "
+        + f" preset `{study.preset}`, seeds "
+        f"{args.seeds}, {study.episodes} episodes per seed and Δt from the {args.episode_set} "
         f"initial states; time-averaged reward, mean ± "
         f"95% CI (n episodes). "
-        + describe_training(models, float(cfg.env.default_dt), train_range(cfg))
-        + ("" if args.simulated_time is not None else describe_budget(cfg.env, steps))
+        + describe_training(study.models, float(cfg.env.default_dt), train_range(cfg))
+        + ("" if args.simulated_time is not None else describe_budget(cfg.env, study.steps))
         + f" Margin of the claims at and below the training Δt: {env_margin(cfg.env):g}."
         + budgets
     )
     write_report(
         rows,
-        out,
+        study.out,
         title=f"{task_name(cfg.env)} Δt sweep",
         train_dt=float(cfg.env.default_dt),
         train_range=train_range(cfg),
-        command=command,
+        command=study.command,
         notes=notes,
         margin=env_margin(cfg.env),
     )
-    print(f"wrote {out}/sweep.csv, sweep.png, sweep.md in {elapsed:.0f} s")
+
+
+def main(argv: list[str] | None = None) -> None:
+    study = plan(parse_args(argv))
+    study.out.mkdir(parents=True, exist_ok=True)
+    study.command = shlex.join(["python", *sys.argv])
+    (study.out / "command.txt").write_text(study.command + "\n")
+    started = time.perf_counter()
+    if not study.args.skip_training:
+        train(study)
+        print(f"training done in {time.perf_counter() - started:.0f} s", flush=True)
+    budgets = record_budgets(study)
+    rows = sweep(study)
+    elapsed = time.perf_counter() - started
+    report(study, rows, budgets, elapsed)
+    print(f"wrote {study.out}/sweep.csv, sweep.png, sweep.md in {elapsed:.0f} s")
 
 
 if __name__ == "__main__":
