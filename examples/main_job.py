@@ -10,7 +10,7 @@
    ``dt`` choice of ``env/pendulum.yaml``) and the baseline trains at 0.05 s;
 2. runs the Δt sweep (the env config's ``eval_dts``) for TAWM and for both baseline
    variants (``repeat`` and ``adjusted``), ``eval_episodes`` episodes per Δt;
-3. writes ``sweep.csv``, ``sweep.png``, ``sweep.md`` and ``command.txt`` under ``--out``
+3. writes ``sweep.csv``, ``sweep.png`` and ``sweep.md`` (its command, commit and wall time first) under ``--out``
    and prints the table and the verdict (:func:`torchrl_tawm.verdict`); ``coverage/``
    beside them holds each run's budgets (steps, updates, episodes, simulated time) and
    its transitions by octave of Δt (``examples/coverage.py``), which the report lists.
@@ -309,7 +309,6 @@ def main(argv: list[str] | None = None) -> None:
     study = plan(parse_args(argv))
     study.out.mkdir(parents=True, exist_ok=True)
     study.command = shlex.join(["python", *sys.argv])
-    (study.out / "command.txt").write_text(study.command + "\n")
     started = time.perf_counter()
     if not study.args.skip_training:
         train(study)

@@ -5,7 +5,7 @@ Studies run at different times (other variants, other seeds) are compared in one
     python examples/merge_sweeps.py results/study_a/runs/tawm-euler-seed*.csv \\
         results/study_b/runs/*.csv --out results/merged --reference zero-action
 
-writes ``sweep.csv``, ``sweep.png``, ``sweep.md`` (table, claims) and ``command.txt``
+writes ``sweep.csv``, ``sweep.png`` and ``sweep.md`` (command, commit, wall time, table, claims)
 under ``--out``. Rows are kept as they are; a (model, seed, Δt, episode) found in two
 files is an error, not a silent duplicate. Each row's ``role`` says what its model is to
 the verdict (a reference such as ``zero-action`` is reported beside it). ``--reference``
@@ -95,7 +95,6 @@ def main(argv: list[str] | None = None) -> None:
         reference=args.reference,
         margin=env_margin(cfg.env),
     )
-    (out / "command.txt").write_text(command + "\n")
 
 
 if __name__ == "__main__":

@@ -392,7 +392,7 @@ def test_finished_sweep_is_whole_and_newer_than_the_runs_last_checkpoint(tmp_pat
 
 def test_main_job_skip_training_without_runs_writes_nothing(tmp_path):
     (tmp_path / "out").mkdir()
-    (tmp_path / "out" / "command.txt").write_text("the study's command\n")
+    (tmp_path / "out" / "sweep.md").write_text("an earlier report\n")
     result = run_main_job(
         "--skip-training", "--out", str(tmp_path / "out"), "--runs", str(tmp_path / "no"),
         cwd=tmp_path,
@@ -400,8 +400,8 @@ def test_main_job_skip_training_without_runs_writes_nothing(tmp_path):
     assert result.returncode != 0
     assert "FileNotFoundError" in result.stderr
     assert re.search(r"hold no checkpoints: .*baseline-seed0", result.stderr)
-    assert (tmp_path / "out" / "command.txt").read_text() == "the study's command\n"
-    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["command.txt"]
+    assert (tmp_path / "out" / "sweep.md").read_text() == "an earlier report\n"
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["sweep.md"]
 
 
 def test_main_job_takes_the_task_from_an_env_config(tmp_path):
@@ -576,7 +576,7 @@ def test_merge_sweeps_joins_studies_and_refuses_duplicates(tmp_path):
     assert "every claim shown (2 claims; unit: training seed, n=3; 95% intervals, " in report
     assert "margin 0.118" in report
     assert (tmp_path / "m" / "sweep.png").stat().st_size > 0
-    assert (tmp_path / "m" / "command.txt").exists()
+    assert report.splitlines()[2].startswith("Command: `python examples/merge_sweeps.py ")
     with pytest.raises(ValueError, match="is in both"):
         merge_sweeps.merge([tmp_path / "a.csv", tmp_path / "a.csv"])
     merge_sweeps.main(

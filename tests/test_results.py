@@ -28,7 +28,11 @@ def test_each_report_is_its_records_judged_by_todays_verdict(report):
 
     text = report.read_text()
     assert re.search(r"Commit: `[0-9a-f]{7}", text), f"{report} names no commit"
-    assert "Wall time: " in text and "Command: `" in text
+    assert "Wall time: " in text and text.splitlines()[2].startswith("Command: `")
+    # the study's commands: its folder's study.sh, or that of the study it is a part of
+    folders = [report.parent, *report.parent.parents]
+    scripts = [f / "study.sh" for f in folders[: folders.index(ROOT / "results")]]
+    assert any(script.exists() for script in scripts), f"no study.sh for {report}"
     cfg = compose_config([f"env={env_of(report)}"])
     rows = read_csv(report.with_suffix(".csv"))
     claims = verdict(rows, train_dt=float(cfg.env.default_dt), margin=env_margin(cfg.env))
