@@ -802,3 +802,24 @@ def test_choose_arm_applies_the_stated_rule(tmp_path):
         choose_arm.main([str(tmp_path / "b.csv"), *args])
     with pytest.raises(ValueError, match="--default 'tawm' is not among"):
         choose_arm.choose(table, "tawm", 0.0074)
+
+
+def test_pde_action_limit_maps_the_planners_range_onto_it():
+    from recipe.config import compose_config
+    from recipe.envs import make_env, make_sampler
+
+    def rollout(limit, action):
+        cfg = compose_config(["env=pde-wave", f"env.action_limit={limit}", "num_envs=2"])
+        env = make_env(cfg, make_sampler(cfg, 0), 0)
+        assert (env.action_spec.space.low == -1).all() and (env.action_spec.space.high == 1).all()
+        env.set_seed(0)
+        return env.rollout(3, lambda td: td.set("action", torch.full((2, 8), action)))
+
+    small, full = rollout(0.1, 1.0), rollout(1.0, 0.1)  # the planner's 1 is 0.1 of force
+    assert torch.allclose(small["next", "observation"], full["next", "observation"], atol=1e-6)
+    assert torch.allclose(small["next", "reward"], full["next", "reward"], rtol=1e-5)
+    clipped = rollout(1.0, 1.0)
+    assert (clipped["next", "reward"] < small["next", "reward"]).all()
+    with pytest.raises(ValueError, match="env.action_limit must be positive, got 0.0"):
+        cfg = compose_config(["env=pde-wave", "env.action_limit=0"])
+        make_env(cfg, make_sampler(cfg, 0), 0)

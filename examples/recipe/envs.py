@@ -239,7 +239,18 @@ def _task_env(cfg: DictConfig, sampler: DtSampler, seed: int) -> EnvBase:
     elif env_cfg.kind == "pde":
         from torchrl_tawm.envs.pde import make_pde_env
 
-        base = make_pde_env(env_cfg.task, num_envs=int(cfg.num_envs), device=cfg.device, seed=seed)
+        limit = float(env_cfg.get("action_limit", 1.0))
+        if not limit > 0:
+            raise ValueError(f"env.action_limit must be positive, got {limit}.")
+        base = make_pde_env(
+            env_cfg.task,
+            num_envs=int(cfg.num_envs),
+            device=cfg.device,
+            seed=seed,
+            action_limit=limit,
+        )
+        if limit != 1.0:  # the planner acts in [-1, 1]: map it onto [-limit, limit]
+            base = TransformedEnv(base, ActionScaling())
     else:
         raise ValueError(f"env.kind must be one of {list(ENV_KINDS)}, got {env_cfg.kind!r}.")
     transform = EpisodeStartRecorder(sampler, **redraws(cfg.dt), **episode_limits(env_cfg))

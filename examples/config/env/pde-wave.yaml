@@ -12,6 +12,8 @@ eval_dts: [0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 0.75, 1.0]
 # episode_max_steps) (torchrl_tawm.envs.episode_steps, where the transform truncates;
 # torchrl_tawm.envs.PDE_EPISODE_*); the env itself does not truncate
 episode_time: 10.0
+action_limit: 1.0        # actions clipped to [-action_limit, action_limit] (control-gym's 1); another
+                         # value maps the planner's [-1, 1] onto it (ActionScaling)
 episode_min_steps: 100
 episode_max_steps: 500
 num_envs: 1
