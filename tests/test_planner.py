@@ -319,3 +319,20 @@ def test_plan_dt_can_be_set_after_construction_with_the_same_checks():
         planner.plan_dt = float("inf")
     planner.plan_dt = None
     assert planner.plan_dt is None
+
+
+def test_control_dt_key_plans_with_the_nominal_dt_not_the_interval_about_to_run():
+    wm, pi, q = parts()
+    nominal = TAWMPlanner(wm, pi, q, control_dt_key="dt_nominal", **SEARCH)
+    plain = TAWMPlanner(wm, pi, q, **SEARCH)
+    assert "dt_nominal" in nominal.in_keys and "dt" not in nominal.in_keys
+    # a jittered loop: the nominal 0.05 s, the realized interval 0.2 s (which the planner
+    # must not read)
+    td = obs_td(3, [0.2, 0.2, 0.2]).set("dt_nominal", torch.full((3, 1), 0.05))
+    at_nominal = _plan(plain, obs_td(3, [0.05, 0.05, 0.05]))
+    at_realized = _plan(plain, td)
+    ours = _plan(nominal, td)
+    torch.testing.assert_close(ours["action"], at_nominal["action"])
+    assert not torch.allclose(ours["action"], at_realized["action"])
+    with pytest.raises(KeyError, match="under the key 'dt_nominal'"):
+        _plan(nominal, obs_td(3, [0.05, 0.05, 0.05]))

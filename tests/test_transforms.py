@@ -22,7 +22,7 @@ def inverted_pendulum(sampler, **kwargs):
     return TransformedEnv(GymEnv("InvertedPendulum-v5"), VariableDtTransform(sampler, **kwargs))
 
 
-def zero_steps(env, n):
+def zero_steps(env, n, keys=("dt", "next")):
     """Step n times with zero actions, returning the MuJoCo clock after each step."""
     sim = env.base_env._env.unwrapped
     td = env.reset()
@@ -30,7 +30,7 @@ def zero_steps(env, n):
     for _ in range(n):
         td = env.step(td.set("action", torch.zeros(env.action_spec.shape)))
         times.append(sim.data.time)
-        tds.append(td.select("dt", "next").clone())
+        tds.append(td.select(*keys).clone())
         td = step_mdp(td)
     return times, torch.stack(tds)
 
@@ -341,3 +341,115 @@ def test_balanced_sampler_must_count_what_the_transform_runs():
 def test_segment_bad_settings(kwargs, match):
     with pytest.raises(ValueError, match=match):
         VariableDtTransform(FixedDt(0.05), **kwargs)
+
+
+# ---------------------------------------------------------------- jitter
+
+
+def test_jitter_runs_each_decision_for_its_realized_dt_on_the_simulator():
+    env = inverted_pendulum(FixedDt(0.02), jitter=0.25)
+    env.set_seed(0)
+    times, td = zero_steps(env, 40, keys=("dt", "dt_nominal", "next"))
+    dt = td["dt"].squeeze(-1).double()
+    assert torch.equal(td["dt_nominal"], torch.full_like(td["dt_nominal"], 0.02))
+    assert dt.unique().numel() == 40  # a new interval at every decision
+    assert ((dt - 0.02).abs() <= 0.02 * 0.25 * 2.0 * (1 + 1e-6)).all()
+    # the MuJoCo clock advanced by the realized Δt written for each decision
+    steps = torch.diff(torch.tensor([0.0, *times], dtype=torch.float64))
+    torch.testing.assert_close(steps, dt, rtol=1e-5, atol=1e-9)
+    torch.testing.assert_close(td["next", "dt"][:-1], td["dt"][1:])
+    check_env_specs(env)
+
+
+def test_jitter_spread_is_the_truncated_normals():
+    env = pendulum(FixedDt(0.05), jitter=0.1, max_time=1000.0)
+    env.set_seed(3)
+    relative = env.rollout(4000)["dt"].double().flatten() / 0.05 - 1
+    # a standard normal truncated to ±2 has standard deviation 0.8796 and mean 0
+    assert relative.std().item() == pytest.approx(0.1 * 0.8796, rel=0.05)
+    assert abs(relative.mean().item()) < 0.1 * 0.05
+    assert relative.abs().max().item() <= 0.2 * (1 + 1e-6)
+
+
+def test_jitter_episode_ends_at_max_time_of_realized_time_and_keeps_segments():
+    env = pendulum(LogUniformDt(0.01, 0.2, seed=1), jitter=0.3, segment_steps=5, max_time=3.0)
+    env.set_seed(1)
+    td = env.rollout(2000)
+    dt, nominal = td["dt"].squeeze(-1).double(), td["dt_nominal"].squeeze(-1)
+    assert dt.sum() >= 3.0 * (1 - 1e-6) and dt[:-1].sum() < 3.0
+    assert td["next", "truncated"][-1].item()
+    lengths = [n for _, n in segments(nominal)]
+    assert all(n == 5 for n in lengths[:-1])  # the nominal Δt is redrawn every 5 decisions
+    assert ((dt / nominal.double() - 1).abs() <= 0.6 * (1 + 1e-6)).all()
+
+
+def test_jitter_is_seeded_and_resumes_from_state_dict():
+    def make():
+        return pendulum(FixedDt(0.05), jitter=0.2, max_time=100.0)
+
+    env = make()
+    env.set_seed(5)
+    first = env.rollout(30)["dt"]
+    again = make()
+    again.set_seed(5)
+    torch.testing.assert_close(again.rollout(30)["dt"], first, rtol=0, atol=0)
+    other = make()
+    other.set_seed(6)
+    assert not torch.equal(other.rollout(30)["dt"], first)
+    # the jitter's generator is in state_dict: a copy loaded with it draws what the first draws
+    state = env.transform.state_dict()
+    copy = make()
+    copy.transform.load_state_dict(state)
+    torch.testing.assert_close(copy.rollout(30)["dt"], env.rollout(30)["dt"], rtol=0, atol=0)
+
+
+def test_batched_jitter_draws_each_element_its_own_interval():
+    from torchrl_tawm.envs.pde import make_pde_env
+
+    env = TransformedEnv(
+        make_pde_env("burgers", num_envs=3, seed=0),
+        VariableDtTransform(FixedDt(0.1), jitter=0.2),
+    )
+    env.set_seed(0)
+    td = env.rollout(10)
+    dt = td["dt"].squeeze(-1)
+    assert (dt[0] != dt[1]).all() and (dt[1] != dt[2]).all()
+    torch.testing.assert_close(env.base_env.sample_time, td["next", "dt"][:, -1, 0].double())
+    spec = env.observation_spec["dt"]
+    assert spec.space.low.min().item() == pytest.approx(0.1 * 0.6)
+    assert spec.space.high.max().item() == pytest.approx(0.1 * 1.4)
+    check_env_specs(env)
+
+
+def test_without_jitter_no_nominal_key():
+    env = pendulum(FixedDt(0.05))
+    assert "dt_nominal" not in env.rollout(3).keys()
+    assert "dt_nominal" not in env.observation_spec.keys()
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"jitter": -0.1}, "jitter must be a finite spread >= 0, got -0.1"),
+        ({"jitter": float("nan")}, "jitter must be a finite spread"),
+        ({"jitter": 0.5, "jitter_bound": 2.0}, "which is not positive: keep jitter × jitter_bound"),
+        ({"jitter": 0.1, "jitter_bound": 0.0}, "jitter_bound must be positive"),
+        ({"jitter": 0.1, "nominal_dt_key": "dt"}, "the nominal and the realized Δt need two keys"),
+    ],
+)
+def test_jitter_bad_settings(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        VariableDtTransform(FixedDt(0.05), **kwargs)
+
+
+def test_jitter_outside_the_adapters_range_is_refused():
+    from torchrl_tawm.envs.pde import make_pde_env
+
+    env = TransformedEnv(make_pde_env("burgers", seed=0), VariableDtTransform(FixedDt(0.1)))
+    env.reset()
+    top = env.transform.adapter.high  # the nominal Δt at the top of the range is accepted...
+    env = TransformedEnv(
+        make_pde_env("burgers", seed=0), VariableDtTransform(FixedDt(top), jitter=0.2)
+    )
+    with pytest.raises(ValueError, match="with jitter=0.2 can draw Δt=.* outside the range"):
+        env.reset()  # ...but not jittered above it

@@ -75,6 +75,12 @@ class TAWMPlanner(TdMpc2Planner):
 
     Keyword Args:
         dt_key (NestedKey, optional): the time step key. Defaults to ``"dt"``.
+        control_dt_key (NestedKey, optional): the key the planner reads the control
+            Δt from, the one it plans with; its modules still get it under
+            ``dt_key``. With a loop that jitters
+            (:class:`~torchrl_tawm.VariableDtTransform` ``jitter``), the transform's
+            ``nominal_dt_key``: ``dt_key`` there holds the interval about to run,
+            which a real controller does not know. Defaults to ``dt_key``.
         model_steps_per_action (int, optional): model steps per planning step.
             Defaults to ``1``.
         mpc (bool, optional): plan (``True``, default) or act from the prior.
@@ -110,6 +116,7 @@ class TAWMPlanner(TdMpc2Planner):
         q_ensemble: TdMpc2QEnsemble,
         *,
         dt_key: NestedKey = "dt",
+        control_dt_key: NestedKey | None = None,
         model_steps_per_action: int = 1,
         mpc: bool = True,
         discount_dt_ref: float | None = None,
@@ -122,6 +129,7 @@ class TAWMPlanner(TdMpc2Planner):
         if discount_dt_ref is not None:
             discount_dt_ref = check_seconds("discount_dt_ref", discount_dt_ref)
         self.dt_key = dt_key
+        self.control_dt_key = dt_key if control_dt_key is None else control_dt_key
         self.model_steps_per_action = model_steps_per_action
         self.mpc = bool(mpc)
         self.discount_dt_ref = discount_dt_ref
@@ -133,7 +141,12 @@ class TAWMPlanner(TdMpc2Planner):
             (self._dynamics_dt, self._reward_dt, self._policy_dt, self._q_dt)
         )
         if self.reads_dt:
-            self.in_keys = [self.observation_key, dt_key, self.is_init_key, self.prev_mean_key]
+            self.in_keys = [
+                self.observation_key,
+                self.control_dt_key,
+                self.is_init_key,
+                self.prev_mean_key,
+            ]
         self.plan_dt = plan_dt
 
     @property
@@ -362,15 +375,15 @@ class TAWMPlanner(TdMpc2Planner):
         return policy_td.get(self.policy_prior.out_keys[1])
 
     def _read_dt(self, tensordict: TensorDictBase, batch_shape: torch.Size) -> torch.Tensor:
-        dt = tensordict.get(self.dt_key, None)
+        key = self.control_dt_key
+        dt = tensordict.get(key, None)
         if dt is None:
-            raise missing_dt_error(self.dt_key, type(self).__name__)
+            raise missing_dt_error(key, type(self).__name__)
         if tuple(dt.shape) != (*batch_shape, 1):
             raise ValueError(
-                f"{self.dt_key!r} must have shape [*batch, 1] = {[*batch_shape, 1]}, got "
-                f"{list(dt.shape)}."
+                f"{key!r} must have shape [*batch, 1] = {[*batch_shape, 1]}, got {list(dt.shape)}."
             )
-        return check_dt(dt, name=str(self.dt_key))
+        return check_dt(dt, name=str(key))
 
     # Upstream loops over environments in Python; plan the whole batch in one pass, with Δt.
     @torch.no_grad()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import math
 
 import torch
 from tensordict import TensorDictBase
@@ -21,6 +22,16 @@ def _restart(mask: torch.Tensor, *clocks: torch.Tensor) -> tuple[torch.Tensor, .
     return tuple(torch.where(mask, torch.zeros_like(clock), clock) for clock in clocks)
 
 
+def _truncated_normal(shape: torch.Size, bound: float, generator: torch.Generator) -> torch.Tensor:
+    """Standard normal draws truncated to ``[-bound, bound]`` (by redrawing those outside)."""
+    out = torch.randn(shape, generator=generator, dtype=torch.float64)
+    outside = out.abs() > bound
+    while outside.any():
+        out[outside] = torch.randn(int(outside.sum()), generator=generator, dtype=torch.float64)
+        outside = out.abs() > bound
+    return out
+
+
 class _SeedHook:
     """``env.set_seed`` that also seeds a :class:`VariableDtTransform`'s sampler."""
 
@@ -31,6 +42,8 @@ class _SeedHook:
     def __call__(self, seed: int | None = None, static_seed: bool = False) -> int | None:
         if seed is not None:
             self.transform.sampler.set_seed(seed)
+            self.transform._jitter_seed = seed
+            self.transform._jitter_rng = None
         return self.set_seed(seed, static_seed=static_seed)
 
 
@@ -49,6 +62,17 @@ class VariableDtTransform(Transform):
     A :class:`~torchrl_tawm.TransitionBalancedDt` sampler balances what each draw
     lasts: its episode limits must be the transform's (per-episode draws) or its
     ``max_time`` the ``segment_time`` (segment draws).
+
+    With ``jitter`` the sampler's Δt is the *nominal* one, the rate the controller
+    asks for, and each decision runs for a realized Δt around it, as a control loop
+    that jitters does: ``Δt = nominal × (1 + jitter × ε)``, ``ε`` a standard normal
+    truncated to ``[-jitter_bound, jitter_bound]``, drawn per decision and per batch
+    element. The realized Δt is applied to the simulator (the episode and segment
+    clocks count it) and written to ``dt_key``, the nominal one to
+    ``nominal_dt_key``. Each interval is drawn when the one before it ends, so a
+    policy that reads ``dt_key`` knows the interval about to run, which a real
+    controller does not: deploy the planner with ``dt_key=nominal_dt_key``, and
+    train on ``dt_key`` (each transition's span).
 
     Args:
         sampler (DtSampler): where Δt comes from, e.g. ``LogUniformDt(0.01, 0.2)``.
@@ -77,7 +101,15 @@ class VariableDtTransform(Transform):
             whatever the time. With ``max_time`` and ``min_steps`` an episode lasts
             ``clip(ceil(max_time / Δt), min_steps, max_steps)`` decisions (the TAWM PDE
             episodes). Defaults to ``None``.
+        jitter (float, optional): the relative spread of each decision's Δt around
+            the nominal one, ``0 <= jitter`` and ``jitter × jitter_bound < 1``.
+            Defaults to ``None`` (every decision runs the nominal Δt, and
+            ``nominal_dt_key`` is not written).
+        jitter_bound (float, optional): where the normal draws are truncated, in
+            standard deviations. Defaults to ``2.0``.
         dt_key (NestedKey, optional): the key written. Defaults to ``"dt"``.
+        nominal_dt_key (NestedKey, optional): with ``jitter``, the key of the
+            nominal Δt. Defaults to ``"dt_nominal"``.
         truncated_key (str, optional): the key ``max_time`` sets. Defaults to ``"truncated"``.
         track_progress (bool, optional): tell the sampler, at each reset, how many
             steps this transform has run (for a ``schedule`` that widens Δt with
@@ -100,6 +132,13 @@ class VariableDtTransform(Transform):
         >>> dt = env.rollout(6)["dt"].flatten()
         >>> bool((dt[0::2] == dt[1::2]).all() and dt[1] != dt[2])  # a new Δt every 2 decisions
         True
+        >>> env = TransformedEnv(GymEnv("Pendulum-v1"), VariableDtTransform(FixedDt(0.05), jitter=0.1))
+        >>> _ = env.set_seed(0)
+        >>> td = env.rollout(4)
+        >>> td["dt_nominal"].flatten().tolist()
+        [0.05000000074505806, 0.05000000074505806, 0.05000000074505806, 0.05000000074505806]
+        >>> bool(((td["dt"] - 0.05).abs() <= 0.05 * 0.1 * 2 + 1e-7).all() and td["dt"].std() > 0)
+        True
     """
 
     def __init__(
@@ -113,7 +152,10 @@ class VariableDtTransform(Transform):
         max_time: float | None = None,
         min_steps: int | None = None,
         max_steps: int | None = None,
+        jitter: float | None = None,
+        jitter_bound: float = 2.0,
         dt_key: str = "dt",
+        nominal_dt_key: str = "dt_nominal",
         truncated_key: str = "truncated",
         track_progress: bool = True,
     ) -> None:
@@ -141,7 +183,25 @@ class VariableDtTransform(Transform):
             check_positive_int("segment_steps", segment_steps)
         if segment_time is not None:
             segment_time = float(check_dt(segment_time, "segment_time"))
-        super().__init__(in_keys=[], out_keys=[dt_key])
+        if jitter is not None:
+            jitter, jitter_bound = float(jitter), float(jitter_bound)
+            if not (math.isfinite(jitter) and jitter >= 0):
+                raise ValueError(f"jitter must be a finite spread >= 0, got {jitter}.")
+            if not (math.isfinite(jitter_bound) and jitter_bound > 0):
+                raise ValueError(f"jitter_bound must be positive and finite, got {jitter_bound}.")
+            if jitter * jitter_bound >= 1:
+                raise ValueError(
+                    f"jitter={jitter} with jitter_bound={jitter_bound} can draw Δt = nominal × "
+                    f"(1 - {jitter * jitter_bound:g}), which is not positive: keep "
+                    "jitter × jitter_bound below 1."
+                )
+            if nominal_dt_key == dt_key:
+                raise ValueError(
+                    f"nominal_dt_key and dt_key are both {dt_key!r}: the nominal and the "
+                    "realized Δt need two keys."
+                )
+        out_keys = [dt_key] if jitter is None else [dt_key, nominal_dt_key]
+        super().__init__(in_keys=[], out_keys=out_keys)
         self._adapter_arg = adapter
         self.adapter: DtAdapter | None = adapter if isinstance(adapter, DtAdapter) else None
         self.per_step = bool(per_step)
@@ -152,6 +212,12 @@ class VariableDtTransform(Transform):
         self.max_steps = max_steps
         self._steps: torch.Tensor | None = None
         self.dt_key = dt_key
+        self.jitter = jitter
+        self.jitter_bound = float(jitter_bound)
+        self.nominal_dt_key = nominal_dt_key
+        self._jitter_seed: int | None = None
+        self._jitter_rng: torch.Generator | None = None
+        self._nominal: torch.Tensor | None = None
         self.truncated_key = truncated_key
         self.track_progress = bool(track_progress)
         self.num_steps = 0
@@ -180,23 +246,67 @@ class VariableDtTransform(Transform):
         clone.adapter = None if self.adapter is None else self.adapter.unbound_copy()
         if isinstance(self._adapter_arg, DtAdapter):
             clone._adapter_arg = clone.adapter
-        clone._dt = clone._elapsed = clone._steps = clone._segment = None
+        clone._dt = clone._nominal = clone._elapsed = clone._steps = clone._segment = None
+        clone._jitter_rng = None if self._jitter_rng is None else self._jitter_generator_copy()
         return clone
 
+    def _jitter_generator_copy(self) -> torch.Generator:
+        generator = torch.Generator()
+        generator.set_state(self._jitter_rng.get_state())
+        return generator
+
     def get_extra_state(self) -> dict:
-        """The sampler's state (random generator, progress) and the step count, for ``state_dict``."""
-        return {"sampler": self.sampler.state_dict(), "num_steps": self.num_steps}
+        """The sampler's state (random generator, progress), the step count and the jitter's generator."""
+        state = {"sampler": self.sampler.state_dict(), "num_steps": self.num_steps}
+        if self.jitter is not None:
+            state["jitter"] = {"seed": self._jitter_seed, "rng": self._jitter().get_state()}
+        return state
 
     def set_extra_state(self, state: dict) -> None:
         """Restore what :meth:`get_extra_state` saved (the Δt in force is drawn at the next reset)."""
         self.sampler.load_state_dict(state["sampler"])
         self.num_steps = int(state["num_steps"])
+        if self.jitter is not None and "jitter" in state:
+            self._jitter_seed = state["jitter"]["seed"]
+            self._jitter_rng = torch.Generator()
+            self._jitter_rng.set_state(state["jitter"]["rng"])
 
     # ------------------------------------------------------------------ helpers
     @property
     def dt(self) -> torch.Tensor | None:
         """The Δt in force, shape ``[*batch, 1]`` (``None`` before the first reset)."""
         return self._dt
+
+    @property
+    def nominal_dt(self) -> torch.Tensor | None:
+        """The sampler's Δt in force, around which ``jitter`` draws (:attr:`dt` without it)."""
+        return self._nominal
+
+    def _jitter(self) -> torch.Generator:
+        if self._jitter_rng is None:
+            self._jitter_rng = torch.Generator()
+            if self._jitter_seed is None:
+                self._jitter_rng.seed()  # fresh entropy, as a sampler with seed=None
+            else:  # apart from the sampler's stream of the same seed
+                self._jitter_rng.manual_seed((self._jitter_seed * 2654435761 + 1) % 2**63)
+        return self._jitter_rng
+
+    def _realize(self, nominal: torch.Tensor) -> torch.Tensor:
+        """The Δt each element runs for its next decision: ``nominal`` itself without jitter."""
+        if self.jitter is None:
+            return nominal
+        eps = _truncated_normal(nominal.shape, self.jitter_bound, self._jitter())
+        dt = (nominal.double().cpu() * (1 + self.jitter * eps)).to(nominal)
+        self.adapter.check_range(dt)
+        return dt
+
+    def _dt_bounds(self) -> tuple[float, float]:
+        """The least and the largest Δt the transform can run (the sampler's, widened by jitter)."""
+        low, high = self.sampler.low, max(self._sampler_max(), self.sampler.low)
+        if self.jitter is None:
+            return low, high
+        spread = self.jitter * self.jitter_bound
+        return low * (1 - spread), high * (1 + spread)
 
     def set_dt(self, dt: float) -> None:
         """Hold Δt fixed at ``dt`` from the next reset on (for evaluation)."""
@@ -287,14 +397,16 @@ class VariableDtTransform(Transform):
 
     def _check_sampler_range(self) -> None:
         adapter = self.adapter
-        for name, value in (("low", self.sampler.low), ("dt_max", self._sampler_max())):
+        low, high = self._dt_bounds()
+        for name, value in (("low", low), ("dt_max", high)):
             try:
                 adapter.check_range(torch.tensor(value))
             except ValueError as err:
                 # an adapter with its own wording (Meta-World's milliseconds) says it too
                 own = type(adapter).range_message is not DtAdapter.range_message
+                jittered = "" if self.jitter is None else f" with jitter={self.jitter}"
                 raise ValueError(
-                    f"The sampler {self.sampler!r} can draw Δt={value!r} s ({name}), outside the "
+                    f"The sampler {self.sampler!r}{jittered} can draw Δt={value!r} s ({name}), outside the "
                     f"range [{adapter.low!r}, {adapter.high!r}] s that {type(adapter).__name__} "
                     "honours for this environment."
                     + (f" {adapter.range_message(value)}" if own else "")
@@ -344,13 +456,15 @@ class VariableDtTransform(Transform):
                 mask = reset.reshape(*batch_size, -1).any(-1, keepdim=True)
         new_dt = self._draw(batch_size, env.device)
         if self._dt is None or mask is None:
-            self._dt = new_dt
+            self._nominal = new_dt
+            self._dt = self._realize(new_dt)
             self._elapsed = torch.zeros(new_dt.shape, dtype=torch.float64, device=new_dt.device)
             self._steps = torch.zeros(new_dt.shape, dtype=torch.int64, device=new_dt.device)
             self._segment = (self._steps.clone(), self._elapsed.clone())
             mask = None
         else:
-            self._dt = torch.where(mask, new_dt, self._dt)
+            self._nominal = torch.where(mask, new_dt, self._nominal)
+            self._dt = torch.where(mask, self._realize(self._nominal), self._dt)
             self._elapsed, self._steps = _restart(mask, self._elapsed, self._steps)
             self._segment = _restart(mask, *self._segment)
         adapter.apply(self._dt, mask)
@@ -365,6 +479,8 @@ class VariableDtTransform(Transform):
         if self._dt is None:  # called without _reset_env_preprocess: no parent env drove it
             self._base_env()
         tensordict_reset.set(self.dt_key, self._dt.clone())
+        if self.jitter is not None:
+            tensordict_reset.set(self.nominal_dt_key, self._nominal.clone())
         return tensordict_reset
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
@@ -393,6 +509,10 @@ class VariableDtTransform(Transform):
             next_tensordict.set("done", next_tensordict.get("done") | over)
         if self.redraws:
             self._redraw()
+        if self.jitter is not None:  # the next decision's interval, drawn as this one ends
+            self._dt = self._realize(self._nominal)
+            self.adapter.apply(self._dt, None)
+            next_tensordict.set(self.nominal_dt_key, self._nominal.clone())
         next_tensordict.set(self.dt_key, self._dt.clone())
         return next_tensordict
 
@@ -409,8 +529,10 @@ class VariableDtTransform(Transform):
             # a draw for every element, as at a reset, so the stream does not depend on which
             new_dt = self._draw(self._dt.shape[:-1], self._dt.device)
             everywhere = bool(due.all())
-            self._dt = new_dt if everywhere else torch.where(due, new_dt, self._dt)
-            self.adapter.apply(self._dt, None if everywhere else due)
+            self._nominal = new_dt if everywhere else torch.where(due, new_dt, self._nominal)
+            if self.jitter is None:  # with jitter, _step applies every element's next interval
+                self._dt = self._nominal
+                self.adapter.apply(self._dt, None if everywhere else due)
             steps, elapsed = _restart(due, steps, elapsed)
         self._segment = (steps, elapsed)
 
@@ -418,15 +540,21 @@ class VariableDtTransform(Transform):
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
         parent = self.parent
         batch_size = parent.batch_size if parent is not None else torch.Size([])
-        low = self.sampler.low
-        high = max(self._sampler_max(), low)
-        observation_spec[self.dt_key] = Bounded(
-            low=low,
-            high=high,
-            shape=(*batch_size, 1),
-            dtype=torch.float32,
-            device=observation_spec.device,
-        )
+        low, high = self._dt_bounds()
+        keys = {self.dt_key: (low, high)}
+        if self.jitter is not None:
+            keys[self.nominal_dt_key] = (
+                self.sampler.low,
+                max(self._sampler_max(), self.sampler.low),
+            )
+        for key, (low, high) in keys.items():
+            observation_spec[key] = Bounded(
+                low=low,
+                high=high,
+                shape=(*batch_size, 1),
+                dtype=torch.float32,
+                device=observation_spec.device,
+            )
         return observation_spec
 
     def transform_output_spec(self, output_spec: Composite) -> Composite:
@@ -459,5 +587,6 @@ class VariableDtTransform(Transform):
             extra = f", segment_time={self.segment_time}"
         else:
             extra = ""
+        extra += f", jitter={self.jitter}" if self.jitter is not None else ""
         extra += f", max_time={self.max_time}" if self.max_time is not None else ""
         return f"{type(self).__name__}(sampler={self.sampler!r}, adapter={self.adapter!r}{extra})"
