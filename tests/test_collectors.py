@@ -13,8 +13,15 @@ import time
 
 import pytest
 import torch
-from test_recipe import EXAMPLES, compose_cfg, run_train, with_env
-from test_resume import _final_weights, _kill_after_a_new_checkpoint, _start
+from helpers import (
+    EXAMPLES,
+    compose_cfg,
+    final_weights,
+    kill_after_a_new_checkpoint,
+    run_train,
+    start_training,
+    with_env,
+)
 from torchrl.checkpoint import Checkpoint, resolve_checkpoint_path
 
 from torchrl_tawm._upstream import post_step_hooks
@@ -95,8 +102,8 @@ def _killed_and_resumed(tmp_path, args):
     """Start a run, kill it after its first checkpoint (at an episode boundary), resume it."""
     run_dir = tmp_path / "killed"
     checkpoints = run_dir / "checkpoints"
-    proc = _start(run_dir, *args)
-    _kill_after_a_new_checkpoint(proc, checkpoints, set())
+    proc = start_training(run_dir, *args)
+    kill_after_a_new_checkpoint(proc, checkpoints, set())
     saved = Checkpoint.read_component(resolve_checkpoint_path(checkpoints), "run_state")
     assert 40 <= saved["collected_frames"] < 200 and saved["episode_boundary"]
     result = run_train(*args, "resume=true", f"run_dir={run_dir}", cwd=tmp_path)
@@ -106,8 +113,8 @@ def _killed_and_resumed(tmp_path, args):
 
 def _assert_same_run(expected_dir, run_dir):
     (final_a, weights_a), (final_b, weights_b) = (
-        _final_weights(expected_dir),
-        _final_weights(run_dir),
+        final_weights(expected_dir),
+        final_weights(run_dir),
     )
     assert Checkpoint.read_component(final_b, "run_state") == Checkpoint.read_component(
         final_a, "run_state"

@@ -6,58 +6,18 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
+from helpers import (
+    EXAMPLES,
+    compose_cfg,
+    run_example,
+    run_main_job,
+    run_train,
+    with_env,
+)
 from torchrl.checkpoint import Checkpoint, resolve_checkpoint_path
-
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-sys.path.insert(0, str(EXAMPLES))
-
-TINY = [
-    "model.preset=tiny",
-    "seed_steps=50",
-    "seed_updates=10",
-    "batch_size=16",
-    "log=csv",
-    "progress=false",
-    "log_interval=50",
-]
-# Pendulum episodes of 2 s, unless a test picks another environment
-SHORT_EPISODES = "env.episode_time=2.0"
-
-
-def with_env(overrides):
-    if any(o.startswith("env=") for o in overrides):
-        return [*TINY, *overrides]
-    return [*TINY, SHORT_EPISODES, *overrides]
-
-
-def compose_cfg(*overrides):
-    with initialize_config_dir(config_dir=str(EXAMPLES / "config"), version_base="1.3"):
-        return compose(config_name="config", overrides=with_env(overrides))
-
-
-def run_example(script, *args, cwd):
-    """Run ``examples/<script>`` as a user does, from ``cwd``."""
-    return subprocess.run(
-        [sys.executable, str(EXAMPLES / script), *args],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        timeout=600,
-        env={**os.environ, "PYTHONPATH": str(EXAMPLES.parent)},
-    )
-
-
-def run_train(*overrides, cwd):
-    return run_example("train.py", *with_env(overrides), cwd=cwd)
-
-
-def run_main_job(*args, cwd):
-    return run_example("main_job.py", *args, cwd=cwd)
 
 
 def test_recipe_trains_and_writes_checkpoint_and_log(tmp_path):

@@ -5,17 +5,18 @@ Runs at the ``tiny`` preset with the settings of ``test_recipe.py`` (Pendulum, 2
 
 import hashlib
 import json
-import os
 import shutil
-import signal
-import subprocess
-import sys
-import time
 import uuid
 
 import pytest
 import torch
-from test_recipe import EXAMPLES, compose_cfg, run_train, with_env
+from helpers import (
+    compose_cfg,
+    final_weights,
+    kill_after_a_new_checkpoint,
+    run_train,
+    start_training,
+)
 from torchrl.checkpoint import Checkpoint, resolve_checkpoint_path
 
 
@@ -278,36 +279,6 @@ def test_a_checkpoint_with_nan_weights_is_refused_and_named(tmp_path):
     )
 
 
-def _final_weights(run_dir):
-    final = resolve_checkpoint_path(run_dir / "checkpoints")
-    return final, Checkpoint.read_component(final, "loss_module")
-
-
-def _start(run_dir, *overrides):
-    cmd = [
-        sys.executable,
-        str(EXAMPLES / "train.py"),
-        *with_env([*overrides, f"run_dir={run_dir}"]),
-    ]
-    env = {**os.environ, "PYTHONPATH": str(EXAMPLES.parent)}
-    return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-
-
-def _kill_after_a_new_checkpoint(proc, checkpoints, seen):
-    deadline = time.time() + 300
-    while time.time() < deadline and proc.poll() is None:
-        names = {p.name for p in checkpoints.iterdir()} if checkpoints.is_dir() else set()
-        new = {n for n in names if n.startswith("checkpoint-")} - seen
-        if new:
-            time.sleep(0.5)  # a few steps into the next interval
-            break
-        time.sleep(0.05)
-    assert proc.poll() is None, proc.stderr.read().decode()[-3000:]
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    return {p.name for p in checkpoints.iterdir() if p.name.startswith("checkpoint-")}
-
-
 @pytest.mark.parametrize(
     "task, kills",
     [
@@ -337,16 +308,16 @@ def test_a_killed_and_resumed_run_reaches_the_weights_of_the_run_straight_throug
     run_dir = tmp_path / "killed"
     checkpoints, seen, steps = run_dir / "checkpoints", set(), []
     for kill in range(kills):
-        proc = _start(run_dir, *task, *(["resume=true"] if kill else []))
-        seen = _kill_after_a_new_checkpoint(proc, checkpoints, seen)
+        proc = start_training(run_dir, *task, *(["resume=true"] if kill else []))
+        seen = kill_after_a_new_checkpoint(proc, checkpoints, seen)
         steps.append(Checkpoint.read_component(resolve_checkpoint_path(checkpoints), "run_state"))
     assert len({s["collected_frames"] for s in steps}) == kills  # each kill at another moment
     result = run_train(*task, "resume=true", f"run_dir={run_dir}", cwd=tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]
 
     (final_a, weights_a), (final_b, weights_b) = (
-        _final_weights(tmp_path / "straight"),
-        (_final_weights(run_dir)),
+        final_weights(tmp_path / "straight"),
+        (final_weights(run_dir)),
     )
     state_a = Checkpoint.read_component(final_a, "run_state")
     assert Checkpoint.read_component(final_b, "run_state") == state_a

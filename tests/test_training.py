@@ -8,7 +8,7 @@ import os
 import signal
 
 import pytest
-from test_recipe import compose_cfg
+from helpers import compose_cfg
 from torchrl.checkpoint import Checkpoint, resolve_checkpoint_path
 from torchrl.trainers.algorithms import TdMpc2Trainer
 

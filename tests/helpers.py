@@ -1,0 +1,88 @@
+"""What the recipe's tests share: the tiny settings, running the example scripts as a user does,
+and starting, killing and reading training runs."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from hydra import compose, initialize_config_dir
+from torchrl.checkpoint import Checkpoint, resolve_checkpoint_path
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+sys.path.insert(0, str(EXAMPLES))
+
+TINY = [
+    "model.preset=tiny",
+    "seed_steps=50",
+    "seed_updates=10",
+    "batch_size=16",
+    "log=csv",
+    "progress=false",
+    "log_interval=50",
+]
+# Pendulum episodes of 2 s, unless a test picks another environment
+SHORT_EPISODES = "env.episode_time=2.0"
+
+
+def with_env(overrides):
+    if any(o.startswith("env=") for o in overrides):
+        return [*TINY, *overrides]
+    return [*TINY, SHORT_EPISODES, *overrides]
+
+
+def compose_cfg(*overrides):
+    with initialize_config_dir(config_dir=str(EXAMPLES / "config"), version_base="1.3"):
+        return compose(config_name="config", overrides=with_env(overrides))
+
+
+def run_example(script, *args, cwd):
+    """Run ``examples/<script>`` as a user does, from ``cwd``."""
+    return subprocess.run(
+        [sys.executable, str(EXAMPLES / script), *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env={**os.environ, "PYTHONPATH": str(EXAMPLES.parent)},
+    )
+
+
+def run_train(*overrides, cwd):
+    return run_example("train.py", *with_env(overrides), cwd=cwd)
+
+
+def run_main_job(*args, cwd):
+    return run_example("main_job.py", *args, cwd=cwd)
+
+
+def final_weights(run_dir):
+    final = resolve_checkpoint_path(run_dir / "checkpoints")
+    return final, Checkpoint.read_component(final, "loss_module")
+
+
+def start_training(run_dir, *overrides):
+    cmd = [
+        sys.executable,
+        str(EXAMPLES / "train.py"),
+        *with_env([*overrides, f"run_dir={run_dir}"]),
+    ]
+    env = {**os.environ, "PYTHONPATH": str(EXAMPLES.parent)}
+    return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+
+
+def kill_after_a_new_checkpoint(proc, checkpoints, seen):
+    deadline = time.time() + 300
+    while time.time() < deadline and proc.poll() is None:
+        names = {p.name for p in checkpoints.iterdir()} if checkpoints.is_dir() else set()
+        new = {n for n in names if n.startswith("checkpoint-")} - seen
+        if new:
+            time.sleep(0.5)  # a few steps into the next interval
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, proc.stderr.read().decode()[-3000:]
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    return {p.name for p in checkpoints.iterdir() if p.name.startswith("checkpoint-")}
