@@ -69,3 +69,45 @@ def test_make_tawm_passes_plan_dt_to_the_planner():
     assert make_tawm(specs, preset="tiny").planner.plan_dt is None
     parts = make_tawm(specs, preset="tiny", plan_dt=0.05)
     assert parts.planner.plan_dt == 0.05 and parts.config["plan_dt"] == 0.05
+
+
+def test_every_setting_of_make_tawm_reaches_the_part_that_takes_it():
+    import inspect
+
+    from torchrl.modules import TdMpc2Planner
+    from torchrl.objectives import TdMpc2Loss
+
+    from torchrl_tawm import TAWMLoss, TAWMPlanner, TAWMWorldModel, make_policy_prior
+    from torchrl_tawm import make_q_ensemble as q_builder
+    from torchrl_tawm.builders import _DESTINATIONS, _OPTIONS, PRESETS
+
+    targets = {
+        "world_model": [TAWMWorldModel],
+        "policy_prior": [make_policy_prior],
+        "q_ensemble": [q_builder],
+        "loss": [TAWMLoss, TdMpc2Loss],  # TAWMLoss passes its other keywords upstream
+        "planner": [TAWMPlanner, TdMpc2Planner],
+    }
+    for part, names in _DESTINATIONS.items():
+        accepted = set().union(*(inspect.signature(t).parameters for t in targets[part]))
+        assert set(names) <= accepted, (part, set(names) - accepted)
+    sent = set().union(*_DESTINATIONS.values())
+    # positional, resolving discount, given to every part, or the recipe's
+    elsewhere = {"latent_dim", "episode_length", "dt_encoding", "device", "batch_size"}
+    for sizes in PRESETS.values():
+        assert set(sizes) <= sent | elsewhere
+    assert set(_OPTIONS) <= sent | elsewhere
+
+
+def test_make_tawm_settings_reach_their_parts():
+    specs = SimpleNamespace(
+        observation_spec=Composite(
+            observation=Unbounded(3), dt=Unbounded(1), dt_nominal=Unbounded(1)
+        ),
+        full_action_spec=Composite(action=Bounded(-1.0, 1.0, shape=(1,))),
+    )
+    parts = make_tawm(
+        specs, preset="tiny", temperature=0.7, rho=0.6, vmax=7.0, control_dt_key="dt_nominal"
+    )
+    assert (parts.planner.temperature, parts.loss.rho, parts.q_ensemble.vmax) == (0.7, 0.6, 7.0)
+    assert parts.planner.control_dt_key == "dt_nominal" and "dt_nominal" in parts.planner.in_keys

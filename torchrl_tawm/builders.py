@@ -233,13 +233,42 @@ _OPTIONS: dict[str, Any] = {
     **_defaults(make_q_ensemble, ("vmin", "vmax", "dropout")),
     **_defaults(make_policy_prior, ("log_std_min", "log_std_max")),
     **_defaults(TdMpc2Planner, ("horizon", "min_std", "max_std", "temperature")),
-    **_defaults(TAWMPlanner, ("model_steps_per_action", "mpc", "discount_dt_ref", "plan_dt")),
+    **_defaults(
+        TAWMPlanner,
+        ("control_dt_key", "model_steps_per_action", "mpc", "discount_dt_ref", "plan_dt"),
+    ),
     **_defaults(TAWMLoss, ("discount", "episode_length")),
     **_defaults(
         TdMpc2Loss, ("rho", "consistency_coef", "reward_coef", "value_coef", "entropy_coef")
     ),
     **_defaults(TAWMWorldModel, ("observation_key", "dt_key", "device")),
 }
+
+
+#: Where each setting of :func:`make_tawm` goes: the keywords each part is built with. The
+#: sizes are the preset's, the rest :data:`_OPTIONS`; ``latent_dim`` is positional and
+#: ``episode_length`` resolves ``discount``.
+_DESTINATIONS: dict[str, tuple[str, ...]] = {
+    "world_model": (
+        "encoder_dim", "encoder_depth", "mlp_dim", "simnorm_dim", "num_bins", "simnorm",
+        "observation_key", "dt_key",
+    ),
+    "policy_prior": ("mlp_dim", "log_std_min", "log_std_max", "dt_key"),
+    "q_ensemble": ("mlp_dim", "num_q", "num_bins", "vmin", "vmax", "dropout", "dt_key"),
+    "loss": (
+        "horizon", "discount", "discount_dt_ref", "dt_key", "rho", "consistency_coef",
+        "reward_coef", "value_coef", "entropy_coef", "observation_key",
+    ),
+    "planner": (
+        "horizon", "discount", "num_samples", "num_elites", "num_pi_trajs", "iterations",
+        "min_std", "max_std", "temperature", "dt_key", "control_dt_key",
+        "model_steps_per_action", "mpc", "discount_dt_ref", "plan_dt",
+    ),
+}  # fmt: skip
+
+
+def _settings_for(cfg: dict[str, Any], part: str) -> dict[str, Any]:
+    return {name: cfg[name] for name in _DESTINATIONS[part]}
 
 
 @dataclass
@@ -397,72 +426,23 @@ def make_tawm(
         observation_dim,
         action_dim,
         cfg["latent_dim"],
-        encoder_dim=cfg["encoder_dim"],
-        encoder_depth=cfg["encoder_depth"],
-        mlp_dim=cfg["mlp_dim"],
-        simnorm_dim=cfg["simnorm_dim"],
-        num_bins=cfg["num_bins"],
         integrator=integrator,
-        simnorm=cfg["simnorm"],
-        observation_key=cfg["observation_key"],
-        dt_key=cfg["dt_key"],
+        **_settings_for(cfg, "world_model"),
         **common,
     )
     policy_prior = make_policy_prior(
-        cfg["latent_dim"],
-        action_dim,
-        mlp_dim=cfg["mlp_dim"],
-        log_std_min=cfg["log_std_min"],
-        log_std_max=cfg["log_std_max"],
-        dt_key=cfg["dt_key"],
-        **common,
+        cfg["latent_dim"], action_dim, **_settings_for(cfg, "policy_prior"), **common
     )
     q_ensemble = make_q_ensemble(
-        cfg["latent_dim"],
-        action_dim,
-        mlp_dim=cfg["mlp_dim"],
-        num_q=cfg["num_q"],
-        num_bins=cfg["num_bins"],
-        vmin=cfg["vmin"],
-        vmax=cfg["vmax"],
-        dropout=cfg["dropout"],
-        dt_key=cfg["dt_key"],
-        **common,
+        cfg["latent_dim"], action_dim, **_settings_for(cfg, "q_ensemble"), **common
     )
     cfg["integrator"] = world_model.integrator
-    loss = TAWMLoss(
-        world_model,
-        policy_prior,
-        q_ensemble,
-        horizon=cfg["horizon"],
-        discount=cfg["discount"],
-        discount_dt_ref=cfg["discount_dt_ref"],
-        dt_key=cfg["dt_key"],
-        rho=cfg["rho"],
-        consistency_coef=cfg["consistency_coef"],
-        reward_coef=cfg["reward_coef"],
-        value_coef=cfg["value_coef"],
-        entropy_coef=cfg["entropy_coef"],
-        observation_key=cfg["observation_key"],
-    )
+    loss = TAWMLoss(world_model, policy_prior, q_ensemble, **_settings_for(cfg, "loss"))
     planner = TAWMPlanner(
         world_model,
         policy_prior,
         q_ensemble,
-        horizon=cfg["horizon"],
-        discount=cfg["discount"],
-        num_samples=cfg["num_samples"],
-        num_elites=cfg["num_elites"],
-        num_pi_trajs=cfg["num_pi_trajs"],
-        iterations=cfg["iterations"],
-        min_std=cfg["min_std"],
-        max_std=cfg["max_std"],
-        temperature=cfg["temperature"],
-        dt_key=cfg["dt_key"],
-        model_steps_per_action=cfg["model_steps_per_action"],
-        mpc=cfg["mpc"],
-        discount_dt_ref=cfg["discount_dt_ref"],
-        plan_dt=cfg["plan_dt"],
         action_dim=action_dim,
+        **_settings_for(cfg, "planner"),
     )
     return TAWMParts(world_model, policy_prior, q_ensemble, planner, loss, cfg)
