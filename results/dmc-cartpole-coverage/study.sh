@@ -48,11 +48,11 @@ if [ "$chosen" != tawm-euler ]; then
     for seeds in "100 101" "102 103" "104"; do pair test "$OUT/test" "$chosen" $seeds; done
     python examples/merge_sweeps.py "$OUT"/test/runs/*.csv \
         results/dmc-cartpole-swingup-test/runs/*.csv --env dmc-cartpole-swingup --out "$OUT/test" \
-        --budgets "$OUT/test/coverage/budgets.csv" \
+        --budgets "$OUT/test/coverage/budgets.csv" --reference tawm-euler \
         --title "dmc-cartpole-swingup coverage: $chosen against the per-episode draw and TD-MPC2 (5 test seeds, test initial states)"
 fi
-# The check (added once the development scores were in, run after the test phase): the per-episode arm's
-# development records come from an earlier commit (5bf53b0). The same two runs trained and swept
+# The check (added once the development scores were in; run after the test phase): the
+# per-episode arm's development records come from an earlier commit (5bf53b0). The same two runs trained and swept
 # again at this study's code must give the same records if nothing that trains changed since.
 python examples/main_job.py env=dmc-cartpole-swingup --variants tawm-euler --seeds 0 1 \
     --episodes 10 --episode-set dev --out "$OUT/dev-check" --runs "$RUNS/dev-check" --resume
