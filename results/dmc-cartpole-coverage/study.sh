@@ -52,8 +52,9 @@ if [ "$chosen" != tawm-euler ]; then
         --title "dmc-cartpole-swingup coverage: $chosen against the per-episode draw and TD-MPC2 (5 test seeds, test initial states)"
 fi
 # The check (added once the development scores were in; run after the test phase): the
-# per-episode arm's development records come from an earlier commit (5bf53b0). The same two runs trained and swept
-# again at this study's code must give the same records if nothing that trains changed since.
+# per-episode arm's development records come from an earlier commit (5bf53b0). The same two
+# runs trained and swept again at this study's code must give the same records if nothing that
+# trains changed since.
 python examples/main_job.py env=dmc-cartpole-swingup --variants tawm-euler --seeds 0 1 \
     --episodes 10 --episode-set dev --out "$OUT/dev-check" --runs "$RUNS/dev-check" --resume
 echo "done $(( $(date +%s) - start ))s"
