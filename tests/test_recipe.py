@@ -695,27 +695,29 @@ def test_dt_configs_for_balanced_and_within_episode_draws(tmp_path):
 
 
 @pytest.mark.parametrize(
-    "variant, segment_steps, segment_time, balanced",
+    "variant, kind, segment_steps, segment_time, balanced",
     [
-        ("tawm-euler-loguniform-balanced", None, None, True),
-        ("tawm-euler-loguniform-per-step", 1, None, False),
-        ("tawm-euler-loguniform-segments", None, 1.0, True),
+        ("tawm-euler-loguniform-balanced", "loguniform", None, None, True),
+        ("tawm-euler-loguniform-per-step", "loguniform", 1, None, False),
+        ("tawm-euler-loguniform-segments", "loguniform", None, 1.0, True),
+        ("tawm-euler-uniform-per-step", "uniform", 1, None, False),
     ],
 )
-def test_coverage_arm_configs(variant, segment_steps, segment_time, balanced):
+def test_coverage_arm_configs(variant, kind, segment_steps, segment_time, balanced):
     from recipe.config import compose_config
     from recipe.envs import make_env, make_sampler, redraws
 
-    from torchrl_tawm import LogUniformDt, TransitionBalancedDt
+    from torchrl_tawm import LogUniformDt, TransitionBalancedDt, UniformDt
 
     cfg = compose_config(["env=dmc-cartpole-swingup", f"model={variant}"])
     assert cfg.model.name == variant and cfg.model.time_aware and cfg.model.fixed_dt is None
-    assert cfg.dt.kind == "loguniform"
+    assert cfg.dt.kind == kind
     assert redraws(cfg.dt) == {
         "per_step": False, "segment_steps": segment_steps, "segment_time": segment_time
     }  # fmt: skip
     sampler = make_sampler(cfg, 0)
-    assert type(sampler) is (TransitionBalancedDt if balanced else LogUniformDt)
+    target = {"loguniform": LogUniformDt, "uniform": UniformDt}[kind]
+    assert type(sampler) is (TransitionBalancedDt if balanced else target)
     if balanced:  # each draw weighed by the decisions of what it lasts
         assert sampler.limits["max_time"] == (segment_time or float(cfg.env.episode_time))
     cfg = compose_config([f"model={variant}"])  # on Pendulum too (an episode of 200 decisions)
