@@ -1,0 +1,10 @@
+#!/bin/bash
+# What open-loop actions of known size cost on the PDE tasks (issue 26, "why nothing beats doing
+# nothing"; docs/pde.md). As run: from a clone at a2e6b8f, on two cores shared with a training
+# study, stopped after about 30 minutes with every Wave cell and the Burgers cells up to 0.5 s in
+# action_scale.csv (each cell is appended as it finishes; a rerun measures only the missing
+# ones). The report and plot were then written for Wave alone:
+#     python examples/pde_action_scale.py --out results/pde-action-scale --tasks pde-wave
+# The whole measurement, every task:
+set -e
+python examples/pde_action_scale.py --out results/pde-action-scale
