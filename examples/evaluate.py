@@ -17,13 +17,13 @@ interrupted sweep keeps what it ran; the report follows
 from __future__ import annotations
 
 import argparse
-import shlex
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from recipe.runtime import configure_torch  # noqa: E402
+from recipe.study import command_line  # noqa: E402
 from recipe.sweep import sweep  # noqa: E402
 
 from torchrl_tawm.evaluation import BASELINE_VARIANTS  # noqa: E402
@@ -102,7 +102,7 @@ def main(argv: list[str] | None = None) -> None:
         baseline_variants=tuple(args.baseline_variants),
         plan_dt=args.plan_dt,
         baseline_plan_steps=args.baseline_plan_steps,
-        command=shlex.join(["python", *(sys.argv if argv is None else ["evaluate.py", *argv])]),
+        command=command_line(__file__, argv),
     )
 
 

@@ -26,7 +26,6 @@ every training run (and choose the task), e.g.
 from __future__ import annotations
 
 import argparse
-import shlex
 import sys
 import time
 from dataclasses import dataclass, field
@@ -40,6 +39,7 @@ from recipe.config import CONFIG_DIR, compose_config, env_margin, task_name  # n
 from recipe.coverage import BUDGETS, budgets_note, write_coverage  # noqa: E402
 from recipe.envs import train_range  # noqa: E402
 from recipe.study import (  # noqa: E402
+    command_line,
     describe_budget,
     describe_training,
     finished_sweep,
@@ -308,7 +308,7 @@ def report(study: Study, rows: list[dict], budgets: str, elapsed: float) -> None
 def main(argv: list[str] | None = None) -> None:
     study = plan(parse_args(argv))
     study.out.mkdir(parents=True, exist_ok=True)
-    study.command = shlex.join(["python", *sys.argv])
+    study.command = command_line(__file__, argv)
     started = time.perf_counter()
     if not study.args.skip_training:
         train(study)

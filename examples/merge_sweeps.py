@@ -18,7 +18,6 @@ margin come from an env config (``--env``, Pendulum's by default).
 from __future__ import annotations
 
 import argparse
-import shlex
 import sys
 from pathlib import Path
 
@@ -27,7 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from recipe.config import compose_config, env_margin, task_name  # noqa: E402
 from recipe.coverage import budgets_note  # noqa: E402
 from recipe.envs import train_range  # noqa: E402
-from recipe.study import provenance  # noqa: E402
+from recipe.study import command_line, provenance  # noqa: E402
 
 from torchrl_tawm import read_csv  # noqa: E402
 from torchrl_tawm.report import write_report  # noqa: E402
@@ -80,7 +79,7 @@ def main(argv: list[str] | None = None) -> None:
         parser.error(f"--reference {args.reference!r} not among the models {models}")
     cfg = compose_config([f"env={args.env}"])
     out = Path(args.out)
-    command = shlex.join(["python", *sys.argv])
+    command = command_line(__file__, argv)
     write_report(
         rows,
         out,

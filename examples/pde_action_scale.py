@@ -22,7 +22,6 @@ import argparse
 import csv
 import inspect
 import math
-import shlex
 import sys
 import time
 from pathlib import Path
@@ -34,7 +33,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from recipe.config import compose_config, episode_seed  # noqa: E402
 from recipe.envs import episode_steps, make_env  # noqa: E402
-from recipe.study import current_commit  # noqa: E402
+from recipe.study import command_line, current_commit  # noqa: E402
 
 from torchrl_tawm import FixedDt, make_q_ensemble, tdmpc2_discount  # noqa: E402
 from torchrl_tawm.evaluation import closing  # noqa: E402
@@ -224,7 +223,7 @@ def main(argv: list[str] | None = None) -> None:
                 with path.open("a", newline="") as file:
                     csv.DictWriter(file, fieldnames=FIELDS).writerow(rows[-1])
                 print(f"{task} Δt={dt:g} {name}: return {rows[-1]['return']:.1f}", flush=True)
-    command = shlex.join(["python", "examples/pde_action_scale.py", *(argv or sys.argv[1:])])
+    command = command_line(__file__, argv)
     text = f"# Open-loop actions of known size on the PDE tasks\n\nCommand: `{command}`\n\n"
     text += (
         f"Commit: `{current_commit()}`. Wall time: {time.time() - start:.0f} s (this run; cells "

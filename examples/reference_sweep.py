@@ -19,7 +19,6 @@ comparison, never as one of its sides).
 from __future__ import annotations
 
 import argparse
-import shlex
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -32,6 +31,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from recipe.config import compose_config  # noqa: E402
 from recipe.envs import make_env  # noqa: E402
+from recipe.study import command_line  # noqa: E402
 from recipe.sweep import run_agents  # noqa: E402
 
 from torchrl_tawm import FixedDt, SweepAgent, write_csv  # noqa: E402
@@ -112,7 +112,7 @@ def main(argv: list[str] | None = None) -> None:
         episode_set=args.episode_set,
         on_record=save,
     )
-    command = shlex.join(["python", *(sys.argv if argv is None else ["reference_sweep.py", *argv])])
+    command = command_line(__file__, argv)
     print(f"wrote {out / name}.csv ({len(records)} episodes): {command}")
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import shlex
 import subprocess
+import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -149,6 +150,20 @@ def describe_training(models: dict, default_dt: float, dt_range: tuple[float, fl
         for plan_dt, variants in sorted(plan_dts.items())
     ]
     return "; ".join(parts) + f" (the environment's default Δt: {default_dt:g} s)."
+
+
+def command_line(script: str | Path, argv: Sequence[str] | None = None) -> str:
+    """The command a report records: ``python examples/<script> <arguments>``.
+
+    ``argv`` are the script's arguments (``None``: this process's), so that a script's
+    ``main(argv)`` called in-process records what it was given, not its caller's command line.
+
+    Examples:
+        >>> command_line("examples/merge_sweeps.py", ["a.csv", "--out", "my results"])
+        "python examples/merge_sweeps.py a.csv --out 'my results'"
+    """
+    arguments = sys.argv[1:] if argv is None else list(argv)
+    return shlex.join(["python", f"examples/{Path(script).name}", *arguments])
 
 
 def current_commit() -> str:
