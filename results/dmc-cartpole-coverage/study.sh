@@ -55,6 +55,6 @@ fi
 # per-episode arm's development records come from an earlier commit (5bf53b0). The same two
 # runs trained and swept again at this study's code must give the same records if nothing that
 # trains changed since.
-python examples/main_job.py env=dmc-cartpole-swingup --variants tawm-euler --seeds 0 1 \
+python examples/main_job.py env=dmc-cartpole-swingup dt=loguniform --variants tawm-euler --seeds 0 1 \
     --episodes 10 --episode-set dev --out "$OUT/dev-check" --runs "$RUNS/dev-check" --resume
 echo "done $(( $(date +%s) - start ))s"

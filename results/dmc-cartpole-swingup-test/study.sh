@@ -5,6 +5,8 @@
 # updates per model, evaluated on the test initial states (10 episodes per seed and Δt). Two
 # seeds at a time, so that a session that stops keeps every pair it finished; --resume
 # continues a killed one. Run from the repository root in the README's environment.
+# dt=loguniform: the paper's per-episode draw, the env config's default when this ran (it now
+# draws balanced episodes, results/dmc-cartpole-coverage).
 set -e
 OUT=${OUT:-results/dmc-cartpole-swingup-test}
 RUNS=${RUNS:-runs/dmc-cartpole-swingup-test}
@@ -16,7 +18,7 @@ for seeds in "100 101" "102 103" "104"; do
         [ -f "$OUT/runs/$m-seed$s.csv" ] && [ -f "$OUT/coverage/$m-seed$s.csv" ] || missing=1
     done; done
     if [ $missing -eq 0 ]; then echo "seeds $seeds: committed, skipped"; continue; fi
-    python examples/main_job.py env=dmc-cartpole-swingup --seeds $seeds --episodes 10 \
+    python examples/main_job.py env=dmc-cartpole-swingup dt=loguniform --seeds $seeds --episodes 10 \
         --episode-set test --out "$OUT" --runs "$RUNS" --resume
     for s in $seeds; do
         python examples/coverage.py "$RUNS"/*-seed$s --out "$OUT/coverage"

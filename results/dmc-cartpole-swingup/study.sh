@@ -5,6 +5,8 @@
 # against TD-MPC2 at 0.02 s, 8000 steps and updates each, 10 episodes per seed and Δt (1800 s).
 # Run from the repository root in the README's environment. The headline study is
 # results/dmc-cartpole-swingup-test.
+# dt=loguniform: the paper's per-episode draw, the env config's default when this ran (it now
+# draws balanced episodes, results/dmc-cartpole-coverage).
 set -e
-python examples/main_job.py env=dmc-cartpole-swingup --seeds 0 1 2 --episodes 10 \
+python examples/main_job.py env=dmc-cartpole-swingup dt=loguniform --seeds 0 1 2 --episodes 10 \
     --out results/dmc-cartpole-swingup --runs runs/dmc-cartpole-swingup --resume

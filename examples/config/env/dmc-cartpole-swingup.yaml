@@ -7,6 +7,12 @@
 # "observation", actions in [-1, 1]), wrapped in VariableDtTransform(sampler,
 # max_time=episode_time); the numbers below are torchrl_tawm.envs.dmc.recipe_dts(domain, task,
 # action_repeat=action_repeat) and default_episode_time(domain, task) (tests/test_dmc.py checks).
+defaults:
+  # TAWM draws one Δt per episode, episodes weighted by their decisions so that the transitions
+  # are log-uniform (TransitionBalancedDt): chosen on development seeds by the rule of
+  # results/dmc-cartpole-coverage and ahead on its test seeds (docs/decisions.md, "TAWM on
+  # cartpole-swingup draws balanced episodes")
+  - override /dt@_global_.dt: loguniform-balanced
 name: dmc-cartpole-swingup
 kind: dmc
 domain: cartpole
