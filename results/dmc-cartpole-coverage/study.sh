@@ -54,7 +54,10 @@ fi
 # The check (added once the development scores were in; run after the test phase): the
 # per-episode arm's development records come from an earlier commit (5bf53b0). The same two
 # runs trained and swept again at this study's code must give the same records if nothing that
-# trains changed since.
+# trains changed since. As run, none of the 100 episodes matched (49 commits came between,
+# the collector rework ede8301 among them): dev-check/choice.md applies the rule with these instead:
+#     python examples/choose_arm.py "$OUT"/dev/runs/*.csv "$OUT"/dev-check/runs/*.csv --seeds 0 1 \
+#         --default tawm-euler --margin 0.0074 --out "$OUT/dev-check/choice.md"
 python examples/main_job.py env=dmc-cartpole-swingup dt=loguniform --variants tawm-euler --seeds 0 1 \
     --episodes 10 --episode-set dev --out "$OUT/dev-check" --runs "$RUNS/dev-check" --resume
 echo "done $(( $(date +%s) - start ))s"
