@@ -71,7 +71,7 @@ class VariableDtTransform(Transform):
     clocks count it) and written to ``dt_key``, the nominal one to
     ``nominal_dt_key``. Each interval is drawn when the one before it ends, so a
     policy that reads ``dt_key`` knows the interval about to run, which a real
-    controller does not: deploy the planner with ``dt_key=nominal_dt_key``, and
+    controller does not: deploy the planner with ``control_dt_key=nominal_dt_key``, and
     train on ``dt_key`` (each transition's span).
 
     Args:
@@ -300,10 +300,10 @@ class VariableDtTransform(Transform):
         self.adapter.check_range(dt)
         return dt
 
-    def _dt_bounds(self) -> tuple[float, float]:
+    def _dt_bounds(self, jittered: bool = True) -> tuple[float, float]:
         """The least and the largest Δt the transform can run (the sampler's, widened by jitter)."""
         low, high = self.sampler.low, max(self._sampler_max(), self.sampler.low)
-        if self.jitter is None:
+        if self.jitter is None or not jittered:
             return low, high
         spread = self.jitter * self.jitter_bound
         return low * (1 - spread), high * (1 + spread)
@@ -543,10 +543,7 @@ class VariableDtTransform(Transform):
         low, high = self._dt_bounds()
         keys = {self.dt_key: (low, high)}
         if self.jitter is not None:
-            keys[self.nominal_dt_key] = (
-                self.sampler.low,
-                max(self._sampler_max(), self.sampler.low),
-            )
+            keys[self.nominal_dt_key] = self._dt_bounds(jittered=False)
         for key, (low, high) in keys.items():
             observation_spec[key] = Bounded(
                 low=low,
