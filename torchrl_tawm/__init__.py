@@ -44,6 +44,7 @@ from torchrl_tawm.samplers import (
     TransitionBalancedDt,
     UniformDt,
 )
+from torchrl_tawm.timing import Latency
 from torchrl_tawm.transforms import VariableDtTransform
 from torchrl_tawm.world_model import (
     TAWMDynamics,
@@ -67,6 +68,7 @@ __all__ = [
     "check_dt",
     # environments: the transform and the adapters a user subclasses or picks
     "VariableDtTransform",
+    "Latency",
     "DtAdapter",
     "AttributeAdapter",
     "MuJoCoSubstepAdapter",

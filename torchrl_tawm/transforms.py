@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import copy
-import math
 
 import torch
 from tensordict import TensorDictBase
@@ -13,6 +12,7 @@ from torchrl.envs import Transform
 from torchrl_tawm.adapters import DtAdapter, check_adapter_name, make_adapter
 from torchrl_tawm.dt import DT_RTOL, check_dt, check_positive_int
 from torchrl_tawm.samplers import DtSampler, FixedDt, TransitionBalancedDt
+from torchrl_tawm.timing import JitterDraws, Latency, LatencyPhases, check_jitter, check_latency
 
 __all__ = ["VariableDtTransform"]
 
@@ -20,16 +20,6 @@ __all__ = ["VariableDtTransform"]
 def _restart(mask: torch.Tensor, *clocks: torch.Tensor) -> tuple[torch.Tensor, ...]:
     """Each clock set to zero where ``mask`` holds (the elements whose episode or segment restarts)."""
     return tuple(torch.where(mask, torch.zeros_like(clock), clock) for clock in clocks)
-
-
-def _truncated_normal(shape: torch.Size, bound: float, generator: torch.Generator) -> torch.Tensor:
-    """Standard normal draws truncated to ``[-bound, bound]`` (by redrawing those outside)."""
-    out = torch.randn(shape, generator=generator, dtype=torch.float64)
-    outside = out.abs() > bound
-    while outside.any():
-        out[outside] = torch.randn(int(outside.sum()), generator=generator, dtype=torch.float64)
-        outside = out.abs() > bound
-    return out
 
 
 class _SeedHook:
@@ -44,10 +34,12 @@ class _SeedHook:
             self.transform.sampler.set_seed(seed)
             self.transform._jitter_seed = seed
             self.transform._jitter_rng = None
+            if self.transform.latency is not None:  # apart from the Δt and jitter streams
+                self.transform.latency.sampler.set_seed((seed * 2654435761 + 2) % 2**63)
         return self.set_seed(seed, static_seed=static_seed)
 
 
-class VariableDtTransform(Transform):
+class VariableDtTransform(JitterDraws, LatencyPhases, Transform):
     """Draws a time step Δt per episode, applies it to the simulator, and writes ``"dt"``.
 
     On every reset, *before* the base environment resets, a Δt is drawn from
@@ -73,6 +65,20 @@ class VariableDtTransform(Transform):
     policy that reads ``dt_key`` knows the interval about to run, which a real
     controller does not: deploy the planner with ``control_dt_key=nominal_dt_key``, and
     train on ``dt_key`` (each transition's span).
+
+    With ``latency`` each decision's command arrives ``ℓ`` seconds late: the
+    simulator runs the previous action for ``ℓ``, then the new one for ``Δt - ℓ``
+    (two steps of the base environment, each through the adapter, so the interval
+    is exactly Δt on every simulator). The transition's reward is the
+    time-weighted mean ``(ℓ r₁ + (Δt - ℓ) r₂) / Δt`` of the two phases' rewards;
+    an episode that ends in the first phase ends there (its clock counts ``ℓ``).
+    ``latency_key`` holds the ``ℓ`` of the interval about to run and
+    ``prev_action_key`` the action in force when it starts (the previous
+    decision's; ``initial_action`` at a reset), both at the root after a reset and
+    under ``"next"`` after a step, in the units of the action at this transform's
+    place in the chain (place action transforms such as ``ActionScaling`` before
+    it, so that they are the policy's). Step-count limits of the base environment
+    count both phases: end episodes with ``max_time`` / ``max_steps`` instead.
 
     Args:
         sampler (DtSampler): where Δt comes from, e.g. ``LogUniformDt(0.01, 0.2)``.
@@ -107,6 +113,15 @@ class VariableDtTransform(Transform):
             ``nominal_dt_key`` is not written).
         jitter_bound (float, optional): where the normal draws are truncated, in
             standard deviations. Defaults to ``2.0``.
+        latency (Latency or float, optional): how late each command arrives
+            (:class:`~torchrl_tawm.Latency`; a number is a fixed ``ℓ`` in seconds),
+            below every Δt the transform can run. Defaults to ``None`` (none).
+        initial_action (torch.Tensor or float, optional): with ``latency``, the action
+            in force at the start of an episode. Defaults to the action spec's zero.
+        latency_key (NestedKey, optional): with ``latency``, the key of ``ℓ``.
+            Defaults to ``"latency"``.
+        prev_action_key (NestedKey, optional): with ``latency``, the key of the action
+            in force when an interval starts. Defaults to ``"prev_action"``.
         dt_key (NestedKey, optional): the key written. Defaults to ``"dt"``.
         nominal_dt_key (NestedKey, optional): with ``jitter``, the key of the
             nominal Δt. Defaults to ``"dt_nominal"``.
@@ -139,6 +154,12 @@ class VariableDtTransform(Transform):
         [0.05000000074505806, 0.05000000074505806, 0.05000000074505806, 0.05000000074505806]
         >>> bool(((td["dt"] - 0.05).abs() <= 0.05 * 0.1 * 2 + 1e-7).all() and td["dt"].std() > 0)
         True
+        >>> env = TransformedEnv(GymEnv("Pendulum-v1"), VariableDtTransform(FixedDt(0.05), latency=0.02))
+        >>> td = env.rollout(3)
+        >>> td["latency"].flatten().tolist()
+        [0.019999999552965164, 0.019999999552965164, 0.019999999552965164]
+        >>> bool((td["prev_action"][1:] == td["action"][:-1]).all() and (td["prev_action"][0] == 0).all())
+        True
     """
 
     def __init__(
@@ -154,8 +175,12 @@ class VariableDtTransform(Transform):
         max_steps: int | None = None,
         jitter: float | None = None,
         jitter_bound: float = 2.0,
+        latency: Latency | float | None = None,
+        initial_action: torch.Tensor | float | None = None,
         dt_key: str = "dt",
         nominal_dt_key: str = "dt_nominal",
+        latency_key: str = "latency",
+        prev_action_key: str = "prev_action",
         truncated_key: str = "truncated",
         track_progress: bool = True,
     ) -> None:
@@ -183,24 +208,13 @@ class VariableDtTransform(Transform):
             check_positive_int("segment_steps", segment_steps)
         if segment_time is not None:
             segment_time = float(check_dt(segment_time, "segment_time"))
-        if jitter is not None:
-            jitter, jitter_bound = float(jitter), float(jitter_bound)
-            if not (math.isfinite(jitter) and jitter >= 0):
-                raise ValueError(f"jitter must be a finite spread >= 0, got {jitter}.")
-            if not (math.isfinite(jitter_bound) and jitter_bound > 0):
-                raise ValueError(f"jitter_bound must be positive and finite, got {jitter_bound}.")
-            if jitter * jitter_bound >= 1:
-                raise ValueError(
-                    f"jitter={jitter} with jitter_bound={jitter_bound} can draw Δt = nominal × "
-                    f"(1 - {jitter * jitter_bound:g}), which is not positive: keep "
-                    "jitter × jitter_bound below 1."
-                )
-            if nominal_dt_key == dt_key:
-                raise ValueError(
-                    f"nominal_dt_key and dt_key are both {dt_key!r}: the nominal and the "
-                    "realized Δt need two keys."
-                )
+        jitter, jitter_bound = check_jitter(jitter, jitter_bound, dt_key, nominal_dt_key)
+        latency = check_latency(
+            latency, initial_action, dt_key, nominal_dt_key, latency_key, prev_action_key
+        )
         out_keys = [dt_key] if jitter is None else [dt_key, nominal_dt_key]
+        if latency is not None:
+            out_keys += [latency_key, prev_action_key]
         super().__init__(in_keys=[], out_keys=out_keys)
         self._adapter_arg = adapter
         self.adapter: DtAdapter | None = adapter if isinstance(adapter, DtAdapter) else None
@@ -225,8 +239,19 @@ class VariableDtTransform(Transform):
         self._elapsed: torch.Tensor | None = None
         # the decisions and seconds of the segment in progress (segment redraws only)
         self._segment: tuple[torch.Tensor, torch.Tensor] | None = None
+        self.latency = latency
+        self.initial_action = None if initial_action is None else torch.as_tensor(initial_action)
+        self.latency_key = latency_key
+        self.prev_action_key = prev_action_key
+        # the latency's draws, ℓ in seconds, the action in force, and the step's input
+        # that holds the new action (with latency only)
+        self._latency_draw: torch.Tensor | None = None
+        self._latency: torch.Tensor | None = None
+        self._prev_action: torch.Tensor | None = None
+        self._phase_input: TensorDictBase | None = None
         self._check_balanced(sampler)
         self.sampler = sampler
+        self._check_latency()
         if isinstance(adapter, str):
             # validate the name now; the adapter itself is resolved once a parent exists.
             check_adapter_name(adapter)
@@ -247,19 +272,18 @@ class VariableDtTransform(Transform):
         if isinstance(self._adapter_arg, DtAdapter):
             clone._adapter_arg = clone.adapter
         clone._dt = clone._nominal = clone._elapsed = clone._steps = clone._segment = None
+        clone.latency = copy.deepcopy(self.latency)
+        clone._latency_draw = clone._latency = clone._prev_action = clone._phase_input = None
         clone._jitter_rng = None if self._jitter_rng is None else self._jitter_generator_copy()
         return clone
-
-    def _jitter_generator_copy(self) -> torch.Generator:
-        generator = torch.Generator()
-        generator.set_state(self._jitter_rng.get_state())
-        return generator
 
     def get_extra_state(self) -> dict:
         """The sampler's state (random generator, progress), the step count and the jitter's generator."""
         state = {"sampler": self.sampler.state_dict(), "num_steps": self.num_steps}
         if self.jitter is not None:
             state["jitter"] = {"seed": self._jitter_seed, "rng": self._jitter().get_state()}
+        if self.latency is not None:
+            state["latency"] = self.latency.sampler.state_dict()
         return state
 
     def set_extra_state(self, state: dict) -> None:
@@ -270,6 +294,8 @@ class VariableDtTransform(Transform):
             self._jitter_seed = state["jitter"]["seed"]
             self._jitter_rng = torch.Generator()
             self._jitter_rng.set_state(state["jitter"]["rng"])
+        if self.latency is not None and "latency" in state:
+            self.latency.sampler.load_state_dict(state["latency"])
 
     # ------------------------------------------------------------------ helpers
     @property
@@ -281,24 +307,6 @@ class VariableDtTransform(Transform):
     def nominal_dt(self) -> torch.Tensor | None:
         """The sampler's Δt in force, around which ``jitter`` draws (:attr:`dt` without it)."""
         return self._nominal
-
-    def _jitter(self) -> torch.Generator:
-        if self._jitter_rng is None:
-            self._jitter_rng = torch.Generator()
-            if self._jitter_seed is None:
-                self._jitter_rng.seed()  # fresh entropy, as a sampler with seed=None
-            else:  # apart from the sampler's stream of the same seed
-                self._jitter_rng.manual_seed((self._jitter_seed * 2654435761 + 1) % 2**63)
-        return self._jitter_rng
-
-    def _realize(self, nominal: torch.Tensor) -> torch.Tensor:
-        """The Δt each element runs for its next decision: ``nominal`` itself without jitter."""
-        if self.jitter is None:
-            return nominal
-        eps = _truncated_normal(nominal.shape, self.jitter_bound, self._jitter())
-        dt = (nominal.double().cpu() * (1 + self.jitter * eps)).to(nominal)
-        self.adapter.check_range(dt)
-        return dt
 
     def _dt_bounds(self, jittered: bool = True) -> tuple[float, float]:
         """The least and the largest Δt the transform can run (the sampler's, widened by jitter)."""
@@ -317,7 +325,12 @@ class VariableDtTransform(Transform):
         if not isinstance(sampler, DtSampler):
             raise TypeError(f"sampler must be a DtSampler, got {type(sampler).__name__}.")
         self._check_balanced(sampler)
-        self.sampler = sampler
+        previous, self.sampler = self.sampler, sampler
+        try:
+            self._check_latency()
+        except ValueError:
+            self.sampler = previous
+            raise
         if self.parent is not None:
             self._bound_adapter()
             self._check_sampler_range()
@@ -332,6 +345,10 @@ class VariableDtTransform(Transform):
     def redraws(self) -> bool:
         """Whether Δt is redrawn within episodes (``per_step``, ``segment_steps``, ``segment_time``)."""
         return self.segment_steps is not None or self.segment_time is not None
+
+    def _check_latency(self) -> None:
+        if self.latency is not None:
+            self.latency.check_against(self._dt_bounds()[0])
 
     def _check_balanced(self, sampler: DtSampler) -> None:
         """A balanced sampler must count a draw's decisions as this transform runs them."""
@@ -467,6 +484,8 @@ class VariableDtTransform(Transform):
             self._dt = torch.where(mask, self._realize(self._nominal), self._dt)
             self._elapsed, self._steps = _restart(mask, self._elapsed, self._steps)
             self._segment = _restart(mask, *self._segment)
+        if self.latency is not None:
+            self._reset_latency(mask)
         adapter.apply(self._dt, mask)
         if tensordict is not None and self.dt_key in tensordict.keys():
             # A stale "dt" in the reset input must not override the Δt just applied.
@@ -481,6 +500,9 @@ class VariableDtTransform(Transform):
         tensordict_reset.set(self.dt_key, self._dt.clone())
         if self.jitter is not None:
             tensordict_reset.set(self.nominal_dt_key, self._nominal.clone())
+        if self.latency is not None:
+            tensordict_reset.set(self.latency_key, self._latency.clone())
+            tensordict_reset.set(self.prev_action_key, self._prev_action.clone())
         return tensordict_reset
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
@@ -488,13 +510,16 @@ class VariableDtTransform(Transform):
             self._base_env()  # without a parent env: the error that says where the transform goes
             raise RuntimeError("VariableDtTransform stepped before its environment was reset.")
         next_tensordict = self.adapter.step(tensordict, next_tensordict)
+        span = self._dt
+        if self.latency is not None:
+            next_tensordict, span = self._second_phase(next_tensordict)
         self.num_steps += 1
         if self.max_time is not None or self.max_steps is not None:
             # The clocks are kept only for an episode limit: they cost a third of this method.
             self._steps = self._steps + 1
             over = torch.zeros_like(self._steps, dtype=torch.bool)
             if self.max_time is not None:
-                self._elapsed = self._elapsed + self._dt.to(torch.float64)
+                self._elapsed = self._elapsed + span.to(torch.float64)
                 # Δt is float32: DT_RTOL absorbs its rounding over an episode (dt.episode_steps).
                 over = self._elapsed >= self.max_time * (1 - DT_RTOL)
                 if self.min_steps is not None:
@@ -508,22 +533,28 @@ class VariableDtTransform(Transform):
             next_tensordict.set(self.truncated_key, truncated)
             next_tensordict.set("done", next_tensordict.get("done") | over)
         if self.redraws:
-            self._redraw()
+            self._redraw(span)
         if self.jitter is not None:  # the next decision's interval, drawn as this one ends
             self._dt = self._realize(self._nominal)
             self.adapter.apply(self._dt, None)
             next_tensordict.set(self.nominal_dt_key, self._nominal.clone())
         next_tensordict.set(self.dt_key, self._dt.clone())
+        if self.latency is not None:  # the next interval's ℓ and the action in force then
+            if self.latency.per_step:
+                self._latency_draw = self.latency.draw(self._dt.shape)
+            self._latency = self.latency.seconds(self._latency_draw, self._dt)
+            next_tensordict.set(self.latency_key, self._latency.clone())
+            next_tensordict.set(self.prev_action_key, self._prev_action.clone())
         return next_tensordict
 
-    def _redraw(self) -> None:
+    def _redraw(self, span: torch.Tensor) -> None:
         """Draw a new Δt where a segment has just ended and apply it from the next decision."""
         steps, elapsed = self._segment
         steps = steps + 1
         if self.segment_steps is not None:
             due = steps >= self.segment_steps
         else:
-            elapsed = elapsed + self._dt.to(torch.float64)
+            elapsed = elapsed + span.to(torch.float64)
             due = elapsed >= self.segment_time * (1 - DT_RTOL)
         if due.any():
             # a draw for every element, as at a reset, so the stream does not depend on which
@@ -544,6 +575,10 @@ class VariableDtTransform(Transform):
         keys = {self.dt_key: (low, high)}
         if self.jitter is not None:
             keys[self.nominal_dt_key] = self._dt_bounds(jittered=False)
+        if self.latency is not None:
+            keys[self.latency_key] = (0.0, self.latency.high(high))
+            if parent is not None:
+                observation_spec[self.prev_action_key] = self._action_spec().clone()
         for key, (low, high) in keys.items():
             observation_spec[key] = Bounded(
                 low=low,
@@ -585,5 +620,6 @@ class VariableDtTransform(Transform):
         else:
             extra = ""
         extra += f", jitter={self.jitter}" if self.jitter is not None else ""
+        extra += f", latency={self.latency!r}" if self.latency is not None else ""
         extra += f", max_time={self.max_time}" if self.max_time is not None else ""
         return f"{type(self).__name__}(sampler={self.sampler!r}, adapter={self.adapter!r}{extra})"
