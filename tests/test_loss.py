@@ -235,3 +235,90 @@ def test_slices_that_cross_a_dt_change_train_each_step_with_its_own_dt():
     torch.testing.assert_close(seen["discount"][0][1], dt, rtol=0, atol=0)
     online = [d for source, d in seen["q"] if source == "online"]
     assert online and torch.equal(online[0], dt)
+
+
+# -- latency: the action in force for ℓ, then the action for Δt - ℓ ----------------------------
+def latency_sample(latency=0.02, dt=0.05):
+    data = sample(dt)
+    g = torch.Generator().manual_seed(7)
+    data.set("latency", torch.full((B, H, 1), latency))
+    data.set("prev_action", torch.rand(B, H, ACT, generator=g) * 2 - 1)
+    return data
+
+
+def test_latency_steps_the_model_twice_per_transition():
+    wm, pi, q = parts()
+    loss = TAWMLoss(wm, pi, q, latency=True)
+    assert {"latency", "prev_action"} <= set(loss.in_keys)
+    calls = []
+    wm.dynamics.register_forward_pre_hook(
+        lambda mod, args, kw: calls.append((args[0]["action"].clone(), args[0]["dt"].clone())),
+        with_kwargs=True,
+    )
+    data = latency_sample()
+    loss.model_loss(data)
+    assert len(calls) == 2 * H
+    for h in range(H):
+        (first_action, first_dt), (action, rest) = calls[2 * h], calls[2 * h + 1]
+        torch.testing.assert_close(first_action, data["prev_action"][:, h])
+        torch.testing.assert_close(first_dt, data["latency"][:, h])
+        torch.testing.assert_close(action, data["action"][:, h])
+        torch.testing.assert_close(rest, data["dt"][:, h] - data["latency"][:, h])
+    plain = TAWMLoss(*parts(), latency=False)(data)
+    ours = TAWMLoss(*parts(), latency=True)(data)
+    assert not torch.allclose(ours["loss_consistency"], plain["loss_consistency"])
+    torch.testing.assert_close(ours["loss_value"], plain["loss_value"])  # Q at the start, full Δt
+
+
+def test_latency_bad_inputs():
+    with pytest.raises(ValueError, match="needs dynamics that read Δt"):
+        TAWMLoss(*parts(time_aware=False), latency=True)
+    loss = TAWMLoss(*parts(), latency=True)
+    with pytest.raises(KeyError, match="needs 'prev_action' in the sample"):
+        loss(latency_sample().exclude("prev_action"))
+    with pytest.raises(ValueError, match=r"must lie in \(0, Δt\)"):
+        loss(latency_sample(latency=0.05))
+    with pytest.raises(ValueError, match="must have the shape of 'dt'"):
+        loss(latency_sample().set("latency", torch.full((B, H), 0.02)))
+
+
+def test_latency_trains_on_what_the_transform_collects():
+    from torchrl.collectors import Collector
+    from torchrl.data import LazyTensorStorage, SliceSampler, TensorDictReplayBuffer
+    from torchrl.envs import GymEnv, TransformedEnv
+
+    from torchrl_tawm import Latency, LogUniformDt, UniformDt, VariableDtTransform
+
+    latency = Latency(UniformDt(0.1, 0.6), relative=True, per_step=True)
+    env = TransformedEnv(
+        GymEnv("Pendulum-v1"), VariableDtTransform(LogUniformDt(0.01, 0.2, seed=0), latency=latency)
+    )
+    env.set_seed(0)
+    torch.manual_seed(0)
+    collector = Collector(env, None, frames_per_batch=64, total_frames=64)
+    data = next(iter(collector)).reshape(-1)
+    collector.shutdown()
+    buffer = TensorDictReplayBuffer(
+        storage=LazyTensorStorage(64),
+        sampler=SliceSampler(
+            slice_len=H,
+            traj_key=("collector", "traj_ids"),
+            strict_length=True,
+            output_layout="batch_time",
+        ),
+        batch_size=B * H,
+    )
+    buffer.extend(data)
+    batch = buffer.sample()
+    # within a slice, the action in force is the previous step's action
+    torch.testing.assert_close(batch["prev_action"][:, 1:], batch["action"][:, :-1])
+    torch.manual_seed(0)
+    wm = TAWMWorldModel(3, 1, LATENT, encoder_dim=MLP, mlp_dim=MLP)
+    loss = TAWMLoss(
+        wm,
+        make_policy_prior(LATENT, 1, mlp_dim=MLP),
+        make_q_ensemble(LATENT, 1, mlp_dim=MLP),
+        latency=True,
+    )
+    total, _ = loss.model_loss(batch)
+    assert torch.isfinite(total)

@@ -336,3 +336,48 @@ def test_control_dt_key_plans_with_the_nominal_dt_not_the_interval_about_to_run(
     assert not torch.allclose(ours["action"], at_realized["action"])
     with pytest.raises(KeyError, match="under the key 'dt_nominal'"):
         _plan(nominal, obs_td(3, [0.05, 0.05, 0.05]))
+
+
+# -- latency: the search starts after ℓ under the action in force -----------------------------
+def latency_td(latency=(0.02, 0.01, 0.1), dts=(0.05, 0.05, 0.2), seed=4):
+    g = torch.Generator().manual_seed(seed)
+    td = obs_td(3, list(dts))
+    td.set("latency", torch.tensor(latency).reshape(3, 1))
+    return td.set("prev_action", torch.rand(3, ACT, generator=g) * 2 - 1)
+
+
+def test_latency_starts_from_the_state_after_the_action_in_force():
+    wm, pi, q = parts()
+    planner = TAWMPlanner(wm, pi, q, latency=True, **SEARCH)
+    assert {"latency", "prev_action"} <= set(planner.in_keys)
+    calls = []
+    wm.dynamics.register_forward_pre_hook(
+        lambda mod, args, kw: calls.append((args[0]["action"].clone(), args[0]["dt"].clone())),
+        with_kwargs=True,
+    )
+    td = latency_td()
+    _plan(planner, td)
+    first_action, first_dt = calls[0]  # the latency phase, once per environment
+    torch.testing.assert_close(first_action, td["prev_action"])
+    torch.testing.assert_close(first_dt, td["latency"])
+    # every search's first step spans Δt - ℓ, the later ones Δt
+    rest = td["dt"] - td["latency"]
+    spans = {tuple(dt.reshape(3, -1)[:, 0].tolist()) for _, dt in calls[1:]}
+    assert spans == {tuple(rest.flatten().tolist()), tuple(td["dt"].flatten().tolist())}
+    # the plan depends on the action in force, as it does not without latency
+    other = latency_td(seed=5)
+    plain = TAWMPlanner(wm, pi, q, **SEARCH)
+    assert not torch.allclose(_plan(planner, td)["action"], _plan(planner, other)["action"])
+    torch.testing.assert_close(_plan(plain, td)["action"], _plan(plain, other)["action"])
+
+
+def test_latency_planner_errors():
+    with pytest.raises(ValueError, match="needs dynamics that read Δt"):
+        TAWMPlanner(*parts(time_aware=False), latency=True, **SEARCH)
+    with pytest.raises(ValueError, match="model_steps_per_action=2"):
+        TAWMPlanner(*parts(), latency=True, model_steps_per_action=2, **SEARCH)
+    planner = TAWMPlanner(*parts(), latency=True, **SEARCH)
+    with pytest.raises(KeyError, match="reads 'prev_action'"):
+        _plan(planner, latency_td().exclude("prev_action"))
+    with pytest.raises(ValueError, match=r"one ℓ per environment in \(0, Δt\)"):
+        _plan(planner, latency_td(latency=(0.05, 0.01, 0.1)))

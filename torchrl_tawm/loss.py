@@ -87,6 +87,15 @@ class TAWMLoss(TdMpc2Loss):
             the planner.
         dt_key (NestedKey, optional): the sample's time-step key. Defaults to
             ``"dt"``; also settable with :meth:`set_keys` (``dt=...``).
+        latency (bool, optional): the sample comes from an environment whose
+            commands arrive late (:class:`~torchrl_tawm.VariableDtTransform`
+            ``latency=``): transition ``t`` is the dynamics applied twice, the
+            action in force (``"prev_action"``) for ``ℓ`` (``"latency"``), then
+            the action for ``Δt - ℓ``; the reward is predicted at that second call
+            and the value targets and Q predictions stay at the transition's
+            start, with its full Δt. Needs dynamics that read Δt. Keys settable
+            with :meth:`set_keys` (``latency=...``, ``prev_action=...``).
+            Defaults to ``False``.
         **kwargs: the other keyword arguments of :class:`~torchrl.objectives.TdMpc2Loss`.
 
     Examples:
@@ -110,6 +119,8 @@ class TAWMLoss(TdMpc2Loss):
         """TensorDict entries consumed by the TAWM objective."""
 
         dt: NestedKey = "dt"
+        latency: NestedKey = "latency"
+        prev_action: NestedKey = "prev_action"
 
     tensor_keys: _AcceptedKeys
     default_keys = _AcceptedKeys
@@ -124,6 +135,7 @@ class TAWMLoss(TdMpc2Loss):
         episode_length: int | None = None,
         discount_dt_ref: float | None = None,
         dt_key: NestedKey = "dt",
+        latency: bool = False,
         **kwargs,
     ) -> None:
         discount = resolve_discount(discount, episode_length)
@@ -143,6 +155,14 @@ class TAWMLoss(TdMpc2Loss):
             for key in (self._dynamics_dt, self._reward_dt, self._policy_dt, self._q_dt)
         )
         self.reads_dt = self.time_aware or discount_dt_ref is not None
+        if latency and self._dynamics_dt is None:
+            raise ValueError(
+                "latency=True splits each transition into the action in force for ℓ and the "
+                "new action for Δt - ℓ, two dynamics steps of other lengths: it needs dynamics "
+                "that read Δt (a fixed-Δt model knows one step only)."
+            )
+        self.latency = bool(latency)
+        self._sample_latency: tuple[torch.Tensor, torch.Tensor] | None = None
         self._sample_dt: tuple[torch.Tensor, torch.Tensor] | None = None
         self._call_dt: torch.Tensor | None = None
 
@@ -152,6 +172,8 @@ class TAWMLoss(TdMpc2Loss):
         keys = super().in_keys
         if self.reads_dt:
             keys.append(self.tensor_keys.dt)
+        if self.latency:
+            keys += [self.tensor_keys.latency, self.tensor_keys.prev_action]
         return keys
 
     @property
@@ -220,6 +242,34 @@ class TAWMLoss(TdMpc2Loss):
         dtype = sample.get(self.tensor_keys.observation).dtype
         dt = dt.to(dtype)
         return dt, dt if next_dt is None else next_dt.to(dtype)
+
+    def _read_latency(
+        self, sample: TensorDictBase, dt: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor] | None:
+        """The sample's latency ``[B, H, 1]``, checked to lie in ``(0, Δt)``, and the actions in force."""
+        if not self.latency:
+            return None
+        keys = self.tensor_keys
+        values = [sample.get(key, None) for key in (keys.latency, keys.prev_action)]
+        for key, value in zip((keys.latency, keys.prev_action), values, strict=True):
+            if value is None:
+                raise KeyError(
+                    f"TAWMLoss(latency=True) needs {key!r} in the sample: collect it with "
+                    "VariableDtTransform(latency=...), which writes it at every step."
+                )
+        latency, prev_action = values
+        if tuple(latency.shape) != tuple(dt.shape):
+            raise ValueError(
+                f"{keys.latency!r} must have the shape of {keys.dt!r}, {list(dt.shape)}, "
+                f"got {list(latency.shape)}."
+            )
+        latency = latency.to(dt.dtype)
+        if not ((latency > 0) & (latency < dt)).all():
+            raise ValueError(
+                f"{keys.latency!r} must lie in (0, Δt) for every transition: the action in force "
+                "runs for part of the interval, the new action for the rest."
+            )
+        return latency, prev_action
 
     @contextmanager
     def _using_dt(self, dt: torch.Tensor | None) -> Iterator[None]:
@@ -312,13 +362,14 @@ class TAWMLoss(TdMpc2Loss):
         zs, reward_predictions = [z], []
         step_dt_key = self._dynamics_dt or self._reward_dt
         for index in range(self.horizon):
+            step_dt = None if dt is None else dt.select(-2, index)
+            if self._sample_latency is not None:
+                z, step_dt = self._latency_phase(z, index, step_dt)
             entries = [
                 (self.latent_key, z),
                 (self.world_model_action_key, action.select(-2, index)),
             ]
-            entries = self._entries(
-                entries, step_dt_key, None if dt is None else dt.select(-2, index), z
-            )
+            entries = self._entries(entries, step_dt_key, step_dt, z)
             step_td = call_world_model(self.world_model, "step", entries, z.shape[:-1])
             z = step_td.get(self.next_latent_key)
             zs.append(z)
@@ -328,14 +379,26 @@ class TAWMLoss(TdMpc2Loss):
         q_predictions = self._q_logits(latent_sequence[..., :-1, :], action, source="online", dt=dt)
         return latent_sequence, reward_predictions, q_predictions
 
+    def _latency_phase(
+        self, z: torch.Tensor, index: int, dt: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """The latent after the action in force for ``ℓ``, and the new action's span ``Δt - ℓ``."""
+        latency, prev_action = (value.select(-2, index) for value in self._sample_latency)
+        entries = [(self.latent_key, z), (self.world_model_action_key, prev_action.to(z.dtype))]
+        entries = self._entries(entries, self._dynamics_dt, latency, z)
+        z = call_module(self.world_model.dynamics, entries, z.shape[:-1]).get(self.next_latent_key)
+        return z, dt - latency
+
     # Read the sample's Δt for the rollout and targets; hand it to the actor phase in the latents.
     def _model_loss_components(self, sample: TensorDictBase) -> tuple[torch.Tensor, TensorDictBase]:
         self._check_finite(sample)
         self._sample_dt = self._read_dt(sample)
+        if self.latency:
+            self._sample_latency = self._read_latency(sample, self._sample_dt[0])
         try:
             total_loss, metadata = super()._model_loss_components(sample)
         finally:
-            sample_dt, self._sample_dt = self._sample_dt, None
+            sample_dt, self._sample_dt, self._sample_latency = self._sample_dt, None, None
         if self.time_aware:
             dt, next_dt = sample_dt
             dt_sequence = torch.cat([dt, next_dt[..., -1:, :]], dim=-2)

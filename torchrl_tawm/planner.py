@@ -90,6 +90,14 @@ class TAWMPlanner(TdMpc2Planner):
             seconds; a Δt below it is planned at ``plan_dt``. Needs a model that
             reads Δt and should lie in its training range. Defaults to ``None``
             (plan at the control Δt).
+        latency (bool, optional): the commands arrive ``ℓ`` late
+            (:class:`~torchrl_tawm.VariableDtTransform` ``latency=``): the search
+            starts from the model's prediction of the state after ``ℓ`` under the
+            action in force (``prev_action_key``), its first step spans
+            ``Δt - ℓ`` (with its reward and discount), the later ones the control
+            Δt. Needs dynamics that read Δt. Defaults to ``False``.
+        latency_key, prev_action_key (NestedKey, optional): where ``ℓ`` and the
+            action in force are read. Default to ``"latency"`` and ``"prev_action"``.
         **kwargs: the keyword arguments of :class:`~torchrl.modules.TdMpc2Planner`
             (``horizon``, ``discount``, ``num_samples``, ``num_elites``,
             ``num_pi_trajs``, ``iterations``, ``min_std``, ``max_std``,
@@ -121,6 +129,9 @@ class TAWMPlanner(TdMpc2Planner):
         mpc: bool = True,
         discount_dt_ref: float | None = None,
         plan_dt: float | None = None,
+        latency: bool = False,
+        latency_key: NestedKey = "latency",
+        prev_action_key: NestedKey = "prev_action",
         **kwargs,
     ) -> None:
         with _two_q_input_keys(q_ensemble):
@@ -140,6 +151,19 @@ class TAWMPlanner(TdMpc2Planner):
         self.reads_dt = discount_dt_ref is not None or any(
             (self._dynamics_dt, self._reward_dt, self._policy_dt, self._q_dt)
         )
+        if latency and not self._dynamics_dt:
+            raise ValueError(
+                "latency=True steps the model for ℓ under the action in force, then for Δt - ℓ: "
+                "it needs dynamics that read Δt (a fixed-Δt model knows one step only)."
+            )
+        if latency and model_steps_per_action != 1:
+            raise ValueError(
+                f"latency=True with model_steps_per_action={model_steps_per_action}: the first "
+                "step's sub-steps would each span Δt - ℓ. Plan a time-aware model with one "
+                "model step per action."
+            )
+        self.latency = bool(latency)
+        self.latency_key, self.prev_action_key = latency_key, prev_action_key
         if self.reads_dt:
             self.in_keys = [
                 self.observation_key,
@@ -147,6 +171,8 @@ class TAWMPlanner(TdMpc2Planner):
                 self.is_init_key,
                 self.prev_mean_key,
             ]
+            if self.latency:
+                self.in_keys += [latency_key, prev_action_key]
         self.plan_dt = plan_dt
 
     @property
@@ -243,15 +269,21 @@ class TAWMPlanner(TdMpc2Planner):
         return torch.as_tensor(self.discount, dtype=dt.dtype) ** (dt / (k * self.discount_dt_ref))
 
     def _estimate_value(
-        self, latent: torch.Tensor, actions: torch.Tensor, dt: torch.Tensor | None = None
+        self,
+        latent: torch.Tensor,
+        actions: torch.Tensor,
+        dt: torch.Tensor | None = None,
+        first_dt: torch.Tensor | None = None,
     ) -> torch.Tensor:
-        # actions: [E, horizon, N, action_dim]; latent: [E, N, latent_dim]; dt: [E, 1, 1]
+        # actions: [E, horizon, N, action_dim]; latent: [E, N, latent_dim]; dt: [E, 1, 1];
+        # first_dt: the first step's span when it differs (latency)
         value = latent.new_zeros((*latent.shape[:-1], 1))
         discount = latent.new_ones(())
-        step_discount = self._step_discount(dt)
         for index in range(self.horizon):
+            step_dt = first_dt if index == 0 and first_dt is not None else dt
+            step_discount = self._step_discount(step_dt)
             for _ in range(self.model_steps_per_action):
-                latent, reward_logits = self._step(latent, actions[:, index], dt)
+                latent, reward_logits = self._step(latent, actions[:, index], step_dt)
                 reward = symlog_two_hot_decode(
                     reward_logits,
                     self.q_ensemble.vmin,
@@ -279,12 +311,14 @@ class TAWMPlanner(TdMpc2Planner):
         dt: torch.Tensor | None,
         previous_mean: torch.Tensor | None,
         is_init: torch.Tensor,
+        first_dt: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """Plan for E environments at once.
 
         Args:
             latent: ``[E, latent_dim]``; dt: ``[E, 1]`` or ``None``;
-            previous_mean: ``[E, horizon, action_dim]`` or ``None``; is_init: ``[E]``.
+            previous_mean: ``[E, horizon, action_dim]`` or ``None``; is_init: ``[E]``;
+            first_dt: ``[E, 1]``, the first step's span when it is not ``dt`` (latency).
 
         Returns:
             The actions ``[E, action_dim]`` and fitted means ``[E, horizon, action_dim]``.
@@ -297,6 +331,8 @@ class TAWMPlanner(TdMpc2Planner):
         if self.plan_dt is not None:
             control_dt, dt = dt, dt.clamp_min(self.plan_dt)
             advance = control_dt / dt
+        if first_dt is not None:
+            first_dt = first_dt.reshape(num_envs, 1, 1)
         mean = self._warm_start(latent, previous_mean, is_init, advance)
         std = latent.new_full((num_envs, horizon, action_dim), self.max_std)
 
@@ -304,9 +340,12 @@ class TAWMPlanner(TdMpc2Planner):
         if num_pi:
             policy_latent = latent.unsqueeze(1).expand(num_envs, num_pi, latent.shape[-1])
             for index in range(horizon - 1):
+                step_dt = first_dt if index == 0 and first_dt is not None else dt
                 actions[:, index, :num_pi] = self._policy_action(policy_latent, dt)
                 for _ in range(self.model_steps_per_action):
-                    policy_latent = self._next_latent(policy_latent, actions[:, index, :num_pi], dt)
+                    policy_latent = self._next_latent(
+                        policy_latent, actions[:, index, :num_pi], step_dt
+                    )
             actions[:, -1, :num_pi] = self._policy_action(policy_latent, dt)
         candidate_latent = latent.unsqueeze(1).expand(num_envs, num_samples, latent.shape[-1])
 
@@ -314,7 +353,7 @@ class TAWMPlanner(TdMpc2Planner):
             noise = self._randn((num_envs, horizon, num_samples - num_pi, action_dim), latent)
             actions[:, :, num_pi:] = (mean.unsqueeze(2) + std.unsqueeze(2) * noise).clamp(-1, 1)
 
-            value = self._estimate_value(candidate_latent, actions, dt).nan_to_num(0)
+            value = self._estimate_value(candidate_latent, actions, dt, first_dt).nan_to_num(0)
             elite_indices = torch.topk(value.squeeze(-1), num_elites, dim=1).indices
             elite_value = value.gather(1, elite_indices.unsqueeze(-1))
             elite_actions = actions.gather(
@@ -385,6 +424,28 @@ class TAWMPlanner(TdMpc2Planner):
             )
         return check_dt(dt, name=str(key))
 
+    def _after_latency(
+        self, tensordict: TensorDictBase, latent: torch.Tensor, dt: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """The latent after ``ℓ`` under the action in force, and what is left of the interval."""
+        num_envs = latent.shape[0]
+        values = []
+        for key in (self.latency_key, self.prev_action_key):
+            value = tensordict.get(key, None)
+            if value is None:
+                raise KeyError(
+                    f"TAWMPlanner(latency=True) reads {key!r}: run it on an environment with "
+                    "VariableDtTransform(latency=...), which writes it."
+                )
+            values.append(value.reshape(num_envs, -1).to(latent.dtype))
+        latency, prev_action = values
+        if latency.shape[-1] != 1 or not ((latency > 0) & (latency < dt)).all():
+            raise ValueError(
+                f"{self.latency_key!r} must be one ℓ per environment in (0, Δt), got "
+                f"{latency.flatten()[:4].tolist()} against Δt {dt.flatten()[:4].tolist()}."
+            )
+        return self._next_latent(latent, prev_action, latency), dt - latency
+
     # Upstream loops over environments in Python; plan the whole batch in one pass, with Δt.
     @torch.no_grad()
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
@@ -430,8 +491,11 @@ class TAWMPlanner(TdMpc2Planner):
                 flat_observation.device,
             )
             latent = encoded.get(self.latent_key)
+            first_dt = None
+            if self.latency:
+                latent, first_dt = self._after_latency(tensordict, latent, dt)
             if self.mpc:
-                action, fitted_mean = self._plan(latent, dt, previous_mean, is_init)
+                action, fitted_mean = self._plan(latent, dt, previous_mean, is_init, first_dt)
             else:
                 action = self._act_from_prior(latent, dt)
                 fitted_mean = latent.new_zeros(num_envs, self.horizon, self.action_dim)
