@@ -204,3 +204,33 @@ def test_sigterm_stops_at_the_next_episode_boundary_and_checkpoints_there(tmp_pa
         "episode_boundary": True,
     }
     assert "SIGTERM: the run stops at the end of the episode in progress" in capfd.readouterr().err
+
+
+def test_timing_trains_on_jittered_late_commands_and_models_them(tmp_path):
+    from recipe.training import TrainingRun
+
+    run = TrainingRun(
+        compose_cfg(
+            "total_steps=60",
+            "timing.jitter=0.1",
+            "timing.latency=[0.1,0.5]",
+            "timing.latency_per_step=true",
+            f"run_dir={tmp_path}",
+        )
+    )
+    summary = run.run()
+    assert summary["updates"] == 21
+    assert run.loss.latency and run.planner.latency
+    assert run.planner.control_dt_key == "dt_nominal"
+    data = run.replay_buffer[:]
+    fraction = (data["latency"] / data["dt"]).flatten()
+    assert (fraction > 0.1 - 1e-6).all() and (fraction < 0.5 + 1e-6).all()
+    assert fraction.unique().numel() > 50  # drawn at every decision
+    assert not (data["dt"] == data["dt_nominal"]).all()
+
+
+def test_timing_without_a_latency_to_draw_per_step_is_refused(tmp_path):
+    from recipe.training import TrainingRun
+
+    with pytest.raises(ValueError, match="timing.latency_per_step draws ℓ at every decision"):
+        TrainingRun(compose_cfg("timing.latency_per_step=true", f"run_dir={tmp_path}")).run()

@@ -235,7 +235,10 @@ _OPTIONS: dict[str, Any] = {
     **_defaults(TdMpc2Planner, ("horizon", "min_std", "max_std", "temperature")),
     **_defaults(
         TAWMPlanner,
-        ("control_dt_key", "model_steps_per_action", "mpc", "discount_dt_ref", "plan_dt"),
+        (
+            "control_dt_key", "model_steps_per_action", "mpc", "discount_dt_ref", "plan_dt",
+            "latency",
+        ),
     ),
     **_defaults(TAWMLoss, ("discount", "episode_length")),
     **_defaults(
@@ -257,12 +260,12 @@ _DESTINATIONS: dict[str, tuple[str, ...]] = {
     "q_ensemble": ("mlp_dim", "num_q", "num_bins", "vmin", "vmax", "dropout", "dt_key"),
     "loss": (
         "horizon", "discount", "discount_dt_ref", "dt_key", "rho", "consistency_coef",
-        "reward_coef", "value_coef", "entropy_coef", "observation_key",
+        "reward_coef", "value_coef", "entropy_coef", "observation_key", "latency",
     ),
     "planner": (
         "horizon", "discount", "num_samples", "num_elites", "num_pi_trajs", "iterations",
         "min_std", "max_std", "temperature", "dt_key", "control_dt_key",
-        "model_steps_per_action", "mpc", "discount_dt_ref", "plan_dt",
+        "model_steps_per_action", "mpc", "discount_dt_ref", "plan_dt", "latency",
     ),
 }  # fmt: skip
 
@@ -389,7 +392,8 @@ def make_tawm(
         **overrides: any preset entry (sizes, planning budget) or option:
             ``dt_encoding``, ``simnorm``, ``horizon``, ``discount``,
             ``episode_length`` (TD-MPC2's discount heuristic),
-            ``discount_dt_ref``, ``model_steps_per_action``, ``mpc``, loss
+            ``discount_dt_ref``, ``model_steps_per_action``, ``mpc``,
+            ``latency`` (loss and planner model late commands), loss
             coefficients, keys, ``device``...
 
     Returns:

@@ -31,6 +31,7 @@ from torchrl.envs import (
 from torchrl_tawm import (
     DtSampler,
     FixedDt,
+    Latency,
     LogUniformDt,
     PiecewiseConstantSchedule,
     TransitionBalancedDt,
@@ -144,6 +145,36 @@ def redraws(dt_cfg: DictConfig) -> dict:
     }
 
 
+def timing(cfg: DictConfig) -> dict:
+    """``VariableDtTransform``'s jitter and latency from the ``timing`` config (none when unset).
+
+    Examples:
+        >>> from omegaconf import OmegaConf
+        >>> from recipe.envs import timing
+        >>> timing(OmegaConf.create({"timing": {"jitter": 0.1, "latency": [0.1, 0.5]}}))
+        {'jitter': 0.1, 'latency': Latency(UniformDt(low=0.1, high=0.5), relative=True)}
+    """
+    settings = cfg.get("timing") or {}
+    out = {}
+    if settings.get("jitter") is not None:
+        out["jitter"] = float(settings.jitter)
+    latency = settings.get("latency")
+    if latency is not None:
+        if isinstance(latency, (int, float)):
+            draw = FixedDt(float(latency))
+        elif len(latency) == 2:
+            draw = UniformDt(float(latency[0]), float(latency[1]))
+        else:
+            raise ValueError(
+                f"timing.latency must be a fraction of Δt or [low, high], got {list(latency)}."
+            )
+        per_step = bool(settings.get("latency_per_step", False))
+        out["latency"] = Latency(draw, relative=True, per_step=per_step)
+    elif settings.get("latency_per_step", False):
+        raise ValueError("timing.latency_per_step draws ℓ at every decision: set timing.latency.")
+    return out
+
+
 def describe_draw(dt_cfg: DictConfig) -> str:
     """How a ``dt`` config draws Δt, in words: ``"loguniform per episode"``.
 
@@ -253,7 +284,9 @@ def _task_env(cfg: DictConfig, sampler: DtSampler, seed: int) -> EnvBase:
             base = TransformedEnv(base, ActionScaling())
     else:
         raise ValueError(f"env.kind must be one of {list(ENV_KINDS)}, got {env_cfg.kind!r}.")
-    transform = EpisodeStartRecorder(sampler, **redraws(cfg.dt), **episode_limits(env_cfg))
+    transform = EpisodeStartRecorder(
+        sampler, **redraws(cfg.dt), **episode_limits(env_cfg), **timing(cfg)
+    )
     return TransformedEnv(base, transform)
 
 

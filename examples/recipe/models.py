@@ -18,7 +18,7 @@ from torchrl.envs import EnvBase
 from torchrl_tawm import make_tawm, tdmpc2_discount
 
 from .checkpoints import checkpoint_problem, intact_checkpoint
-from .envs import episode_steps, make_env, make_sampler
+from .envs import episode_steps, make_env, make_sampler, timing
 
 if TYPE_CHECKING:
     from torchrl_tawm import TAWMParts
@@ -34,12 +34,18 @@ def make_model(cfg: DictConfig, env: EnvBase) -> TAWMParts:
     ``model.preset`` and ``model.time_aware`` are always passed; the entries of
     :data:`MAKE_TAWM_OPTIONS` only when set, and ``model.overrides`` (any
     ``make_tawm`` keyword) as given. The discount is TD-MPC2's for an episode at
-    the environment's default Δt.
+    the environment's default Δt. With ``timing.latency`` a time-aware model's loss and
+    planner model the late commands; with ``timing.jitter`` it plans with the nominal Δt.
     """
     model = cfg.model
     default_length = episode_steps(cfg, float(cfg.env.default_dt))
     options = {key: model.get(key) for key in MAKE_TAWM_OPTIONS}
     overrides = OmegaConf.to_container(model.get("overrides", {}), resolve=True) or {}
+    settings = timing(cfg)
+    if "latency" in settings and model.time_aware:  # a fixed-Δt model cannot split an interval
+        options["latency"] = True
+    if "jitter" in settings:  # the interval about to run is not the controller's to know
+        options["control_dt_key"] = "dt_nominal"
     return make_tawm(
         env,
         preset=model.preset,
