@@ -86,3 +86,23 @@ def kill_after_a_new_checkpoint(proc, checkpoints, seen):
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     return {p.name for p in checkpoints.iterdir() if p.name.startswith("checkpoint-")}
+
+
+def assert_seeded_and_resumed(make, key):
+    """``make()``'s environment draws ``key`` from ``set_seed`` alone, and from its state_dict."""
+    import torch
+
+    env = make()
+    env.set_seed(5)
+    first = env.rollout(30)[key]
+    again = make()
+    again.set_seed(5)
+    torch.testing.assert_close(again.rollout(30)[key], first, rtol=0, atol=0)
+    other = make()
+    other.set_seed(6)
+    assert not torch.equal(other.rollout(30)[key], first)
+    # the generators are in state_dict: a copy loaded with it draws what the first draws
+    state = env.transform.state_dict()
+    copy = make()
+    copy.transform.load_state_dict(state)
+    torch.testing.assert_close(copy.rollout(30)[key], env.rollout(30)[key], rtol=0, atol=0)

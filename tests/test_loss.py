@@ -168,8 +168,8 @@ def test_set_keys_and_bad_inputs():
         TAWMLoss(wm, pi, q, discount=0.9, episode_length=100)
 
 
-def test_slices_that_cross_a_dt_change_train_each_step_with_its_own_dt():
-    # Δt redrawn every 2 decisions: a replay buffer's slices of H steps cross changes
+def pendulum_slices(**transform_kwargs):
+    """A batch of H-step slices, as the recipe's replay buffer samples them, from 64 Pendulum steps."""
     from torchrl.collectors import Collector
     from torchrl.data import LazyTensorStorage, SliceSampler, TensorDictReplayBuffer
     from torchrl.envs import GymEnv, TransformedEnv
@@ -177,7 +177,8 @@ def test_slices_that_cross_a_dt_change_train_each_step_with_its_own_dt():
     from torchrl_tawm import LogUniformDt, VariableDtTransform
 
     env = TransformedEnv(
-        GymEnv("Pendulum-v1"), VariableDtTransform(LogUniformDt(0.01, 0.2, seed=0), segment_steps=2)
+        GymEnv("Pendulum-v1"),
+        VariableDtTransform(LogUniformDt(0.01, 0.2, seed=0), **transform_kwargs),
     )
     env.set_seed(0)
     torch.manual_seed(0)
@@ -196,7 +197,12 @@ def test_slices_that_cross_a_dt_change_train_each_step_with_its_own_dt():
     )
     buffer.extend(data)
     torch.manual_seed(1)
-    batch = buffer.sample()
+    return buffer.sample()
+
+
+def test_slices_that_cross_a_dt_change_train_each_step_with_its_own_dt():
+    # Δt redrawn every 2 decisions: a replay buffer's slices of H steps cross changes
+    batch = pendulum_slices(segment_steps=2)
     dt, next_dt = batch["dt"], batch["next", "dt"]
     assert batch.shape == (B, H)
     # a slice's next Δt is the following transition's Δt, and slices hold several Δt
@@ -283,33 +289,9 @@ def test_latency_bad_inputs():
 
 
 def test_latency_trains_on_what_the_transform_collects():
-    from torchrl.collectors import Collector
-    from torchrl.data import LazyTensorStorage, SliceSampler, TensorDictReplayBuffer
-    from torchrl.envs import GymEnv, TransformedEnv
+    from torchrl_tawm import Latency, UniformDt
 
-    from torchrl_tawm import Latency, LogUniformDt, UniformDt, VariableDtTransform
-
-    latency = Latency(UniformDt(0.1, 0.6), relative=True, per_step=True)
-    env = TransformedEnv(
-        GymEnv("Pendulum-v1"), VariableDtTransform(LogUniformDt(0.01, 0.2, seed=0), latency=latency)
-    )
-    env.set_seed(0)
-    torch.manual_seed(0)
-    collector = Collector(env, None, frames_per_batch=64, total_frames=64)
-    data = next(iter(collector)).reshape(-1)
-    collector.shutdown()
-    buffer = TensorDictReplayBuffer(
-        storage=LazyTensorStorage(64),
-        sampler=SliceSampler(
-            slice_len=H,
-            traj_key=("collector", "traj_ids"),
-            strict_length=True,
-            output_layout="batch_time",
-        ),
-        batch_size=B * H,
-    )
-    buffer.extend(data)
-    batch = buffer.sample()
+    batch = pendulum_slices(latency=Latency(UniformDt(0.1, 0.6), relative=True, per_step=True))
     # within a slice, the action in force is the previous step's action
     torch.testing.assert_close(batch["prev_action"][:, 1:], batch["action"][:, :-1])
     torch.manual_seed(0)

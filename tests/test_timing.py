@@ -4,6 +4,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from helpers import assert_seeded_and_resumed
 from torchrl.envs import ActionScaling, Compose, GymEnv, TransformedEnv
 from torchrl.envs.utils import RandomPolicy, check_env_specs
 
@@ -200,19 +201,7 @@ def test_latency_draws_are_seeded_and_resume_from_state_dict():
         latency = Latency(UniformDt(0.1, 0.9), relative=True, per_step=True)
         return pendulum(sampler=LogUniformDt(0.01, 0.2), latency=latency, max_time=100.0)
 
-    env = make()
-    env.set_seed(5)
-    first = env.rollout(30)["latency"]
-    again = make()
-    again.set_seed(5)
-    torch.testing.assert_close(again.rollout(30)["latency"], first, rtol=0, atol=0)
-    other = make()
-    other.set_seed(6)
-    assert not torch.equal(other.rollout(30)["latency"], first)
-    state = env.transform.state_dict()
-    copy = make()
-    copy.transform.load_state_dict(state)
-    torch.testing.assert_close(copy.rollout(30)["latency"], env.rollout(30)["latency"])
+    assert_seeded_and_resumed(make, "latency")
 
 
 def test_per_episode_latency_is_constant_within_the_episode():

@@ -1,5 +1,6 @@
 import pytest
 import torch
+from helpers import assert_seeded_and_resumed
 from torchrl.envs import GymEnv, ParallelEnv, SerialEnv, TransformedEnv
 from torchrl.envs.utils import check_env_specs, step_mdp
 
@@ -387,20 +388,7 @@ def test_jitter_is_seeded_and_resumes_from_state_dict():
     def make():
         return pendulum(FixedDt(0.05), jitter=0.2, max_time=100.0)
 
-    env = make()
-    env.set_seed(5)
-    first = env.rollout(30)["dt"]
-    again = make()
-    again.set_seed(5)
-    torch.testing.assert_close(again.rollout(30)["dt"], first, rtol=0, atol=0)
-    other = make()
-    other.set_seed(6)
-    assert not torch.equal(other.rollout(30)["dt"], first)
-    # the jitter's generator is in state_dict: a copy loaded with it draws what the first draws
-    state = env.transform.state_dict()
-    copy = make()
-    copy.transform.load_state_dict(state)
-    torch.testing.assert_close(copy.rollout(30)["dt"], env.rollout(30)["dt"], rtol=0, atol=0)
+    assert_seeded_and_resumed(make, "dt")
 
 
 def test_batched_jitter_draws_each_element_its_own_interval():
