@@ -9,7 +9,8 @@ the Δt; a fixed-Δt baseline is evaluated twice, ``baseline-repeat`` holding it
 action for the whole decision and ``baseline-adjusted`` applying its dynamics
 ``ceil(Δt/Δt_train)`` times per planning step (at or below the training Δt both
 take one model step per decision, so those episodes are run once and recorded
-under both names). Results are appended to the CSV as episodes finish, so an
+under both names). ``--jitter`` and ``--latency`` evaluate under other deployment
+timing (docs/transforms.md). Results are appended to the CSV as episodes finish, so an
 interrupted sweep keeps what it ran; the report follows
 (:func:`torchrl_tawm.report.write_report`).
 """
@@ -89,6 +90,32 @@ def main(argv: list[str] | None = None) -> None:
         "(a search as far ahead as TAWM's with plan_dt = this times their training Δt); "
         "recorded as <model>-<variant>-plan_steps<K>",
     )
+    parser.add_argument(
+        "--jitter",
+        type=float,
+        default=None,
+        help="evaluate with each decision's Δt jittered by this relative spread σ "
+        "(VariableDtTransform jitter), in place of the runs' own timing",
+    )
+    parser.add_argument(
+        "--jitter-bound",
+        type=float,
+        default=2.0,
+        help="with --jitter, where its normal draws are truncated, in standard deviations",
+    )
+    parser.add_argument(
+        "--latency",
+        type=float,
+        default=None,
+        help="evaluate with commands arriving this fraction ℓ/Δt of each interval late",
+    )
+    parser.add_argument(
+        "--planner-latency",
+        choices=["auto", "on", "off"],
+        default="auto",
+        help="time-aware planners model the latency as their run was trained (auto), or "
+        "always (on) or never (off); recorded as <model>-planner-latency-on/-off otherwise",
+    )
     args = parser.parse_args(argv)
     configure_torch(args.threads)
     sweep(
@@ -102,6 +129,10 @@ def main(argv: list[str] | None = None) -> None:
         baseline_variants=tuple(args.baseline_variants),
         plan_dt=args.plan_dt,
         baseline_plan_steps=args.baseline_plan_steps,
+        jitter=args.jitter,
+        jitter_bound=args.jitter_bound,
+        latency=args.latency,
+        planner_latency=args.planner_latency,
         command=command_line(__file__, argv),
     )
 

@@ -381,3 +381,27 @@ def test_latency_planner_errors():
         _plan(planner, latency_td().exclude("prev_action"))
     with pytest.raises(ValueError, match=r"one ℓ per environment in \(0, Δt\)"):
         _plan(planner, latency_td(latency=(0.05, 0.01, 0.1)))
+
+
+def test_control_dt_key_and_latency_can_be_set_at_deployment():
+    wm, pi, q = parts()
+    planner = TAWMPlanner(wm, pi, q, **SEARCH)
+    planner.control_dt_key = "dt_nominal"
+    planner.latency = True
+    assert planner.in_keys == [
+        "observation",
+        "dt_nominal",
+        "is_init",
+        "_tdmpc2_prev_mean",
+        "latency",
+        "prev_action",
+    ]
+    built = TAWMPlanner(wm, pi, q, control_dt_key="dt_nominal", latency=True, **SEARCH)
+    assert built.in_keys == planner.in_keys
+    td = latency_td().set("dt_nominal", latency_td()["dt"])
+    torch.testing.assert_close(_plan(planner, td)["action"], _plan(built, td)["action"])
+    planner.latency = False
+    assert "latency" not in planner.in_keys
+    fixed = TAWMPlanner(*parts(time_aware=False), **SEARCH)
+    with pytest.raises(ValueError, match="needs dynamics that read Δt"):
+        fixed.latency = True

@@ -187,6 +187,42 @@ def test_run_plans_with_its_plan_dt_and_the_sweep_can_change_it(tmp_path):
     assert not (tmp_path / "x").exists()
 
 
+def test_the_sweep_evaluates_under_other_deployment_timing(tmp_path):
+    from recipe.models import load_run
+    from recipe.sweep import deploy_timing, sweep
+
+    late = ("timing.latency=[0.2,0.6]", "model.name=tawm-late", "run_dir=late")
+    for overrides in (("run_dir=plain",), late):
+        result = run_train("total_steps=60", *overrides, cwd=tmp_path)
+        assert result.returncode == 0, result.stderr[-3000:]
+
+    def rows(runs, **kwargs):
+        out = sweep(
+            [str(tmp_path / run) for run in runs], tmp_path / "out", eval_dts=[0.05],
+            episodes=2, num_envs=2, progress=False, echo=False, **kwargs,
+        )  # fmt: skip
+        grouped = {}
+        for row in out:
+            grouped.setdefault(row["model"], []).append(row["return"])
+        return grouped
+
+    nominal = rows(["plain", "late"], planner_latency="off")
+    delayed = rows(["plain", "late"], latency=0.5, jitter=0.1)
+    assert set(nominal) == {"tawm-euler", "tawm-late-planner-latency-off"}
+    assert set(delayed) == {"tawm-euler", "tawm-late"}  # auto: as each was trained
+    assert delayed["tawm-euler"] != nominal["tawm-euler"]  # the evaluation env is late
+    forced = rows(["plain"], latency=0.5, jitter=0.1, planner_latency="on")
+    assert set(forced) == {"tawm-euler-planner-latency-on"}
+    assert forced["tawm-euler-planner-latency-on"] != delayed["tawm-euler"]
+    # what deploy_timing sets: the nominal Δt under jitter, the latency as asked
+    cfg, parts, _ = load_run(tmp_path / "late")
+    assert parts.planner.latency and cfg.timing.latency == [0.2, 0.6]
+    deploy_timing(cfg, parts, {"jitter": 0.1, "latency": None, "latency_per_step": False})
+    assert parts.planner.control_dt_key == "dt_nominal" and not parts.planner.latency
+    with pytest.raises(ValueError, match="planner_latency must be 'auto', 'on' or 'off'"):
+        sweep([str(tmp_path / "plain")], tmp_path / "bad", planner_latency="yes")
+
+
 def test_sweep_errors(tmp_path):
     from recipe.sweep import sweep
 
@@ -785,3 +821,34 @@ def test_pde_action_limit_maps_the_planners_range_onto_it():
     with pytest.raises(ValueError, match="env.action_limit must be positive, got 0.0"):
         cfg = compose_config(["env=pde-wave", "env.action_limit=0"])
         make_env(cfg, make_sampler(cfg, 0), 0)
+
+
+def test_timing_report_sets_the_conditions_side_by_side(tmp_path):
+    from timing_report import main as timing_report
+
+    from torchrl_tawm import write_csv
+
+    # two models, two seeds, two Δt; each condition moves the first model's mean by its value
+    def rows(shift):
+        return [
+            {"model": model, "role": role, "integrator": "euler", "seed": seed, "dt": dt,
+             "episode": episode, "return": 0.0, "time_avg_reward": base - shift + 0.01 * seed,
+             "success": "", "steps": 10, "episode_set": "dev"}
+            for model, role, base in (("tawm", "time-aware", -1.0), ("baseline", "fixed-dt", -2.0))
+            for seed in (0, 1) for dt in (0.05, 0.1) for episode in range(2)
+        ]  # fmt: skip
+
+    for name, shift in (("nominal", 0.0), ("jitter0.25", 0.25), ("latency0.5", 0.5)):
+        write_csv(rows(shift), tmp_path / "study" / name / "runs" / "all.csv")
+    timing_report([str(tmp_path / "study"), "--commit", "abc1234", "--wall-time", "10"])
+    report = (tmp_path / "study" / "timing.md").read_text()
+    assert report.startswith("# Pendulum-v1: deployment timing\n\nCommand: `python examples/")
+    assert "Commit: `abc1234`. Wall time: 10 s." in report
+    assert "| model | nominal | jitter0.25 | latency0.5 |" in report
+    # seed means -1.0 and -0.99 at the nominal condition: -0.995 over n = 2 seeds
+    assert "| tawm | -0.995 ± " in report and "-1.495 ± " in report and "(n=2)" in report
+    assert report.count("## Δt = ") == 2
+    assert (tmp_path / "study" / "timing.png").stat().st_size > 10_000
+    (tmp_path / "study" / "odd" / "runs").mkdir(parents=True)
+    with pytest.raises(ValueError, match="odd is not a condition folder"):
+        timing_report([str(tmp_path / "study")])

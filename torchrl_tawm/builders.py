@@ -236,7 +236,11 @@ _OPTIONS: dict[str, Any] = {
     **_defaults(
         TAWMPlanner,
         (
-            "control_dt_key", "model_steps_per_action", "mpc", "discount_dt_ref", "plan_dt",
+            "control_dt_key",
+            "model_steps_per_action",
+            "mpc",
+            "discount_dt_ref",
+            "plan_dt",
             "latency",
         ),
     ),

@@ -151,29 +151,49 @@ class TAWMPlanner(TdMpc2Planner):
         self.reads_dt = discount_dt_ref is not None or any(
             (self._dynamics_dt, self._reward_dt, self._policy_dt, self._q_dt)
         )
+        self.latency_key, self.prev_action_key = latency_key, prev_action_key
+        self.latency = latency  # sets in_keys
+        self.plan_dt = plan_dt
+
+    # The control Δt key and latency can change at deployment (evaluate under other timing).
+    @property
+    def control_dt_key(self) -> NestedKey:
+        """The key the planner reads the control Δt from."""
+        return self.__dict__["_control_dt_key"]
+
+    @control_dt_key.setter
+    def control_dt_key(self, key: NestedKey) -> None:
+        self.__dict__["_control_dt_key"] = key
+        self._set_in_keys()
+
+    @property
+    def latency(self) -> bool:
+        """Whether the search starts after the latency ``ℓ`` under the action in force."""
+        return self.__dict__.get("_latency", False)
+
+    @latency.setter
+    def latency(self, latency: bool) -> None:
         if latency and not self._dynamics_dt:
             raise ValueError(
                 "latency=True steps the model for ℓ under the action in force, then for Δt - ℓ: "
                 "it needs dynamics that read Δt (a fixed-Δt model knows one step only)."
             )
-        if latency and model_steps_per_action != 1:
+        if latency and self.model_steps_per_action != 1:
             raise ValueError(
-                f"latency=True with model_steps_per_action={model_steps_per_action}: the first "
-                "step's sub-steps would each span Δt - ℓ. Plan a time-aware model with one "
-                "model step per action."
+                f"latency=True with model_steps_per_action={self.model_steps_per_action}: the "
+                "first step's sub-steps would each span Δt - ℓ. Plan a time-aware model with "
+                "one model step per action."
             )
-        self.latency = bool(latency)
-        self.latency_key, self.prev_action_key = latency_key, prev_action_key
-        if self.reads_dt:
-            self.in_keys = [
-                self.observation_key,
-                self.control_dt_key,
-                self.is_init_key,
-                self.prev_mean_key,
-            ]
-            if self.latency:
-                self.in_keys += [latency_key, prev_action_key]
-        self.plan_dt = plan_dt
+        self.__dict__["_latency"] = bool(latency)
+        self._set_in_keys()
+
+    def _set_in_keys(self) -> None:
+        if not self.__dict__.get("reads_dt") or "_latency" not in self.__dict__:
+            return  # upstream's in_keys (no Δt), or still in __init__
+        keys = [self.observation_key, self.control_dt_key, self.is_init_key, self.prev_mean_key]
+        if self.latency:
+            keys += [self.latency_key, self.prev_action_key]
+        self.in_keys = keys
 
     @property
     def plan_dt(self) -> float | None:

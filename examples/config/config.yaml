@@ -4,6 +4,7 @@
 defaults:
   - dt: loguniform       # the paper's; an env config may choose another (before env: it can)
   - env: pendulum
+  - timing: none         # deployment timing in training (a model config may choose its own)
   - model: tawm-euler    # a model config may choose its own dt too (after env: it wins)
   - log: csv
   - collector: single  # single | multi | ray (docs/scale-out.md)
@@ -32,13 +33,6 @@ collect_chunk: 16        # steps per environment per collector batch when num_en
 batch_size: null         # sub-trajectories per update; null: the preset's
 buffer_size: ${total_steps}  # TD-MPC2 keeps every transition of the run
 collect_with: planner    # planner | prior (act from the policy prior alone)
-# Deployment timing in the training environments (docs/transforms.md: "A control loop that
-# jitters", "Commands that arrive late"). With latency, a time-aware model trains and plans
-# with it (TAWMLoss / TAWMPlanner latency=True); with jitter, it plans with the nominal Δt.
-timing:
-  jitter: null           # relative spread σ of each decision's Δt around the drawn one
-  latency: null          # ℓ / Δt: a fraction in (0, 1), or [low, high] drawn uniformly
-  latency_per_step: false  # draw ℓ at every decision (else once per episode)
 optim:
   lr: 3.0e-4
   encoder_lr_scale: 0.3

@@ -152,12 +152,13 @@ def timing(cfg: DictConfig) -> dict:
         >>> from omegaconf import OmegaConf
         >>> from recipe.envs import timing
         >>> timing(OmegaConf.create({"timing": {"jitter": 0.1, "latency": [0.1, 0.5]}}))
-        {'jitter': 0.1, 'latency': Latency(UniformDt(low=0.1, high=0.5), relative=True)}
+        {'jitter': 0.1, 'jitter_bound': 2.0, 'latency': Latency(UniformDt(low=0.1, high=0.5), relative=True)}
     """
     settings = cfg.get("timing") or {}
     out = {}
     if settings.get("jitter") is not None:
         out["jitter"] = float(settings.jitter)
+        out["jitter_bound"] = float(settings.get("jitter_bound", 2.0))
     latency = settings.get("latency")
     if latency is not None:
         if isinstance(latency, (int, float)):

@@ -10,7 +10,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import torch
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 from torchrl.envs import EnvBase, Transform
 
 from torchrl_tawm import FixedDt, read_csv, write_csv
@@ -59,6 +59,29 @@ def agents_for(
         plan_steps=plan_steps,
         role="reference" if cfg.model.get("reference", False) else "fixed-dt",
     )
+
+
+def deploy_timing(cfg: DictConfig, parts, timing_cfg: dict, planner_latency: str = "auto") -> None:
+    """Evaluate a loaded run under ``timing_cfg`` (the recipe's ``timing`` entries) in place of its own.
+
+    ``cfg.timing`` is replaced, so the evaluation environments built from ``cfg`` jitter
+    and delay as it says. A time-aware planner plans with the nominal Δt under jitter and
+    models the latency if the run was trained with one (``planner_latency="auto"``) or
+    if ``"on"``; a planner that does otherwise than its training is renamed
+    ``<model>-planner-latency-on`` / ``-off``.
+    """
+    trained = bool(parts.planner.latency)
+    OmegaConf.update(cfg, "timing", timing_cfg, force_add=True, merge=False)
+    if not cfg.model.time_aware:
+        return
+    planner = parts.planner
+    planner.control_dt_key = (
+        "dt_nominal" if timing_cfg.get("jitter") is not None else planner.dt_key
+    )
+    wanted = trained if planner_latency == "auto" else planner_latency == "on"
+    planner.latency = wanted and timing_cfg.get("latency") is not None
+    if wanted != trained:
+        cfg.model.name = f"{cfg.model.name}-planner-latency-{'on' if wanted else 'off'}"
 
 
 def run_agents(
@@ -116,6 +139,10 @@ def sweep(
     echo: bool = True,
     plan_dt: float | str | None = None,
     baseline_plan_steps: int = 1,
+    jitter: float | None = None,
+    jitter_bound: float = 2.0,
+    latency: float | None = None,
+    planner_latency: str = "auto",
 ) -> list[dict]:
     """Evaluate ``runs`` over ``eval_dts`` (default: the first run's ``env.eval_dts``).
 
@@ -127,11 +154,25 @@ def sweep(
     planners' :attr:`~torchrl_tawm.TAWMPlanner.plan_dt` (``"off"``: none), in place
     of the run's own; ``None`` keeps it (the fixed-Δt baselines have their own
     variants); ``baseline_plan_steps`` is theirs
-    (:func:`~torchrl_tawm.evaluation.fixed_dt_agents`'s ``plan_steps``). Returns the rows.
+    (:func:`~torchrl_tawm.evaluation.fixed_dt_agents`'s ``plan_steps``).
+
+    ``jitter`` (σ, truncated at ``jitter_bound``) and ``latency`` (ℓ / Δt) evaluate under that deployment timing in place
+    of the runs' own (their ``timing`` config; both ``None``: none). A time-aware planner
+    then plans with the nominal Δt under jitter, and models the latency as its run was
+    trained (``planner_latency="auto"``: with ``timing.latency``) or as ``"on"`` /
+    ``"off"`` say, recorded as ``<model>-planner-latency-on`` / ``-off``. Returns the rows.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    if planner_latency not in ("auto", "on", "off"):
+        raise ValueError(f"planner_latency must be 'auto', 'on' or 'off', got {planner_latency!r}.")
     loaded = [load_run(run) for run in runs]
+    timing_cfg = {
+        "jitter": jitter, "jitter_bound": jitter_bound, "latency": latency,
+        "latency_per_step": False,
+    }  # fmt: skip
+    for cfg, parts, _ in loaded:
+        deploy_timing(cfg, parts, timing_cfg, planner_latency)
     cfg0 = loaded[0][0]
     if eval_dts is None:
         eval_dts = [float(dt) for dt in cfg0.env.eval_dts]
