@@ -105,6 +105,9 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     study = Path(args.study)
     entries = summaries(study)
+    # the Δt where another condition than the nominal one ran (a study's nominal sweep may hold more)
+    timed = {e["dt"] for e in entries if e["axis"] != "nominal"}
+    entries = [e for e in entries if e["dt"] in timed]
     task = task_name(compose_config([f"env={args.env}"]).env)
     lines = [
         f"# {task}: deployment timing",
