@@ -296,8 +296,19 @@ def test_a_checkpoint_with_nan_weights_is_refused_and_named(tmp_path):
             ],
             2,
         ),
+        # Pendulum with a loop that jitters and commands that arrive late, drawn per decision
+        (
+            [
+                "total_steps=240",
+                "checkpoint.interval=40",
+                "timing.jitter=0.2",
+                "timing.latency=[0.1,0.6]",
+                "timing.latency_per_step=true",
+            ],
+            3,
+        ),
     ],
-    ids=["pendulum", "metaworld"],
+    ids=["pendulum", "metaworld", "pendulum-jitter-latency"],
 )
 def test_a_killed_and_resumed_run_reaches_the_weights_of_the_run_straight_through(
     tmp_path, task, kills
