@@ -379,8 +379,28 @@ def test_latency_planner_errors():
     planner = TAWMPlanner(*parts(), latency=True, **SEARCH)
     with pytest.raises(KeyError, match="reads 'prev_action'"):
         _plan(planner, latency_td().exclude("prev_action"))
-    with pytest.raises(ValueError, match=r"one ℓ per environment in \(0, Δt\)"):
-        _plan(planner, latency_td(latency=(0.05, 0.01, 0.1)))
+    with pytest.raises(ValueError, match="latency must be finite and positive"):
+        _plan(planner, latency_td(latency=(0.0, 0.01, 0.1)))
+    with pytest.raises(ValueError, match="one ℓ per environment"):
+        _plan(planner, latency_td().set("latency", torch.full((3, 2), 0.01)))
+
+
+def test_a_latency_beyond_the_nominal_dt_leaves_the_first_step_no_time():
+    # under jitter the planner's Δt is the nominal one, and ℓ (a share of the longer interval
+    # that runs) can exceed it
+    wm, pi, q = parts()
+    planner = TAWMPlanner(wm, pi, q, latency=True, **SEARCH)
+    spans = []
+    wm.dynamics.register_forward_pre_hook(
+        lambda mod, args, kw: spans.append(args[0]["dt"].reshape(3, -1)[:, 0].clone()),
+        with_kwargs=True,
+    )
+    _plan(planner, latency_td(latency=(0.06, 0.01, 0.1)))  # the first beyond its 0.05 s
+    later = torch.tensor([0.05, 0.05, 0.2])
+    first = [span for span in spans[1:] if not torch.allclose(span, later)]
+    assert first, "the searches' first steps"
+    for span in first:
+        torch.testing.assert_close(span, torch.tensor([1e-5, 0.04, 0.1]), rtol=1e-5, atol=1e-8)
 
 
 def test_control_dt_key_and_latency_can_be_set_at_deployment():

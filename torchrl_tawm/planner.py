@@ -20,9 +20,13 @@ from torchrl_tawm._dispatch import (
     with_dt,
 )
 from torchrl_tawm._upstream import next_key, q_templates
-from torchrl_tawm.dt import check_dt, check_positive_int, check_seconds
+from torchrl_tawm.dt import LOG_TIME_OFFSET, check_dt, check_positive_int, check_seconds
 
 __all__ = ["TAWMPlanner"]
+
+#: The span below which the log-time map is zero (``log_time(1e-5) = 0``): a step that short
+#: does not move a TAWM latent.
+_NO_TIME = 10.0**-LOG_TIME_OFFSET
 
 
 @contextmanager
@@ -95,7 +99,9 @@ class TAWMPlanner(TdMpc2Planner):
             starts from the model's prediction of the state after ``ℓ`` under the
             action in force (``prev_action_key``), its first step spans
             ``Δt - ℓ`` (with its reward and discount), the later ones the control
-            Δt. Needs dynamics that read Δt. Defaults to ``False``.
+            Δt. A ``ℓ`` at or beyond the control Δt (possible under jitter, where
+            that is the nominal Δt) leaves the first step ``1e-5`` s, a span the
+            model does not move over. Needs dynamics that read Δt. Defaults to ``False``.
         latency_key, prev_action_key (NestedKey, optional): where ``ℓ`` and the
             action in force are read. Default to ``"latency"`` and ``"prev_action"``.
         **kwargs: the keyword arguments of :class:`~torchrl.modules.TdMpc2Planner`
@@ -459,12 +465,16 @@ class TAWMPlanner(TdMpc2Planner):
                 )
             values.append(value.reshape(num_envs, -1).to(latent.dtype))
         latency, prev_action = values
-        if latency.shape[-1] != 1 or not ((latency > 0) & (latency < dt)).all():
+        if latency.shape[-1] != 1:
             raise ValueError(
-                f"{self.latency_key!r} must be one ℓ per environment in (0, Δt), got "
-                f"{latency.flatten()[:4].tolist()} against Δt {dt.flatten()[:4].tolist()}."
+                f"{self.latency_key!r} must be one ℓ per environment, shape [*batch, 1], got "
+                f"{latency.shape[-1]} values per environment."
             )
-        return self._next_latent(latent, prev_action, latency), dt - latency
+        check_dt(latency, name=str(self.latency_key))
+        # Under jitter the control Δt is the nominal one and ℓ may exceed it (the interval
+        # that runs is longer): the new action then acts for no time the model can resolve.
+        rest = (dt - latency).clamp_min(_NO_TIME)
+        return self._next_latent(latent, prev_action, latency), rest
 
     # Upstream loops over environments in Python; plan the whole batch in one pass, with Δt.
     @torch.no_grad()
