@@ -305,7 +305,7 @@ def test_a_checkpoint_with_nan_weights_is_refused_and_named(tmp_path):
                 "timing.latency=[0.1,0.6]",
                 "timing.latency_per_step=true",
             ],
-            3,
+            2,
         ),
     ],
     ids=["pendulum", "metaworld", "pendulum-jitter-latency"],
