@@ -155,11 +155,10 @@ class _ClosedFormMish(torch.autograd.Function):
 def mish(input: torch.Tensor) -> torch.Tensor:
     """Mish, ``x * tanh(softplus(x))``, in closed form on CPU tensors of 8192 elements or more.
 
-    torch's CPU mish kernel is slow (about 3.5 ns per element forward and as much
-    backward on this project's 2-core machine, 2-3x the closed form
+    torch's CPU mish kernel is 2-3x slower than the closed form
     ``x * n / (n + 2)`` with ``n = e^x (e^x + 2)``, which equals
-    ``x * tanh(softplus(x))`` within 4e-7 relative); it takes about 40% of a plan
-    at the ``1M`` preset. Off CPU, or below 8192 elements (where launching the
+    ``x * tanh(softplus(x))`` within 4e-7 relative (docs/model.md, "Speed").
+    Off CPU, or below 8192 elements (where launching the
     closed form's kernels costs more than the one kernel saves), this is
     :func:`torch.nn.functional.mish`. Gradients are exact for the closed form.
 
