@@ -5,8 +5,8 @@
 # with the latency (model tawm-euler-timing, timing config jitter-latency); 8000 environment steps
 # and updates each, fresh training seeds 100-104, test initial states, 10 episodes per seed.
 #
-# Conditions (each evaluated at the baseline's 0.05 s and at 0.1 s): nominal (no jitter, no
-# latency: main_job's own sweep, which also covers the other evaluation Δt), jitter σ 0.1, 0.25,
+# Conditions (each evaluated at the baseline's 0.05 s and at 0.1 s, from the same initial states:
+# evaluate.py --dts 0.05 0.1): nominal (no jitter, no latency), jitter σ 0.1, 0.25,
 # 0.5 (truncated at 1.9 standard deviations, so that σ 0.5 keeps Δt positive), latency
 # ℓ/Δt 0.25, 0.5, 0.75 (fixed within the evaluation). At the latency conditions TAWM-Euler as
 # trained today is also evaluated planning with the latency (<model>-planner-latency-on): what
@@ -15,6 +15,8 @@
 # conditions side by side (timing.md, timing.png). Nothing here was tuned: the grid is the
 # issue's, the training timing its middle.
 #
+# main_job's own sweep of each run (the five evaluation Δt, its 0.05 and 0.1 s from other initial
+# states than the conditions') and the training records go to train/.
 # Seeds are trained in groups; each finished group's sweeps and coverage land under $OUT before
 # the next starts (commit them then), and a rerun skips what is there. Run from the repository
 # root in the README's environment.
@@ -37,11 +39,12 @@ evaluate() {  # evaluate CONDITION RUN NAME OPTION...: one run's sweep under one
 
 group() {  # group SEED...: train the variants at these seeds, then every condition's sweeps
     python examples/main_job.py --variants $VARIANTS --seeds "$@" --episodes 10 \
-        --episode-set test --out "$OUT/nominal" --runs "$RUNS" --resume --jobs 2
+        --episode-set test --out "$OUT/train" --runs "$RUNS" --resume --jobs 2
     local jobs=()
     for seed in "$@"; do
         for variant in $VARIANTS; do
             run="$variant-seed$seed"
+            jobs+=("nominal $run $run")
             for sigma in 0.1 0.25 0.5; do
                 jobs+=("jitter$sigma $run $run --jitter $sigma --jitter-bound 1.9")
             done
