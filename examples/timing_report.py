@@ -2,7 +2,8 @@
 
 A timing study (``results/timing-<task>/study.sh``) evaluates its runs once per condition, each
 condition's sweeps under ``<study>/<condition>/runs/``: ``nominal`` (no jitter, no latency),
-``jitter<σ>`` and ``latency<ℓ/Δt>``; ``merge_sweeps.py`` gives each condition its table and
+``jitter<σ>`` and ``latency<ℓ/Δt>`` (``train/``, the runs' own sweeps, is not one);
+``merge_sweeps.py`` gives each condition its table and
 seed-level claims (``<condition>/sweep.md``). This script puts the conditions side by side::
 
     python examples/timing_report.py results/timing-pendulum --env pendulum \\
@@ -36,7 +37,9 @@ _CONDITION = re.compile(r"^(nominal|jitter(?P<jitter>[0-9.]+)|latency(?P<latency
 def conditions(study: Path) -> dict[str, tuple[str, float]]:
     """``{folder: (axis, value)}`` of the study's condition folders; nominal is 0 on both axes."""
     found = {}
-    for folder in sorted(p for p in study.iterdir() if (p / "runs").is_dir()):
+    # train/: the training runs' own sweeps (main_job.py), at other initial states
+    folders = (p for p in study.iterdir() if (p / "runs").is_dir() and p.name != "train")
+    for folder in sorted(folders):
         match = _CONDITION.match(folder.name)
         if match is None:
             raise ValueError(

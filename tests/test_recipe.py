@@ -840,6 +840,7 @@ def test_timing_report_sets_the_conditions_side_by_side(tmp_path):
 
     for name, shift in (("nominal", 0.0), ("jitter0.25", 0.25), ("latency0.5", 0.5)):
         write_csv(rows(shift), tmp_path / "study" / name / "runs" / "all.csv")
+    write_csv(rows(9.0), tmp_path / "study" / "train" / "runs" / "all.csv")  # not a condition
     timing_report([str(tmp_path / "study"), "--commit", "abc1234", "--wall-time", "10"])
     report = (tmp_path / "study" / "timing.md").read_text()
     assert report.startswith("# Pendulum-v1: deployment timing\n\nCommand: `python examples/")
@@ -847,7 +848,7 @@ def test_timing_report_sets_the_conditions_side_by_side(tmp_path):
     assert "| model | nominal | jitter0.25 | latency0.5 |" in report
     # seed means -1.0 and -0.99 at the nominal condition: -0.995 over n = 2 seeds
     assert "| tawm | -0.995 ± " in report and "-1.495 ± " in report and "(n=2)" in report
-    assert report.count("## Δt = ") == 2
+    assert report.count("## Δt = ") == 2 and "-10.000" not in report  # train/ is left out
     assert (tmp_path / "study" / "timing.png").stat().st_size > 10_000
     (tmp_path / "study" / "odd" / "runs").mkdir(parents=True)
     with pytest.raises(ValueError, match="odd is not a condition folder"):
