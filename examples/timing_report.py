@@ -75,7 +75,8 @@ def plot(entries: list[dict], path: Path, metric: str) -> None:
 
     dts = sorted({e["dt"] for e in entries})
     models = sorted({e["model"] for e in entries})
-    fig, axes = plt.subplots(2, len(dts), figsize=(4.5 * len(dts), 7), squeeze=False)
+    colors = {model: f"C{index % 10}" for index, model in enumerate(models)}
+    fig, axes = plt.subplots(2, len(dts), figsize=(4.5 * len(dts), 7.5), squeeze=False)
     for column, dt in enumerate(dts):
         for row, (axis, label) in enumerate(
             (("jitter", "jitter σ"), ("latency", "latency ℓ / Δt"))
@@ -89,11 +90,14 @@ def plot(entries: list[dict], path: Path, metric: str) -> None:
                 )
                 if len(points) > 1:
                     x, y, err = zip(*points, strict=True)
-                    ax.errorbar(x, y, yerr=err, marker="o", capsize=3, label=model)
+                    ax.errorbar(
+                        x, y, yerr=err, marker="o", capsize=3, color=colors[model], label=model
+                    )
             ax.set(xlabel=label, ylabel=metric, title=f"Δt = {dt:g} s")
             ax.grid(alpha=0.3)
-    axes[0][0].legend(fontsize=8)
-    fig.tight_layout()
+    handles = [plt.Line2D([], [], color=colors[m], marker="o", label=m) for m in models]
+    fig.legend(handles=handles, loc="lower center", ncol=min(len(models), 3), fontsize=8)
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
