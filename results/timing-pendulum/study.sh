@@ -67,7 +67,8 @@ group 102 103
 group 104
 for condition in nominal jitter0.1 jitter0.25 jitter0.5 latency0.25 latency0.5 latency0.75; do
     python examples/merge_sweeps.py "$OUT/$condition"/runs/*.csv --env pendulum \
-        --out "$OUT/$condition" --title "Pendulum-v1 deployment timing: $condition (5 test seeds)"
+        --out "$OUT/$condition" --reference tawm-euler \
+        --title "Pendulum-v1 deployment timing: $condition (5 test seeds)"
 done
 python examples/timing_report.py "$OUT" --env pendulum --wall-time $(( $(date +%s) - start ))
 echo "done $(( $(date +%s) - start ))s"
