@@ -123,9 +123,7 @@ def main(argv: list[str] | None = None) -> None:
         "",
         provenance(args.env, commit=args.commit, wall_time=args.wall_time)
         + f" {args.metric}, seed-level mean ± 95% CI (n training seeds) per condition; each "
-        "condition's claims are in its own `<condition>/sweep.md`.",
-        "",
-        f"![{args.metric} against σ and ℓ/Δt](timing.png)",
+        "condition's claims are in its own `<condition>/sweep.md`; the plot is `timing.png`.",
     ]
     order = {name: index for index, name in enumerate(conditions(study))}
     names = sorted(order, key=lambda n: (conditions(study)[n][0] != "nominal", n))
