@@ -38,6 +38,15 @@ evaluate() {  # evaluate CONDITION RUN NAME OPTION...: one run's sweep under one
 }
 
 group() {  # group SEED...: train the variants at these seeds, then every condition's sweeps
+    local missing=0
+    for seed in "$@"; do
+        for variant in $VARIANTS; do
+            for record in runs coverage; do
+                [ -f "$OUT/train/$record/$variant-seed$seed.csv" ] || missing=1
+            done
+        done
+    done
+    if [ $missing -eq 0 ]; then echo "seeds $*: committed, skipped"; return; fi
     python examples/main_job.py --variants $VARIANTS --seeds "$@" --episodes 10 \
         --episode-set test --out "$OUT/train" --runs "$RUNS" --resume --jobs 2
     local jobs=()
