@@ -112,6 +112,17 @@ def test_serial_workers_and_wrapped_env():
         env.close()
 
 
+def test_transform_step_is_what_the_env_applies_after_a_base_step():
+    from torchrl.envs import RewardScaling, TransformedEnv
+
+    env = TransformedEnv(GymEnv("Pendulum-v1"), RewardScaling(loc=0.0, scale=2.0))
+    env.set_seed(0)
+    td = env.reset().set("action", torch.ones(1))
+    raw = _upstream.base_step(env.base_env, td.clone())
+    scaled = _upstream.transform_step(env.transform, td, raw.clone())
+    assert torch.equal(scaled["reward"], raw["reward"] * 2.0)
+
+
 def test_trajectory_pool_and_post_step_hooks():
     collector = Collector(GymEnv("Pendulum-v1"), policy=None, frames_per_batch=4, total_frames=8)
     try:

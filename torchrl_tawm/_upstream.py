@@ -16,7 +16,7 @@ import torch.nn as nn
 from tensordict import NestedKey, TensorDictBase
 from tensordict.nn import TensorDictModule, TensorDictSequential
 from torch.nn.modules import module as _torch_module
-from torchrl.envs import EnvBase, SerialEnv
+from torchrl.envs import EnvBase, SerialEnv, Transform
 from torchrl.modules.models.tdmpc2 import _TdMpc2PolicyPrior
 from torchrl.objectives.tdmpc2 import _tdmpc2_next_key
 
@@ -32,6 +32,7 @@ __all__ = [
     "q_templates",
     "serial_workers",
     "trajectory_pool",
+    "transform_step",
     "wrapped_env",
 ]
 
@@ -61,6 +62,17 @@ def base_step(env: EnvBase, tensordict: TensorDictBase) -> TensorDictBase:
     out = env._step(tensordict)
     env._complete_done(env.full_done_spec, out)
     return out
+
+
+def transform_step(
+    transform: Transform, tensordict_in: TensorDictBase, next_tensordict: TensorDictBase
+) -> TensorDictBase:
+    """``transform``'s processing of a step's output, as ``TransformedEnv._step`` calls it.
+
+    A transform that runs a second base step within one decision (latency's second phase) passes
+    its output through the transforms before it; ``Transform._step`` is what the env calls.
+    """
+    return transform._step(tensordict_in, next_tensordict)
 
 
 def plain_module(part: nn.Module) -> bool:

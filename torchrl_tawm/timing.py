@@ -20,7 +20,7 @@ from numbers import Real
 import torch
 from tensordict import TensorDictBase
 
-from torchrl_tawm._upstream import base_step
+from torchrl_tawm._upstream import base_step, transform_step
 from torchrl_tawm.dt import DT_RTOL, check_dt, check_seconds
 from torchrl_tawm.samplers import DtSampler, FixedDt
 
@@ -244,7 +244,7 @@ class LatencyPhases:
         tensordict_in = inner.inv(self._phase_input)
         self.adapter.apply(self._dt - self._latency, None)
         second = base_step(env, tensordict_in)
-        second = inner._step(tensordict_in, second)
+        second = transform_step(inner, tensordict_in, second)
         second = self.adapter.step(tensordict_in, second)
         reward_key = parent.reward_key
         first_reward, reward = next_tensordict.get(reward_key), second.get(reward_key)
