@@ -106,3 +106,13 @@ def assert_seeded_and_resumed(make, key):
     copy = make()
     copy.transform.load_state_dict(state)
     torch.testing.assert_close(copy.rollout(30)[key], env.rollout(30)[key], rtol=0, atol=0)
+
+
+def dynamics_calls(world_model):
+    """The (action, dt) of every call of ``world_model.dynamics`` from now on, as a list it fills."""
+    calls = []
+    world_model.dynamics.register_forward_pre_hook(
+        lambda mod, args, kw: calls.append((args[0]["action"].clone(), args[0]["dt"].clone())),
+        with_kwargs=True,
+    )
+    return calls

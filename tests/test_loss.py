@@ -2,6 +2,7 @@ from types import SimpleNamespace
 
 import pytest
 import torch
+from helpers import dynamics_calls
 from tensordict import TensorDict
 from torchrl.objectives import TdMpc2Loss
 from torchrl.trainers.algorithms import TdMpc2OptimizationStepper
@@ -256,11 +257,7 @@ def test_latency_steps_the_model_twice_per_transition():
     wm, pi, q = parts()
     loss = TAWMLoss(wm, pi, q, latency=True)
     assert {"latency", "prev_action"} <= set(loss.in_keys)
-    calls = []
-    wm.dynamics.register_forward_pre_hook(
-        lambda mod, args, kw: calls.append((args[0]["action"].clone(), args[0]["dt"].clone())),
-        with_kwargs=True,
-    )
+    calls = dynamics_calls(wm)
     data = latency_sample()
     loss.model_loss(data)
     assert len(calls) == 2 * H

@@ -1,5 +1,6 @@
 import pytest
 import torch
+from helpers import dynamics_calls
 from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
 from torchrl.envs.utils import ExplorationType, set_exploration_type
@@ -350,11 +351,7 @@ def test_latency_starts_from_the_state_after_the_action_in_force():
     wm, pi, q = parts()
     planner = TAWMPlanner(wm, pi, q, latency=True, **SEARCH)
     assert {"latency", "prev_action"} <= set(planner.in_keys)
-    calls = []
-    wm.dynamics.register_forward_pre_hook(
-        lambda mod, args, kw: calls.append((args[0]["action"].clone(), args[0]["dt"].clone())),
-        with_kwargs=True,
-    )
+    calls = dynamics_calls(wm)
     td = latency_td()
     _plan(planner, td)
     first_action, first_dt = calls[0]  # the latency phase, once per environment
