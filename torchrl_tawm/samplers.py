@@ -25,6 +25,7 @@ __all__ = [
     "ChoiceDt",
     "TransitionBalancedDt",
     "PiecewiseConstantSchedule",
+    "check_balanced_draws",
 ]
 
 
@@ -466,3 +467,34 @@ class TransitionBalancedDt(DtSampler):
             f", {k}={v}" for k, v in self.limits.items() if v is not None and k != "max_time"
         )
         return f"{type(self).__name__}({self.target!r}, max_time={self.max_time}{limits})"
+
+
+def check_balanced_draws(
+    sampler: DtSampler,
+    *,
+    segment_steps: int | None,
+    segment_time: float | None,
+    episode_limits: dict,
+) -> None:
+    """Refuse a :class:`TransitionBalancedDt` that counts a draw's decisions otherwise than a
+    :class:`~torchrl_tawm.VariableDtTransform` with these settings runs them."""
+    if not isinstance(sampler, TransitionBalancedDt):
+        return
+    if segment_steps is not None:
+        raise ValueError(
+            f"{sampler!r} balances draws that last a span of time, but this transform "
+            f"redraws Δt every {segment_steps} decision(s): every draw already holds "
+            "the same number of transitions. Pass its target sampler instead."
+        )
+    if segment_time is not None:
+        expected = {"max_time": segment_time, "min_steps": None, "max_steps": None}
+        what = f"segment_time={segment_time}"
+    else:
+        expected = dict(episode_limits)
+        what = "the episode limits " + ", ".join(f"{k}={v}" for k, v in expected.items())
+    if sampler.limits != expected:
+        raise ValueError(
+            f"{sampler!r} counts each draw's decisions with {sampler.limits}, but this "
+            f"transform runs {what}: build it with those, so that the transitions it "
+            "balances are the ones collected."
+        )

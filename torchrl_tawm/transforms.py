@@ -11,7 +11,7 @@ from torchrl.envs import Transform
 
 from torchrl_tawm.adapters import DtAdapter, check_adapter_name, make_adapter
 from torchrl_tawm.dt import DT_RTOL, check_dt, check_positive_int
-from torchrl_tawm.samplers import DtSampler, FixedDt, TransitionBalancedDt
+from torchrl_tawm.samplers import DtSampler, FixedDt, check_balanced_draws
 from torchrl_tawm.timing import JitterDraws, Latency, LatencyPhases, check_jitter, check_latency
 
 __all__ = ["VariableDtTransform"]
@@ -351,31 +351,16 @@ class VariableDtTransform(JitterDraws, LatencyPhases, Transform):
             self.latency.check_against(self._dt_bounds()[0])
 
     def _check_balanced(self, sampler: DtSampler) -> None:
-        """A balanced sampler must count a draw's decisions as this transform runs them."""
-        if not isinstance(sampler, TransitionBalancedDt):
-            return
-        if self.segment_steps is not None:
-            raise ValueError(
-                f"{sampler!r} balances draws that last a span of time, but this transform "
-                f"redraws Δt every {self.segment_steps} decision(s): every draw already holds "
-                "the same number of transitions. Pass its target sampler instead."
-            )
-        if self.segment_time is not None:
-            expected = {"max_time": self.segment_time, "min_steps": None, "max_steps": None}
-            what = f"segment_time={self.segment_time}"
-        else:
-            expected = {
+        check_balanced_draws(
+            sampler,
+            segment_steps=self.segment_steps,
+            segment_time=self.segment_time,
+            episode_limits={
                 "max_time": self.max_time,
                 "min_steps": self.min_steps,
                 "max_steps": self.max_steps,
-            }
-            what = "the episode limits " + ", ".join(f"{k}={v}" for k, v in expected.items())
-        if sampler.limits != expected:
-            raise ValueError(
-                f"{sampler!r} counts each draw's decisions with {sampler.limits}, but this "
-                f"transform runs {what}: build it with those, so that the transitions it "
-                "balances are the ones collected."
-            )
+            },
+        )
 
     def _base_env(self):
         parent = self.parent
