@@ -147,6 +147,25 @@ def test_trajectory_pool_and_post_step_hooks():
         collector.shutdown()
 
 
+def test_collector_carrier_is_what_the_next_step_starts_from():
+    collector = Collector(GymEnv("Pendulum-v1"), policy=None, frames_per_batch=4, total_frames=-1)
+    try:
+        batch = next(iter(collector))
+        carrier = _upstream.collector_carrier(collector)
+        # the carrier is the last step's next state, the next batch's first input
+        torch.testing.assert_close(
+            carrier["observation"], batch["next", "observation"][-1], rtol=0, atol=0
+        )
+        replaced = carrier.clone()
+        replaced["observation"] = torch.full_like(carrier["observation"], 0.5)
+        _upstream.collector_carrier(collector, replaced)
+        assert _upstream.collector_carrier(collector) is replaced
+        following = next(iter(collector))
+        assert torch.equal(following["observation"][0], replaced["observation"])
+    finally:
+        collector.shutdown()
+
+
 def test_extend_ray_store_timeout():
     ray_sync = pytest.importorskip("torchrl.weight_update._ray")
     before = ray_sync._DIST_TIMEOUT

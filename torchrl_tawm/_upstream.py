@@ -23,6 +23,7 @@ from torchrl.objectives.tdmpc2 import _tdmpc2_next_key
 __all__ = [
     "TdMpc2PolicyPrior",
     "base_step",
+    "collector_carrier",
     "extend_ray_store_timeout",
     "forward_hooked",
     "next_key",
@@ -139,6 +140,17 @@ def post_step_hooks(trainer: Any) -> list[Any]:
     trainer registered itself.
     """
     return [getattr(op, "__wrapped__", op) for op, _ in trainer._post_steps_ops]
+
+
+def collector_carrier(collector: Any, carrier: TensorDictBase | None = None) -> TensorDictBase:
+    """The tensordict a collector's next step starts from; with ``carrier``, replace it first.
+
+    TorchRL's collectors keep it between batches (``_carrier``) and rebuild it by a reset on
+    ``load_state_dict``; a resume that continues the episodes in progress puts the saved one back.
+    """
+    if carrier is not None:
+        collector._carrier = carrier
+    return collector._carrier
 
 
 def trajectory_pool(collector: Any) -> Any:

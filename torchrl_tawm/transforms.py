@@ -277,17 +277,36 @@ class VariableDtTransform(JitterDraws, LatencyPhases, Transform):
         clone._jitter_rng = None if self._jitter_rng is None else self._jitter_generator_copy()
         return clone
 
+    #: The state of the episodes in progress: the Δt in force, the clocks, the latency's draws.
+    _EPISODE = (
+        "_nominal",
+        "_dt",
+        "_elapsed",
+        "_steps",
+        "_segment",
+        "_latency_draw",
+        "_latency",
+        "_prev_action",
+    )
+
     def get_extra_state(self) -> dict:
-        """The sampler's state (random generator, progress), the step count and the jitter's generator."""
+        """The sampler's state, the step count, the jitter's and latency's generators, and the episodes in progress.
+
+        ``"episode"`` (after the first reset) holds the Δt in force, the episode clocks and
+        the latency's draws, so that a copy of the simulator's state plus this resumes the
+        episodes where they were (the recipe's checkpoints, docs/reliability.md).
+        """
         state = {"sampler": self.sampler.state_dict(), "num_steps": self.num_steps}
         if self.jitter is not None:
             state["jitter"] = {"seed": self._jitter_seed, "rng": self._jitter().get_state()}
         if self.latency is not None:
             state["latency"] = self.latency.sampler.state_dict()
+        if self._dt is not None:
+            state["episode"] = copy.deepcopy({name: getattr(self, name) for name in self._EPISODE})
         return state
 
     def set_extra_state(self, state: dict) -> None:
-        """Restore what :meth:`get_extra_state` saved (the Δt in force is drawn at the next reset)."""
+        """Restore what :meth:`get_extra_state` saved; the Δt in force reaches the simulator at once."""
         self.sampler.load_state_dict(state["sampler"])
         self.num_steps = int(state["num_steps"])
         if self.jitter is not None and "jitter" in state:
@@ -296,6 +315,11 @@ class VariableDtTransform(JitterDraws, LatencyPhases, Transform):
             self._jitter_rng.set_state(state["jitter"]["rng"])
         if self.latency is not None and "latency" in state:
             self.latency.sampler.load_state_dict(state["latency"])
+        if "episode" in state:
+            for name, value in copy.deepcopy(state["episode"]).items():
+                setattr(self, name, value)
+            if self.adapter is not None and self.adapter.bound:
+                self.adapter.apply(self._dt, None)
 
     # ------------------------------------------------------------------ helpers
     @property

@@ -445,6 +445,37 @@ class FlatDMControlEnv(DMControlEnv):
             )
         return super()._build_env(env_name, task_name, _seed=_seed, **kwargs)
 
+    def simulator_state(self) -> dict[str, Any]:
+        """What the next decisions depend on: MuJoCo's integration state and dm_control's counters.
+
+        :meth:`load_simulator_state` of a copy of the same task continues the episode in
+        progress bit for bit (the recipe's checkpoints keep it); the physics timestep is the
+        adapter's, which applies the Δt in force again.
+        """
+        dm_env = _dm_environment(self)
+        physics = dm_env.physics
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        state = np.empty(mujoco.mj_stateSize(physics.model.ptr, spec))
+        mujoco.mj_getState(physics.model.ptr, physics.data.ptr, state, spec)
+        return {
+            "physics": state,
+            "step_count": dm_env._step_count,
+            "reset_next_step": dm_env._reset_next_step,
+            "task_random": dm_env.task.random.get_state(),
+        }
+
+    def load_simulator_state(self, state: dict[str, Any]) -> None:
+        """Continue from what :meth:`simulator_state` returned."""
+        dm_env = _dm_environment(self)
+        physics = dm_env.physics
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        mujoco.mj_setState(physics.model.ptr, physics.data.ptr, state["physics"], spec)
+        # dm_control steps leave the position- and velocity-derived quantities up to date
+        physics.forward()
+        dm_env._step_count = state["step_count"]
+        dm_env._reset_next_step = state["reset_next_step"]
+        dm_env.task.random.set_state(state["task_random"])
+
     def _make_specs(self, env: Any) -> None:
         super()._make_specs(env)
         specs = env.observation_spec()

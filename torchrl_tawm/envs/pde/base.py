@@ -490,6 +490,49 @@ class PDEControlEnv(EnvBase):
         }
         return self._fill_out(out)
 
+    def simulator_state(self) -> dict[str, torch.Tensor]:
+        """What the next steps depend on: states, observations, counters, sample times, the generator.
+
+        :meth:`load_simulator_state` of a copy built with the same arguments continues the
+        episodes in progress bit for bit (the recipe's checkpoints keep it).
+
+        Examples:
+            >>> import torch
+            >>> from torchrl_tawm.envs import BurgersEnv
+            >>> env = BurgersEnv(batch_size=2, seed=0)
+            >>> start = env.reset().set("action", torch.full((2, env.n_action), 0.1))
+            >>> saved = env.simulator_state()
+            >>> first = env.step(start.clone())["next", "observation"]
+            >>> other = BurgersEnv(batch_size=2, seed=1)
+            >>> _ = other.reset()
+            >>> other.load_simulator_state(saved)
+            >>> torch.equal(other.step(start.clone())["next", "observation"], first)
+            True
+        """
+        return {
+            "state": self._state.clone(),
+            "obs": self._obs.clone(),
+            "step_count": self._step_count.clone(),
+            "blown_up": self._blown_up.clone(),
+            "sample_time": self.sample_time.clone(),
+            "rng": self._rng.get_state(),
+        }
+
+    def load_simulator_state(self, state: dict[str, torch.Tensor]) -> None:
+        """Continue from what :meth:`simulator_state` returned (same batch size and state size)."""
+        if tuple(state["state"].shape) != tuple(self._state.shape):
+            raise ValueError(
+                f"{type(self).__name__}: the saved states have shape {tuple(state['state'].shape)}, "
+                f"this environment's {tuple(self._state.shape)}: load them into one built with "
+                "the same batch_size and n_state."
+            )
+        self._state = state["state"].clone().to(self.device)
+        self._obs = state["obs"].clone().to(self.device)
+        self._step_count = state["step_count"].clone().to(self.device)
+        self._blown_up = state["blown_up"].clone().to(self.device)
+        self.set_sample_time(state["sample_time"])
+        self._rng.set_state(state["rng"])
+
     @property
     def state(self) -> torch.Tensor:
         """The current states (``physics_dtype``), shape ``[*batch_size, n_state]`` (a copy)."""
