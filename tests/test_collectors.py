@@ -79,10 +79,12 @@ def test_multi_trains_and_each_worker_draws_its_own_dt(multi_run):
     # full batch of 16 slices of 3) one per step, plus the burst of 10
     assert state["collected_frames"] == 200 and state["updates"] == (200 - 60 + 20) + 10
     assert state["episodes"] == 10 and state["episode_boundary"]
-    workers = Checkpoint.read_component(final, "workers")
-    assert sorted(workers) == ["0", "1"]  # every worker's samplers, episode starts, random state
+    workers = Checkpoint.read_component(final, "environments")
+    assert sorted(workers) == ["0", "1"]  # every worker's episodes in progress and random state
     assert all(
-        sorted(w) == ["dt_samplers", "episode_start", "rng", "traj_pool"] for w in workers.values()
+        sorted(w) == ["carrier", "rng", "simulators", "traj_pool", "transforms"]
+        and all(s is not None for s in w["simulators"])
+        for w in workers.values()
     )
     data = _replay(final)
     # worker w's trajectory ids are w modulo the number of workers; 5 episodes each
@@ -98,14 +100,23 @@ def test_multi_killed_and_resumed_reaches_the_weights_of_the_run_straight_throug
     _assert_same_run(multi_run, _killed_and_resumed(tmp_path, MULTI))
 
 
-def _killed_and_resumed(tmp_path, args):
-    """Start a run, kill it after its first checkpoint (at an episode boundary), resume it."""
+def test_multi_killed_mid_episode_and_resumed_reaches_the_run_straight_through(tmp_path):
+    # episodes of 95 decisions, a checkpoint due every 20 steps: the first is written at 40,
+    # mid-episode, where each worker's simulators and collector are saved
+    args = [*MULTI, "env.episode_decisions=95", "checkpoint.interval=20"]
+    straight = run_train(*args, "run_dir=straight", cwd=tmp_path)
+    assert straight.returncode == 0, straight.stderr[-3000:]
+    _assert_same_run(tmp_path / "straight", _killed_and_resumed(tmp_path, args, boundary=False))
+
+
+def _killed_and_resumed(tmp_path, args, boundary=True):
+    """Start a run, kill it after its first checkpoint, resume it."""
     run_dir = tmp_path / "killed"
     checkpoints = run_dir / "checkpoints"
     proc = start_training(run_dir, *args)
     kill_after_a_new_checkpoint(proc, checkpoints, set())
     saved = Checkpoint.read_component(resolve_checkpoint_path(checkpoints), "run_state")
-    assert 40 <= saved["collected_frames"] < 200 and saved["episode_boundary"]
+    assert 40 <= saved["collected_frames"] < 200 and saved["episode_boundary"] == boundary
     result = run_train(*args, "resume=true", f"run_dir={run_dir}", cwd=tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]
     return run_dir

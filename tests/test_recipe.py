@@ -682,12 +682,12 @@ def test_a_simulated_time_budget_is_the_steps_whose_data_span_it(tmp_path):
 
 
 def test_dt_configs_for_balanced_and_within_episode_draws(tmp_path):
-    from recipe.collectors import DtSamplers
     from recipe.coverage import run_coverage, steps_for_simulated_time
     from recipe.envs import make_env, make_sampler
+    from recipe.resume import dt_transforms
 
     def transform(env):
-        (found,) = DtSamplers(env).transforms()
+        (found,) = dt_transforms(env)
         return found
 
     from torchrl_tawm import LogUniformDt, TransitionBalancedDt

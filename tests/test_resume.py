@@ -17,7 +17,8 @@ from helpers import (
     run_train,
     start_training,
 )
-from torchrl.checkpoint import Checkpoint, resolve_checkpoint_path
+from torchrl.checkpoint import Checkpoint, GlobalRNGState, resolve_checkpoint_path
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 
 @pytest.mark.parametrize(
@@ -86,15 +87,20 @@ def test_resume_compares_the_model_by_its_resolved_settings(tmp_path):
 def test_a_run_extended_past_its_total_steps_grows_its_buffer(tmp_path):
     first = run_train("total_steps=120", "checkpoint.interval=60", "run_dir=run", cwd=tmp_path)
     assert first.returncode == 0, first.stderr[-3000:]
+    # the final checkpoint at 120 is written mid-episode
+    first_final = resolve_checkpoint_path(tmp_path / "run" / "checkpoints")
+    assert not Checkpoint.read_component(first_final, "run_state")["episode_boundary"]
     # buffer_size follows total_steps: the saved buffer holds up to 120 transitions
     result = run_train("total_steps=200", "resume=true", "run_dir=run", cwd=tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]
     assert "the replay buffer grows from 120 to 200 transitions" in result.stdout
-    # the final checkpoint at 120 was written mid-episode: that episode restarts, and is said to
-    assert (
-        "written mid-episode" in result.stdout and "episodes in progress restart" in result.stdout
-    )
     final = resolve_checkpoint_path(tmp_path / "run" / "checkpoints")
+    # the resume continues the episode in progress at 120 under its trajectory id
+    assert "restart" not in result.stdout
+    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(200))
+    buffer.load(final / Checkpoint.manifest(final)["components"]["replay_buffer"]["path"])
+    ids, done = buffer[:]["collector", "traj_ids"], buffer[:]["next", "done"].squeeze(-1)
+    assert ids[120] == ids[119] and not done[119]
     state = Checkpoint.read_component(final, "run_state")
     # one update per step from the 50th on, plus the burst of 10, across the resume
     assert state["collected_frames"] == 200 and state["updates"] == (200 - 50 + 1) + 10
@@ -284,6 +290,8 @@ def test_a_checkpoint_with_nan_weights_is_refused_and_named(tmp_path):
     [
         # Pendulum, 2-s episodes at Δt ~ U[0.01, 0.2]: episodes of 10 to 200 steps
         (["total_steps=240", "checkpoint.interval=40"], 3),
+        # two environments whose episodes seldom end together: checkpoints mid-episode
+        (["num_envs=2", "collect_chunk=4", "total_steps=160", "checkpoint.interval=8"], 3),
         # Meta-World (MuJoCo): 100 decisions an episode, so boundaries at 100 and 200
         (
             [
@@ -308,7 +316,7 @@ def test_a_checkpoint_with_nan_weights_is_refused_and_named(tmp_path):
             2,
         ),
     ],
-    ids=["pendulum", "metaworld", "pendulum-jitter-latency"],
+    ids=["pendulum", "pendulum-mid-episode", "metaworld", "pendulum-jitter-latency"],
 )
 def test_a_killed_and_resumed_run_reaches_the_weights_of_the_run_straight_through(
     tmp_path, task, kills
@@ -337,8 +345,81 @@ def test_a_killed_and_resumed_run_reaches_the_weights_of_the_run_straight_throug
     assert weights_a.keys() == weights_b.keys()
     differ = [key for key in weights_a if not torch.equal(weights_a[key], weights_b[key])]
     assert differ == [], f"{len(differ)} of {len(weights_a)} tensors differ: {differ[:5]}"
-    # each kill left a checkpoint written where every environment had just ended an episode
-    assert all(s["episode_boundary"] for s in steps), steps
+    # one environment: each kill left a checkpoint where its episode had just ended; two: the
+    # checkpoints the resumes started from were written mid-episode
+    boundaries = [s["episode_boundary"] for s in steps]
+    assert boundaries == [not any(o.startswith("num_envs=2") for o in task)] * kills, steps
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        ["num_envs=1"],
+        # a SerialEnv of two Gymnasium environments, each with its own transform
+        ["num_envs=2"],
+        [
+            "num_envs=1",
+            "timing.jitter=0.2",
+            "timing.latency=[0.1,0.6]",
+            "timing.latency_per_step=true",
+        ],
+        ["env=dmc-cartpole-swingup", "num_envs=1", "env.episode_time=1.0"],
+        # Gymnasium on MuJoCo: the attributes of every wrapper and MuJoCo's integration state
+        ["env=metaworld", "env.task=assembly", "num_envs=1"],
+        ["env=pde-burgers", "num_envs=2"],
+        ["env=pde-wave", "num_envs=2"],
+    ],
+    ids=[
+        "pendulum",
+        "pendulum-two-envs",
+        "pendulum-jitter-latency",
+        "dmc",
+        "metaworld",
+        "burgers",
+        "wave",
+    ],
+)
+def test_a_collector_restored_mid_episode_continues_its_episodes_bit_for_bit(tmp_path, overrides):
+    from recipe.envs import make_env, make_sampler
+    from recipe.resume import CollectorStates
+    from recipe.runtime import seed_everything
+    from torchrl.collectors import Collector
+
+    cfg = compose_cfg(*overrides)
+    num_envs = int(cfg.num_envs)
+
+    def collector():
+        env = make_env(cfg, make_sampler(cfg, 0), 0)
+        return Collector(env, policy=None, frames_per_batch=3 * num_envs, total_frames=-1)
+
+    def batches(collector, n):
+        iterator = iter(collector)
+        return [next(iterator) for _ in range(n)]
+
+    seed_everything(0)
+    first = collector()
+    batches(first, 7)  # 21 steps in: every environment mid-episode
+    states = CollectorStates(1, in_process=True)
+    states.collector = first
+    path = Checkpoint(environments=states, rng=GlobalRNGState()).save(tmp_path / "checkpoint")
+    straight = batches(first, 6)
+    first.shutdown()
+
+    seed_everything(1)  # another global random state and simulator draws until the load
+    second = collector()
+    restored, rng = CollectorStates(1, in_process=True), GlobalRNGState()
+    Checkpoint(environments=restored, rng=rng).load(path)
+    restored.collector = second
+    assert restored.apply()
+    again = batches(second, 6)
+    second.shutdown()
+    saved = Checkpoint.read_component(path, "environments")["0"]
+    assert all(s is not None for s in saved["simulators"])
+    if cfg.env.kind == "gym":  # Pendulum's 2-s episodes: the span crosses a reset as well
+        assert any(bool(b["next", "done"].any()) for b in straight)
+    for a, b in zip(straight, again, strict=True):
+        differ = [k for k in a.keys(True, True) if not torch.equal(a[k], b[k])]
+        assert differ == [], differ
 
 
 def test_a_damaged_checkpoint_passed_by_name_is_refused_for_evaluation(two_checkpoints, tmp_path):

@@ -44,7 +44,11 @@ def test_trainer_carries_the_recipe_settings_and_the_update_count(tmp_path, capf
     assert summary["collected_frames"] == trainer.collected_frames == 60
     assert not summary["stopped_by_signal"]
     # the bar's rate (smoothing=0) counts from the end of the first batch with updates
-    assert run._bar.smoothing == 0 and run._bar.initial == 50 and run._bar.n == 60
+    assert (
+        run.progress.bar.smoothing == 0
+        and run.progress.bar.initial == 50
+        and run.progress.bar.n == 60
+    )
     err = capfd.readouterr().err
     assert "60/60" in err and "step/s" in err and "ret=" in err and "dt=" in err
 
@@ -54,7 +58,7 @@ def test_progress_false_shows_no_bar(tmp_path, capfd):
 
     run = TrainingRun(compose_cfg("total_steps=60", "progress=false", f"run_dir={tmp_path}"))
     run.run()
-    assert run._bar is None
+    assert run.progress.bar is None
     err = capfd.readouterr().err
     assert "step/s" not in err and "/60" not in err
 
@@ -80,11 +84,12 @@ def test_several_envs_collect_chunks_and_updates_wait_for_a_full_batch(tmp_path)
     # 8 updates and the burst of 2, then 8 per batch of 8 steps at 56 and 64
     assert summary["updates"] == (8 + 2) + 8 + 8
     assert summary["collected_frames"] == 64 and summary["seed_burst_done"]
-    # the collector closed the SerialEnv with its last batch; the final checkpoint still
-    # holds both workers' Δt samplers
+    # the final checkpoint holds both environments' episodes in progress, simulators included
     final = resolve_checkpoint_path(tmp_path / "checkpoints")
     assert final.name.endswith("64")
-    assert sorted(Checkpoint.read_component(final, "dt_samplers")) == ["0", "1"]
+    (saved,) = Checkpoint.read_component(final, "environments").values()
+    assert len(saved["transforms"]) == 2 and all(s is not None for s in saved["simulators"])
+    assert saved["carrier"]["batch_size"] == [2]
 
 
 def test_without_an_episode_boundary_a_checkpoint_is_written_mid_episode_in_time(tmp_path, capfd):
@@ -117,7 +122,7 @@ def test_without_an_episode_boundary_a_checkpoint_is_written_mid_episode_in_time
 
 def _recording_boundaries(trainer, run, boundaries):
     def record(batch):  # after the recipe's own batch_process hook, which sets the boundary
-        if run._episode_boundary:
+        if run.checkpoints.episode_boundary:
             boundaries.append(int(run.run_state["collected_frames"]))
         return batch
 

@@ -29,7 +29,8 @@ from pathlib import Path
 from typing import Any
 
 import torch
-from torchrl.checkpoint import Checkpoint, CheckpointOptions, CheckpointRotation
+from omegaconf import DictConfig
+from torchrl.checkpoint import Checkpoint, CheckpointOptions, CheckpointRotation, RunCheckpointer
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 #: ``make_tawm`` settings that do not change which model a checkpoint holds
@@ -348,3 +349,30 @@ def non_finite_tensors(state: Mapping[str, Any], prefix: str = "") -> list[str]:
             if not bool(torch.isfinite(value).all()):
                 found.append(name)
     return found
+
+
+def checkpoint_dir(cfg: DictConfig) -> Path:
+    """Where a run's checkpoints go: ``<run_dir>/checkpoints``."""
+    return Path(cfg.run_dir) / "checkpoints"
+
+
+def make_checkpointer(cfg: DictConfig, resume_path: Path | None, **components) -> RunCheckpointer:
+    """The run's ``RunCheckpointer`` over ``components`` (docs/reliability.md lists them).
+
+    Every ``checkpoint.interval`` steps, keeping the last ``checkpoint.keep_last``, each
+    written with the checksums of its files (:class:`VerifiedRotation`); the replay buffer
+    is optional, left out with ``checkpoint.include_replay_buffer=false``.
+    """
+    checkpointer = RunCheckpointer(
+        Checkpoint(**components),
+        directory=checkpoint_dir(cfg),
+        interval=int(cfg.checkpoint.interval),
+        keep_last=int(cfg.checkpoint.keep_last),
+        exclude=() if cfg.checkpoint.include_replay_buffer else ("replay_buffer",),
+        optional=("replay_buffer",),
+        resume_path=resume_path,
+    )
+    checkpointer.rotation = VerifiedRotation(
+        checkpointer.rotation.directory, keep_last=int(cfg.checkpoint.keep_last)
+    )
+    return checkpointer

@@ -13,8 +13,8 @@ environment ``j`` is seeded ``seed + i * num_envs + j`` (the seeds one ``SerialE
 worker's global generators (planner noise, random actions) are seeded ``seed + i * num_envs``.
 Both collectors are synchronous: the workers are idle while the learner updates, so the
 weights they act with, and what they hold at a checkpoint, are well defined. A checkpoint
-holds every worker's Δt samplers, episode starts, random state and trajectory counter
-(:class:`WorkerStates`); docs/scale-out.md says what a resume promises.
+holds every worker's episodes in progress, random state and trajectory counter
+(:mod:`recipe.resume`); docs/scale-out.md says what a resume promises.
 """
 
 from __future__ import annotations
@@ -28,15 +28,15 @@ from typing import Any
 import torch
 from omegaconf import DictConfig
 from tensordict import TensorDictBase
-from torchrl.checkpoint import GlobalRNGState
 from torchrl.collectors import Collector, MultiSyncCollector
-from torchrl.envs import EnvBase, SerialEnv, Transform, TransformedEnv
+from torchrl.envs import EnvBase, Transform
 from torchrl.weight_update import SharedMemWeightSyncScheme
 
-from torchrl_tawm import VariableDtTransform
-from torchrl_tawm._upstream import extend_ray_store_timeout, serial_workers, trajectory_pool
+from torchrl_tawm._upstream import extend_ray_store_timeout
 
-from .envs import EpisodeStartRecorder, make_env, make_sampler
+from .config import collector_kind, num_workers
+from .envs import make_env, make_sampler
+from .resume import collector_state, load_collector_state
 from .runtime import configure_torch, seed_everything
 
 # A worker's first batch can outlast the 60 s that Ray weight sync waits for its store; this
@@ -47,16 +47,6 @@ extend_ray_store_timeout(900)
 COLLECTOR_KINDS = ("single", "multi", "ray")
 #: how a user installs what ``collector=ray`` needs
 RAY_INSTALL = 'pip install "torchrl_tawm[ray]"'
-
-
-def collector_kind(cfg: DictConfig) -> str:
-    """``cfg.collector.kind``: ``"single"``, ``"multi"`` or ``"ray"``."""
-    return str(cfg.collector.kind)
-
-
-def num_workers(cfg: DictConfig) -> int:
-    """The collector's workers: ``collector.workers`` for ``multi`` and ``ray``, else 1."""
-    return 1 if collector_kind(cfg) == "single" else int(cfg.collector.workers)
 
 
 def check_collector(cfg: DictConfig) -> None:
@@ -121,107 +111,12 @@ def worker_seed(seed: int, index: int, num_envs: int) -> int:
     return seed + index * num_envs
 
 
-class DtSamplers:
-    """The Δt samplers of an environment's workers, checkpointed together.
-
-    A ``SerialEnv`` drops its workers when it closes, and the collector closes the
-    environment as it returns its last batch, before the final checkpoint: a closed
-    ``SerialEnv`` answers with the transforms found while its workers were running.
-    """
-
-    def __init__(self, env: EnvBase) -> None:
-        self.env = env
-        self._last_found: list = []
-
-    def transforms(self) -> list[VariableDtTransform]:
-        """The ``VariableDtTransform`` of each worker, in worker order."""
-        found, closed = [], False
-
-        def walk(env):
-            nonlocal closed
-            if isinstance(env, TransformedEnv):
-                transforms = getattr(env.transform, "transforms", [env.transform])
-                for t in transforms:
-                    if isinstance(t, VariableDtTransform):
-                        found.append(t)
-                walk(env.base_env)
-            elif isinstance(env, SerialEnv):
-                if env.is_closed:  # no workers (not started yet, or closed)
-                    closed = True
-                    return
-                for worker in serial_workers(env):
-                    walk(worker)
-
-        walk(self.env)
-        if closed:
-            return self._last_found
-        self._last_found = found
-        return found
-
-    def samplers(self) -> list:
-        return [t.sampler for t in self.transforms()]
-
-    def state_dict(self) -> dict:
-        return {str(i): s.state_dict() for i, s in enumerate(self.samplers())}
-
-    def load_state_dict(self, state: dict) -> None:
-        samplers = self.samplers()
-        if len(samplers) != len(state):
-            raise ValueError(f"checkpoint has {len(state)} Δt samplers, this run {len(samplers)}.")
-        for i, sampler in enumerate(samplers):
-            sampler.load_state_dict(state[str(i)])
-
-
-class EpisodeStart:
-    """What each environment's next episode starts from, for a checkpoint at an episode boundary.
-
-    At a boundary every environment has just been reset by the collector: the state
-    each :class:`~recipe.envs.EpisodeStartRecorder` kept before that reset (Δt
-    sampler, step count, simulator generator) is saved, with the first trajectory id
-    of the new episodes. A resumed run restores them before its collector resets the
-    environment, so the reset starts the same episodes.
-    """
-
-    def __init__(self, dt_samplers: DtSamplers) -> None:
-        self.dt_samplers = dt_samplers
-        self.first_traj_id = 0
-        self.restored: dict | None = None
-
-    def state_dict(self) -> dict:
-        starts = [getattr(t, "episode_start", None) for t in self.dt_samplers.transforms()]
-        return {
-            "workers": {str(i): start for i, start in enumerate(starts)},
-            "first_traj_id": self.first_traj_id,
-        }
-
-    def load_state_dict(self, state: dict) -> None:
-        self.restored = state
-
-    def apply(self) -> None:
-        """Restore each worker's episode start (the environment's workers must be running)."""
-        transforms = self.dt_samplers.transforms()
-        workers = self.restored["workers"]
-        if len(workers) != len(transforms) or any(
-            not isinstance(t, EpisodeStartRecorder) for t in transforms
-        ):
-            raise ValueError(
-                f"The checkpoint holds the episode starts of {len(workers)} environments; this run "
-                f"has {len(transforms)} recording transforms."
-            )
-        for i, transform in enumerate(transforms):
-            transform.restore_episode_start(workers[str(i)])
-
-
-def make_worker_env(
-    cfg: DictConfig, index: int, primer: Transform, resume: dict[str, Any] | None = None
-) -> EnvBase:
+def make_worker_env(cfg: DictConfig, index: int, primer: Transform) -> EnvBase:
     """Worker ``index``'s environments, built in the worker (its ``create_env_fn``).
 
     Seeds the worker's generators and environments (:func:`worker_seed`), appends the
-    planner's primer, and leaves SIGINT to the training process. ``resume`` is the worker's part of a checkpoint
-    (:meth:`WorkerCollector.worker_state`, with ``"exact"``): where it was written at an
-    episode boundary, the episode starts are restored, so that the worker collector's first
-    reset starts the saved episodes; otherwise the Δt samplers continue their streams.
+    planner's primer, and leaves SIGINT to the training process. On resume the training
+    process then loads the worker's saved episodes (:meth:`WorkerCollector.load_worker_state`).
     """
     if threading.current_thread() is threading.main_thread():
         # Ctrl-C reaches the whole process group: the training process stops the run at the
@@ -232,15 +127,6 @@ def make_worker_env(
     seed_everything(seed)
     env = make_env(cfg, make_sampler(cfg, seed), seed)
     env.append_transform(primer.clone())
-    if resume is not None:
-        env.reset()  # builds the SerialEnv's workers whose samplers are restored
-        samplers = DtSamplers(env)
-        if resume["exact"]:
-            start = EpisodeStart(samplers)
-            start.load_state_dict({"workers": resume["episode_start"], "first_traj_id": 0})
-            start.apply()
-        else:
-            samplers.load_state_dict(resume["dt_samplers"])
     return env
 
 
@@ -256,49 +142,12 @@ class WorkerCollector(Collector):
         return f"{type(self).__name__}(worker={getattr(self, 'worker_idx', None)})"
 
     def worker_state(self) -> dict[str, Any]:
-        """This worker's Δt samplers, episode starts, global random state and trajectory counter."""
-        samplers = DtSamplers(self.env)
-        return {
-            "dt_samplers": samplers.state_dict(),
-            "episode_start": EpisodeStart(samplers).state_dict()["workers"],
-            "rng": GlobalRNGState().state_dict(),
-            "traj_pool": trajectory_pool(self).state_dict(),
-        }
+        """This worker's episodes in progress, global random state and trajectory counter."""
+        return collector_state(self, rng=True)
 
-    def load_worker_state(self, state: dict[str, Any]) -> None:
-        """Continue the saved random streams and trajectory ids (the environments are reset)."""
-        # the collector's construction drew random numbers that the run straight through drew
-        # before the checkpoint; new trajectories continue the saved counter
-        self.load_state_dict(
-            {"frames": 0, "iter": -1, "traj_pool": state["traj_pool"]}, strict=False
-        )
-        GlobalRNGState().load_state_dict(state["rng"])
-
-
-class WorkerStates:
-    """Every worker's :meth:`WorkerCollector.worker_state`, as one checkpoint component.
-
-    :attr:`collector` is set once the collector runs; a checkpoint asks each worker for
-    its state when it is written. On resume :attr:`restored` holds the saved states, one
-    per worker, for :func:`make_worker_env` and :meth:`WorkerCollector.load_worker_state`.
-    """
-
-    def __init__(self, workers: int) -> None:
-        self.workers = workers
-        self.collector: MultiSyncCollector | Any | None = None
-        self.restored: list[dict[str, Any]] | None = None
-
-    def state_dict(self) -> dict[str, Any]:
-        states = self.collector.map_fn("worker_state")
-        return {str(i): state for i, state in enumerate(states)}
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        if len(state) != self.workers:
-            raise ValueError(
-                f"The checkpoint holds the state of {len(state)} collector workers, this run has "
-                f"{self.workers}: resume with collector.workers={len(state)}."
-            )
-        self.restored = [state[str(i)] for i in range(self.workers)]
+    def load_worker_state(self, state: dict[str, Any]) -> bool:
+        """Continue from :meth:`worker_state` (just built); whether the episodes continue."""
+        return load_collector_state(self, state)
 
 
 class WorkerTrajIds:
@@ -347,18 +196,19 @@ def make_collector(
     frames_per_batch: int,
     total_frames: int,
     init_random_frames: int,
-    resume: list[dict[str, Any]] | None = None,
 ):
     """The collector of ``cfg.collector`` (see the module's docstring).
 
     ``env`` is the training environment of the ``single`` collector; ``multi`` and ``ray``
-    build each worker's own (:func:`make_worker_env`, with ``resume`` the workers' saved
-    states). ``frames_per_batch`` counts the steps of all workers.
+    build each worker's own (:func:`make_worker_env`). ``frames_per_batch`` counts the steps
+    of all workers. The trainer stops the run at ``total_frames``: the ``single`` and
+    ``multi`` collectors are given no end of their own, because on reaching it they close
+    their environments, whose episodes in progress the final checkpoint must still read.
     """
     kind = collector_kind(cfg)
     common = dict(
         frames_per_batch=frames_per_batch,
-        total_frames=total_frames,
+        total_frames=total_frames if kind == "ray" else -1,
         init_random_frames=init_random_frames,
         # the planner's modules are the learner's: the workers get copies with its weights
         trust_policy=True,
@@ -367,10 +217,7 @@ def make_collector(
         return Collector(env, planner, **common)
     workers = num_workers(cfg)
     primer = planner.make_tensordict_primer()
-    create_env_fn = [
-        functools.partial(make_worker_env, cfg, i, primer, None if resume is None else resume[i])
-        for i in range(workers)
-    ]
+    create_env_fn = [functools.partial(make_worker_env, cfg, i, primer) for i in range(workers)]
     if kind == "multi":
         return MultiSyncCollector(
             create_env_fn,

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 #: the folder of ``config.yaml`` and its groups (``env``, ``model``, ``dt``, ``log``)
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "config"
@@ -54,3 +54,40 @@ def env_margin(env_cfg: DictConfig) -> float:
     """
     margin = env_cfg.get("margin")
     return 0.0 if margin is None else float(margin)
+
+
+def collector_kind(cfg: DictConfig) -> str:
+    """``cfg.collector.kind``: ``"single"``, ``"multi"`` or ``"ray"``."""
+    return str(cfg.collector.kind)
+
+
+def num_workers(cfg: DictConfig) -> int:
+    """The collector's workers: ``collector.workers`` for ``multi`` and ``ray``, else 1."""
+    return 1 if collector_kind(cfg) == "single" else int(cfg.collector.workers)
+
+
+#: Settings that must be whole numbers at or above a bound: ``(key, bound, what it counts)``.
+_COUNT_SETTINGS = (
+    ("total_steps", 1, "environment steps to train"),
+    ("checkpoint.interval", 1, "steps between checkpoints"),
+    ("seed_steps", 0, "random-action steps before learning"),
+    ("seed_updates", 0, "updates in the burst after the seed phase"),
+    ("updates_per_step", 0, "updates per environment step"),
+)
+
+
+def check_settings(cfg: DictConfig) -> None:
+    """Refuse step counts that cannot describe a run, before anything is written.
+
+    Raises:
+        ValueError: naming the setting, its value and the range it must lie in.
+    """
+    for key, bound, meaning in _COUNT_SETTINGS:
+        value = OmegaConf.select(cfg, key)
+        whole = isinstance(value, int) or (isinstance(value, float) and value.is_integer())
+        if isinstance(value, bool) or not whole or value < bound:
+            at_least = "a positive integer" if bound == 1 else "an integer >= 0"
+            raise ValueError(
+                f"{key} ({meaning}) must be {at_least}, got {value!r}. "
+                f"Pass e.g. {key}={max(bound, 1) * 1000}; the run wrote nothing."
+            )

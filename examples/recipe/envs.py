@@ -10,10 +10,8 @@ from __future__ import annotations
 
 import copy
 import warnings
-from typing import Any
 
 import gymnasium as gym
-import torch
 from omegaconf import DictConfig
 from torchrl.envs import (
     ActionScaling,
@@ -38,65 +36,12 @@ from torchrl_tawm import (
     UniformDt,
     VariableDtTransform,
 )
-from torchrl_tawm._upstream import wrapped_env
 from torchrl_tawm.dt import episode_steps as _episode_steps
 
 ENV_KINDS = ("gym", "pde", "metaworld", "dmc")
 
 # Gymnasium warns at every construction that Pendulum's float64 bounds become float32.
 warnings.filterwarnings("ignore", message=".*precision lowered by casting to float32.*")
-
-
-def simulator_rng_state(env: EnvBase) -> dict | None:
-    """The state of the random generator a simulator draws its initial states from.
-
-    A Gymnasium environment's ``np_random`` (once created), a PDE environment's
-    ``torch.Generator``; ``None`` for a simulator whose generator is not known here.
-    """
-    gym_env = wrapped_env(env) if isinstance(env, GymWrapper) else None
-    numpy_rng = getattr(getattr(gym_env, "unwrapped", None), "_np_random", None)
-    if numpy_rng is not None:
-        return {"numpy": copy.deepcopy(numpy_rng.bit_generator.state)}
-    torch_rng = getattr(env, "_rng", None)
-    if isinstance(torch_rng, torch.Generator):
-        return {"torch": torch_rng.get_state()}
-    return None
-
-
-def set_simulator_rng_state(env: EnvBase, state: dict | None) -> None:
-    """Restore what :func:`simulator_rng_state` returned."""
-    if state is None:
-        return
-    if "numpy" in state:
-        wrapped_env(env).unwrapped._np_random.bit_generator.state = state["numpy"]
-    else:
-        env._rng.set_state(state["torch"])
-
-
-class EpisodeStartRecorder(VariableDtTransform):
-    """``VariableDtTransform`` that keeps, before each reset, what the next episode draws from.
-
-    :attr:`episode_start` holds the transform's state (the Δt sampler's generator
-    and progress, the step count) and the simulator's random generator as they
-    were just before the last reset: restored into a new environment, its next
-    reset starts the same episode (same Δt, same initial state). The training
-    recipe checkpoints it at episode boundaries, so that a resume is exact.
-    """
-
-    episode_start: dict[str, Any] | None = None
-
-    def _reset_env_preprocess(self, tensordict):
-        if self.parent is not None:
-            self.episode_start = {
-                "transform": self.get_extra_state(),
-                "simulator": simulator_rng_state(self.parent.base_env),
-            }
-        return super()._reset_env_preprocess(tensordict)
-
-    def restore_episode_start(self, state: dict[str, Any]) -> None:
-        """Make the next reset start the episode that ``state`` (an :attr:`episode_start`) began."""
-        self.set_extra_state(state["transform"])
-        set_simulator_rng_state(self.parent.base_env, state["simulator"])
 
 
 def make_sampler(cfg: DictConfig, seed: int | None) -> DtSampler:
@@ -285,7 +230,7 @@ def _task_env(cfg: DictConfig, sampler: DtSampler, seed: int) -> EnvBase:
             base = TransformedEnv(base, ActionScaling())
     else:
         raise ValueError(f"env.kind must be one of {list(ENV_KINDS)}, got {env_cfg.kind!r}.")
-    transform = EpisodeStartRecorder(
+    transform = VariableDtTransform(
         sampler, **redraws(cfg.dt), **episode_limits(env_cfg), **timing(cfg)
     )
     return TransformedEnv(base, transform)

@@ -81,11 +81,6 @@ def make_replay_buffer(
     )
 
 
-def checkpoint_dir(cfg: DictConfig) -> Path:
-    """Where a run's checkpoints go: ``<run_dir>/checkpoints``."""
-    return Path(cfg.run_dir) / "checkpoints"
-
-
 def load_run(path: str | Path) -> tuple[DictConfig, TAWMParts, Path]:
     """Rebuild a run's model from its checkpoint; returns ``(cfg, parts, checkpoint_path)``.
 
