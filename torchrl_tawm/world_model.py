@@ -271,6 +271,25 @@ def _next_key(key: NestedKey) -> NestedKey:
     return ("next", key)
 
 
+def _resolve_integrator(time_aware: bool, integrator: str | None) -> str:
+    """The dynamics' integrator: the default of its kind when ``None``; refused if it does not fit."""
+    if integrator is None:
+        integrator = DEFAULT_INTEGRATOR if time_aware else "none"
+    _check_choice("integrator", integrator, tuple(INTEGRATORS))
+    if time_aware and integrator == "none":
+        raise ValueError(
+            "integrator='none' is plain TD-MPC2's next-state network, which ignores the "
+            "time step's span: use time_aware=False for it, or an integrator "
+            f"({', '.join(name for name in INTEGRATORS if name != 'none')}) with time_aware=True."
+        )
+    if not time_aware and integrator != "none":
+        raise ValueError(
+            f"integrator={integrator!r} needs Δt: use time_aware=True, or "
+            "integrator='none' for plain TD-MPC2."
+        )
+    return integrator
+
+
 class TAWMWorldModel(WorldModel):
     """TD-MPC2's state-based world model with Δt-conditioned dynamics and reward.
 
@@ -357,22 +376,9 @@ class TAWMWorldModel(WorldModel):
                 f"simnorm_dim must be a positive divisor of latent_dim={latent_dim}, "
                 f"got {simnorm_dim}."
             )
-        if integrator is None:
-            integrator = DEFAULT_INTEGRATOR if time_aware else "none"
-        _check_choice("integrator", integrator, tuple(INTEGRATORS))
+        integrator = _resolve_integrator(time_aware, integrator)
         _check_choice("dt_encoding", dt_encoding, DT_ENCODINGS)
         _check_choice("simnorm", simnorm, SIMNORM_MODES)
-        if time_aware and integrator == "none":
-            raise ValueError(
-                "integrator='none' is plain TD-MPC2's next-state network, which ignores the "
-                "time step's span: use time_aware=False for it, or an integrator "
-                f"({', '.join(name for name in INTEGRATORS if name != 'none')}) with time_aware=True."
-            )
-        if not time_aware and integrator != "none":
-            raise ValueError(
-                f"integrator={integrator!r} needs Δt: use time_aware=True, or "
-                "integrator='none' for plain TD-MPC2."
-            )
 
         # time-aware networks use the faster CPU kernels; plain TD-MPC2 keeps upstream's modules
         activation, norm = (Mish, SimNorm) if time_aware else (nn.Mish, SimplicialNormalization)
