@@ -161,6 +161,41 @@ def test_batched_pde_steps_each_element_through_both_phases():
     torch.testing.assert_close(torch.stack(observations, 1), td["next", "observation"])
 
 
+def test_a_batched_element_that_ends_within_the_latency_keeps_the_first_phase():
+    from tensordict import TensorDict
+
+    from torchrl_tawm.envs.pde import make_pde_env
+
+    env = TransformedEnv(
+        make_pde_env("allen_cahn", num_envs=2, seed=0),
+        VariableDtTransform(FixedDt(0.1), latency=Latency(0.5, relative=True), max_time=10.0),
+    )
+    env.set_seed(0)
+    start = env.reset()
+    saved = env.base_env.simulator_state()
+    # element 0 blows up in the latency phase: its cost leaves float32's range
+    saved["state"][0] = 1e30
+    env.base_env.load_simulator_state(saved)
+    replay = make_pde_env("allen_cahn", num_envs=2, seed=1)
+    replay.reset()
+    replay.load_simulator_state(env.base_env.simulator_state())
+    action = torch.full((2, env.action_spec.shape[-1]), 0.3)
+    out = env.step(start.set("action", action))["next"]
+    assert out["done"].squeeze(-1).tolist() == [True, False]
+    # element 0: the first phase's result, unweighted (the episode ended there)
+    assert out["reward"][0].item() == env.base_env.blowup_reward
+    assert torch.equal(out["observation"][0], torch.zeros_like(out["observation"][0]))
+    # element 1: the action in force (zero) for 0.05 s, then the new one for 0.05 s
+    replay.set_sample_time(0.05)
+    replay._step(TensorDict({"action": torch.zeros_like(action)}, [2]))
+    second = replay._step(TensorDict({"action": action}, [2]))
+    torch.testing.assert_close(out["observation"][1], second["observation"][1])
+    assert torch.equal(out["prev_action"], action)
+    # the episode clock counts ℓ for the element that ended within it, Δt for the other
+    elapsed = env.transform.get_extra_state()["episode"]["_elapsed"]
+    torch.testing.assert_close(elapsed.squeeze(-1), torch.tensor([0.05, 0.1], dtype=torch.float64))
+
+
 @pytest.mark.parametrize(
     "kwargs, match",
     [
