@@ -20,6 +20,8 @@ from helpers import (
 from torchrl.checkpoint import Checkpoint, GlobalRNGState, resolve_checkpoint_path
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
+from torchrl_tawm import _upstream
+
 
 @pytest.mark.parametrize(
     "setting",
@@ -420,6 +422,33 @@ def test_a_collector_restored_mid_episode_continues_its_episodes_bit_for_bit(tmp
     for a, b in zip(straight, again, strict=True):
         differ = [k for k in a.keys(True, True) if not torch.equal(a[k], b[k])]
         assert differ == [], differ
+
+
+def test_without_a_simulators_state_the_episodes_restart_under_new_trajectory_ids():
+    from recipe.envs import make_env, make_sampler
+    from recipe.resume import collector_state, load_collector_state
+    from torchrl.collectors import Collector
+
+    cfg = compose_cfg("num_envs=1")
+
+    def collector():
+        env = make_env(cfg, make_sampler(cfg, 0), 0)
+        return Collector(env, policy=None, frames_per_batch=3, total_frames=-1)
+
+    first = collector()
+    iterator = iter(first)
+    for _ in range(7):
+        next(iterator)
+    state = collector_state(first, rng=False)
+    first.shutdown()
+    state["simulators"] = [None]  # as for an environment of a family recipe.resume does not know
+    second = collector()
+    assert not load_collector_state(second, state)
+    carrier = _upstream.collector_carrier(second)
+    assert int(carrier["step_count"]) == 0  # a new episode
+    # its trajectory id is the next of the saved counter, not one the run had given
+    assert int(carrier["collector", "traj_ids"]) == int(state["traj_pool"]["traj_id"])
+    second.shutdown()
 
 
 def test_a_damaged_checkpoint_passed_by_name_is_refused_for_evaluation(two_checkpoints, tmp_path):

@@ -230,14 +230,18 @@ def load_collector_state(collector, state: dict[str, Any]) -> bool:
         transform.set_extra_state(saved)
         if exact:
             load_simulator_state(transform.parent.base_env, simulator)
-    trajectory_pool(collector).load_state_dict(state["traj_pool"])
     if exact:
+        trajectory_pool(collector).load_state_dict(state["traj_pool"])
         current = collector_carrier(collector)
         saved = state["carrier"]
         carrier = TensorDict(
             copy.deepcopy(saved["data"]), batch_size=saved["batch_size"], device=current.device
         )
         collector_carrier(collector, carrier)
+    else:  # new episodes, under new trajectory ids that continue the saved counter
+        collector.load_state_dict(
+            {"frames": 0, "iter": -1, "traj_pool": state["traj_pool"]}, strict=False
+        )
     if "rng" in state:
         GlobalRNGState().load_state_dict(state["rng"])
     return exact
