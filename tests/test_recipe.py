@@ -681,6 +681,26 @@ def test_a_simulated_time_budget_is_the_steps_whose_data_span_it(tmp_path):
     assert result.returncode == 2 and "two budgets: give one" in result.stderr
 
 
+def test_dmc_workers_whose_episodes_end_at_different_steps_step_on():
+    from recipe.envs import make_env, make_sampler
+
+    # jitter: the two episodes of 0.3 s take different numbers of decisions, so the SerialEnv
+    # steps one worker while the other waits (its float64 observations are cast in the worker)
+    cfg = compose_cfg(
+        "env=dmc-cartpole-swingup",
+        "num_envs=2",
+        "env.episode_time=0.3",
+        "timing.jitter=0.5",
+        "timing.jitter_bound=1.9",
+        "model.fixed_dt=0.02",
+    )
+    env = make_env(cfg, make_sampler(cfg, 0), 0)
+    td = env.rollout(40, break_when_any_done=False, break_when_all_done=True)
+    ends = [int(d.nonzero()[0, 0]) for d in td["next", "done"].squeeze(-1)]
+    assert ends[0] != ends[1]
+    assert td["next", "observation"].dtype == torch.float32
+
+
 def test_dt_configs_for_balanced_and_within_episode_draws(tmp_path):
     from recipe.coverage import run_coverage, steps_for_simulated_time
     from recipe.envs import make_env, make_sampler

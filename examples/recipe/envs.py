@@ -1,9 +1,9 @@
 """The environment side of the recipe: the Δt sampler, episode limits, the environment.
 
 Each function turns the ``env`` and ``dt`` groups of the Hydra configuration into
-TorchRL objects: the environment carries ``VariableDtTransform`` inside each
-worker and the usual ``DoubleToFloat``, ``StepCounter``, ``InitTracker`` and
-``RewardSum`` outside.
+TorchRL objects: the environment carries ``VariableDtTransform`` and ``DoubleToFloat``
+inside each worker and the usual ``StepCounter``, ``InitTracker`` and ``RewardSum``
+outside.
 """
 
 from __future__ import annotations
@@ -237,8 +237,14 @@ def _task_env(cfg: DictConfig, sampler: DtSampler, seed: int) -> EnvBase:
 
 
 def make_base_env(cfg: DictConfig, sampler: DtSampler, seed: int) -> EnvBase:
-    """One environment with ``VariableDtTransform`` applied (before any batching), seeded."""
+    """One environment with ``VariableDtTransform`` applied (before any batching), seeded.
+
+    Its float64 entries (DMC's observations) are cast to float32 here, inside each worker:
+    a ``SerialEnv`` whose workers have not all ended their episodes fills the others from
+    the float32 input, which a float64 step result cannot be written into.
+    """
     env = _task_env(cfg, sampler, seed)
+    env.append_transform(DoubleToFloat())
     env.set_seed(seed)
     return env
 
@@ -248,7 +254,7 @@ def make_env(
 ) -> EnvBase:
     """The full training or evaluation environment.
 
-    ``VariableDtTransform`` sits inside each worker; the usual ``DoubleToFloat``,
+    ``VariableDtTransform`` and ``DoubleToFloat`` sit inside each worker; the usual
     ``StepCounter``, ``InitTracker`` and ``RewardSum`` sit outside. A PDE
     environment is batched natively (``cfg.num_envs``); the others run ``num_envs``
     workers (default ``cfg.num_envs``) in a ``SerialEnv``, worker ``i`` seeded
@@ -265,7 +271,7 @@ def make_env(
                 for i in range(num_envs)
             ],
         )
-    return TransformedEnv(base, Compose(DoubleToFloat(), StepCounter(), InitTracker(), RewardSum()))
+    return TransformedEnv(base, Compose(StepCounter(), InitTracker(), RewardSum()))
 
 
 def _copy_sampler(sampler: DtSampler, seed: int) -> DtSampler:
