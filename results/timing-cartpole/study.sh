@@ -20,7 +20,7 @@
 # conditions side by side (timing.md, timing.png). Nothing here was tuned: the grid is the
 # issue's, the training timing Pendulum's study's.
 #
-# main_job's own sweep of each run (the five evaluation Δt, its 0.05 and 0.1 s from other initial
+# main_job's own sweep of each run (the five evaluation Δt, its 0.02 and 0.04 s from other initial
 # states than the conditions') and the training records go to train/.
 # Seeds are trained in groups; each finished group's sweeps and coverage land under $OUT before
 # the next starts (commit them then), and a rerun skips what is there. Run from the repository
@@ -51,9 +51,12 @@ group() {  # group SEED...: train the variants at these seeds, then every condit
             done
         done
     done
-    if [ $missing -eq 0 ]; then echo "seeds $*: committed, skipped"; return; fi
+    # a group whose training records are committed is not trained again (runs/ does not
+    # outlive a session); its sweeps that are missing still run (evaluate skips the others)
+    if [ $missing -eq 0 ]; then echo "seeds $*: training committed, skipped"; else
     python examples/main_job.py env=dmc-cartpole-swingup timing.jitter_bound=1.0 --variants $VARIANTS --seeds "$@" --episodes 10 \
         --episode-set test --out "$OUT/train" --runs "$RUNS" --resume --jobs 2
+    fi
     local jobs=()
     for seed in "$@"; do
         for variant in $VARIANTS; do
