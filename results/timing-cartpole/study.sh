@@ -37,7 +37,8 @@ evaluate() {  # evaluate CONDITION RUN NAME OPTION...: one run's sweep under one
     [ -f "$csv" ] && return
     # written under $RUNS first: a sweep cut short is not mistaken for a whole one
     python examples/evaluate.py "$RUNS/$run" --out "$RUNS/sweeps/$condition" --name "$name" \
-        --dts 0.02 0.04 --episodes 10 --num-envs 10 --episode-set test --threads 1 "$@" > /dev/null
+        --dts 0.02 0.04 --episodes 10 --num-envs 10 --episode-set test --threads 1 "$@" > /dev/null \
+        || { echo "sweep $condition/$name failed" >&2; return 1; }
     mkdir -p "$OUT/$condition/runs"
     cp "$RUNS/sweeps/$condition/$name.csv" "$csv"
 }
