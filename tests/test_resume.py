@@ -64,6 +64,13 @@ def test_resume_with_another_seed_is_refused(tmp_path):
         TrainingRun(
             compose_cfg("total_steps=60", f"run_dir={tmp_path / 'run'}", "resume=true", "seed=1")
         )
+    # the checkpoint holds the episodes in progress of one environment
+    with pytest.raises(ValueError, match="num_envs: checkpoint has 1 per worker, this run 2"):
+        TrainingRun(
+            compose_cfg(
+                "total_steps=60", f"run_dir={tmp_path / 'run'}", "resume=true", "num_envs=2"
+            )
+        )
 
 
 def test_resume_compares_the_model_by_its_resolved_settings(tmp_path):

@@ -353,8 +353,8 @@ def resolve_resume(cfg: DictConfig) -> Path | None:
             f"collector: checkpoint has {saved_collector[0]!r} with {saved_collector[1]} workers, "
             f"this run {collector_kind(cfg)!r} with {num_workers(cfg)}"
         )
-    elif collector_kind(cfg) != "single" and _select(saved_resolved, "num_envs") != cfg.num_envs:
-        # each worker's saved environments are restored in the worker, which cannot refuse
+    elif _select(saved_resolved, "num_envs") != cfg.num_envs:
+        # the saved episodes in progress are those of num_envs environments per worker
         mismatches.append(
             f"num_envs: checkpoint has {_select(saved_resolved, 'num_envs')!r} per worker, this "
             f"run {cfg.num_envs!r}"
