@@ -259,6 +259,18 @@ class VariableDtTransform(JitterDraws, LatencyPhases, Transform):
     # ------------------------------------------------------------------ TorchRL's contract
     # Upstream's clone copies attributes shallowly: the adapter would keep driving the first
     # simulator and the sampler (and its generator) would be shared.
+    #: The state of the episodes in progress: the Δt in force, the clocks, the latency's draws.
+    _EPISODE = (
+        "_nominal",
+        "_dt",
+        "_elapsed",
+        "_steps",
+        "_segment",
+        "_latency_draw",
+        "_latency",
+        "_prev_action",
+    )
+
     def clone(self) -> VariableDtTransform:
         """A copy for another environment: its own sampler, an unbound adapter, no episode state.
 
@@ -271,23 +283,11 @@ class VariableDtTransform(JitterDraws, LatencyPhases, Transform):
         clone.adapter = None if self.adapter is None else self.adapter.unbound_copy()
         if isinstance(self._adapter_arg, DtAdapter):
             clone._adapter_arg = clone.adapter
-        clone._dt = clone._nominal = clone._elapsed = clone._steps = clone._segment = None
+        for name in (*self._EPISODE, "_phase_input"):
+            setattr(clone, name, None)
         clone.latency = copy.deepcopy(self.latency)
-        clone._latency_draw = clone._latency = clone._prev_action = clone._phase_input = None
         clone._jitter_rng = None if self._jitter_rng is None else self._jitter_generator_copy()
         return clone
-
-    #: The state of the episodes in progress: the Δt in force, the clocks, the latency's draws.
-    _EPISODE = (
-        "_nominal",
-        "_dt",
-        "_elapsed",
-        "_steps",
-        "_segment",
-        "_latency_draw",
-        "_latency",
-        "_prev_action",
-    )
 
     def get_extra_state(self) -> dict:
         """The sampler's state, the step count, the jitter's and latency's generators, and the episodes in progress.
