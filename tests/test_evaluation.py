@@ -80,6 +80,52 @@ def test_episode_ends_at_first_done():
     assert "success" not in results[0]
 
 
+def test_action_rms_is_over_the_episodes_own_steps():
+    # episodes of 5 decisions (0.2 s for 1 s) rolled for 8 steps: the steps after the end do
+    # not count, and a policy that answers 0.1 k at its k-th call gives sqrt(mean((0.1 k)^2))
+    env = make_env(0.2, 0, num_envs=2)
+    calls = [0]
+
+    def policy(td):
+        calls[0] += 1
+        action = torch.full(td.shape + env.action_spec.shape[-1:], 0.1 * calls[0])
+        td["action"] = action if calls[0] < 6 else action + 1.0  # past the end: must not count
+        return td
+
+    results = run_episodes(env, policy, max_steps=8)
+    env.close()
+    expected = math.sqrt(sum((0.1 * k) ** 2 for k in range(1, 6)) / 5)
+    assert [r["steps"] for r in results] == [5, 5]
+    assert [r["action_rms"] for r in results] == pytest.approx([expected, expected])
+
+
+def test_report_tabulates_action_rms_only_where_recorded(tmp_path):
+    from torchrl_tawm.report import write_report
+
+    rows = [
+        {
+            "model": m,
+            "role": r,
+            "seed": 0,
+            "dt": dt,
+            "episode": e,
+            "time_avg_reward": -1.0 + e,
+            "action_rms": 0.25 * (1 + e) if m == "tawm" else None,
+        }
+        for m, r in (("tawm", "time-aware"), ("base", "fixed-dt"))
+        for dt in (0.1, 0.2)
+        for e in range(3)
+    ]
+    write_report(rows, tmp_path / "with", title="t", train_dt=0.1, echo=False)
+    text = (tmp_path / "with" / "sweep.md").read_text()
+    assert "How hard each model acts" in text and "| 0.1 | 0.500 ± " in text
+    assert read_csv(tmp_path / "with" / "sweep.csv")[0]["action_rms"] == "0.25"
+    for row in rows:
+        row.pop("action_rms")
+    write_report(rows, tmp_path / "without", title="t", train_dt=0.1, echo=False)
+    assert "How hard" not in (tmp_path / "without" / "sweep.md").read_text()
+
+
 def test_bad_sweep_arguments():
     with pytest.raises(ValueError, match="episodes must be at least 1"):
         dt_sweep(make_env, [], [0.05], episodes=0, max_steps=10)

@@ -125,6 +125,7 @@ class EpisodeRecord:
     extra: dict = field(default_factory=dict)
     role: str = ""
     episode_set: str = ""
+    action_rms: float | None = None
 
     def row(self) -> dict:
         row = asdict(self)
@@ -332,8 +333,10 @@ def run_episodes(
     The episode of a batch element ends at its first ``done``; its return is the
     sum of the rewards up to there, its time-averaged reward that sum divided by
     the number of steps (Δt is constant within an episode, so this is the mean of
-    the reward over physical time), and its success the ``"success"`` entry at the
-    last step, where the environment has one.
+    the reward over physical time), its ``action_rms`` the root mean square of the
+    ``"action"`` entries over its steps and the action's dimensions (in the policy's
+    units: before any scaling transform that sits in ``env``), and its success the
+    ``"success"`` entry at the last step, where the environment has one.
 
     Args:
         env (EnvBase): the environment, possibly batched.
@@ -347,8 +350,8 @@ def run_episodes(
             which calls ``callback(env, tensordict)`` after each step but the last.
 
     Returns:
-        A list with one dict (``return``, ``time_avg_reward``, ``success``,
-        ``steps``) per batch element.
+        A list with one dict (``return``, ``time_avg_reward``, ``action_rms``,
+        ``success``, ``steps``) per batch element.
 
     Examples:
         >>> from torchrl.envs import GymEnv, SerialEnv, TransformedEnv
@@ -362,8 +365,10 @@ def run_episodes(
         ... )
         >>> _ = env.set_seed(0)
         >>> results = run_episodes(env, RandomPolicy(env.action_spec), max_steps=100)
-        >>> [(r["steps"], sorted(r)) for r in results]
-        [(20, ['return', 'steps', 'time_avg_reward']), (20, ['return', 'steps', 'time_avg_reward'])]
+        >>> [(r["steps"], sorted(r)) for r in results][0]
+        (20, ['action_rms', 'return', 'steps', 'time_avg_reward'])
+        >>> all(0 < r["action_rms"] <= 2.0 for r in results)  # Pendulum's torque bound
+        True
         >>> env.close()
     """
     with set_exploration_type(exploration_type), torch.no_grad():
@@ -379,12 +384,18 @@ def run_episodes(
     done = td.get(("next", "done")).reshape(td.shape[0], td.shape[1])
     reward = td.get(("next", "reward")).reshape(td.shape[0], td.shape[1])
     success = td.get(("next", "success"), None)
+    action = td.get("action").reshape(td.shape[0], td.shape[1], -1).to(torch.float64)
     results = []
     for i in range(td.shape[0]):
         ends = torch.nonzero(done[i]).flatten()
         length = int(ends[0]) + 1 if len(ends) else td.shape[1]
         total = float(reward[i, :length].sum())
-        result = {"return": total, "time_avg_reward": total / length, "steps": length}
+        result = {
+            "return": total,
+            "time_avg_reward": total / length,
+            "action_rms": float(action[i, :length].square().mean().sqrt()),
+            "steps": length,
+        }
         if success is not None:
             result["success"] = float(success.reshape(td.shape[0], td.shape[1])[i, length - 1])
         results.append(result)
@@ -542,6 +553,7 @@ def dt_sweep(
                 time_avg_reward=result["time_avg_reward"],
                 success=result.get("success"),
                 steps=result["steps"],
+                action_rms=result.get("action_rms"),
                 role=agent.role,
                 episode_set=episode_set,
             )

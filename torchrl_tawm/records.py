@@ -21,7 +21,9 @@ __all__ = ["FIELDS", "ROLES", "rows_of", "write_csv", "read_csv"]
 ROLES = ("time-aware", "fixed-dt", "reference")
 
 #: The columns of a sweep's CSV, in order. ``episode_set`` names the initial states the
-#: episodes were drawn from (``"dev"``: settings are chosen on them; ``"test"``: held out).
+#: episodes were drawn from (``"dev"``: settings are chosen on them; ``"test"``: held out);
+#: ``action_rms`` how hard the policy acted (:func:`~torchrl_tawm.evaluation.run_episodes`),
+#: empty in the CSVs written before it was recorded.
 FIELDS = (
     "model",
     "role",
@@ -33,6 +35,7 @@ FIELDS = (
     "time_avg_reward",
     "success",
     "steps",
+    "action_rms",
     "episode_set",
 )
 

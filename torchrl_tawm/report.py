@@ -337,7 +337,8 @@ def write_report(
 
     The markdown holds ``title`` as its heading, the command and notes when given,
     the :func:`markdown_table`, optionally the table of paired differences from
-    ``reference``, and the :func:`~torchrl_tawm.claims.verdict` as a table of claims.
+    ``reference``, the table of ``action_rms`` where the rows have it, and the
+    :func:`~torchrl_tawm.claims.verdict` as a table of claims.
 
     Args:
         records: the sweep's rows (or records), each with a ``role``.
@@ -401,6 +402,11 @@ def write_report(
         table += (
             f"\nPaired difference from {reference} (same episode; same training seed where "
             f"{reference} has several):\n\n{markdown_table(rows, metric, reference=reference)}"
+        )
+    if any(row.get("action_rms") not in (None, "") for row in rows):
+        table += (
+            "\nHow hard each model acts (`action_rms`: the root mean square of its action over "
+            f"an episode, in the policy's units):\n\n{markdown_table(rows, 'action_rms')}"
         )
     head = f"# {title}\n\n"
     if command is not None:
