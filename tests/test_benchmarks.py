@@ -49,6 +49,14 @@ def test_bench_metaworld():
     assert "speed with/without" in out
 
 
+def test_bench_training():
+    pytest.importorskip("metaworld")
+    out = bench("bench_training.py", "--steps", "3", "--seed-steps", "200")
+    assert "metaworld faucet-open" in out and "Meta-World / Pendulum steps/s" in out
+    for part in ("plan", "update", "simulator", "other"):
+        assert part in out
+
+
 def test_bench_pde():
     if os.environ.get("TAWM_REQUIRE_CONTROLGYM", "0") in ("", "0"):
         pytest.importorskip("controlgym")
