@@ -37,6 +37,7 @@ from torchrl.envs import EnvBase, GymWrapper, SerialEnv, TransformedEnv
 
 from torchrl_tawm import TAWMParts, VariableDtTransform
 from torchrl_tawm._upstream import collector_carrier, serial_workers, trajectory_pool, wrapped_env
+from torchrl_tawm.adapters import load_mujoco_integration_state, mujoco_integration_state
 
 from .checkpoints import (
     checkpoint_dir,
@@ -123,7 +124,7 @@ def _mujoco_parts(sim) -> tuple | None:
         return None
     model, data = vars(sim).get("model"), vars(sim).get("data")
     if isinstance(model, mujoco.MjModel) and isinstance(data, mujoco.MjData):
-        return mujoco, model, data
+        return model, data
     return None
 
 
@@ -132,11 +133,7 @@ def _gym_state(gym_env) -> dict:
     state: dict[str, Any] = {"layers": [_attributes(layer) for layer in layers]}
     parts = _mujoco_parts(layers[-1])
     if parts is not None:
-        mujoco, model, data = parts
-        spec = mujoco.mjtState.mjSTATE_INTEGRATION
-        physics = np.empty(mujoco.mj_stateSize(model, spec))
-        mujoco.mj_getState(model, data, physics, spec)
-        state["mujoco"] = physics
+        state["mujoco"] = mujoco_integration_state(*parts)
     return state
 
 
@@ -150,9 +147,8 @@ def _load_gym_state(gym_env, state: dict) -> None:
     for layer, saved in zip(layers, state["layers"], strict=True):
         _set_attributes(layer, saved)
     if "mujoco" in state:
-        mujoco, model, data = _mujoco_parts(layers[-1])
         # a MuJoCo step starts from the integration state: derived quantities are recomputed
-        mujoco.mj_setState(model, data, state["mujoco"], mujoco.mjtState.mjSTATE_INTEGRATION)
+        load_mujoco_integration_state(*_mujoco_parts(layers[-1]), state["mujoco"])
 
 
 def simulator_state(env: EnvBase) -> dict | None:

@@ -51,7 +51,7 @@ from torchrl.data.utils import numpy_to_torch_dtype_dict
 from torchrl.envs import DMControlEnv, EnvBase
 from torchrl.envs.batched_envs import BatchedEnvBase
 
-from torchrl_tawm.adapters import DtAdapter
+from torchrl_tawm.adapters import DtAdapter, load_mujoco_integration_state, mujoco_integration_state
 from torchrl_tawm.dt import DT_RTOL, check_positive_int
 
 __all__ = [
@@ -454,11 +454,8 @@ class FlatDMControlEnv(DMControlEnv):
         """
         dm_env = _dm_environment(self)
         physics = dm_env.physics
-        spec = mujoco.mjtState.mjSTATE_INTEGRATION
-        state = np.empty(mujoco.mj_stateSize(physics.model.ptr, spec))
-        mujoco.mj_getState(physics.model.ptr, physics.data.ptr, state, spec)
         return {
-            "physics": state,
+            "physics": mujoco_integration_state(physics.model.ptr, physics.data.ptr),
             "step_count": dm_env._step_count,
             "reset_next_step": dm_env._reset_next_step,
             "task_random": dm_env.task.random.get_state(),
@@ -468,8 +465,7 @@ class FlatDMControlEnv(DMControlEnv):
         """Continue from what :meth:`simulator_state` returned."""
         dm_env = _dm_environment(self)
         physics = dm_env.physics
-        spec = mujoco.mjtState.mjSTATE_INTEGRATION
-        mujoco.mj_setState(physics.model.ptr, physics.data.ptr, state["physics"], spec)
+        load_mujoco_integration_state(physics.model.ptr, physics.data.ptr, state["physics"])
         # dm_control steps leave the position- and velocity-derived quantities up to date
         physics.forward()
         dm_env._step_count = state["step_count"]
