@@ -10,16 +10,12 @@ from torchrl.data import Bounded, Categorical, Composite
 from torchrl.envs import Transform
 
 from torchrl_tawm.adapters import DtAdapter, check_adapter_name, make_adapter
-from torchrl_tawm.dt import DT_RTOL, check_dt, check_positive_int
+from torchrl_tawm.clocks import EpisodeClocks
+from torchrl_tawm.dt import check_dt, check_positive_int
 from torchrl_tawm.samplers import DtSampler, FixedDt, check_balanced_draws
 from torchrl_tawm.timing import JitterDraws, Latency, LatencyPhases, check_jitter, check_latency
 
 __all__ = ["VariableDtTransform"]
-
-
-def _restart(mask: torch.Tensor, *clocks: torch.Tensor) -> tuple[torch.Tensor, ...]:
-    """Each clock set to zero where ``mask`` holds (the elements whose episode or segment restarts)."""
-    return tuple(torch.where(mask, torch.zeros_like(clock), clock) for clock in clocks)
 
 
 class _SeedHook:
@@ -39,7 +35,7 @@ class _SeedHook:
         return self.set_seed(seed, static_seed=static_seed)
 
 
-class VariableDtTransform(JitterDraws, LatencyPhases, Transform):
+class VariableDtTransform(EpisodeClocks, JitterDraws, LatencyPhases, Transform):
     """Draws a time step Δt per episode, applies it to the simulator, and writes ``"dt"``.
 
     On every reset, *before* the base environment resets, a Δt is drawn from
@@ -484,15 +480,11 @@ class VariableDtTransform(JitterDraws, LatencyPhases, Transform):
         if self._dt is None or mask is None:
             self._nominal = new_dt
             self._dt = self._realize(new_dt)
-            self._elapsed = torch.zeros(new_dt.shape, dtype=torch.float64, device=new_dt.device)
-            self._steps = torch.zeros(new_dt.shape, dtype=torch.int64, device=new_dt.device)
-            self._segment = (self._steps.clone(), self._elapsed.clone())
             mask = None
         else:
             self._nominal = torch.where(mask, new_dt, self._nominal)
             self._dt = torch.where(mask, self._realize(self._nominal), self._dt)
-            self._elapsed, self._steps = _restart(mask, self._elapsed, self._steps)
-            self._segment = _restart(mask, *self._segment)
+        self._start_clocks(mask)
         if self.latency is not None:
             self._reset_latency(mask)
         adapter.apply(self._dt, mask)
@@ -523,24 +515,7 @@ class VariableDtTransform(JitterDraws, LatencyPhases, Transform):
         if self.latency is not None:
             next_tensordict, span = self._second_phase(next_tensordict)
         self.num_steps += 1
-        if self.max_time is not None or self.max_steps is not None:
-            # The clocks are kept only for an episode limit: they cost a third of this method.
-            self._steps = self._steps + 1
-            over = torch.zeros_like(self._steps, dtype=torch.bool)
-            if self.max_time is not None:
-                self._elapsed = self._elapsed + span.to(torch.float64)
-                # Δt is float32: DT_RTOL absorbs its rounding over an episode (dt.episode_steps).
-                over = self._elapsed >= self.max_time * (1 - DT_RTOL)
-                if self.min_steps is not None:
-                    over = over & (self._steps >= self.min_steps)
-            if self.max_steps is not None:
-                over = over | (self._steps >= self.max_steps)
-            truncated = next_tensordict.get(self.truncated_key, None)
-            shape = next_tensordict.get("done").shape
-            over = over.reshape(shape)
-            truncated = over if truncated is None else truncated | over
-            next_tensordict.set(self.truncated_key, truncated)
-            next_tensordict.set("done", next_tensordict.get("done") | over)
+        self._end_episodes(next_tensordict, span)
         if self.redraws:
             self._redraw(span)
         if self.jitter is not None:  # the next decision's interval, drawn as this one ends
@@ -555,26 +530,6 @@ class VariableDtTransform(JitterDraws, LatencyPhases, Transform):
             next_tensordict.set(self.latency_key, self._latency.clone())
             next_tensordict.set(self.prev_action_key, self._prev_action.clone())
         return next_tensordict
-
-    def _redraw(self, span: torch.Tensor) -> None:
-        """Draw a new Δt where a segment has just ended and apply it from the next decision."""
-        steps, elapsed = self._segment
-        steps = steps + 1
-        if self.segment_steps is not None:
-            due = steps >= self.segment_steps
-        else:
-            elapsed = elapsed + span.to(torch.float64)
-            due = elapsed >= self.segment_time * (1 - DT_RTOL)
-        if due.any():
-            # a draw for every element, as at a reset, so the stream does not depend on which
-            new_dt = self._draw(self._dt.shape[:-1], self._dt.device)
-            everywhere = bool(due.all())
-            self._nominal = new_dt if everywhere else torch.where(due, new_dt, self._nominal)
-            if self.jitter is None:  # with jitter, _step applies every element's next interval
-                self._dt = self._nominal
-                self.adapter.apply(self._dt, None if everywhere else due)
-            steps, elapsed = _restart(due, steps, elapsed)
-        self._segment = (steps, elapsed)
 
     # ------------------------------------------------------------------ specs
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
