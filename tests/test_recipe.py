@@ -681,6 +681,27 @@ def test_a_simulated_time_budget_is_the_steps_whose_data_span_it(tmp_path):
     assert result.returncode == 2 and "two budgets: give one" in result.stderr
 
 
+def test_meta_world_decision_span_is_the_simulators_clock():
+    pytest.importorskip("metaworld")
+    from recipe.coverage import steps_for_simulated_time
+    from recipe.envs import decision_span, make_env, make_sampler
+
+    from torchrl_tawm.envs.metaworld import simulated_time
+
+    cfg = compose_cfg("env=metaworld", "env.task=reach", "model=baseline")
+    env = make_env(cfg, make_sampler(cfg, 0), 0)
+    td = env.reset()
+    start = simulated_time(env)
+    env.rollout(4, auto_reset=False, tensordict=td)
+    # the MuJoCo clock advances decision_span x Δt per decision, which the records count
+    assert simulated_time(env) - start == pytest.approx(4 * decision_span(cfg.env) * 0.0025)
+    env.close()
+    assert steps_for_simulated_time(cfg, 4.99) == 200  # 25 ms a decision at 2.5 ms
+    assert decision_span(compose_cfg().env) == 1.0
+    with pytest.raises(ValueError, match="decision_span must be positive"):
+        decision_span(compose_cfg("+env.decision_span=0").env)
+
+
 def test_dmc_workers_whose_episodes_end_at_different_steps_step_on():
     from recipe.envs import make_env, make_sampler
 

@@ -25,7 +25,15 @@ from torchrl.checkpoint import Checkpoint
 from torchrl_tawm.dt import DT_RTOL
 
 from .checkpoints import intact_checkpoint
-from .envs import describe_draw, episode_steps, make_env, make_sampler, redraws, train_range
+from .envs import (
+    decision_span,
+    describe_draw,
+    episode_steps,
+    make_env,
+    make_sampler,
+    redraws,
+    train_range,
+)
 
 #: the columns of a run's budget row (``budgets.csv``)
 BUDGET_FIELDS = (
@@ -126,7 +134,8 @@ def run_coverage(run_dir: str | Path) -> tuple[dict, list[dict]]:
     dt = data["dt"].reshape(-1)
     episode = data["collector", "traj_ids"].reshape(-1)
     name, model, seed = run_dir.name, str(cfg.model.name), int(cfg.seed)
-    seconds = float(dt.double().sum())
+    span = decision_span(cfg.env)  # simulated seconds per second of Δt
+    seconds = float(dt.double().sum()) * span
     budget = {
         "run": name,
         "model": model,
@@ -135,11 +144,11 @@ def run_coverage(run_dir: str | Path) -> tuple[dict, list[dict]]:
         "updates": int(state["updates"]),
         "episodes": int(episode.unique().numel()),
         "simulated_time": round(seconds, 4),
-        "mean_dt": round(seconds / max(1, length), 6),
+        "mean_dt": round(seconds / span / max(1, length), 6),
         "buffer_transitions": length,
     }
     bins = [
-        dict(zip(BIN_FIELDS, (name, model, seed, low, high, n, k, round(t, 4)), strict=True))
+        dict(zip(BIN_FIELDS, (name, model, seed, low, high, n, k, round(t * span, 4)), strict=True))
         for low, high, n, k, t in histogram(dt, episode, octave_edges(*train_range(cfg)))
     ]
     return budget, bins
@@ -178,16 +187,16 @@ def steps_for_simulated_time(cfg, seconds: float) -> int:
             f"{workers} worker(s)."
         )
     seed = int(cfg.seed)
+    span = decision_span(cfg.env)
     env = make_env(cfg, make_sampler(cfg, seed), seed)
     spanned, steps = 0.0, 0
     try:
         while spanned < seconds * (1 - 1e-9):
             dt = env.reset()["dt"].reshape(-1)[:1].double()  # float32, as the buffer holds it
-            per_step = float(dt)
-            length = episode_steps(cfg, per_step)
-            needed = math.ceil((seconds - spanned) / per_step * (1 - 1e-9))
+            length = episode_steps(cfg, float(dt))
+            needed = math.ceil((seconds - spanned) / (float(dt) * span) * (1 - 1e-9))
             take = min(length, needed)
-            spanned += float(dt.expand(take).sum())
+            spanned += float(dt.expand(take).sum()) * span
             steps += take
     finally:
         env.close()

@@ -173,6 +173,18 @@ def episode_steps(cfg: DictConfig, dt: float) -> int:
     return _episode_steps(dt, limits["max_time"], limits["min_steps"], limits["max_steps"])
 
 
+def decision_span(env_cfg: DictConfig) -> float:
+    """The simulated seconds of one decision per second of Δt: the env config's ``decision_span``.
+
+    1 where ``"dt"`` is the decision's interval (Pendulum, DMC, the PDEs); Meta-World's Δt is
+    the MuJoCo timestep and a decision is two raw steps of 5 frames, 10·Δt.
+    """
+    span = float(env_cfg.get("decision_span", 1))
+    if not span > 0:
+        raise ValueError(f"env.decision_span must be positive, got {span}.")
+    return span
+
+
 def train_dt(cfg: DictConfig) -> float:
     """The Δt a fixed-rate model was trained at (its ``fixed_dt``, else the env's default)."""
     fixed = cfg.model.get("fixed_dt")

@@ -17,6 +17,8 @@ dt_max_schedule:        # training steps -> Δt_max, widening over the first 200
   200000: 0.05
 eval_dts: [0.001, 0.0025, 0.005, 0.01, 0.02, 0.03, 0.05]
 episode_decisions: 100
+decision_span: 10       # a decision spans 10·Δt of simulated time (recipe.envs.decision_span; the
+                        # training records' simulated time counts it)
 action_repeat: 2
 preset: 5M
 total_steps: 1500000
