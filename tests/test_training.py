@@ -8,6 +8,7 @@ import os
 import signal
 
 import pytest
+import torch
 from helpers import compose_cfg
 from torchrl.checkpoint import Checkpoint, resolve_checkpoint_path
 from torchrl.trainers.algorithms import TdMpc2Trainer
@@ -51,6 +52,42 @@ def test_trainer_carries_the_recipe_settings_and_the_update_count(tmp_path, capf
     )
     err = capfd.readouterr().err
     assert "60/60" in err and "step/s" in err and "ret=" in err and "dt=" in err
+
+
+def test_the_single_collector_skips_its_weight_sync_and_learns_the_same(tmp_path):
+    from recipe.training import TrainingRun
+    from torchrl.trainers import UpdateWeights
+
+    from torchrl_tawm._upstream import post_step_hooks
+
+    def final_weights(sync: bool):
+        run = TrainingRun(
+            compose_cfg("total_steps=60", "progress=false", f"run_dir={tmp_path / str(sync)}")
+        )
+        make_trainer, syncs = run.make_trainer, []
+
+        def make():
+            trainer = make_trainer()
+            (hook,) = [h for h in post_step_hooks(trainer) if isinstance(h, UpdateWeights)]
+            assert hook.update_weights_interval > 60  # never within the run
+            if sync:  # as TdMpc2Trainer registers it: every batch
+                hook.update_weights_interval = 1
+            update = trainer.collector.update_policy_weights_
+            trainer.collector.update_policy_weights_ = lambda *a, **k: (
+                syncs.append(1),
+                update(*a, **k),
+            )
+            return trainer
+
+        run.make_trainer = make
+        run.run()
+        return run.loss.state_dict(), len(syncs)
+
+    synced, n_synced = final_weights(True)
+    skipped, n_skipped = final_weights(False)
+    assert n_synced == 60 and n_skipped == 0
+    assert synced.keys() == skipped.keys()
+    assert all(torch.equal(synced[k], skipped[k]) for k in synced)
 
 
 def test_progress_false_shows_no_bar(tmp_path, capfd):

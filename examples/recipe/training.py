@@ -20,6 +20,7 @@ remaining time measured on the learning steps.
 
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
@@ -157,10 +158,10 @@ class TrainingRun:
         batch's number of updates (seed phase, burst, ``updates_per_step``), count
         episodes and updates, log, checkpoint and drive the progress bar. Its own
         progress bar, checkpointing, seed pretraining and loss logging are off. Its
-        weight-sync hook stays: after each batch it copies the planner's weights onto
-        themselves (the collector's policy is the learner's planner), about 2 ms; with
-        ``collector=multi`` or ``ray`` it sends them to the workers every
-        ``collector.sync_every`` batches (docs/scale-out.md).
+        weight-sync hook sends the planner's weights to the ``collector=multi`` or ``ray``
+        workers every ``collector.sync_every`` batches (docs/scale-out.md); with the single
+        collector, whose policy is the learner's planner, it would copy them onto themselves
+        and never runs.
         """
         cfg = self.cfg
         collected, total = int(self.run_state["collected_frames"]), int(cfg.total_steps)
@@ -198,11 +199,13 @@ class TrainingRun:
             auto_log_optim_steps=False,
         )
         trainer.collected_frames = collected
-        if self.kind != "single":
-            # the trainer registers its UpdateWeights hook with an interval of one batch
-            for hook in post_step_hooks(trainer):
-                if isinstance(hook, UpdateWeights):
-                    hook.update_weights_interval = int(cfg.collector.sync_every)
+        # the trainer registers its UpdateWeights hook with an interval of one batch; the
+        # single collector's policy is the learner's planner (TdMpc2Trainer checks it), so
+        # its sync copies the weights onto themselves: never run (about 1 ms a step)
+        interval = sys.maxsize if self.kind == "single" else int(cfg.collector.sync_every)
+        for hook in post_step_hooks(trainer):
+            if isinstance(hook, UpdateWeights):
+                hook.update_weights_interval = interval
         trainer.register_op("batch_process", self._schedule_updates)
         trainer.register_op("pre_steps_log", self._record_episodes)
         trainer.register_op("post_optim", self._count_update)
