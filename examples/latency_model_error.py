@@ -56,6 +56,8 @@ WAYS = {"one step of Δt": False, "two phases": True}
 
 def slices(rollout: TensorDict, horizon: int) -> TensorDict:
     """Every sub-trajectory of ``horizon`` transitions inside one episode of ``rollout`` ``[E, T]``."""
+    if rollout.ndim == 1:  # one environment: [T]
+        rollout = rollout.unsqueeze(0)
     done = rollout.get(("next", "done")).squeeze(-1)
     pieces = []
     for episode in range(rollout.shape[0]):

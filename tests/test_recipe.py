@@ -894,3 +894,28 @@ def test_timing_report_sets_the_conditions_side_by_side(tmp_path):
     (tmp_path / "study" / "odd" / "runs").mkdir(parents=True)
     with pytest.raises(ValueError, match="odd is not a condition folder"):
         timing_report([str(tmp_path / "study")])
+
+
+def test_latency_model_error_scores_both_ways_on_late_command_data(tmp_path):
+    import latency_model_error
+    from recipe.training import TrainingRun
+
+    from torchrl_tawm import read_csv
+
+    TrainingRun(
+        compose_cfg("total_steps=60", "progress=false", f"run_dir={tmp_path / 'run'}")
+    ).run()
+    latency_model_error.main(
+        [str(tmp_path / "run"), "--out", str(tmp_path / "out"), "--dt", "0.1",
+         "--fractions", "0.5", "--episodes", "1"]
+    )  # fmt: skip
+    rows = read_csv(tmp_path / "out" / "latency_model_error.csv")
+    assert [r["way"] for r in rows] == list(latency_model_error.WAYS)
+    # 2-s episodes at 0.1 s: 20 transitions, 18 sub-trajectories of the tiny preset's 3
+    assert {r["slices"] for r in rows} == {"18"} and {r["latency_fraction"] for r in rows} == {
+        "0.5"
+    }
+    one, two = (float(r["consistency"]) for r in rows)
+    assert one > 0 and two > 0 and one != two
+    table = (tmp_path / "out" / "latency_model_error.md").read_text()
+    assert "| tawm-euler | 0.5 | two phases |" in table and "Commit:" in table
