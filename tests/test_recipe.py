@@ -120,8 +120,9 @@ def test_sweep_writes_csv_and_plot(tmp_path):
     assert (tmp_path / "out" / "sweep.png").stat().st_size > 10_000
     report = (tmp_path / "out" / "sweep.md").read_text()
     assert report.startswith("# Pendulum-v1 Δt sweep\n")
-    table = report.split("## Claims")[0].splitlines()
-    assert sum(line.count("(n=3)") for line in table if line.startswith("|")) == 6
+    table, acting = report.split("## Claims")[0].split("How hard each model acts")
+    for cells in (table, acting):  # the metric's table, then action_rms's
+        assert sum(line.count("(n=3)") for line in cells.splitlines() if line.startswith("|")) == 6
     # the claims: 0.2 s above the training Δt against both variants; at 0.05 s the two
     # variants are one policy on the same episodes, one claim
     assert report.count("| 0.2 | tawm-euler | baseline-") == 2
