@@ -111,15 +111,19 @@ def test_the_protocol_helpers_examples_hold(module):
     assert result.attempted > 0 and result.failed == 0
 
 
-def test_the_pde_pages_action_scale_table_is_its_records():
-    # docs/pde.md's table of open-loop actions on Wave: each cell from action_scale.csv
+@pytest.mark.parametrize(
+    "env, label",
+    [("pde-wave", "Wave"), ("pde-burgers", "Burgers"), ("pde-allen-cahn", "Allen-Cahn")],
+)
+def test_the_pde_pages_action_scale_tables_are_their_records(env, label):
+    # docs/pde.md's tables of open-loop actions: each cell from action_scale.csv
     cells = {
         (row["policy"], float(row["dt"])): row
         for row in read_csv(ROOT / "results" / "pde-action-scale" / "action_scale.csv")
-        if row["env"] == "pde-wave"
+        if row["env"] == env
     }
     text = (ROOT / "docs" / "pde.md").read_text()
-    table = text.split("| Wave, Δt [s] |", 1)[1].split("\n\n", 1)[0].splitlines()[2:]
+    table = text.split(f"| {label}, Δt [s] |", 1)[1].split("\n\n", 1)[0].splitlines()[2:]
     assert len(table) >= 3
     for line in table:
         dt, zero, small, large, uniform, growth, beyond = (
@@ -130,5 +134,6 @@ def test_the_pde_pages_action_scale_table_is_its_records():
                               ("uniform", uniform)):  # fmt: skip
             assert f"{-float(cells[policy, dt]['time_avg_reward']):.2f}" == shown, (policy, dt)
         row = cells["uniform", dt]
-        assert f"{float(row['last_state_cost']) / float(row['first_state_cost']):.0f} ×" == growth
+        ratio = float(row["last_state_cost"]) / float(row["first_state_cost"])
+        assert (f"{ratio:.0f} ×" if ratio >= 10 else f"{ratio:.2f} ×") == growth, (dt, growth)
         assert f"{100 * float(row['value_beyond_support']):.0f} %" == beyond
