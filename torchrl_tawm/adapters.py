@@ -18,9 +18,7 @@ give the subclass an :attr:`~DtAdapter.auto_priority` and a
 :meth:`~DtAdapter.detect` so that ``adapter="auto"`` picks it (environment
 families of :mod:`torchrl_tawm.envs` register theirs this way).
 
-Beside them, the helpers that reach a simulator: :func:`find_simulator`, and MuJoCo's
-integration state (:func:`mujoco_integration_state`), which a checkpoint keeps to continue an
-episode in progress. This module knows nothing of models.
+This module knows nothing of models.
 """
 
 from __future__ import annotations
@@ -45,8 +43,6 @@ __all__ = [
     "MuJoCoTimestepAdapter",
     "MuJoCoSubstepAdapter",
     "find_simulator",
-    "mujoco_integration_state",
-    "load_mujoco_integration_state",
     "make_adapter",
     "check_adapter_name",
     "ADAPTERS",
@@ -88,44 +84,6 @@ def _is_mujoco(sim: Any) -> bool:
     except ImportError:  # pragma: no cover - mujoco is a dependency
         return False
     return isinstance(getattr(sim, "model", None), mujoco.MjModel) and hasattr(sim, "data")
-
-
-def mujoco_integration_state(model: Any, data: Any) -> Any:
-    """MuJoCo's integration state of ``data`` (``mjSTATE_INTEGRATION``), as a numpy array.
-
-    Everything the next ``mj_step`` depends on (time, positions, velocities, actuator
-    activations, controls, warm start, ...): :func:`load_mujoco_integration_state` on a model
-    of the same task continues bit for bit. ``model`` and ``data`` are ``mujoco.MjModel`` /
-    ``mujoco.MjData`` or their pointers (dm_control's ``physics.model.ptr``).
-
-    Examples:
-        >>> import mujoco
-        >>> from torchrl_tawm.adapters import load_mujoco_integration_state, mujoco_integration_state
-        >>> model = mujoco.MjModel.from_xml_string(
-        ...     "<mujoco><worldbody><body><joint/><geom size='.1'/></body></worldbody></mujoco>"
-        ... )
-        >>> data = mujoco.MjData(model)
-        >>> data.qvel[:] = 1.0
-        >>> state = mujoco_integration_state(model, data)
-        >>> mujoco.mj_step(model, data); after = data.qpos.copy()
-        >>> load_mujoco_integration_state(model, data, state); mujoco.mj_step(model, data)
-        >>> bool((data.qpos == after).all())
-        True
-    """
-    import mujoco
-    import numpy as np
-
-    spec = mujoco.mjtState.mjSTATE_INTEGRATION
-    state = np.empty(mujoco.mj_stateSize(model, spec))
-    mujoco.mj_getState(model, data, state, spec)
-    return state
-
-
-def load_mujoco_integration_state(model: Any, data: Any, state: Any) -> None:
-    """Set ``data`` to a :func:`mujoco_integration_state`; derived quantities follow at the next step."""
-    import mujoco
-
-    mujoco.mj_setState(model, data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
 
 
 class DtAdapter(abc.ABC):

@@ -37,7 +37,7 @@ from torchrl.envs import EnvBase, GymWrapper, SerialEnv, TransformedEnv
 
 from torchrl_tawm import TAWMParts, VariableDtTransform
 from torchrl_tawm._upstream import collector_carrier, serial_workers, trajectory_pool, wrapped_env
-from torchrl_tawm.adapters import load_mujoco_integration_state, mujoco_integration_state
+from torchrl_tawm.mujoco_state import load_mujoco_integration_state, mujoco_integration_state
 
 from .checkpoints import (
     checkpoint_dir,

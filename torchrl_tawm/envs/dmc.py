@@ -51,8 +51,9 @@ from torchrl.data.utils import numpy_to_torch_dtype_dict
 from torchrl.envs import DMControlEnv, EnvBase
 from torchrl.envs.batched_envs import BatchedEnvBase
 
-from torchrl_tawm.adapters import DtAdapter, load_mujoco_integration_state, mujoco_integration_state
+from torchrl_tawm.adapters import DtAdapter
 from torchrl_tawm.dt import DT_RTOL, check_positive_int
+from torchrl_tawm.mujoco_state import load_mujoco_integration_state, mujoco_integration_state
 
 __all__ = [
     "ACTION_REPEAT",
