@@ -12,9 +12,13 @@
 #   updates (6.7 % of the paper's 1.5M; TD-MPC2's published runs reach 0.9-1.0 success on
 #   faucet-open and 0.7-1.0 on box-close by 100k), 1000 random seed steps and the burst of 1000
 #   updates (TD-MPC2's), fresh training seeds 100-102.
-# - Evaluation: the paper's seven Δt (1, 2.5, 5, 10, 20, 30, 50 ms), 10 episodes per seed and Δt
-#   from the test initial states, TD-MPC2 repeating its actions and planning with adjusted model
-#   steps; success (at an episode's last step) and return recorded per episode.
+# - Evaluation: the paper's seven Δt (1, 2.5, 5, 10, 20, 30, 50 ms), 30 episodes per seed and Δt
+#   from the test initial states (the paper has 10), TD-MPC2 repeating its actions and planning
+#   with adjusted model steps; success (at an episode's last step) and return recorded per
+#   episode. Why 30: success is judged with the rate interval (torchrl_tawm.claims, Holm over
+#   the 12 claims); at 3 seeds × 10 episodes even 10/10 against 0/10 on every seed gives
+#   p = 0.003 against Holm's first step of 0.0021, so no claim could be shown; at 30 episodes
+#   that p is 0.0004. Decided before any sweep ran (the first seed was in training).
 # One seed per group, its two runs side by side (about 100k / 22 steps/s = 76 min each on a
 # shared core, benchmarks/bench_training.py, then the sweeps); each finished seed's sweeps and
 # training records (coverage included) land under $OUT/runs and $OUT/coverage before the next
@@ -39,7 +43,7 @@ for seed in $SEEDS; do
         echo "seed $seed: committed, skipped"; continue
     fi
     python examples/main_job.py env=metaworld env.task="$TASK" env.dt_max_schedule=null \
-        --steps 100000 --variants baseline tawm-euler --seeds "$seed" --episodes 10 \
+        --steps 100000 --variants baseline tawm-euler --seeds "$seed" --episodes 30 \
         --episode-set test --out "$OUT" --runs "$RUNS" --resume --jobs 2
     echo "seed $seed done $(( $(date +%s) - start ))s"
 done
