@@ -35,7 +35,13 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 from omegaconf import DictConfig  # noqa: E402
-from recipe.config import CONFIG_DIR, compose_config, env_margin, task_name  # noqa: E402
+from recipe.config import (  # noqa: E402
+    CONFIG_DIR,
+    compose_config,
+    env_margin,
+    env_rate_margins,
+    task_name,
+)
 from recipe.coverage import BUDGETS, budgets_note, write_coverage  # noqa: E402
 from recipe.envs import train_range  # noqa: E402
 from recipe.study import (  # noqa: E402
@@ -290,7 +296,9 @@ def report(study: Study, rows: list[dict], budgets: str, elapsed: float) -> None
         f"95% CI (n episodes). "
         + describe_training(study.models, float(cfg.env.default_dt), train_range(cfg))
         + ("" if args.simulated_time is not None else describe_budget(cfg.env, study.steps))
-        + f" Margin of the claims at and below the training Δt: {env_margin(cfg.env):g}."
+        + f" Margin of the claims at and below the training Δt: {env_margin(cfg.env):g}"
+        + "".join(f", on {k} {v:g}" for k, v in env_rate_margins(cfg.env).items())
+        + "."
         + budgets
     )
     write_report(
@@ -302,6 +310,7 @@ def report(study: Study, rows: list[dict], budgets: str, elapsed: float) -> None
         command=study.command,
         notes=notes,
         margin=env_margin(cfg.env),
+        rate_margins=env_rate_margins(cfg.env),
     )
 
 

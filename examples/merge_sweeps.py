@@ -12,7 +12,9 @@ the verdict (a reference such as ``zero-action`` is reported beside it). ``--ref
 adds the table of every model's paired difference from one model: a reference swept once
 (zero action) is paired by episode with every training seed, since episode ``i`` starts
 from the same initial state for all of them. The task's training Δt, range, name and
-margin come from an env config (``--env``, Pendulum's by default).
+margin come from an env config (``--env``, Pendulum's by default, with ``--overrides`` such
+as ``env.task=faucet-open``); where the family ends its episodes in a success flag
+(Meta-World), success is judged too, with the rate interval and the task's success margin.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from recipe.config import compose_config, env_margin, task_name  # noqa: E402
+from recipe.config import compose_config, env_margin, env_rate_margins, task_name  # noqa: E402
 from recipe.coverage import budgets_note  # noqa: E402
 from recipe.envs import train_range  # noqa: E402
 from recipe.study import command_line, provenance  # noqa: E402
@@ -53,6 +55,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", required=True, help="output directory")
     parser.add_argument("--env", default="pendulum", help="the env config of the task")
     parser.add_argument(
+        "--overrides",
+        nargs="*",
+        default=[],
+        metavar="KEY=VALUE",
+        help="overrides of that config, e.g. env.task=faucet-open",
+    )
+    parser.add_argument(
         "--train-dt", type=float, default=None, help="the baselines' training Δt (the env's)"
     )
     parser.add_argument("--title", default=None, help="default: '<task> Δt sweep (merged)'")
@@ -77,7 +86,7 @@ def main(argv: list[str] | None = None) -> None:
     models = sorted({row["model"] for row in rows})
     if args.reference is not None and args.reference not in models:
         parser.error(f"--reference {args.reference!r} not among the models {models}")
-    cfg = compose_config([f"env={args.env}"])
+    cfg = compose_config([f"env={args.env}", *args.overrides])
     out = Path(args.out)
     command = command_line(__file__, argv)
     write_report(
@@ -93,6 +102,7 @@ def main(argv: list[str] | None = None) -> None:
         + (budgets_note(args.budgets) if args.budgets else ""),
         reference=args.reference,
         margin=env_margin(cfg.env),
+        rate_margins=env_rate_margins(cfg.env),
     )
 
 

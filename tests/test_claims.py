@@ -227,6 +227,73 @@ def test_bad_verdict_arguments():
         verdict(rows, train_dt=0.1, correction="bonferroni")
     with pytest.raises(ValueError, match=r"level must lie in \(0, 1\)"):
         verdict(rows, train_dt=0.1, level=95)
+    with pytest.raises(ValueError, match=r"interval must be one of \['t', 'rate'\]"):
+        verdict(rows, train_dt=0.1, interval="wilson")
+    scores = rows_of([(*TAWM, lambda dt, s, e: 0.5), (*BASE, lambda dt, s, e: 1.0)], [0.1])
+    with pytest.raises(ValueError, match=r"interval='rate' judges outcomes of 0 or 1.*\[0\.5\]"):
+        verdict(scores, train_dt=0.1, interval="rate")
+
+
+def successes(models, dts, seeds=(0, 1, 2), episodes=10):
+    """``models``: (name, role, succeeded(dt, seed, episode)) → rows with a 0/1 ``success``."""
+    return [
+        dict(model=name, role=role, seed=s, dt=dt, episode=e, success=float(won(dt, s, e)))
+        for name, role, won in models
+        for s in seeds
+        for dt in dts
+        for e in range(episodes)
+    ]
+
+
+def agresti_caffo(wins_a, wins_b, m):
+    pa, pb = (wins_a + 1) / (m + 2), (wins_b + 1) / (m + 2)
+    return pa - pb, (pa * (1 - pa) + pb * (1 - pb)) / (m + 2)
+
+
+def test_a_success_rate_tied_on_every_seed_keeps_its_sampling_width():
+    # both models succeed in all 10 episodes of all 3 seeds: the seeds' differences are all 0,
+    # so the t interval has zero width and "not below" is shown by a margin of 0.02 alone
+    rows = successes([(*TAWM, lambda dt, s, e: True), (*BASE, lambda dt, s, e: True)], [0.1])
+    (flat,) = verdict(rows, train_dt=0.1, margin=0.02, metric="success").claims
+    assert flat.low == flat.high == 0.0 and flat.shown
+    (claim,) = verdict(rows, train_dt=0.1, margin=0.02, metric="success", interval="rate").claims
+    centre, within = agresti_caffo(10, 10, 10)
+    half = stats.t.ppf(0.975, 2) * math.sqrt(within / 3)
+    assert claim.difference == 0.0 and (claim.n, claim.unit) == (3, "seed")
+    assert (claim.low, claim.high) == pytest.approx((centre - half, centre + half))
+    assert claim.p_value == pytest.approx(stats.t.sf((centre + 0.02) / math.sqrt(within / 3), 2))
+    assert not claim.shown and claim.word == "NOT shown not below"
+
+
+def test_a_success_rate_uses_the_seeds_spread_where_it_is_the_wider():
+    # the baseline succeeds in 9, 5 and 1 of 10 episodes on its seeds, TAWM in all: the seeds
+    # disagree far more than 10 episodes' sampling allows, and that spread is the interval's
+    wins = {0: 9, 1: 5, 2: 1}
+    rows = successes([(*TAWM, lambda dt, s, e: True), (*BASE, lambda dt, s, e: e < wins[s])], [0.2])
+    result = verdict(rows, train_dt=0.1, metric="success", interval="rate")
+    (claim,) = result.claims
+    per_seed = [agresti_caffo(10, wins[s], 10) for s in (0, 1, 2)]
+    centres = [c for c, _ in per_seed]
+    spread = stats.tvar(centres)
+    assert spread > sum(v for _, v in per_seed) / 3
+    se = math.sqrt(spread / 3)
+    assert claim.difference == pytest.approx(sum(10 - wins[s] for s in wins) / 30)
+    assert claim.low == pytest.approx(sum(centres) / 3 - stats.t.ppf(0.975, 2) * se)
+    assert claim.p_value == pytest.approx(stats.t.sf(sum(centres) / 3 / se, 2))
+    assert [d for _, d in claim.per_seed] == pytest.approx([0.1, 0.5, 0.9])
+    assert "95% rate intervals" in result.summary
+
+
+def test_a_success_rate_of_one_model_is_judged_on_its_episodes():
+    rows = successes(
+        [(*TAWM, lambda dt, s, e: True), (*BASE, lambda dt, s, e: e < 2)], [0.2], seeds=(0,)
+    )
+    (claim,) = verdict(rows, train_dt=0.1, metric="success", interval="rate").claims
+    centre, within = agresti_caffo(10, 2, 10)
+    assert (claim.n, claim.unit) == (10, "episode")
+    assert claim.low == pytest.approx(centre - stats.norm.ppf(0.975) * math.sqrt(within))
+    assert claim.p_value == pytest.approx(stats.norm.sf(centre / math.sqrt(within)))
+    assert claim.shown
 
 
 def test_a_verdict_is_data():

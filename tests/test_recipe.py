@@ -602,6 +602,56 @@ def test_merge_sweeps_joins_studies_and_refuses_duplicates(tmp_path):
     assert not (tmp_path / "x").exists()  # nothing written for a bad reference
 
 
+def test_merge_sweeps_judges_meta_world_success_with_the_rate_interval(tmp_path):
+    import merge_sweeps
+
+    from torchrl_tawm import write_csv
+
+    def rows(model, role, wins):
+        return [
+            dict(model=model, role=role, integrator="", seed=s, dt=dt, episode=e, return_=0.0,
+                 time_avg_reward=1.0 + 0.1 * e + 0.01 * s, success=float(e < wins(dt)),
+                 steps=100)
+            for s in (100, 101, 102) for dt in (0.0025, 0.02) for e in range(10)
+        ]  # fmt: skip
+
+    write_csv(rows("tawm-euler", "time-aware", lambda dt: 10), tmp_path / "a.csv")
+    write_csv(rows("baseline-repeat", "fixed-dt", lambda dt: 10 if dt < 0.01 else 0), tmp_path / "b.csv")  # fmt: skip
+    csvs = [str(tmp_path / "a.csv"), str(tmp_path / "b.csv")]
+    merge_sweeps.main(
+        [*csvs, "--out", str(tmp_path / "m"), "--env", "metaworld"]
+        + ["--overrides", "env.task=faucet-open"]
+    )
+    report = (tmp_path / "m" / "sweep.md").read_text()
+    assert report.startswith("# metaworld-faucet-open Δt sweep (merged)\n")
+    success = report.split("## Success")[1]
+    # 10 of 10 against 0 of 10 on every seed is shown; the tie at 2.5 ms is not, by 0.0187
+    assert "| 0.02 | tawm-euler | baseline-repeat | +1.000 | [+0.553, +1.114] |" in success
+    assert (
+        "| 0.0025 (train) | tawm-euler | baseline-repeat | +0.000 | [-0.280, +0.280] |" in success
+    )
+    assert "95% rate intervals, Holm over 2 claims, margin 0.0187" in success
+    assert (tmp_path / "m" / "sweep-success.png").stat().st_size > 0
+    # return keeps its t interval and margin 0 (no Meta-World baseline of ours on dev seeds)
+    assert "margin" not in report.split("## Claims")[1].split("## Success")[0]
+    # a task the config states no success margin for is judged with 0; a family without a
+    # success flag gets no success verdict
+    merge_sweeps.main(
+        [
+            *csvs,
+            "--out",
+            str(tmp_path / "h"),
+            "--env",
+            "metaworld",
+            "--overrides",
+            "env.task=hammer",
+        ]
+    )
+    assert "95% rate intervals, Holm over 2 claims)" in (tmp_path / "h" / "sweep.md").read_text()
+    merge_sweeps.main([*csvs, "--out", str(tmp_path / "p")])
+    assert "## Success" not in (tmp_path / "p" / "sweep.md").read_text()
+
+
 def test_recipe_trains_a_few_hundred_steps_on_dmc(tmp_path):
     # DeepMind Control cartpole-swingup, Δt drawn per episode in [0.01, 0.16] s, 2-s episodes
     result = run_train(

@@ -69,6 +69,24 @@ def test_each_margin_follows_the_rule_from_development_records(env, baseline_row
     assert cfg.env.margin == margin
 
 
+@pytest.mark.parametrize("task", ["faucet-open", "box-close"])
+def test_meta_world_success_margins_follow_the_rule_from_published_and_random_records(task):
+    from recipe.config import compose_config, env_rate_margins
+    from recipe.study import margin_by_rule
+
+    cfg = compose_config(["env=metaworld", f"env.task={task}"])
+    published = [
+        row
+        for row in read_csv(ROOT / "results" / "margins" / "metaworld-tdmpc2-published.csv")
+        if row["task"] == task
+    ]
+    assert {row["step"] for row in published} == {"100000"} and len(published) == 3
+    random = read_csv(ROOT / "results" / "margins" / f"metaworld-{task}-random-action.csv")
+    assert {row["episode_set"] for row in random} == {"dev"} and len(random) == 10
+    margin, _, _ = margin_by_rule(published, random, float(cfg.env.default_dt), metric="success")
+    assert env_rate_margins(cfg.env) == {"success": margin}
+
+
 def _reports_text() -> str:
     return "\n".join(report.read_text() for report in REPORTS)
 

@@ -15,6 +15,14 @@ are reported beside the comparison, never one of its sides. :func:`verdict` make
   of ``difference > 0``. **At and below it**, that it is *not below* within the margin
   ``δ``: the test of ``difference > −δ``, δ a practical-equivalence margin stated
   before the study (each env config's ``margin``).
+- **Rates have their own interval.** A success rate (``interval="rate"``, values 0 or 1)
+  gives ties on every seed (all ten episodes succeed for both models) where the t
+  interval has zero width. There each seed's difference is taken Agresti–Caffo's way
+  (one success and one failure added to each model's episodes, so its sampling
+  variance is never zero), and the interval over seeds is Student t whose variance is
+  the larger of the seeds' spread and their mean sampling variance: the equal-weight
+  form of the modified Knapp–Hartung random-effects interval. It is never narrower
+  than what the episodes alone allow.
 - **One family.** Each claim's one-sided p-value is adjusted by Holm's step-down method
   over every claim the verdict makes (``correction="holm"``), and a claim is shown when
   its adjusted p-value is below ``(1 − level) / 2``; without correction that is the
@@ -44,6 +52,8 @@ REGIMES = ("above", "train", "below")
 OUTCOMES = ("shown", "not shown", "not made")
 #: the family-wise corrections :func:`verdict` knows
 CORRECTIONS = ("holm", "none")
+#: the intervals :func:`verdict` knows: Student t over seeds, and the one for 0/1 outcomes
+INTERVALS = ("t", "rate")
 
 
 @dataclass(frozen=True)
@@ -139,6 +149,7 @@ class Verdict:
         margin (float): the margin δ of the claims at and below the training Δt.
         level (float): the confidence level of the intervals.
         correction (str): ``"holm"`` or ``"none"``.
+        interval (str): ``"t"`` or ``"rate"`` (:func:`verdict`).
         unit (str): ``"seed"``, ``"episode"``, or ``"mixed"`` if claims differ.
         references (list of str): the models reported beside the comparison.
         reason (str): why no claim was made at all; empty otherwise.
@@ -164,6 +175,7 @@ class Verdict:
     level: float = 0.95
     correction: str = "holm"
     references: list[str] = field(default_factory=list)
+    interval: str = "t"
     reason: str = ""
 
     @property
@@ -200,7 +212,7 @@ class Verdict:
             unit = "unit: episode (one trained model per method: speaks for those models only)"
         else:
             unit = "units: mixed"
-        how = f"{self.level:.0%} intervals"
+        how = f"{self.level:.0%} {'rate ' if self.interval == 'rate' else ''}intervals"
         if self.correction == "holm":
             how += f", Holm over {len(made)} claim{'s' if len(made) != 1 else ''}"
         if self.margin:
@@ -332,6 +344,37 @@ def _t_test(
     return mean, mean - half, mean + half, p
 
 
+def _rate_test(
+    outcomes: Sequence[tuple[Sequence[float], Sequence[float]]], threshold: float, level: float
+) -> tuple[float, float, float, float]:
+    """Centre, interval ends and the one-sided p-value of ``difference > threshold`` for
+    paired 0/1 outcomes, one ``(candidate's, baseline's)`` pair of lists per seed.
+
+    Each seed's difference and sampling variance are Agresti–Caffo's (one success and one
+    failure added to each side); over several seeds the variance of their mean is the
+    larger of the seeds' spread and their mean sampling variance, over ``n`` (Student t,
+    ``n − 1`` degrees of freedom); one seed is judged on its episodes (normal).
+    """
+    from scipy import stats
+
+    centres, variances = [], []
+    for a, b in outcomes:
+        m = len(a)
+        pa, pb = (sum(a) + 1) / (m + 2), (sum(b) + 1) / (m + 2)
+        centres.append(pa - pb)
+        variances.append((pa * (1 - pa) + pb * (1 - pb)) / (m + 2))
+    k = len(centres)
+    centre = sum(centres) / k
+    within = sum(variances) / k
+    if k >= 2:
+        spread = sum((c - centre) ** 2 for c in centres) / (k - 1)
+        se, dist = math.sqrt(max(spread, within) / k), stats.t(k - 1)
+    else:
+        se, dist = math.sqrt(within), stats.norm
+    half = float(dist.ppf((1 + level) / 2)) * se
+    return centre, centre - half, centre + half, float(dist.sf((centre - threshold) / se))
+
+
 def _regime(dt: float, train_dt: float) -> str:
     if _same_dt(dt, train_dt):
         return "train"
@@ -346,6 +389,7 @@ def verdict(
     level: float = 0.95,
     correction: str = "holm",
     metric: str = "time_avg_reward",
+    interval: str = "t",
 ) -> Verdict:
     """The paper's claims on a sweep's rows, with the trained model as the unit.
 
@@ -363,14 +407,19 @@ def verdict(
         correction (str, optional): ``"holm"`` (Holm's method over every claim made)
             or ``"none"``. Defaults to ``"holm"``.
         metric (str, optional): the column compared. Defaults to ``"time_avg_reward"``.
+        interval (str, optional): ``"t"`` (Student t over the seeds' mean paired
+            differences) or ``"rate"`` (for a metric whose values are 0 or 1, such as
+            ``"success"``: Agresti–Caffo per seed, the modified Knapp–Hartung interval
+            over seeds; the module's docstring says why). Defaults to ``"t"``.
 
     Returns:
         A :class:`Verdict`.
 
     Raises:
         ValueError: if ``train_dt`` is not a positive number of seconds, ``margin``
-            is negative, ``level`` is not in (0, 1), ``correction`` is unknown, or a
-            row has no valid role.
+            is negative, ``level`` is not in (0, 1), ``correction`` or ``interval`` is
+            unknown, a row has no valid role, or ``interval="rate"`` meets a value
+            other than 0 or 1.
 
     Examples:
         >>> from torchrl_tawm.claims import verdict
@@ -397,12 +446,14 @@ def verdict(
         raise ValueError(f"level must lie in (0, 1), got {level!r}.")
     if correction not in CORRECTIONS:
         raise ValueError(f"correction must be one of {list(CORRECTIONS)}, got {correction!r}.")
+    if interval not in INTERVALS:
+        raise ValueError(f"interval must be one of {list(INTERVALS)}, got {interval!r}.")
     rows = _rows(records)
     roles = roles_of(rows)
     candidates = sorted(m for m, r in roles.items() if r == "time-aware")
     baselines = sorted(m for m, r in roles.items() if r == "fixed-dt")
     references = sorted(m for m, r in roles.items() if r == "reference")
-    result = Verdict([], float(margin), level, correction, references)
+    result = Verdict([], float(margin), level, correction, references, interval=interval)
     if not candidates:
         result.reason = f"no time-aware model (a candidate) among the models {roles}"
         return result
@@ -413,6 +464,13 @@ def verdict(
     dts = sorted({float(r["dt"]) for r in rows if r["model"] in compared})
     dts = [dt for i, dt in enumerate(dts) if i == 0 or not _same_dt(dt, dts[i - 1])]
     data = {(m, dt): seed_means(rows, m, dt, metric) for m in compared for dt in dts}
+    if interval == "rate":
+        odd = {v for d in data.values() for eps in d.values() for v in eps.values()} - {0.0, 1.0}
+        if odd:
+            raise ValueError(
+                f"interval='rate' judges outcomes of 0 or 1, but {metric!r} has the values "
+                f"{sorted(odd)[:5]}; use interval='t' for a continuous metric."
+            )
 
     pending: list[dict] = []
     for candidate in candidates:
@@ -421,7 +479,9 @@ def verdict(
                 if _regime(dt, train_dt) != regime:
                     continue
                 for group in _baseline_groups(baselines, dt, data):
-                    pending.append(_claim(candidate, group, dt, regime, data, margin, level))
+                    pending.append(
+                        _claim(candidate, group, dt, regime, data, margin, level, interval)
+                    )
     made = [c for c in pending if c["outcome"] != "not made"]
     if correction == "holm" and made:
         for c, p in zip(made, holm([c["p_value"] for c in made]), strict=True):
@@ -459,6 +519,7 @@ def _claim(
     data: dict[tuple[str, float], dict[int, dict[int, float]]],
     margin: float,
     level: float,
+    interval: str = "t",
 ) -> dict:
     threshold = 0.0 if regime == "above" else -float(margin)
     name = " = ".join(group)
@@ -482,13 +543,14 @@ def _claim(
     if missing:
         claim["reason"] = f"no rows of {' or '.join(missing)} at this Δt"
         return claim
-    per_seed, means_a, means_b = [], [], []
+    per_seed, means_a, means_b, outcomes = [], [], [], []
     for seed in sorted(a.keys() & b.keys()):
         common = sorted(a[seed].keys() & b[seed].keys())
         if common:
             per_seed.append((seed, sum(a[seed][e] - b[seed][e] for e in common) / len(common)))
             means_a.append(sum(a[seed][e] for e in common) / len(common))
             means_b.append(sum(b[seed][e] for e in common) / len(common))
+            outcomes.append(([a[seed][e] for e in common], [b[seed][e] for e in common]))
     if not per_seed:
         claim["reason"] = "no training seed and episode in both"
         return claim
@@ -503,6 +565,16 @@ def _claim(
     claim["per_seed"] = tuple(per_seed)
     claim["candidate_mean"] = sum(means_a) / len(means_a)
     claim["baseline_mean"] = sum(means_b) / len(means_b)
+    if interval == "rate":
+        centre, low, high, p = _rate_test(outcomes, threshold, level)
+        claim.update(
+            difference=sum(d for _, d in per_seed) / len(per_seed),
+            low=low,
+            high=high,
+            p_value=p,
+            outcome="pending",
+        )
+        return claim
     if len(values) < 2:
         claim["difference"] = values[0]
         claim["reason"] = "one observation: no interval"

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 import textwrap
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -331,6 +331,7 @@ def write_report(
     margin: float = 0.0,
     correction: str = "holm",
     metric: str = "time_avg_reward",
+    rate_margins: Mapping[str, float] | None = None,
     echo: bool = True,
 ) -> Verdict:
     """Write a sweep's report under ``out``: ``<name>.csv``, ``<name>.png`` and ``<name>.md``.
@@ -338,7 +339,9 @@ def write_report(
     The markdown holds ``title`` as its heading, the command and notes when given,
     the :func:`markdown_table`, optionally the table of paired differences from
     ``reference``, the table of ``action_rms`` where the rows have it, and the
-    :func:`~torchrl_tawm.claims.verdict` as a table of claims.
+    :func:`~torchrl_tawm.claims.verdict` as a table of claims; then, for each metric of
+    ``rate_margins`` (a 0/1 outcome such as ``"success"``), its table, its plot
+    ``<name>-<metric>.png`` and its own verdict with the rate interval.
 
     Args:
         records: the sweep's rows (or records), each with a ``role``.
@@ -358,10 +361,13 @@ def write_report(
         margin (float, optional): the verdict's margin δ. Defaults to ``0``.
         correction (str, optional): the verdict's correction. Defaults to ``"holm"``.
         metric (str, optional): the column reported. Defaults to ``"time_avg_reward"``.
+        rate_margins (mapping of str to float, optional): 0/1 metrics judged beside
+            ``metric``, each with its margin δ, in a family of its own
+            (``interval="rate"``). Defaults to none.
         echo (bool, optional): print the table and the verdict. Defaults to ``True``.
 
     Returns:
-        The :class:`~torchrl_tawm.claims.Verdict`.
+        The :class:`~torchrl_tawm.claims.Verdict` on ``metric``.
 
     Examples:
         >>> import tempfile
@@ -417,8 +423,34 @@ def write_report(
         head += (
             f"References (beside the comparison, not in it): {', '.join(result.references)}.\n\n"
         )
-    (out / f"{name}.md").write_text(head + table + "\n## Claims\n\n" + result.table())
+    text = head + table + "\n## Claims\n\n" + result.table()
+    said = [*result.lines()]
+    for rate, rate_margin in (rate_margins or {}).items():
+        plot_sweep(
+            rows,
+            out / f"{name}-{rate}.png",
+            metric=rate,
+            title=f"{title}: {rate}",
+            train_dt=float(train_dt),
+            train_label=f"fixed-Δt training Δt ({float(train_dt):g} s)",
+            train_range=train_range,
+        )
+        judged = _claims.verdict(
+            rows,
+            train_dt=float(train_dt),
+            margin=rate_margin,
+            correction=correction,
+            metric=rate,
+            interval="rate",
+        )
+        text += (
+            f"\n## {rate.capitalize()}\n\n{markdown_table(rows, rate)}\n"
+            f"Claims on {rate} (a family of their own; the rate interval of "
+            f"`torchrl_tawm.claims`):\n\n{judged.table()}"
+        )
+        said += [f"{rate}: {line}" for line in judged.lines()]
+    (out / f"{name}.md").write_text(text)
     if echo:
         print(table)
-        print("\n".join(result.lines()))
+        print("\n".join(said))
     return result

@@ -56,6 +56,19 @@ def env_margin(env_cfg: DictConfig) -> float:
     return 0.0 if margin is None else float(margin)
 
 
+def env_rate_margins(env_cfg: DictConfig) -> dict[str, float]:
+    """``{"success": δ}`` for a family whose episodes end in a success flag, else ``{}``.
+
+    The env config's ``success_margins`` states δ per task by the same rule as
+    :func:`env_margin` (docs/results.md); a task it does not name is judged with ``0``.
+    """
+    margins = env_cfg.get("success_margins")
+    if margins is None:
+        return {}
+    margin = margins.get(str(env_cfg.get("task")))
+    return {"success": 0.0 if margin is None else float(margin)}
+
+
 def collector_kind(cfg: DictConfig) -> str:
     """``cfg.collector.kind``: ``"single"``, ``"multi"`` or ``"ray"``."""
     return str(cfg.collector.kind)

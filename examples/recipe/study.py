@@ -201,15 +201,19 @@ MARGIN_FRACTION = 0.02
 
 
 def margin_by_rule(
-    baseline_rows: Sequence[dict], random_rows: Sequence[dict], train_dt: float
+    baseline_rows: Sequence[dict],
+    random_rows: Sequence[dict],
+    train_dt: float,
+    metric: str = "time_avg_reward",
 ) -> tuple[float, float, float]:
     """The margin δ of every task's rule, and the two means it comes from.
 
-    δ = :data:`MARGIN_FRACTION` × |baseline − random|, each the mean time-averaged reward at
-    the baseline's training Δt on the development set: the baseline's rows (role
-    ``fixed-dt``) over the development training seeds, the random actions' over the same
-    initial states (``reference_sweep.py --policy random``). Rounded to four decimals, as the
-    env configs state it.
+    δ = :data:`MARGIN_FRACTION` × |baseline − random|, each the mean ``metric`` at the
+    baseline's training Δt on the development set: the baseline's rows (role ``fixed-dt``)
+    over the development training seeds, the random actions' over the same initial states
+    (``reference_sweep.py --policy random``). Rounded to four decimals, as the env configs
+    state it. Where no baseline of ours was trained on the development seeds (Meta-World's
+    success), the baseline's rows are TD-MPC2's published ones at the study's budget.
 
     Examples:
         >>> base = [{"role": "fixed-dt", "dt": "0.05", "time_avg_reward": v} for v in (-0.3, -0.5)]
@@ -222,7 +226,7 @@ def margin_by_rule(
 
     def mean(rows: Sequence[dict], role: str) -> float:
         values = [
-            float(r["time_avg_reward"])
+            float(r[metric])
             for r in rows
             if r["role"] == role and math.isclose(float(r["dt"]), train_dt, rel_tol=DT_RTOL)
         ]

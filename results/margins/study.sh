@@ -16,3 +16,12 @@ for task in wave:0.1 allen-cahn:0.01 burgers:0.05; do
     python examples/reference_sweep.py env=pde-${task%:*} --policy random --dts ${task#*:} \
         --episodes 10 --out results/margins --name pde-${task%:*}-random-action
 done
+# Meta-World (issue 27), judged on success: no TD-MPC2 of ours is trained on the development
+# seeds, so the baseline's side of the rule is TD-MPC2's published success at the studies'
+# 100k steps (metaworld-tdmpc2-published.csv, its seeds 1-3) and the random side is measured
+# here; env/metaworld.yaml's success_margins. Return on Meta-World has no published baseline
+# and keeps margin 0 (env margin null). Stated before the first Meta-World sweep.
+for task in faucet-open box-close; do
+    python examples/reference_sweep.py env=metaworld env.task=$task --policy random --dts 0.0025 \
+        --episodes 10 --out results/margins --name metaworld-$task-random-action
+done

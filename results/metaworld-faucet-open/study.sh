@@ -27,8 +27,9 @@
 # session), and --resume continues a run cut short from its last checkpoint while its folder
 # is there (exact, docs/reliability.md).
 # When every seed is in, the merged report (the seed-level verdict on success and on return):
-#     python examples/merge_sweeps.py $OUT/runs/*.csv --env metaworld --out $OUT \
-#         --budgets $OUT/coverage/budgets.csv ...
+#     python examples/merge_sweeps.py $OUT/runs/*.csv --env metaworld --overrides env.task=$TASK \
+#         --out $OUT --budgets $OUT/coverage/budgets.csv ...
+# (success with the rate interval and env/metaworld.yaml's success margin, docs/results.md).
 # Run from the repository root in the README's environment:
 #     bash results/metaworld-faucet-open/study.sh            (TASK=box-close OUT=... for the other)
 set -e
