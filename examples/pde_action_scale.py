@@ -36,7 +36,7 @@ from recipe.envs import episode_steps, make_env  # noqa: E402
 from recipe.study import command_line, current_commit  # noqa: E402
 
 from torchrl_tawm import FixedDt, make_q_ensemble, tdmpc2_discount  # noqa: E402
-from torchrl_tawm.evaluation import closing  # noqa: E402
+from torchrl_tawm.episodes import closing  # noqa: E402
 
 TASKS = ("pde-wave", "pde-burgers", "pde-allen-cahn")
 #: the action policies: (name, σ of the Gaussian, or "uniform", or 0 for no action)

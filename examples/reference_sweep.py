@@ -35,7 +35,7 @@ from recipe.study import command_line  # noqa: E402
 from recipe.sweep import run_agents  # noqa: E402
 
 from torchrl_tawm import FixedDt, SweepAgent, write_csv  # noqa: E402
-from torchrl_tawm.evaluation import closing  # noqa: E402
+from torchrl_tawm.episodes import closing  # noqa: E402
 
 #: each reference's model name in the sweep's records
 REFERENCES = {"zero": "zero-action", "random": "random-action"}

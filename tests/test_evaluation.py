@@ -8,7 +8,8 @@ from torchrl.collectors import RandomPolicy
 from torchrl.envs import GymEnv, SerialEnv, TransformedEnv
 
 from torchrl_tawm import FixedDt, VariableDtTransform, read_csv, write_csv
-from torchrl_tawm.evaluation import SweepAgent, dt_sweep, run_episodes
+from torchrl_tawm.episodes import run_episodes
+from torchrl_tawm.evaluation import SweepAgent, dt_sweep
 from torchrl_tawm.report import (
     confidence_interval,
     markdown_table,

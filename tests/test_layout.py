@@ -29,6 +29,7 @@ ALLOWED = {
     "records": set(),
     "claims": {"dt", "records"},
     "report": {"dt", "records", "claims"},
+    "episodes": set(),
 }
 #: evaluation sits on top of the core (but runs any environment it is given)
 ALLOWED["evaluation"] = set(ALLOWED) - {"envs"}

@@ -24,11 +24,11 @@ from torchrl_tawm.builders import (
 )
 from torchrl_tawm.claims import Claim, Verdict, verdict
 from torchrl_tawm.dt import check_dt, log_time
+from torchrl_tawm.episodes import run_episodes
 from torchrl_tawm.evaluation import (
     SweepAgent,
     dt_sweep,
     fixed_dt_agents,
-    run_episodes,
     time_aware_agent,
 )
 from torchrl_tawm.loss import TAWMLoss, tdmpc2_discount

@@ -22,7 +22,7 @@ ROLES = ("time-aware", "fixed-dt", "reference")
 
 #: The columns of a sweep's CSV, in order. ``episode_set`` names the initial states the
 #: episodes were drawn from (``"dev"``: settings are chosen on them; ``"test"``: held out);
-#: ``action_rms`` how hard the policy acted (:func:`~torchrl_tawm.evaluation.run_episodes`),
+#: ``action_rms`` how hard the policy acted (:func:`~torchrl_tawm.episodes.run_episodes`),
 #: empty in the CSVs written before it was recorded.
 FIELDS = (
     "model",
