@@ -14,18 +14,18 @@ from omegaconf import DictConfig, OmegaConf
 from torchrl.envs import EnvBase, Transform
 
 from torchrl_tawm import FixedDt, read_csv, write_csv
+from torchrl_tawm.episodes import closing
 from torchrl_tawm.evaluation import (
     BASELINE_VARIANTS,
     EpisodeRecord,
     SweepAgent,
-    closing,
     dt_sweep,
     fixed_dt_agents,
     time_aware_agent,
 )
 from torchrl_tawm.report import write_report
 
-from .config import env_margin, episode_seed, task_name
+from .config import env_margin, env_rate_margins, episode_seed, task_name
 from .envs import episode_steps, make_env, train_dt, train_range
 from .models import load_run
 
@@ -217,5 +217,6 @@ def sweep(
         f"{episode_set} initial states; time-averaged reward, mean ± 95% CI (n episodes).",
         echo=echo,
         margin=env_margin(cfg0.env),
+        rate_margins=env_rate_margins(cfg0.env),
     )
     return rows
