@@ -283,7 +283,7 @@ def report(study: Study, rows: list[dict], budgets: str, elapsed: float) -> None
     """``sweep.csv``, ``sweep.png`` and ``sweep.md`` (provenance, table, claims) under ``--out``."""
     args, cfg = study.args, study.cfg
     notes = (
-        provenance(cfg.hydra.runtime.choices.env, wall_time=elapsed)
+        provenance(cfg.hydra.runtime.choices.env, wall_time=elapsed, overrides=args.overrides)
         + (
             f" Each run trained for the environment steps (and updates) whose data span "
             f"{args.simulated_time:g} s of simulated time (coverage/budgets.csv has each run's),"

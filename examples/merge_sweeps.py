@@ -96,7 +96,9 @@ def main(argv: list[str] | None = None) -> None:
         train_dt=float(cfg.env.default_dt if args.train_dt is None else args.train_dt),
         train_range=train_range(cfg),
         command=command,
-        notes=provenance(args.env, commit=args.commit, wall_time=args.wall_time)
+        notes=provenance(
+            args.env, commit=args.commit, wall_time=args.wall_time, overrides=args.overrides
+        )
         + (f" {args.notes.strip()}" if args.notes else "")
         + f" From: {', '.join(args.csvs)}."
         + (budgets_note(args.budgets) if args.budgets else ""),

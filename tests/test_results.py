@@ -16,15 +16,18 @@ sys.path.insert(0, str(ROOT / "examples"))
 REPORTS = sorted(p for p in (ROOT / "results").rglob("sweep.md"))
 
 
-def env_of(report: Path) -> str:
-    found = re.search(r"Env config: `([\w-]+)`", report.read_text())
+def env_of(report: Path) -> list[str]:
+    """The env config a report names, as overrides: ``env=<name>`` and its ``env.*`` ones."""
+    found = re.search(
+        r"Env config: `([\w-]+)`((?:(?: with|,) `env\.[^`]+`)*)\.", report.read_text()
+    )
     assert found, f"{report} does not name its env config (recipe.study.provenance)"
-    return found.group(1)
+    return [f"env={found.group(1)}", *re.findall(r"`(env\.[^`]+)`", found.group(2))]
 
 
 @pytest.mark.parametrize("report", REPORTS, ids=lambda p: str(p.parent.relative_to(ROOT)))
 def test_each_report_is_its_records_judged_by_todays_verdict(report):
-    from recipe.config import compose_config, env_margin
+    from recipe.config import compose_config, env_margin, env_rate_margins
 
     text = report.read_text()
     assert re.search(r"Commit: `[0-9a-f]{7}", text), f"{report} names no commit"
@@ -33,11 +36,17 @@ def test_each_report_is_its_records_judged_by_todays_verdict(report):
     folders = [report.parent, *report.parent.parents]
     scripts = [f / "study.sh" for f in folders[: folders.index(ROOT / "results")]]
     assert any(script.exists() for script in scripts), f"no study.sh for {report}"
-    cfg = compose_config([f"env={env_of(report)}"])
+    cfg = compose_config(env_of(report))
     rows = read_csv(report.with_suffix(".csv"))
     claims = verdict(rows, train_dt=float(cfg.env.default_dt), margin=env_margin(cfg.env))
     assert markdown_table(rows) in text
     assert "## Claims\n\n" + claims.table() in text
+    for metric, margin in env_rate_margins(cfg.env).items():
+        rate = verdict(
+            rows, train_dt=float(cfg.env.default_dt), margin=margin, metric=metric,
+            interval="rate",
+        )  # fmt: skip
+        assert markdown_table(rows, metric) in text and rate.table() in text
 
 
 def test_reports_are_found():

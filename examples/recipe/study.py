@@ -181,16 +181,26 @@ def current_commit() -> str:
     return out.stdout.strip()
 
 
-def provenance(env: str, commit: str | None = None, wall_time: float | None = None) -> str:
+def provenance(
+    env: str,
+    commit: str | None = None,
+    wall_time: float | None = None,
+    overrides: Sequence[str] = (),
+) -> str:
     """The line a study's report starts its notes with: env config, commit and wall time.
 
+    ``overrides`` are the ones of the env config (``env.*``; others are left out).
     ``tests/test_results.py`` reads the env config back to judge the report's claims again.
 
     Examples:
         >>> provenance("pendulum", commit="abc1234", wall_time=12.3)
         'Env config: `pendulum`. Commit: `abc1234`. Wall time: 12 s.'
+        >>> provenance("metaworld", "abc1234", overrides=["env.task=box-close", "seed=3"])
+        'Env config: `metaworld` with `env.task=box-close`. Commit: `abc1234`. Wall time: not recorded.'
     """
-    line = f"Env config: `{env}`. Commit: `{commit or current_commit()}`."
+    env_overrides = [o for o in overrides if o.startswith("env.")]
+    with_ = "".join(f" with `{o}`" if i == 0 else f", `{o}`" for i, o in enumerate(env_overrides))
+    line = f"Env config: `{env}`{with_}. Commit: `{commit or current_commit()}`."
     return line + (
         " Wall time: not recorded." if wall_time is None else f" Wall time: {wall_time:.0f} s."
     )
