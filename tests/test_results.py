@@ -102,7 +102,14 @@ def _reports_text() -> str:
 
 #: the pages whose figures are all checked; the decisions page quotes the studies behind each
 #: default, several of them superseded runs that live in git history, not under results/
-CHECKED_PAGES = ["README.md", "docs/results.md", "docs/dmc.md", "docs/scale-out.md", "docs/pde.md"]
+CHECKED_PAGES = [
+    "README.md",
+    "docs/results.md",
+    "docs/dmc.md",
+    "docs/scale-out.md",
+    "docs/pde.md",
+    "docs/metaworld.md",
+]
 
 
 @pytest.mark.parametrize("page", CHECKED_PAGES)
