@@ -566,7 +566,7 @@ def _claim(
     claim["candidate_mean"] = sum(means_a) / len(means_a)
     claim["baseline_mean"] = sum(means_b) / len(means_b)
     if interval == "rate":
-        centre, low, high, p = _rate_test(outcomes, threshold, level)
+        _, low, high, p = _rate_test(outcomes, threshold, level)
         claim.update(
             difference=sum(d for _, d in per_seed) / len(per_seed),
             low=low,

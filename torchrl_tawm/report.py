@@ -391,15 +391,19 @@ def write_report(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     write_csv(rows, out / f"{name}.csv")
-    plot_sweep(
-        rows,
-        out / f"{name}.png",
-        metric=metric,
-        title=title,
-        train_dt=float(train_dt),
-        train_label=f"fixed-Δt training Δt ({float(train_dt):g} s)",
-        train_range=train_range,
-    )
+
+    def plot(column: str, path: Path, heading: str) -> None:
+        plot_sweep(
+            rows,
+            path,
+            metric=column,
+            title=heading,
+            train_dt=float(train_dt),
+            train_label=f"fixed-Δt training Δt ({float(train_dt):g} s)",
+            train_range=train_range,
+        )
+
+    plot(metric, out / f"{name}.png", title)
     result = _claims.verdict(
         rows, train_dt=float(train_dt), margin=margin, correction=correction, metric=metric
     )
@@ -426,15 +430,7 @@ def write_report(
     text = head + table + "\n## Claims\n\n" + result.table()
     said = [*result.lines()]
     for rate, rate_margin in (rate_margins or {}).items():
-        plot_sweep(
-            rows,
-            out / f"{name}-{rate}.png",
-            metric=rate,
-            title=f"{title}: {rate}",
-            train_dt=float(train_dt),
-            train_label=f"fixed-Δt training Δt ({float(train_dt):g} s)",
-            train_range=train_range,
-        )
+        plot(rate, out / f"{name}-{rate}.png", f"{title}: {rate}")
         judged = _claims.verdict(
             rows,
             train_dt=float(train_dt),
