@@ -947,6 +947,71 @@ def test_timing_report_sets_the_conditions_side_by_side(tmp_path):
         timing_report([str(tmp_path / "study")])
 
 
+def test_plan_probe_world_rewards_replay_each_sequence_from_the_saved_state():
+    from pde_plan_probe import world_rewards
+    from tensordict import TensorDict
+
+    from torchrl_tawm.envs.pde import make_pde_env
+
+    def started():  # two Wave states one forced decision in, built the same way each time
+        env = make_pde_env("wave", num_envs=2, seed=0)
+        env.reset()
+        env.step(TensorDict({"action": torch.full((2, 8), 0.5)}, [2]))
+        return env
+
+    actions = torch.rand(2, 3, 2, 8, generator=torch.Generator().manual_seed(0)) * 2 - 1
+    twin = make_pde_env("wave", num_envs=2, seed=1)
+    twin.reset()
+    got = world_rewards(twin, started().simulator_state(), actions, 0.9)
+    for k in range(2):
+        env, expected = started(), torch.zeros(2)
+        for index in range(3):
+            step = env.step(TensorDict({"action": actions[:, index, k]}, [2]))
+            expected += 0.9**index * step["next", "reward"].reshape(-1)
+        torch.testing.assert_close(got[:, k], expected)
+    assert not torch.equal(got[:, 0], got[:, 1])
+
+
+def test_plan_probe_scores_a_trained_pde_planner_and_its_data(tmp_path):
+    import pde_plan_probe
+    from recipe.training import TrainingRun
+
+    from torchrl_tawm import read_csv
+
+    for model in ("tawm-euler", "baseline"):
+        TrainingRun(
+            compose_cfg("env=pde-wave", f"model={model}", "total_steps=60", "seed_steps=40",
+                        "seed_updates=2", f"run_dir={tmp_path / model}")
+        ).run()  # fmt: skip
+    with pytest.raises(ValueError, match="fixed-Δt model"):
+        pde_plan_probe.probe(str(tmp_path / "baseline"), 0.2, episodes=1, seed=0)
+    pde_plan_probe.main(
+        [str(tmp_path / "tawm-euler"), str(tmp_path / "baseline"), "--out", str(tmp_path / "out"),
+         "--dts", "0.1", "1.0", "--episodes", "2"]
+    )  # fmt: skip
+    rows = read_csv(tmp_path / "out" / "plan_probe.csv")
+    # TAWM at both Δt; the fixed-Δt model at its own 0.1 s only; 2 episodes of 100 decisions
+    assert [(r["model"], r["dt"]) for r in rows] == [
+        ("tawm-euler", "0.1"), ("tawm-euler", "1.0"), ("baseline", "0.1")
+    ]  # fmt: skip
+    assert {r["decisions"] for r in rows} == {"200"}
+    for row in rows:
+        for field in ("model_prefers_zero", "model_reward_prefers_zero", "world_prefers_zero"):
+            assert 0.0 <= float(row[field]) <= 1.0
+        assert 0.0 < float(row["action_rms"]) <= 1.0
+        assert float(row["world_reward_zero"]) < 0  # a cost: −(xᵀx + aᵀa)
+    data = read_csv(tmp_path / "out" / "plan_probe_data.csv")
+    assert [(r["model"], r["transitions"]) for r in data] == [
+        ("tawm-euler", "60"),
+        ("baseline", "60"),
+    ]
+    for row in data:
+        assert 0 < float(row["smallest_action_rms"]) <= float(row["action_rms"]) <= 1.0
+    table = (tmp_path / "out" / "plan_probe.md").read_text()
+    assert "| tawm-euler | 1 | 1 |" in table and "| baseline | 60 |" in table and "Commit:" in table
+    assert (tmp_path / "out" / "plan_probe.png").stat().st_size > 0
+
+
 def test_latency_model_error_scores_both_ways_on_late_command_data(tmp_path):
     import latency_model_error
     from recipe.training import TrainingRun

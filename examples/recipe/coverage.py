@@ -18,7 +18,7 @@ from collections.abc import Collection
 from pathlib import Path
 
 import torch
-from omegaconf import OmegaConf
+from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDict
 from torchrl.checkpoint import Checkpoint
 
@@ -110,8 +110,8 @@ def _bin(low, high, dt, episode, mask) -> tuple[float, float, int, int, float]:
     )
 
 
-def run_coverage(run_dir: str | Path) -> tuple[dict, list[dict]]:
-    """The budget row and the histogram rows of the run in ``run_dir`` (its last checkpoint).
+def training_data(run_dir: str | Path) -> tuple[DictConfig, dict, TensorDict]:
+    """The config, run state and replay-buffer transitions of the run in ``run_dir`` (its last checkpoint).
 
     Raises:
         ValueError: if the checkpoint holds no replay buffer
@@ -126,11 +126,23 @@ def run_coverage(run_dir: str | Path) -> tuple[dict, list[dict]]:
     if entry is None:
         raise ValueError(
             f"The checkpoint {checkpoint} holds no replay buffer (the run was trained with "
-            "checkpoint.include_replay_buffer=false): its coverage cannot be read."
+            "checkpoint.include_replay_buffer=false): its training data cannot be read."
         )
     storage = checkpoint / entry["path"] / "storage"
     length = int(json.loads((storage / "storage_metadata.json").read_text())["len"])
-    data = TensorDict.load_memmap(storage)[:length]
+    return cfg, state, TensorDict.load_memmap(storage)[:length]
+
+
+def run_coverage(run_dir: str | Path) -> tuple[dict, list[dict]]:
+    """The budget row and the histogram rows of the run in ``run_dir`` (its last checkpoint).
+
+    Raises:
+        ValueError: if the checkpoint holds no replay buffer
+            (``checkpoint.include_replay_buffer=false``).
+    """
+    run_dir = Path(run_dir)
+    cfg, state, data = training_data(run_dir)
+    length = data.shape[0]
     dt = data["dt"].reshape(-1)
     episode = data["collector", "traj_ids"].reshape(-1)
     name, model, seed = run_dir.name, str(cfg.model.name), int(cfg.seed)
