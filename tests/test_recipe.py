@@ -947,6 +947,40 @@ def test_timing_report_sets_the_conditions_side_by_side(tmp_path):
         timing_report([str(tmp_path / "study")])
 
 
+def test_scaled_seed_actions_put_small_actions_in_the_data(tmp_path):
+    from recipe.coverage import training_data
+    from recipe.training import TrainingRun
+
+    rms = {}
+    for scale in ("null", "uniform"):
+        TrainingRun(
+            compose_cfg("env=pde-wave", f"seed_action_scale={scale}", "total_steps=120",
+                        "seed_steps=100", "seed_updates=2", f"run_dir={tmp_path / scale}")
+        ).run()  # fmt: skip
+        _, _, data = training_data(tmp_path / scale)
+        rms[scale] = data["action"].pow(2).mean(-1).sqrt()
+    seeded, scaled = rms["null"][:100], rms["uniform"][:100]
+    # TD-MPC2's uniform draws in 8 dimensions: rms near 1/√3, none small
+    assert abs(float(seeded.mean()) - 3**-0.5) < 0.05 and float(seeded.min()) > 0.25
+    # scaled by u ~ U(0, 1): half the size on average, and small ones among them
+    assert abs(float(scaled.mean()) - 0.5 * 3**-0.5) < 0.06 and float((scaled < 0.1).sum()) >= 5
+    assert float(scaled.abs().max()) <= 1.0
+    # the planner acts after the seed phase either way
+    assert float(rms["uniform"][100:].mean()) > 0
+
+
+def test_scaled_random_actions_need_bounds_symmetric_about_zero():
+    from recipe.envs import ScaledRandomActions
+    from torchrl.data import Bounded
+
+    from torchrl_tawm.envs import WaveEnv
+
+    env = WaveEnv()
+    env.action_spec = Bounded(low=0.0, high=1.0, shape=env.action_spec.shape)
+    with pytest.raises(ValueError, match=r"bounds symmetric about it, got low \[\[0.0"):
+        ScaledRandomActions(env)
+
+
 def test_plan_probe_world_rewards_replay_each_sequence_from_the_saved_state():
     from pde_plan_probe import world_rewards
     from tensordict import TensorDict

@@ -46,6 +46,14 @@ def test_settings_that_cannot_describe_a_run_are_refused_before_anything_is_writ
     assert not (tmp_path / "run").exists()
 
 
+def test_an_unknown_seed_action_scale_is_refused_before_anything_is_written(tmp_path):
+    from recipe.training import TrainingRun
+
+    with pytest.raises(ValueError, match=r"seed_action_scale must be one of \[None, 'uniform'\]"):
+        TrainingRun(compose_cfg("seed_action_scale=gaussian", f"run_dir={tmp_path / 'run'}"))
+    assert not (tmp_path / "run").exists()
+
+
 def test_train_py_exits_with_an_error_for_a_negative_step_count(tmp_path):
     result = run_train("total_steps=-5", "run_dir=run", cwd=tmp_path)
     assert result.returncode != 0
@@ -324,8 +332,27 @@ def test_a_checkpoint_with_nan_weights_is_refused_and_named(tmp_path):
             ],
             2,
         ),
+        # Wave with the seed actions scaled (recipe.envs.ScaledRandomActions), killed at the
+        # checkpoint of step 200 (the end of two 100-decision episodes), inside the seed phase
+        (
+            [
+                "env=pde-wave",
+                "seed_action_scale=uniform",
+                "total_steps=300",
+                "seed_steps=250",
+                "seed_updates=2",
+                "checkpoint.interval=50",
+            ],
+            1,
+        ),
     ],
-    ids=["pendulum", "pendulum-mid-episode", "metaworld", "pendulum-jitter-latency"],
+    ids=[
+        "pendulum",
+        "pendulum-mid-episode",
+        "metaworld",
+        "pendulum-jitter-latency",
+        "wave-scaled-seed",
+    ],
 )
 def test_a_killed_and_resumed_run_reaches_the_weights_of_the_run_straight_through(
     tmp_path, task, kills

@@ -27,6 +27,10 @@ total_steps: 8000        # environment steps (decisions); docs/decisions.md, "80
 eval_episodes: 30        # episodes per model and Δt in the main job's sweep (same section)
 seed_steps: 1000         # random-action steps before learning starts
 seed_updates: ${seed_steps}  # updates run in one burst when the seed phase ends (TD-MPC2's)
+# null: the seed actions are uniform in the bounds (TD-MPC2's); uniform: each one is also scaled
+# by a factor drawn uniformly in [0, 1] at every step, so that the data holds small actions too
+# (in 8 dimensions a uniform draw is never near zero: docs/pde.md).
+seed_action_scale: null
 updates_per_step: 1
 num_envs: 1              # environments per collector (per worker with collector=multi or ray)
 collect_chunk: 16        # steps per environment per collector batch when num_envs > 1 or workers > 1

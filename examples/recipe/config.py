@@ -79,6 +79,10 @@ def num_workers(cfg: DictConfig) -> int:
     return 1 if collector_kind(cfg) == "single" else int(cfg.collector.workers)
 
 
+#: how the seed phase's random actions are sized (``seed_action_scale``): ``None`` is
+#: TD-MPC2's uniform draw in the bounds; ``"uniform"`` multiplies each draw by a scale
+#: drawn uniformly in [0, 1] at every step (:class:`recipe.envs.ScaledRandomActions`)
+SEED_ACTION_SCALES = (None, "uniform")
 #: Settings that must be whole numbers at or above a bound: ``(key, bound, what it counts)``.
 _COUNT_SETTINGS = (
     ("total_steps", 1, "environment steps to train"),
@@ -104,3 +108,9 @@ def check_settings(cfg: DictConfig) -> None:
                 f"{key} ({meaning}) must be {at_least}, got {value!r}. "
                 f"Pass e.g. {key}={max(bound, 1) * 1000}; the run wrote nothing."
             )
+    scale = cfg.get("seed_action_scale")
+    if scale not in SEED_ACTION_SCALES:
+        raise ValueError(
+            f"seed_action_scale must be one of {list(SEED_ACTION_SCALES)} (null: TD-MPC2's uniform "
+            f"draw), got {scale!r}; the run wrote nothing."
+        )

@@ -12,7 +12,9 @@ import copy
 import warnings
 
 import gymnasium as gym
+import torch
 from omegaconf import DictConfig
+from tensordict import TensorDictBase
 from torchrl.envs import (
     ActionScaling,
     Compose,
@@ -261,6 +263,36 @@ def make_base_env(cfg: DictConfig, sampler: DtSampler, seed: int) -> EnvBase:
     return env
 
 
+class ScaledRandomActions(TransformedEnv):
+    """A ``TransformedEnv`` whose random actions are scaled by a factor drawn in [0, 1].
+
+    TD-MPC2's seed phase takes actions uniform in the bounds (TorchRL's collectors draw them
+    with ``env.rand_action``). In ``A`` dimensions the rms of such a draw concentrates near
+    ``1/√3`` of the bound: on the PDE tasks' 8 actuators no draw of thousands comes within a
+    fifth of the bound of zero, so the data holds no small action and the model extrapolates
+    there (docs/pde.md). Here each draw is multiplied by ``u ~ U(0, 1)``, one ``u`` per
+    environment and call, from the global generator (which a checkpoint keeps). The recipe
+    builds the training environment with it under ``seed_action_scale=uniform``.
+    """
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        space = self.action_spec.space
+        if not torch.equal(space.low, -space.high):
+            raise ValueError(
+                "ScaledRandomActions scales the actions about zero: it needs bounds symmetric "
+                f"about it, got low {space.low.tolist()} and high {space.high.tolist()}."
+            )
+
+    # The one override: the seed phase's actions come from here.
+    def rand_action(self, tensordict: TensorDictBase | None = None) -> TensorDictBase:
+        tensordict = super().rand_action(tensordict)
+        action = tensordict.get(self.action_key)
+        scale = torch.rand((*action.shape[:-1], 1), dtype=action.dtype, device=action.device)
+        tensordict.set(self.action_key, action * scale)
+        return tensordict
+
+
 def make_env(
     cfg: DictConfig, sampler: DtSampler, seed: int, num_envs: int | None = None
 ) -> EnvBase:
@@ -270,7 +302,8 @@ def make_env(
     ``StepCounter``, ``InitTracker`` and ``RewardSum`` sit outside. A PDE
     environment is batched natively (``cfg.num_envs``); the others run ``num_envs``
     workers (default ``cfg.num_envs``) in a ``SerialEnv``, worker ``i`` seeded
-    ``seed + i`` with its own copy of the sampler.
+    ``seed + i`` with its own copy of the sampler. Under ``seed_action_scale=uniform`` the
+    outer environment is a :class:`ScaledRandomActions`.
     """
     num_envs = int(cfg.num_envs if num_envs is None else num_envs)
     if cfg.env.kind == "pde" or num_envs == 1:
@@ -283,7 +316,8 @@ def make_env(
                 for i in range(num_envs)
             ],
         )
-    return TransformedEnv(base, Compose(StepCounter(), InitTracker(), RewardSum()))
+    outer = TransformedEnv if cfg.get("seed_action_scale") is None else ScaledRandomActions
+    return outer(base, Compose(StepCounter(), InitTracker(), RewardSum()))
 
 
 def _copy_sampler(sampler: DtSampler, seed: int) -> DtSampler:
