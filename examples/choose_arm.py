@@ -12,6 +12,12 @@ the score table with the rule to ``--out``::
 Only models of role ``time-aware`` compete (the fixed-Δt baselines and references are what the
 candidates are judged against, not candidates). Every candidate must have rows for every Δt and
 every seed given: a missing cell is refused, never averaged over.
+
+A CSV given as ``TAG=PATH`` has its models renamed ``MODEL@TAG``: two settings of the same
+models (another training option, the same model names) compete that way::
+
+    python examples/choose_arm.py scaled=results/a/runs/tawm-euler-seed0.csv ... \
+        default=results/b/runs/tawm-euler-seed0.csv ... --default tawm-euler@default ...
 """
 
 from __future__ import annotations
@@ -22,6 +28,15 @@ from pathlib import Path
 
 from torchrl_tawm.claims import roles_of, seed_means
 from torchrl_tawm.records import read_csv
+
+
+def read_tagged(argument: str) -> list[dict]:
+    """The rows of a CSV argument: ``PATH``, or ``TAG=PATH`` with each model renamed ``MODEL@TAG``."""
+    tag, _, path = argument.rpartition("=")
+    rows = read_csv(path)
+    if tag:
+        rows = [{**row, "model": f"{row['model']}@{tag}"} for row in rows]
+    return rows
 
 
 def scores(
@@ -80,14 +95,14 @@ def choose(table: dict[str, dict[float, float]], default: str, margin: float) ->
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("csvs", nargs="+", help="sweep CSV files")
+    parser.add_argument("csvs", nargs="+", help="sweep CSV files, each PATH or TAG=PATH")
     parser.add_argument("--seeds", type=int, nargs="+", required=True, help="development seeds")
     parser.add_argument("--default", required=True, help="the model kept unless beaten")
     parser.add_argument("--margin", type=float, required=True, help="the env config's margin")
     parser.add_argument("--metric", default="time_avg_reward")
     parser.add_argument("--out", type=Path, required=True, help="the choice's markdown file")
     args = parser.parse_args(argv)
-    rows = [row for path in args.csvs for row in read_csv(path)]
+    rows = [row for argument in args.csvs for row in read_tagged(argument)]
     table = scores(rows, args.seeds, args.metric)
     chosen = choose(table, args.default, args.margin)
     dts = sorted(next(iter(table.values())))

@@ -892,6 +892,14 @@ def test_choose_arm_applies_the_stated_rule(tmp_path):
         choose_arm.main([str(tmp_path / "b.csv"), *args])
     with pytest.raises(ValueError, match="--default 'tawm' is not among"):
         choose_arm.choose(table, "tawm", 0.0074)
+    # the same model under two settings competes by tag
+    write_csv(arm("tawm-euler", 0.02), tmp_path / "c.csv")
+    choose_arm.main(
+        [f"other={tmp_path / 'c.csv'}", f"paper={tmp_path / 'a.csv'}", "--seeds", "0", "1",
+         "--default", "tawm-euler@paper", "--margin", "0.0074", "--out", str(out)]
+    )  # fmt: skip
+    text = out.read_text()
+    assert text.startswith("# The choice: `tawm-euler@other`") and "| far@paper |" in text
 
 
 def test_pde_action_limit_maps_the_planners_range_onto_it():
