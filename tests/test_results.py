@@ -132,6 +132,30 @@ def test_numbers_in_prose_come_from_the_reports(page):
         assert figure in reports, f"{page} quotes {figure}, which no report under results/ holds"
 
 
+def test_the_pde_pages_plan_probe_table_is_its_record():
+    # docs/pde.md's probe of the Wave planners: each cell the mean over runs of plan_probe.csv
+    rows = read_csv(ROOT / "results" / "pde-wave-plan-probe" / "default" / "plan_probe.csv")
+    names = {"TD-MPC2": "baseline", "TAWM-Euler": "tawm-euler"}
+    text = (ROOT / "docs" / "pde.md").read_text()
+    table = text.split("| Wave, model | Δt [s] |", 1)[1].split("\n\n", 1)[0].splitlines()[2:]
+    assert len(table) == 4
+    fields = ("action_rms", "spread_rms", "model_prefers_zero", "model_reward_taken",
+              "model_reward_zero", "world_reward_taken", "world_reward_zero",
+              "world_prefers_zero")  # fmt: skip
+    for line in table:
+        model, dt, *shown = (c.strip() for c in line.strip("|").split("|"))
+        cell = [r for r in rows if r["model"] == names[model] and float(r["dt"]) == float(dt)]
+        assert len(cell) == 2, (model, dt)
+        for field, value in zip(fields, shown, strict=True):
+            mean = sum(float(r[field]) for r in cell) / len(cell)
+            if field.endswith("prefers_zero"):
+                assert f"{100 * mean:.0f} %" == value, (model, dt, field)
+            elif field.endswith("rms"):
+                assert f"{mean:.3f}" == value, (model, dt, field)
+            else:
+                assert f"{mean:.1f}" == value.replace("−", "-"), (model, dt, field)
+
+
 @pytest.mark.parametrize(
     "module", ["recipe.study", "recipe.coverage", "recipe.envs", "pde_action_scale"]
 )
