@@ -1,0 +1,56 @@
+#!/bin/bash
+# Issue 26 on PDE Wave: does shaping the Δt of the training data help? The paper's per-episode
+# log-uniform draw in [0.01, 1] s (episodes of clip(ceil(10 / Δt), 100, 500) decisions, so
+# 50-62 % of the transitions lie below 0.03 s) against the three arms of the cartpole study:
+#   tawm-euler-loguniform-balanced  one Δt per episode, episodes weighted by their decisions
+#   tawm-euler-loguniform-per-step  Δt redrawn at every decision
+#   tawm-euler-loguniform-segments  Δt redrawn every 1 s of simulated time, balanced
+# each 8000 environment steps and updates, preset cpu (0.8 % of the paper's 1M on Wave), the
+# default critic support.
+# The seed phase: as results/pde-wave-seed-actions/choice.md leaves it (that study ran first):
+# if it chose tawm-euler@scaled, every run here takes seed_action_scale=uniform and the
+# per-episode arm's development records are that study's TAWM-Euler runs; otherwise TD-MPC2's
+# seed phase and results/pde-wave-value-range/default's runs (both: seeds 0 and 1, dev initial
+# states, 8000 steps, 10 episodes per Δt).
+# Development (seeds 0 1, dev initial states, 10 episodes per seed and Δt). The rule, stated
+# before any arm ran: an arm's score is its time-averaged reward averaged over the eight eval Δt
+# and the seeds 0 and 1 (examples/choose_arm.py); the arm with the highest score is chosen, and
+# the per-episode draw is kept unless an arm beats it by more than the env's margin 18.9417.
+# Test (only for a chosen arm, a later session): training seeds 100-104 on the test initial
+# states, the chosen arm against the per-episode draw and TD-MPC2 trained there too.
+# Two runs at a time; each finished pair's sweeps and coverage land under $OUT before the next
+# starts, and a rerun skips what is there. Run from the repository root in the README's
+# environment.
+set -e
+OUT=${OUT:-results/pde-wave-coverage}
+RUNS=${RUNS:-runs/pde-wave-coverage}
+ARMS="tawm-euler-loguniform-balanced tawm-euler-loguniform-per-step tawm-euler-loguniform-segments"
+start=$(date +%s)
+if head -1 results/pde-wave-seed-actions/choice.md | grep -q 'tawm-euler@scaled'; then
+    seed_phase="seed_action_scale=uniform"; per_episode=results/pde-wave-seed-actions/runs
+else
+    seed_phase="seed_action_scale=null"; per_episode=results/pde-wave-value-range/default/runs
+fi
+echo "seed phase: $seed_phase; the per-episode draw's records: $per_episode"
+
+pair() {  # pair SET OUTDIR VARIANT SEED...
+    local set=$1 out=$2 variant=$3; shift 3
+    local missing=0
+    for s in "$@"; do
+        [ -f "$out/runs/$variant-seed$s.csv" ] && [ -f "$out/coverage/$variant-seed$s.csv" ] || missing=1
+    done
+    if [ $missing -eq 0 ]; then echo "$variant seeds $*: committed, skipped"; return; fi
+    python examples/main_job.py env=pde-wave "$seed_phase" --variants "$variant" --seeds "$@" \
+        --episodes 10 --episode-set "$set" --out "$out" --runs "$RUNS/$set" --resume --jobs 2
+    echo "$variant seeds $* ($set) done $(( $(date +%s) - start ))s"
+}
+
+for arm in $ARMS; do pair dev "$OUT/dev" "$arm" 0 1; done
+python examples/merge_sweeps.py "$OUT"/dev/runs/*.csv "$per_episode"/tawm-euler-seed{0,1}.csv \
+    "$per_episode"/baseline-seed{0,1}.csv results/pde-wave/runs/zero-action.csv \
+    --env pde-wave --out "$OUT/dev" --reference zero-action --budgets "$OUT/dev/coverage/budgets.csv" \
+    --wall-time $(( $(date +%s) - start )) \
+    --title "PDE Wave coverage arms (development: seeds 0-1, dev initial states; $seed_phase)"
+chosen=$(python examples/choose_arm.py "$OUT"/dev/runs/*.csv "$per_episode"/tawm-euler-seed{0,1}.csv \
+    --seeds 0 1 --default tawm-euler --margin 18.9417 --out "$OUT/dev/choice.md")
+echo "chosen: $chosen; done $(( $(date +%s) - start ))s"
