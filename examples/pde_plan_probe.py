@@ -277,14 +277,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--episodes", type=int, default=10, help="episodes per run and Δt")
     parser.add_argument("--episode-set", default="dev", choices=["dev", "test"])
     args = parser.parse_args(argv)
+    if args.episodes < 1:
+        parser.error(f"--episodes must be positive, got {args.episodes}.")
     configure_torch(1)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     start = time.time()
     rows, data = [], []
     for run in args.runs:
-        data.append(data_row(run))
         cfg, parts, _ = load_run(run)
+        data.append(data_row(run))
         dts = args.dts or [0.01, 0.1, 1.0]
         if not parts.planner.reads_dt:
             dts = [train_dt(cfg)]
