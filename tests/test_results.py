@@ -2,6 +2,7 @@
 from its sweep.csv by today's code, and each env config's margin follows the rule from the
 records in results/margins (numbers that cannot drift)."""
 
+import os
 import re
 import sys
 from pathlib import Path
@@ -130,6 +131,36 @@ def test_numbers_in_prose_come_from_the_reports(page):
         assert row in reports, f"{page}: the claim row {row!r} is in no report under results/"
     for figure in re.findall(r"[+-]\d+\.\d{3}\b|\d+\.\d+ ± \d+\.\d+", text):
         assert figure in reports, f"{page} quotes {figure}, which no report under results/ holds"
+
+
+def test_the_coverage_summary_is_what_its_records_give(tmp_path):
+    # results/coverage-summary/summary.md, recomputed from the coverage folders its command names
+    import shlex
+
+    import coverage_summary
+
+    committed = (ROOT / "results" / "coverage-summary" / "summary.md").read_text()
+    command = committed.split("Command: `", 1)[1].split("`", 1)[0]
+    entries = shlex.split(command)[2:-2]  # python examples/coverage_summary.py ... --out DIR
+    cwd = os.getcwd()
+    os.chdir(ROOT)
+    try:
+        coverage_summary.main([*entries, "--out", str(tmp_path)])
+    finally:
+        os.chdir(cwd)
+    table = committed.split("| draw |", 1)[1]
+    assert (tmp_path / "summary.md").read_text().split("| draw |", 1)[1] == table
+    assert len(table.strip().splitlines()) == len(entries) + 2  # the header, the separator, a row each
+
+
+def test_coverage_summary_refuses_an_entry_without_folder_and_model(tmp_path, capsys):
+    import coverage_summary
+
+    with pytest.raises(SystemExit):
+        coverage_summary.main(["Wave, paper=results/pde-wave/coverage", "--out", str(tmp_path)])
+    assert "An entry is LABEL=FOLDER:MODEL, got 'Wave, paper=results/pde-wave/coverage'" in (
+        capsys.readouterr().err
+    )
 
 
 def test_the_pde_pages_plan_probe_table_is_its_record():
