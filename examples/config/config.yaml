@@ -29,7 +29,7 @@ seed_steps: 1000         # random-action steps before learning starts
 seed_updates: ${seed_steps}  # updates run in one burst when the seed phase ends (TD-MPC2's)
 # null: the seed actions are uniform in the bounds (TD-MPC2's); uniform: each one is also scaled
 # by a factor drawn uniformly in [0, 1] at every step, so that the data holds small actions too
-# (in 8 dimensions a uniform draw is never near zero: docs/pde.md).
+# (in 8 dimensions a uniform draw is never near zero). On Wave it did not help: docs/pde.md.
 seed_action_scale: null
 updates_per_step: 1
 num_envs: 1              # environments per collector (per worker with collector=multi or ray)
