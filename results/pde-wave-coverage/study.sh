@@ -16,8 +16,8 @@
 # before any arm ran: an arm's score is its time-averaged reward averaged over the eight eval Δt
 # and the seeds 0 and 1 (examples/choose_arm.py); the arm with the highest score is chosen, and
 # the per-episode draw is kept unless an arm beats it by more than the env's margin 18.9417.
-# Test (only for a chosen arm, a later session): training seeds 100-104 on the test initial
-# states, the chosen arm against the per-episode draw and TD-MPC2 trained there too.
+# Test (only for a chosen arm): training seeds 100-104 on the test initial states, the chosen
+# arm against the per-episode draw and TD-MPC2 trained there too (below).
 # Two runs at a time; each finished pair's sweeps and coverage land under $OUT before the next
 # starts, and a rerun skips what is there. Run from the repository root in the README's
 # environment.
@@ -46,11 +46,35 @@ pair() {  # pair SET OUTDIR VARIANT SEED...
 }
 
 for arm in $ARMS; do pair dev "$OUT/dev" "$arm" 0 1; done
-python examples/merge_sweeps.py "$OUT"/dev/runs/*.csv "$per_episode"/tawm-euler-seed{0,1}.csv \
-    "$per_episode"/baseline-seed{0,1}.csv results/pde-wave/runs/zero-action.csv \
-    --env pde-wave --out "$OUT/dev" --reference zero-action --budgets "$OUT/dev/coverage/budgets.csv" \
-    --wall-time $(( $(date +%s) - start )) \
-    --title "PDE Wave coverage arms (development: seeds 0-1, dev initial states; $seed_phase)"
-chosen=$(python examples/choose_arm.py "$OUT"/dev/runs/*.csv "$per_episode"/tawm-euler-seed{0,1}.csv \
-    --seeds 0 1 --default tawm-euler --margin 18.9417 --out "$OUT/dev/choice.md")
-echo "chosen: $chosen; done $(( $(date +%s) - start ))s"
+if [ ! -f "$OUT/dev/choice.md" ]; then  # a rerun keeps the development report as it was made
+    python examples/merge_sweeps.py "$OUT"/dev/runs/*.csv "$per_episode"/tawm-euler-seed{0,1}.csv \
+        "$per_episode"/baseline-seed{0,1}.csv results/pde-wave/runs/zero-action.csv \
+        --env pde-wave --out "$OUT/dev" --reference zero-action --budgets "$OUT/dev/coverage/budgets.csv" \
+        --wall-time $(( $(date +%s) - start )) \
+        --title "PDE Wave coverage arms (development: seeds 0-1, dev initial states; $seed_phase)"
+    python examples/choose_arm.py "$OUT"/dev/runs/*.csv "$per_episode"/tawm-euler-seed{0,1}.csv \
+        --seeds 0 1 --default tawm-euler --margin 18.9417 --out "$OUT/dev/choice.md"
+fi
+chosen=$(head -1 "$OUT/dev/choice.md" | sed 's/.*`\(.*\)`.*/\1/')
+echo "chosen: $chosen; development done $(( $(date +%s) - start ))s"
+# As run: the development phase from a clone at 4f5b87d (1312 s) chose
+# tawm-euler-loguniform-segments (dev/choice.md). The test phase below was written then, before
+# any test run: the chosen arm, the per-episode draw (tawm-euler) and TD-MPC2 (baseline), each
+# trained on seeds 100-104 with TD-MPC2's seed phase, swept on the test initial states, with the
+# zero-action reference of those episodes; the verdict judges the chosen arm against both
+# TD-MPC2 variants (its own claims), and lists its paired difference from the per-episode draw
+# (--reference); zero action is reported beside them.
+if [ "$chosen" != tawm-euler ]; then
+    for seeds in "100 101" "102 103" "104"; do
+        pair test "$OUT/test" "$chosen" $seeds
+        pair test "$OUT/test" tawm-euler $seeds
+        pair test "$OUT/test" baseline $seeds
+    done
+    [ -f "$OUT/test/runs/zero-action.csv" ] || python examples/reference_sweep.py env=pde-wave \
+        --out "$OUT/test/runs" --episodes 10 --episode-set test
+    python examples/merge_sweeps.py "$OUT"/test/runs/*.csv --env pde-wave --out "$OUT/test" \
+        --reference tawm-euler --budgets "$OUT/test/coverage/budgets.csv" \
+        --wall-time $(( $(date +%s) - start )) \
+        --title "PDE Wave coverage: $chosen against the per-episode draw and TD-MPC2 (5 test seeds, test initial states)"
+fi
+echo "done $(( $(date +%s) - start ))s"
