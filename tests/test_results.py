@@ -150,7 +150,9 @@ def test_the_coverage_summary_is_what_its_records_give(tmp_path):
         os.chdir(cwd)
     table = committed.split("| draw |", 1)[1]
     assert (tmp_path / "summary.md").read_text().split("| draw |", 1)[1] == table
-    assert len(table.strip().splitlines()) == len(entries) + 2  # the header, the separator, a row each
+    assert (
+        len(table.strip().splitlines()) == len(entries) + 2
+    )  # the header, the separator, a row each
 
 
 def test_coverage_summary_refuses_an_entry_without_folder_and_model(tmp_path, capsys):
