@@ -10,8 +10,9 @@ action for the whole decision and ``baseline-adjusted`` applying its dynamics
 ``ceil(Δt/Δt_train)`` times per planning step (at or below the training Δt both
 take one model step per decision, so those episodes are run once and recorded
 under both names). ``--jitter`` and ``--latency`` evaluate under other deployment
-timing (docs/transforms.md). Results are appended to the CSV as episodes finish, so an
-interrupted sweep keeps what it ran; the report follows
+timing (docs/transforms.md). Results go to ``<name>.csv.partial`` as episodes finish, so
+an interrupted sweep keeps what it ran there; the whole sweep is renamed ``<name>.csv``
+(a file of that name is always a finished sweep) and the report follows
 (:func:`torchrl_tawm.report.write_report`).
 """
 

@@ -16,7 +16,9 @@
    its transitions by octave of Δt (``examples/coverage.py``), which the report lists.
 
 Training logs and checkpoints go to ``--runs``; a killed job continues where it
-stopped when run again with ``--resume``. Hydra overrides after the options go to
+stopped when run again with ``--resume``, and a run whose whole sweep and coverage are
+on record under ``--out`` but which left no checkpoint under ``--runs`` (a fresh clone of
+a study's results) is kept as it is. Hydra overrides after the options go to
 every training run (and choose the task), e.g.
 
     python examples/main_job.py --variants tawm-euler tawm-rk4 baseline --seeds 0 1 2 \
@@ -46,6 +48,7 @@ from recipe.coverage import BUDGETS, budgets_note, write_coverage  # noqa: E402
 from recipe.envs import train_range  # noqa: E402
 from recipe.study import (  # noqa: E402
     command_line,
+    committed_run,
     describe_budget,
     describe_training,
     finished_sweep,
@@ -109,7 +112,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--resume",
         action="store_true",
         help="continue the runs that have checkpoints (killed or finished), start the others; "
-        "keep the sweeps that are whole and newer than their run's last checkpoint",
+        "keep the sweeps that are whole and newer than their run's last checkpoint, and the "
+        "runs with no checkpoint whose whole sweep and coverage are under --out",
     )
     parser.add_argument("--skip-training", action="store_true", help="evaluate existing runs")
     parser.add_argument(
@@ -137,7 +141,13 @@ class Study:
     preset: str
     #: ``{"<variant>-seed<seed>": (variant, run directory)}``
     run_dirs: dict[str, tuple[str, Path]] = field(default_factory=dict)
+    #: runs kept as on record under ``out`` (``--resume``): neither trained nor swept
+    committed: set[str] = field(default_factory=set)
     command: str = ""
+
+    def sweep_models(self, variant: str) -> int:
+        """How many models a run's sweep holds: the baseline's variants, or the one model."""
+        return 1 if self.models[variant].model.time_aware else len(BASELINE_VARIANTS)
 
 
 def plan(args: argparse.Namespace) -> Study:
@@ -162,7 +172,20 @@ def plan(args: argparse.Namespace) -> Study:
             for seed in args.seeds
         },
     )
-    untrained = [str(d) for _, d in study.run_dirs.values() if not has_checkpoints(d)]
+    if args.resume:
+        eval_dts = [float(dt) for dt in cfg.env.eval_dts]
+        study.committed = {
+            name
+            for name, (variant, run_dir) in study.run_dirs.items()
+            if committed_run(
+                study.out, name, run_dir, eval_dts, study.episodes, study.sweep_models(variant)
+            )
+        }
+    untrained = [
+        str(d)
+        for name, (_, d) in study.run_dirs.items()
+        if name not in study.committed and not has_checkpoints(d)
+    ]
     if args.skip_training and untrained:
         raise FileNotFoundError(
             f"--skip-training evaluates trained runs, but these hold no checkpoints: "
@@ -175,6 +198,8 @@ def plan(args: argparse.Namespace) -> Study:
 def train(study: Study) -> None:
     """Train every run with ``train.py``, ``--jobs`` at a time (each continued under ``--resume``)."""
     args = study.args
+    for name in sorted(study.committed):
+        print(f"[{name}] kept: its sweep and coverage are on record under {study.out}")
     run_steps: dict[str, list[str]] = {}
     if args.simulated_time is not None:
         from recipe.coverage import steps_for_simulated_time
@@ -203,6 +228,7 @@ def train(study: Study) -> None:
             *args.overrides,
         ]
         for name, (variant, run_dir) in study.run_dirs.items()
+        if name not in study.committed
     }
     run_pool(commands, study.runs / "logs", args.jobs)
 
@@ -211,7 +237,10 @@ def record_budgets(study: Study) -> str:
     """Both budgets of every run and its data by Δt under ``coverage/``; the report's paragraph."""
     coverage = study.out / "coverage"
     try:
-        write_coverage([run_dir for _, run_dir in study.run_dirs.values()], coverage)
+        write_coverage(
+            [d for name, (_, d) in study.run_dirs.items() if name not in study.committed],
+            coverage,
+        )
         return budgets_note(
             coverage / BUDGETS, runs={Path(d).name for _, d in study.run_dirs.values()}
         )
@@ -236,14 +265,15 @@ def sweep(study: Study) -> list[dict]:
     eval_dts = [float(dt) for dt in study.cfg.env.eval_dts]
     kept = {
         name
-        for name, run_dir, fixed_dt in sweeps
+        for name, (variant, run_dir) in study.run_dirs.items()
         if args.resume
+        and name not in study.committed
         and finished_sweep(
             study.out / "runs" / f"{name}.csv",
             run_dir,
             eval_dts,
             study.episodes,
-            len(BASELINE_VARIANTS) if fixed_dt else 1,
+            study.sweep_models(variant),
         )
     }
     for name in sorted(kept):
@@ -270,7 +300,7 @@ def sweep(study: Study) -> list[dict]:
             *(["--baseline-variants", *BASELINE_VARIANTS] if fixed_dt else []),
         ]  # fmt: skip
         for name, run_dir, fixed_dt in sweeps
-        if name not in kept
+        if name not in kept | study.committed
     }
     run_pool(commands, study.runs / "logs", args.jobs)
     rows = []

@@ -2,6 +2,7 @@
 
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -97,7 +98,8 @@ def test_resume_errors(tmp_path):
     assert sorted(p.name for p in (tmp_path / "run" / "checkpoints").iterdir()) == before
 
 
-def test_sweep_writes_csv_and_plot(tmp_path):
+def test_sweep_writes_csv_and_plot(tmp_path, monkeypatch):
+    import recipe.sweep
     from recipe.sweep import sweep
 
     from torchrl_tawm import read_csv
@@ -133,6 +135,30 @@ def test_sweep_writes_csv_and_plot(tmp_path):
     }  # fmt: skip
     steps = {(r["model"], float(r["dt"])): int(r["steps"]) for r in rows}
     assert steps[("tawm-euler", 0.05)] == 40 and steps[("tawm-euler", 0.2)] == 10
+    assert not (tmp_path / "out" / "sweep.csv.partial").exists()
+
+    # a sweep cut short keeps its episodes under another name: a CSV at the sweep's own name
+    # is always whole, so a study that finds it there skips the run
+    run_agents = recipe.sweep.run_agents
+
+    def cut_short(*args, on_record, **kwargs):
+        seen = []
+
+        def record(row):
+            on_record(row)
+            seen.append(row)
+            if len(seen) == 2:
+                raise KeyboardInterrupt
+
+        return run_agents(*args, on_record=record, **kwargs)
+
+    monkeypatch.setattr(recipe.sweep, "run_agents", cut_short)
+    with pytest.raises(KeyboardInterrupt):
+        sweep([str(tmp_path / "tawm")], tmp_path / "cut", eval_dts=[0.05, 0.2], episodes=3,
+              num_envs=1, progress=False, echo=False)  # fmt: skip
+    assert not (tmp_path / "cut" / "sweep.csv").exists()
+    assert len(read_csv(tmp_path / "cut" / "sweep.csv.partial")) == 2
+    monkeypatch.undo()
 
     # at the training Δt both baseline variants are one policy, run once for both
     def returns(model, dt):
@@ -354,6 +380,26 @@ def test_main_job_trains_sweeps_and_writes_the_verdict(tmp_path):
     with (tmp_path / "out" / "sweep.csv").open() as file:
         assert list(csv.DictReader(file)) == rows
 
+    # a fresh clone of the results: no runs, the sweeps and coverage on record; both are kept
+    shutil.rmtree(tmp_path / "runs")
+    fresh = run_main_job(
+        "--steps", "120", "--preset", "tiny", "--episodes", "2",
+        "--out", str(tmp_path / "out"), "--runs", str(tmp_path / "runs"), "--resume",
+        "seed_steps=50", "seed_updates=10", "batch_size=16", "env.episode_time=1.0",
+        "progress=false",
+        cwd=tmp_path,
+    )  # fmt: skip
+    assert fresh.returncode == 0, fresh.stderr[-3000:]
+    assert re.findall(r"\[(\S+)\] kept: its sweep and coverage are on record", fresh.stdout) == [
+        "baseline-seed0",
+        "tawm-euler-seed0",
+    ]
+    assert "train.py" not in fresh.stdout and "evaluate.py" not in fresh.stdout
+    assert {p.name: (p.read_bytes(), p.stat().st_mtime_ns) for p in sweeps} == before
+    with (tmp_path / "out" / "sweep.csv").open() as file:
+        assert list(csv.DictReader(file)) == rows
+    assert "| tawm-euler | 1 | 120 |" in (tmp_path / "out" / "sweep.md").read_text()
+
 
 def _sweep_rows(models, dts, episodes):
     return [
@@ -385,6 +431,26 @@ def test_finished_sweep_is_whole_and_newer_than_the_runs_last_checkpoint(tmp_pat
     newer.mkdir()
     os.utime(newer, ns=(path.stat().st_mtime_ns + 10**9,) * 2)
     assert not finished_sweep(path, run, dts, episodes=3, models=2)
+
+
+def test_committed_run_needs_a_whole_sweep_its_coverage_and_no_run_to_resume(tmp_path):
+    from recipe.study import committed_run
+
+    from torchrl_tawm import write_csv
+
+    dts, out, run = [0.01, 0.05], tmp_path / "out", tmp_path / "runs" / "tawm-euler-seed3"
+    (out / "coverage").mkdir(parents=True)
+    write_csv(_sweep_rows(["tawm-euler"], dts, 2), out / "runs" / "tawm-euler-seed3.csv")
+    assert not committed_run(out, "tawm-euler-seed3", run, dts, episodes=2, models=1)  # no coverage
+    (out / "coverage" / "tawm-euler-seed3.csv").write_text("octave,transitions\n")
+    assert committed_run(out, "tawm-euler-seed3", run, dts, episodes=2, models=1)
+    # a sweep cut short (evaluate.py writes its CSV as episodes finish) is not on record
+    write_csv(_sweep_rows(["tawm-euler"], dts, 2)[:-1], out / "runs" / "tawm-euler-seed3.csv")
+    assert not committed_run(out, "tawm-euler-seed3", run, dts, episodes=2, models=1)
+    write_csv(_sweep_rows(["tawm-euler"], dts, 2), out / "runs" / "tawm-euler-seed3.csv")
+    # a run that left a checkpoint resumes from it instead
+    (run / "checkpoints" / "checkpoint-000000000100").mkdir(parents=True)
+    assert not committed_run(out, "tawm-euler-seed3", run, dts, episodes=2, models=1)
 
 
 def test_main_job_skip_training_without_runs_writes_nothing(tmp_path):

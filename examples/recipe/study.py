@@ -31,21 +31,14 @@ def has_checkpoints(run_dir: Path) -> bool:
     return _has_checkpoints(Path(run_dir) / "checkpoints")
 
 
-def finished_sweep(
-    csv_path: Path, run_dir: Path, eval_dts: Sequence[float], episodes: int, models: int
-) -> bool:
-    """Whether ``csv_path`` holds a whole sweep of ``run_dir``'s last checkpoint.
+def whole_sweep(csv_path: Path, eval_dts: Sequence[float], episodes: int, models: int) -> bool:
+    """Whether ``csv_path`` holds a whole sweep: ``models`` models, ``episodes`` at every Δt.
 
-    Whole: ``models`` models (a baseline's variants, or the time-aware model), each with
-    ``episodes`` episodes at every Δt of ``eval_dts``, written after the run's newest
-    checkpoint. ``main_job.py --resume`` keeps such a sweep instead of running it again;
-    a sweep cut short, of other Δt or episodes, or of older weights, runs again.
+    A sweep of other Δt, episodes or models is not whole, nor one cut short (a CSV
+    written as its episodes finished, before ``evaluate.py`` renamed them whole).
     """
     csv_path = Path(csv_path)
-    saved = checkpoints_in(Path(run_dir) / "checkpoints")
-    if not csv_path.is_file() or not saved:
-        return False
-    if csv_path.stat().st_mtime <= saved[-1].stat().st_mtime:
+    if not csv_path.is_file():
         return False
     episodes_at: dict[tuple[str, float], set[str]] = {}
     for row in read_csv(csv_path):
@@ -58,6 +51,43 @@ def finished_sweep(
         len(names) == models
         and set(episodes_at) == wanted
         and all(len(found) == episodes for found in episodes_at.values())
+    )
+
+
+def finished_sweep(
+    csv_path: Path, run_dir: Path, eval_dts: Sequence[float], episodes: int, models: int
+) -> bool:
+    """Whether ``csv_path`` holds a whole sweep of ``run_dir``'s last checkpoint.
+
+    Whole (:func:`whole_sweep`) and written after the run's newest checkpoint.
+    ``main_job.py --resume`` keeps such a sweep instead of running it again; a sweep cut
+    short, of other Δt or episodes, or of older weights, runs again.
+    """
+    csv_path = Path(csv_path)
+    saved = checkpoints_in(Path(run_dir) / "checkpoints")
+    if not csv_path.is_file() or not saved:
+        return False
+    if csv_path.stat().st_mtime <= saved[-1].stat().st_mtime:
+        return False
+    return whole_sweep(csv_path, eval_dts, episodes, models)
+
+
+def committed_run(
+    out: Path, name: str, run_dir: Path, eval_dts: Sequence[float], episodes: int, models: int
+) -> bool:
+    """Whether run ``name`` is on record under ``out`` with no run left to resume.
+
+    On record: its whole sweep ``<out>/runs/<name>.csv`` and its coverage
+    ``<out>/coverage/<name>.csv``, as a study commits them. With ``run_dir`` holding no
+    checkpoint (a fresh clone: ``runs/`` is not in the repository), ``main_job.py --resume``
+    keeps such a run as it is instead of training it again; a run that left checkpoints
+    resumes from them, and its sweep is judged by :func:`finished_sweep`.
+    """
+    out = Path(out)
+    return (
+        not has_checkpoints(run_dir)
+        and (out / "coverage" / f"{name}.csv").is_file()
+        and whole_sweep(out / "runs" / f"{name}.csv", eval_dts, episodes, models)
     )
 
 

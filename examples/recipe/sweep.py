@@ -148,8 +148,8 @@ def sweep(
 
     The episodes start from the initial states ``episode_set`` (``"dev"``: settings are
     chosen on them; ``"test"``: held out for headline studies). Writes
-    ``<out>/<name>.csv`` as episodes finish (an interrupted sweep keeps what
-    it ran), then the report (``.csv``, ``.png``, ``.md`` with the verdict) by
+    ``<out>/<name>.csv.partial`` as episodes finish (an interrupted sweep keeps what
+    it ran there), renamed ``<out>/<name>.csv`` when whole, then the report (``.csv``, ``.png``, ``.md`` with the verdict) by
     :func:`torchrl_tawm.report.write_report`. ``plan_dt`` sets the time-aware
     planners' :attr:`~torchrl_tawm.TAWMPlanner.plan_dt` (``"off"``: none), in place
     of the run's own; ``None`` keeps it (the fixed-Δt baselines have their own
@@ -182,11 +182,14 @@ def sweep(
         with closing(make_env(cfg0, FixedDt(dt), env_seed, num_envs=1)) as probe:
             probe.reset()
     csv_path = out / f"{name}.csv"
+    # Written as episodes finish under another name, so that a CSV at ``csv_path`` is always
+    # a whole sweep: the study scripts skip a run whose CSV is there.
+    partial = out / f"{name}.csv.partial"  # not *.csv: the merge globs those
     records: list = []
 
     def save(record):
         records.append(record)
-        write_csv(records, csv_path)
+        write_csv(records, partial)
 
     for cfg, parts, _ in loaded:
         if plan_dt is not None and cfg.model.time_aware:
@@ -204,6 +207,7 @@ def sweep(
                 on_record=save,
                 make_transform=parts.planner.make_tensordict_primer,
             )
+    partial.replace(csv_path)
     rows = read_csv(csv_path)
     write_report(
         rows,
