@@ -34,7 +34,6 @@ from omegaconf import OmegaConf
 from tensordict import TensorDict
 from torchrl.envs import TransformedEnv
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
-from torchrl.modules.models.tdmpc2 import symlog_two_hot_decode
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -92,16 +91,9 @@ def model_scores(planner, latent: torch.Tensor, actions: torch.Tensor, dt) -> tu
 
     ``latent`` ``[E, S, L]``, ``actions`` ``[E, horizon, S, A]``: both ``[E, S]``.
     """
-    value = planner._estimate_value(latent, actions, dt).squeeze(-1)
-    reward_sum, discount = torch.zeros_like(value), 1.0
-    for index in range(planner.horizon):
-        latent, logits = planner._step(latent, actions[:, index], dt)
-        reward = symlog_two_hot_decode(
-            logits, planner.q_ensemble.vmin, planner.q_ensemble.vmax, planner.q_ensemble.num_bins
-        )
-        reward_sum = reward_sum + discount * reward.squeeze(-1)
-        discount = discount * planner._step_discount(dt)
-    return value, reward_sum
+    rewards, last, discount = planner._rollout(latent, actions, dt)
+    value = rewards + discount * planner._terminal_value(last, dt)
+    return value.squeeze(-1), rewards.squeeze(-1)
 
 
 def world_rewards(twin, saved: dict, actions: torch.Tensor, discount) -> torch.Tensor:

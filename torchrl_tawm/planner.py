@@ -294,16 +294,17 @@ class TAWMPlanner(TdMpc2Planner):
             return self.discount if k == 1 else self.discount ** (1.0 / k)
         return torch.as_tensor(self.discount, dtype=dt.dtype) ** (dt / (k * self.discount_dt_ref))
 
-    def _estimate_value(
+    def _rollout(
         self,
         latent: torch.Tensor,
         actions: torch.Tensor,
         dt: torch.Tensor | None = None,
         first_dt: torch.Tensor | None = None,
-    ) -> torch.Tensor:
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """The model's discounted reward over the horizon, the last latent, the discount left."""
         # actions: [E, horizon, N, action_dim]; latent: [E, N, latent_dim]; dt: [E, 1, 1];
         # first_dt: the first step's span when it differs (latency)
-        value = latent.new_zeros((*latent.shape[:-1], 1))
+        rewards = latent.new_zeros((*latent.shape[:-1], 1))
         discount = latent.new_ones(())
         for index in range(self.horizon):
             step_dt = first_dt if index == 0 and first_dt is not None else dt
@@ -316,10 +317,23 @@ class TAWMPlanner(TdMpc2Planner):
                     self.q_ensemble.vmax,
                     self.q_ensemble.num_bins,
                 )
-                value = value + discount * reward
+                rewards = rewards + discount * reward
                 discount = discount * step_discount
-        terminal_action = self._policy_action(latent, dt)
-        return value + discount * self._q_value(latent, terminal_action, dt)
+        return rewards, latent, discount
+
+    def _terminal_value(self, latent: torch.Tensor, dt: torch.Tensor | None) -> torch.Tensor:
+        """The Q of the policy prior's action at the horizon's last latent."""
+        return self._q_value(latent, self._policy_action(latent, dt), dt)
+
+    def _estimate_value(
+        self,
+        latent: torch.Tensor,
+        actions: torch.Tensor,
+        dt: torch.Tensor | None = None,
+        first_dt: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        rewards, latent, discount = self._rollout(latent, actions, dt, first_dt)
+        return rewards + discount * self._terminal_value(latent, dt)
 
     # -- random draws (one place, so a test can replay them) ------------------------
     def _randn(self, shape: Sequence[int], like: torch.Tensor) -> torch.Tensor:
