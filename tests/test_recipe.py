@@ -363,13 +363,13 @@ def test_main_job_trains_sweeps_and_writes_the_verdict(tmp_path):
     # run again with --resume: the runs are finished and their sweeps whole, so both are kept
     sweeps = sorted((tmp_path / "out" / "runs").glob("*.csv"))
     before = {p.name: (p.read_bytes(), p.stat().st_mtime_ns) for p in sweeps}
-    again = run_main_job(
+    resume = (
         "--steps", "120", "--preset", "tiny", "--episodes", "2",
         "--out", str(tmp_path / "out"), "--runs", str(tmp_path / "runs"), "--resume",
         "seed_steps=50", "seed_updates=10", "batch_size=16", "env.episode_time=1.0",
         "progress=false",
-        cwd=tmp_path,
     )  # fmt: skip
+    again = run_main_job(*resume, cwd=tmp_path)
     assert again.returncode == 0, again.stderr[-3000:]
     assert re.findall(r"\[sweep-(\S+)\] kept", again.stdout) == [
         "baseline-seed0",
@@ -382,13 +382,7 @@ def test_main_job_trains_sweeps_and_writes_the_verdict(tmp_path):
 
     # a fresh clone of the results: no runs, the sweeps and coverage on record; both are kept
     shutil.rmtree(tmp_path / "runs")
-    fresh = run_main_job(
-        "--steps", "120", "--preset", "tiny", "--episodes", "2",
-        "--out", str(tmp_path / "out"), "--runs", str(tmp_path / "runs"), "--resume",
-        "seed_steps=50", "seed_updates=10", "batch_size=16", "env.episode_time=1.0",
-        "progress=false",
-        cwd=tmp_path,
-    )  # fmt: skip
+    fresh = run_main_job(*resume, cwd=tmp_path)
     assert fresh.returncode == 0, fresh.stderr[-3000:]
     assert re.findall(r"\[(\S+)\] kept: its sweep and coverage are on record", fresh.stdout) == [
         "baseline-seed0",
