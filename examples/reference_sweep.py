@@ -32,9 +32,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from recipe.config import compose_config  # noqa: E402
 from recipe.envs import make_env  # noqa: E402
 from recipe.study import command_line  # noqa: E402
-from recipe.sweep import run_agents  # noqa: E402
+from recipe.sweep import recording, run_agents  # noqa: E402
 
-from torchrl_tawm import FixedDt, SweepAgent, write_csv  # noqa: E402
+from torchrl_tawm import FixedDt, SweepAgent, read_csv  # noqa: E402
 from torchrl_tawm.episodes import closing  # noqa: E402
 
 #: each reference's model name in the sweep's records
@@ -97,23 +97,18 @@ def main(argv: list[str] | None = None) -> None:
     agent = SweepAgent(model, lambda dt: policy, "reference", role="reference")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    records: list = []
-
-    def save(record) -> None:
-        records.append(record)
-        write_csv(records, out / f"{name}.csv")
-
-    run_agents(
-        cfg,
-        [agent],
-        eval_dts,
-        episodes=args.episodes,
-        num_envs=args.num_envs,
-        episode_set=args.episode_set,
-        on_record=save,
-    )
+    with recording(out / f"{name}.csv") as save:
+        run_agents(
+            cfg,
+            [agent],
+            eval_dts,
+            episodes=args.episodes,
+            num_envs=args.num_envs,
+            episode_set=args.episode_set,
+            on_record=save,
+        )
     command = command_line(__file__, argv)
-    print(f"wrote {out / name}.csv ({len(records)} episodes): {command}")
+    print(f"wrote {out / name}.csv ({len(read_csv(out / f'{name}.csv'))} episodes): {command}")
 
 
 if __name__ == "__main__":

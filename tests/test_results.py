@@ -190,11 +190,12 @@ def test_the_pde_pages_plan_probe_table_is_its_record():
 
 
 @pytest.mark.parametrize(
-    "module", ["recipe.study", "recipe.coverage", "recipe.envs", "pde_action_scale"]
+    "module", ["recipe.study", "recipe.coverage", "recipe.envs", "recipe.sweep", "pde_action_scale"]
 )
 def test_the_protocol_helpers_examples_hold(module):
     # the examples/ tree is not collected as doctests (pyproject's testpaths): these are the
-    # Examples of the protocol's helpers there (margin rule, provenance, octaves, budgets)
+    # Examples of the protocol's helpers there (margin rule, provenance, octaves, budgets,
+    # the sweep's CSV)
     import doctest
     import importlib
 

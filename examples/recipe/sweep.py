@@ -6,8 +6,10 @@ once per run of a study.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import torch
 from omegaconf import DictConfig, OmegaConf
@@ -28,6 +30,39 @@ from torchrl_tawm.report import write_report
 from .config import env_margin, env_rate_margins, episode_seed, task_name
 from .envs import episode_steps, make_env, train_dt, train_range
 from .models import load_run
+
+
+@contextmanager
+def recording(path: str | Path) -> Iterator[Callable[[Any], None]]:
+    """A ``save(record)`` that writes the records so far to ``<path>.partial``, renamed ``path``
+    when the block ends without an error.
+
+    So a CSV at ``path`` is always a whole sweep (a study script skips a run whose CSV is
+    there), and an interrupted one keeps its episodes in ``<path>.partial``, which the
+    merges' ``*.csv`` patterns do not take.
+
+    Examples:
+        >>> import tempfile
+        >>> from torchrl_tawm import read_csv
+        >>> path = Path(tempfile.mkdtemp()) / "sweep.csv"
+        >>> with recording(path) as save:
+        ...     save({"model": "a", "seed": 0, "dt": 0.1, "episode": 0, "time_avg_reward": -1.0})
+        ...     print(path.exists(), path.with_name("sweep.csv.partial").exists())
+        False True
+        >>> len(read_csv(path))
+        1
+    """
+    path = Path(path)
+    partial = path.with_name(f"{path.name}.partial")
+    records: list = []
+    write_csv(records, partial)
+
+    def save(record: Any) -> None:
+        records.append(record)
+        write_csv(records, partial)
+
+    yield save
+    partial.replace(path)
 
 
 def agents_for(
@@ -148,8 +183,8 @@ def sweep(
 
     The episodes start from the initial states ``episode_set`` (``"dev"``: settings are
     chosen on them; ``"test"``: held out for headline studies). Writes
-    ``<out>/<name>.csv.partial`` as episodes finish (an interrupted sweep keeps what
-    it ran there), renamed ``<out>/<name>.csv`` when whole, then the report (``.csv``, ``.png``, ``.md`` with the verdict) by
+    ``<out>/<name>.csv`` (through ``<name>.csv.partial`` as episodes finish:
+    :func:`recording`), then the report (``.csv``, ``.png``, ``.md`` with the verdict) by
     :func:`torchrl_tawm.report.write_report`. ``plan_dt`` sets the time-aware
     planners' :attr:`~torchrl_tawm.TAWMPlanner.plan_dt` (``"off"``: none), in place
     of the run's own; ``None`` keeps it (the fixed-Δt baselines have their own
@@ -182,32 +217,23 @@ def sweep(
         with closing(make_env(cfg0, FixedDt(dt), env_seed, num_envs=1)) as probe:
             probe.reset()
     csv_path = out / f"{name}.csv"
-    # Written as episodes finish under another name, so that a CSV at ``csv_path`` is always
-    # a whole sweep: the study scripts skip a run whose CSV is there.
-    partial = out / f"{name}.csv.partial"  # not *.csv: the merge globs those
-    records: list = []
-
-    def save(record):
-        records.append(record)
-        write_csv(records, partial)
-
-    for cfg, parts, _ in loaded:
-        if plan_dt is not None and cfg.model.time_aware:
-            parts.planner.plan_dt = None if plan_dt == "off" else plan_dt
-        agents = agents_for(cfg, parts, tuple(baseline_variants), baseline_plan_steps)
-        with torch.no_grad():
-            run_agents(
-                cfg,
-                agents,
-                eval_dts,
-                episodes=episodes,
-                num_envs=num_envs,
-                episode_set=episode_set,
-                progress=progress,
-                on_record=save,
-                make_transform=parts.planner.make_tensordict_primer,
-            )
-    partial.replace(csv_path)
+    with recording(csv_path) as save:
+        for cfg, parts, _ in loaded:
+            if plan_dt is not None and cfg.model.time_aware:
+                parts.planner.plan_dt = None if plan_dt == "off" else plan_dt
+            agents = agents_for(cfg, parts, tuple(baseline_variants), baseline_plan_steps)
+            with torch.no_grad():
+                run_agents(
+                    cfg,
+                    agents,
+                    eval_dts,
+                    episodes=episodes,
+                    num_envs=num_envs,
+                    episode_set=episode_set,
+                    progress=progress,
+                    on_record=save,
+                    make_transform=parts.planner.make_tensordict_primer,
+                )
     rows = read_csv(csv_path)
     write_report(
         rows,
