@@ -28,6 +28,13 @@ from recipe.training import train  # noqa: E402
 @hydra.main(config_path="config", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     summary = train(cfg)
+    if summary.get("stopped_by_signal") and summary["collected_frames"] < cfg.total_steps:
+        print(f"Stopped {cfg.model.name} in {cfg.run_dir}: {summary}")
+        # An unfinished run exits nonzero, so that main_job.py does not go on to evaluate it.
+        sys.exit(
+            f"{cfg.model.name} stopped by a signal at step {summary['collected_frames']} of "
+            f"total_steps={cfg.total_steps}; resume=true continues it from {cfg.run_dir}."
+        )
     print(f"Finished {cfg.model.name} in {cfg.run_dir}: {summary}")
 
 

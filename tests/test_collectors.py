@@ -6,6 +6,7 @@ every worker: the checkpoints a kill leaves are at episode boundaries, where a r
 """
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -221,7 +222,9 @@ def test_ctrl_c_stops_a_multi_run_at_the_next_episode_boundary(tmp_path):
         time.sleep(0.1)
     os.killpg(proc.pid, signal.SIGINT)
     out, err = proc.communicate(timeout=300)
-    assert proc.returncode == 0, err[-3000:]
+    # stopped before total_steps: a nonzero status, so main_job.py does not evaluate the run
+    assert proc.returncode == 1, err[-3000:]
     assert "'stopped_by_signal': True" in out
+    assert re.search(r"stopped by a signal at step \d+ of total_steps=200; resume=true", err)
     state = Checkpoint.read_component(resolve_checkpoint_path(checkpoints), "run_state")
     assert state["episode_boundary"] and 40 <= state["collected_frames"] < 200
