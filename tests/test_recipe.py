@@ -555,7 +555,9 @@ def test_default_config_is_the_main_jobs_and_dt_follows_the_env():
 
     cfg = compose_config()
     assert (cfg.model.name, cfg.dt.kind, cfg.total_steps) == ("tawm-euler", "uniform", 8000)
-    assert compose_config(["env=pde-wave"]).dt.kind == "loguniform"  # the paper's default
+    wave = compose_config(["env=pde-wave"]).dt  # chosen by results/pde-wave-coverage
+    assert (wave.kind, wave.segment_time, wave.balanced) == ("loguniform", 1.0, True)
+    assert "segment_time" not in compose_config(["env=pde-burgers"]).dt  # the paper's draw
     assert compose_config(["dt=loguniform"]).dt.kind == "loguniform"  # the command line wins
 
 

@@ -40,7 +40,10 @@ pair() {  # pair SET OUTDIR VARIANT SEED...
         [ -f "$out/runs/$variant-seed$s.csv" ] && [ -f "$out/coverage/$variant-seed$s.csv" ] || missing=1
     done
     if [ $missing -eq 0 ]; then echo "$variant seeds $*: committed, skipped"; return; fi
-    python examples/main_job.py env=pde-wave "$seed_phase" --variants "$variant" --seeds "$@" \
+    # tawm-euler is the paper's per-episode draw, Wave's default when this ran (the default is
+    # now the 1-s segments this study chose); a model config's own draw is kept otherwise
+    local draw=(); [ "$variant" = tawm-euler ] && draw=(dt=loguniform)
+    python examples/main_job.py env=pde-wave "${draw[@]}" "$seed_phase" --variants "$variant" --seeds "$@" \
         --episodes 10 --episode-set "$set" --out "$out" --runs "$RUNS/$set" --resume --jobs 2
     echo "$variant seeds $* ($set) done $(( $(date +%s) - start ))s"
 }

@@ -11,6 +11,8 @@
 # session: the loop below trains any run that is missing with the same settings first.
 # TAWM is probed at 0.01, 0.1 and 1 s, TD-MPC2 at its 0.1 s. Run from the repository root in
 # the README's environment.
+# dt=loguniform: the paper's per-episode draw, Wave's default when this ran (it now redraws Δt
+# every 1 s of simulated time, balanced: results/pde-wave-coverage, docs/decisions.md).
 set -e
 OUT=${OUT:-results/pde-wave-plan-probe}
 RUNS=${RUNS:-runs/pde-wave-value-range}
@@ -21,7 +23,7 @@ for setting in default wide; do
             run="$RUNS/$setting/$model-seed$seed"
             [ -d "$run/checkpoints" ] && continue
             extra=""; [ $setting = wide ] && extra=$wide
-            python examples/train.py env=pde-wave model=$model model.name=$model seed=$seed \
+            python examples/train.py env=pde-wave dt=loguniform model=$model model.name=$model seed=$seed \
                 run_dir="$run" threads=1 $extra
         done
     done

@@ -19,6 +19,8 @@
 # TD-MPC2's seed phase stays. TD-MPC2's own runs under both are reported as measured.
 # The sweeps and coverage land under $OUT before the probe runs; a rerun skips what is there. Run
 # from the repository root in the README's environment.
+# dt=loguniform: the paper's per-episode draw, Wave's default when this ran (it now redraws Δt
+# every 1 s of simulated time, balanced: results/pde-wave-coverage, docs/decisions.md).
 set -e
 OUT=${OUT:-results/pde-wave-seed-actions}
 RUNS=${RUNS:-runs/pde-wave-seed-actions}
@@ -28,7 +30,7 @@ for s in 0 1; do for m in baseline tawm-euler; do
     [ -f "$OUT/runs/$m-seed$s.csv" ] && [ -f "$OUT/coverage/$m-seed$s.csv" ] || missing=1
 done; done
 if [ $missing -eq 1 ]; then
-    python examples/main_job.py env=pde-wave seed_action_scale=uniform --seeds 0 1 --episodes 10 \
+    python examples/main_job.py env=pde-wave dt=loguniform seed_action_scale=uniform --seeds 0 1 --episodes 10 \
         --out "$OUT" --runs "$RUNS" --resume --jobs 2
     python examples/merge_sweeps.py "$OUT"/runs/*.csv results/pde-wave/runs/zero-action.csv \
         --env pde-wave --out "$OUT" --reference zero-action --budgets "$OUT/coverage/budgets.csv" \

@@ -8,11 +8,13 @@
 # paper's 1M), 10 episodes per Δt from the dev initial states, with the zero-action reference of
 # the same episodes (results/pde-wave/runs/zero-action.csv: zero force is the same at any limit).
 # Run from the repository root in the README's environment.
+# dt=loguniform: the paper's per-episode draw, Wave's default when this ran (it now redraws Δt
+# every 1 s of simulated time, balanced: results/pde-wave-coverage, docs/decisions.md).
 set -e
 OUT=${OUT:-results/pde-wave-small-actions}
 RUNS=${RUNS:-runs/pde-wave-small-actions}
 start=$(date +%s)
-python examples/main_job.py env=pde-wave env.action_limit=0.1 --seeds 0 --episodes 10 \
+python examples/main_job.py env=pde-wave dt=loguniform env.action_limit=0.1 --seeds 0 --episodes 10 \
     --out "$OUT" --runs "$RUNS" --resume
 python examples/merge_sweeps.py "$OUT"/runs/*.csv results/pde-wave/runs/zero-action.csv \
     --env pde-wave --out "$OUT" --reference zero-action --budgets "$OUT/coverage/budgets.csv" \

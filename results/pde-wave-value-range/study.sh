@@ -18,6 +18,8 @@
 # Each setting lands its sweeps and coverage under $OUT/<setting> before the next starts (commit
 # them then); a rerun skips what is there. Run from the repository root in the README's
 # environment.
+# dt=loguniform: the paper's per-episode draw, Wave's default when this ran (it now redraws Δt
+# every 1 s of simulated time, balanced: results/pde-wave-coverage, docs/decisions.md).
 set -e
 OUT=${OUT:-results/pde-wave-value-range}
 RUNS=${RUNS:-runs/pde-wave-value-range}
@@ -29,7 +31,7 @@ setting() {  # setting NAME OVERRIDE...
         [ -f "$OUT/$name/runs/$m-seed$s.csv" ] && [ -f "$OUT/$name/coverage/$m-seed$s.csv" ] || missing=1
     done; done
     if [ $missing -eq 0 ]; then echo "$name: committed, skipped"; return; fi
-    python examples/main_job.py env=pde-wave "$@" --seeds 0 1 --episodes 10 \
+    python examples/main_job.py env=pde-wave dt=loguniform "$@" --seeds 0 1 --episodes 10 \
         --out "$OUT/$name" --runs "$RUNS/$name" --resume --jobs 2
     python examples/merge_sweeps.py "$OUT/$name"/runs/*.csv results/pde-wave/runs/zero-action.csv \
         --env pde-wave --out "$OUT/$name" --reference zero-action \

@@ -1,6 +1,12 @@
 # control-gym's wave as a batched torch environment (torchrl_tawm.envs.make_pde_env).
 # The recipe calls make_pde_env(task, num_envs=..., device=..., seed=..., default_dt=...)
 # and adds VariableDtTransform(sampler, max_time=episode_time, min_steps=..., max_steps=...).
+defaults:
+  # TAWM redraws Δt every 1 s of simulated time within the episode, each draw weighted by its
+  # decisions so that the transitions are log-uniform: chosen on development seeds by the rule
+  # of results/pde-wave-coverage, reported on its test seeds (docs/decisions.md, "The Δt draw
+  # of each family"); dt=loguniform is the paper's per-episode draw
+  - override /dt@_global_.dt: loguniform-segments-1s
 name: pde-wave
 kind: pde
 task: wave
