@@ -67,6 +67,10 @@ echo "chosen: $chosen; development done $(( $(date +%s) - start ))s"
 # zero-action reference of those episodes; the verdict judges the chosen arm against both
 # TD-MPC2 variants (its own claims), and lists its paired difference from the per-episode draw
 # (--reference); zero action is reported beside them.
+# As run: the test phase from a clone at 2c1ab1a, about 7904 s over two sessions (test/sweep.md
+# says how it was spent); TD-MPC2's seeds 102-103, stopped at step 1800 by the end of the first
+# session, continued from there and were swept again (train.py now exits 1 when stopped, so
+# main_job no longer sweeps such a run). The chosen arm became Wave's default draw afterwards.
 if [ "$chosen" != tawm-euler ]; then
     for seeds in "100 101" "102 103" "104"; do
         pair test "$OUT/test" "$chosen" $seeds
