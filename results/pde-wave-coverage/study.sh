@@ -45,8 +45,10 @@ pair() {  # pair SET OUTDIR VARIANT SEED...
     local draw=(); [ "$variant" = tawm-euler ] && draw=(dt=loguniform)
     python examples/main_job.py env=pde-wave "${draw[@]}" "$seed_phase" --variants "$variant" --seeds "$@" \
         --episodes 10 --episode-set "$set" --out "$out" --runs "$RUNS/$set" --resume --jobs 2
+    ran=1
     echo "$variant seeds $* ($set) done $(( $(date +%s) - start ))s"
 }
+ran=0  # a rerun that trains nothing keeps the reports as they were made
 
 for arm in $ARMS; do pair dev "$OUT/dev" "$arm" 0 1; done
 if [ ! -f "$OUT/dev/choice.md" ]; then  # a rerun keeps the development report as it was made
@@ -79,7 +81,7 @@ if [ "$chosen" != tawm-euler ]; then
     done
     [ -f "$OUT/test/runs/zero-action.csv" ] || python examples/reference_sweep.py env=pde-wave \
         --out "$OUT/test/runs" --episodes 10 --episode-set test
-    python examples/merge_sweeps.py "$OUT"/test/runs/*.csv --env pde-wave --out "$OUT/test" \
+    [ $ran -eq 0 ] && [ -f "$OUT/test/sweep.md" ] || python examples/merge_sweeps.py "$OUT"/test/runs/*.csv --env pde-wave --out "$OUT/test" \
         --reference tawm-euler --budgets "$OUT/test/coverage/budgets.csv" \
         --wall-time $(( $(date +%s) - start )) \
         --title "PDE Wave coverage: $chosen against the per-episode draw and TD-MPC2 (5 test seeds, test initial states)"
