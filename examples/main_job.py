@@ -178,7 +178,13 @@ def plan(args: argparse.Namespace) -> Study:
             name
             for name, (variant, run_dir) in study.run_dirs.items()
             if committed_run(
-                study.out, name, run_dir, eval_dts, study.episodes, study.sweep_models(variant)
+                study.out,
+                name,
+                run_dir,
+                eval_dts,
+                study.episodes,
+                study.sweep_models(variant),
+                steps=None if args.simulated_time is not None else study.steps,
             )
         }
     untrained = [

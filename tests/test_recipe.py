@@ -438,6 +438,10 @@ def test_committed_run_needs_a_whole_sweep_its_coverage_and_no_run_to_resume(tmp
     assert not committed_run(out, "tawm-euler-seed3", run, dts, episodes=2, models=1)  # no coverage
     (out / "coverage" / "tawm-euler-seed3.csv").write_text("octave,transitions\n")
     assert committed_run(out, "tawm-euler-seed3", run, dts, episodes=2, models=1)
+    # of the study's steps, by its row of budgets.csv
+    (out / "coverage" / "budgets.csv").write_text("run,steps\ntawm-euler-seed3,120\n")
+    assert committed_run(out, "tawm-euler-seed3", run, dts, episodes=2, models=1, steps=120)
+    assert not committed_run(out, "tawm-euler-seed3", run, dts, episodes=2, models=1, steps=240)
     # a sweep cut short (evaluate.py writes its CSV as episodes finish) is not on record
     write_csv(_sweep_rows(["tawm-euler"], dts, 2)[:-1], out / "runs" / "tawm-euler-seed3.csv")
     assert not committed_run(out, "tawm-euler-seed3", run, dts, episodes=2, models=1)

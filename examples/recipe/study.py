@@ -20,6 +20,7 @@ from torchrl_tawm.dt import DT_RTOL
 
 from .checkpoints import checkpoints_in
 from .checkpoints import has_checkpoints as _has_checkpoints
+from .coverage import BUDGETS
 from .envs import describe_draw
 
 
@@ -73,22 +74,32 @@ def finished_sweep(
 
 
 def committed_run(
-    out: Path, name: str, run_dir: Path, eval_dts: Sequence[float], episodes: int, models: int
+    out: Path,
+    name: str,
+    run_dir: Path,
+    eval_dts: Sequence[float],
+    episodes: int,
+    models: int,
+    steps: int | None = None,
 ) -> bool:
     """Whether run ``name`` is on record under ``out`` with no run left to resume.
 
     On record: its whole sweep ``<out>/runs/<name>.csv`` and its coverage
-    ``<out>/coverage/<name>.csv``, as a study commits them. With ``run_dir`` holding no
+    ``<out>/coverage/<name>.csv``, as a study commits them, of ``steps`` environment steps
+    (its row of ``<out>/coverage/budgets.csv``; ``None``: any). With ``run_dir`` holding no
     checkpoint (a fresh clone: ``runs/`` is not in the repository), ``main_job.py --resume``
     keeps such a run as it is instead of training it again; a run that left checkpoints
     resumes from them, and its sweep is judged by :func:`finished_sweep`.
     """
     out = Path(out)
-    return (
-        not has_checkpoints(run_dir)
-        and (out / "coverage" / f"{name}.csv").is_file()
-        and whole_sweep(out / "runs" / f"{name}.csv", eval_dts, episodes, models)
-    )
+    if has_checkpoints(run_dir) or not (out / "coverage" / f"{name}.csv").is_file():
+        return False
+    if steps is not None:
+        budgets = out / "coverage" / BUDGETS
+        rows = read_csv(budgets) if budgets.is_file() else []
+        if [int(r["steps"]) for r in rows if r["run"] == name] != [steps]:
+            return False
+    return whole_sweep(out / "runs" / f"{name}.csv", eval_dts, episodes, models)
 
 
 def _last_line(path: Path) -> str:
