@@ -7,7 +7,9 @@ simulated seconds in each octave of the training range) and its row of
 ``<out>/budgets.csv`` (environment steps, updates, episodes, simulated time; rows of
 other runs already there are kept, a run's own replaced), then draws
 ``<out>/coverage.png`` from every run's CSV in ``<out>``: the share of each model's
-transitions in each octave, mean over its seeds and each seed as a dot.
+transitions in each octave, mean over its seeds and each seed as a dot. Each run's
+training episodes (Δt, return, success) go to ``<out>/episodes/<run>.csv``, drawn in
+``<out>/learning.png``: their success (or return) against the environment steps, by octave.
 """
 
 from __future__ import annotations

@@ -358,6 +358,9 @@ def test_main_job_trains_sweeps_and_writes_the_verdict(tmp_path):
     assert sorted(budgets) == ["baseline-seed0", "tawm-euler-seed0"]
     assert {r["steps"] for r in budgets.values()} == {"120"}
     assert (coverage / "tawm-euler-seed0.csv").exists() and (coverage / "coverage.png").exists()
+    episodes = sorted(p.name for p in (coverage / "episodes").glob("*.csv"))
+    assert episodes == ["baseline-seed0.csv", "tawm-euler-seed0.csv"]
+    assert (coverage / "learning.png").stat().st_size > 0
     assert "The training runs' budgets" in report and "| tawm-euler | 1 | 120 |" in report
 
     # run again with --resume: the runs are finished and their sweeps whole, so both are kept
@@ -770,7 +773,7 @@ def test_reference_sweep_runs_the_evaluation_episodes_with_zero_or_random_action
 
 
 def test_a_simulated_time_budget_is_the_steps_whose_data_span_it(tmp_path):
-    from recipe.coverage import run_coverage, steps_for_simulated_time
+    from recipe.coverage import run_coverage, run_episodes, steps_for_simulated_time
 
     cfg = compose_cfg("seed=3")  # TAWM, Δt uniform per 2-s episode in [0.01, 0.2] s
     steps = steps_for_simulated_time(cfg, 9.0)
@@ -786,6 +789,15 @@ def test_a_simulated_time_budget_is_the_steps_whose_data_span_it(tmp_path):
     assert [(b["dt_low"], b["dt_high"]) for b in bins] == [
         (0.01, 0.02), (0.02, 0.04), (0.04, 0.08), (0.08, 0.16), (0.16, 0.2)
     ]  # fmt: skip
+    # its training episodes: every transition in one, in the order they were collected
+    episodes = run_episodes(tmp_path / "run")
+    assert len(episodes) == budget["episodes"]
+    assert sum(e["steps"] for e in episodes) == steps
+    assert [e["last_step"] for e in episodes] == sorted(e["last_step"] for e in episodes)
+    assert episodes[-1]["last_step"] == steps - 1
+    assert sum(e["steps"] * e["dt"] for e in episodes) == pytest.approx(9.0, abs=0.2)
+    assert all(e["dt_low"] <= e["dt"] <= e["dt_high"] for e in episodes)
+    assert {e["success"] for e in episodes} == {""}  # Pendulum has no success
     # another seed draws other Δt: other steps for the same time
     assert steps_for_simulated_time(compose_cfg("seed=4"), 9.0) != steps
     # a fixed-Δt baseline needs time / Δt
@@ -1143,3 +1155,21 @@ def test_latency_model_error_scores_both_ways_on_late_command_data(tmp_path):
     assert one > 0 and two > 0 and one != two
     table = (tmp_path / "out" / "latency_model_error.md").read_text()
     assert "| tawm-euler | 0.5 | two phases |" in table and "Commit:" in table
+
+
+def test_plot_learning_draws_training_episodes_and_refuses_none(tmp_path):
+    from recipe.coverage import EPISODE_FIELDS, plot_learning
+
+    with pytest.raises(FileNotFoundError, match="holds no training episodes"):
+        plot_learning(tmp_path)
+    (tmp_path / "episodes").mkdir()
+    for run, model, dt, low, high in [
+        ("a-seed0", "a", 0.0025, 0.002, 0.004),
+        ("b-seed0", "b", 0.03, 0.016, 0.032),
+    ]:
+        rows = [",".join(EPISODE_FIELDS)]
+        rows += [f"{run},{model},0,{k},{100 * k + 99},100,{dt},{low},{high},1.5,{k % 2}"
+                 for k in range(20)]  # fmt: skip
+        (tmp_path / "episodes" / f"{run}.csv").write_text("\n".join(rows) + "\n")
+    path = plot_learning(tmp_path, windows=4)
+    assert path == tmp_path / "learning.png" and path.stat().st_size > 0

@@ -22,6 +22,7 @@ from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDict
 from torchrl.checkpoint import Checkpoint
 
+from torchrl_tawm import read_csv
 from torchrl_tawm.dt import DT_RTOL
 
 from .checkpoints import intact_checkpoint
@@ -49,8 +50,15 @@ BUDGET_FIELDS = (
 )
 #: the columns of a run's histogram rows (``<run>.csv``)
 BIN_FIELDS = ("run", "model", "seed", "dt_low", "dt_high", "transitions", "episodes", "time")
+#: the columns of a run's training episodes (``episodes/<run>.csv``)
+EPISODE_FIELDS = (
+    "run", "model", "seed", "episode", "last_step", "steps", "dt", "dt_low", "dt_high",
+    "return", "success",
+)  # fmt: skip
 #: the budgets' file in a coverage folder
 BUDGETS = "budgets.csv"
+#: the folder of a coverage folder that holds each run's training episodes
+EPISODES = "episodes"
 
 
 def octave_edges(dt_min: float, dt_max: float) -> list[float]:
@@ -166,6 +174,180 @@ def run_coverage(run_dir: str | Path) -> tuple[dict, list[dict]]:
     return budget, bins
 
 
+def episode_table(
+    data: TensorDict, edges: list[float]
+) -> list[tuple[int, int, int, float, float, float, float, bool | None]]:
+    """Each episode of the transitions ``data``, in the order they were collected.
+
+    ``(episode, last_step, steps, dt, low, high, return, success)``: its trajectory id,
+    the index of its last transition (the environment steps collected when it ended, less
+    one), its decisions, its mean Δt and the bin ``[low, high)`` of ``edges`` that holds it
+    (as :func:`histogram` bins a transition), the sum of its rewards, and whether its last
+    transition succeeded (``None`` where the data has no ``("next", "success")``).
+
+    Examples:
+        >>> data = TensorDict({
+        ...     "dt": torch.tensor([[0.01], [0.01], [0.05], [0.05], [0.05]]),
+        ...     ("collector", "traj_ids"): torch.tensor([0, 0, 1, 1, 1]),
+        ...     ("next", "reward"): torch.tensor([[1.0], [2.0], [0.5], [0.5], [0.5]]),
+        ...     ("next", "success"): torch.tensor([[False], [True], [False], [False], [False]]),
+        ... }, batch_size=[5])
+        >>> for row in episode_table(data, [0.01, 0.02, 0.04, 0.08]):
+        ...     print(row[:3], round(row[3], 3), row[4:])
+        (0, 1, 2) 0.01 (0.01, 0.02, 3.0, True)
+        (1, 4, 3) 0.05 (0.04, 0.08, 1.5, False)
+    """
+    traj = data["collector", "traj_ids"].reshape(-1)
+    ids, inverse = torch.unique(traj, return_inverse=True)
+    count = len(ids)
+    position = torch.arange(traj.numel())
+    last = torch.zeros(count, dtype=torch.long).scatter_reduce(0, inverse, position, "amax")
+    steps = torch.zeros(count, dtype=torch.long).index_add_(0, inverse, torch.ones_like(traj))
+    dt = data["dt"].reshape(-1).double()
+    mean_dt = torch.zeros(count, dtype=torch.double).index_add_(0, inverse, dt) / steps
+    reward = data["next", "reward"].reshape(-1).double()
+    returns = torch.zeros(count, dtype=torch.double).index_add_(0, inverse, reward)
+    success = data.get(("next", "success"), None)
+    if success is not None:
+        success = success.reshape(-1)[last]
+    rows = []
+    for k in sorted(range(count), key=lambda k: int(last[k])):  # collection order
+        low, high = _edges_of(float(mean_dt[k]), edges)
+        rows.append(
+            (
+                int(ids[k]),
+                int(last[k]),
+                int(steps[k]),
+                float(mean_dt[k]),
+                low,
+                high,
+                float(returns[k]),
+                None if success is None else bool(success[k]),
+            )
+        )
+    return rows
+
+
+def _edges_of(dt: float, edges: list[float]) -> tuple[float, float]:
+    tol = DT_RTOL
+    for i, (low, high) in enumerate(zip(edges[:-1], edges[1:], strict=True)):
+        last = i == len(edges) - 2
+        if dt >= low * (1 - tol) and (dt <= high * (1 + tol) if last else dt < high * (1 - tol)):
+            return float(low), float(high)
+    return dt, dt  # outside the edges: a bin of its own, as in histogram()
+
+
+def run_episodes(run_dir: str | Path) -> list[dict]:
+    """The rows of ``episodes/<run>.csv``: each training episode of the run in ``run_dir``.
+
+    Read from the replay buffer of its last checkpoint, as :func:`run_coverage` reads it;
+    :func:`episode_table` says what each column holds.
+
+    Raises:
+        ValueError: if the checkpoint holds no replay buffer.
+    """
+    run_dir = Path(run_dir)
+    cfg, _, data = training_data(run_dir)
+    name, model, seed = run_dir.name, str(cfg.model.name), int(cfg.seed)
+    rows = []
+    for episode, last, steps, dt, low, high, ret, success in episode_table(
+        data, octave_edges(*train_range(cfg))
+    ):
+        flag = "" if success is None else int(success)
+        values = (
+            name,
+            model,
+            seed,
+            episode,
+            last,
+            steps,
+            round(dt, 9),
+            low,
+            high,
+            round(ret, 6),
+            flag,
+        )
+        rows.append(dict(zip(EPISODE_FIELDS, values, strict=True)))
+    return rows
+
+
+def plot_learning(out: Path, windows: int = 10) -> Path:
+    """``<out>/learning.png``: each model's training episodes by octave of Δt, against steps.
+
+    One panel per octave (a fixed Δt outside the training range has its own); in each, the
+    mean over a model's runs of its episodes' success rate (or return, where the records
+    hold no success) in each of ``windows`` equal spans of environment steps, a window a
+    run has no episode in left out. Each run is drawn faintly beside the mean.
+
+    Raises:
+        FileNotFoundError: if ``out/episodes`` holds no run's records.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths = sorted((out / EPISODES).glob("*.csv"))
+    if not paths:
+        raise FileNotFoundError(f"{out / EPISODES} holds no training episodes (<run>.csv).")
+    runs = {path.stem: read_csv(path) for path in paths}
+    rows = [r for run in runs.values() for r in run]
+    metric = "success" if all(r["success"] != "" for r in rows) else "return"
+    total = 1 + max(int(r["last_step"]) for r in rows)
+    width = total / windows
+    bins = sorted({(float(r["dt_low"]), float(r["dt_high"])) for r in rows})
+    models = sorted({r["model"] for r in rows})
+    centres = [(w + 0.5) * width for w in range(windows)]
+    fig, axes = plt.subplots(
+        1, len(bins), figsize=(2.6 * len(bins) + 0.6, 3.6), dpi=120, sharey=True, squeeze=False
+    )
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for ax, key in zip(axes[0], bins, strict=True):
+        for m, model in enumerate(models):
+            curves = []
+            for run_rows in runs.values():
+                mine = [r for r in run_rows if r["model"] == model
+                        and (float(r["dt_low"]), float(r["dt_high"])) == key]  # fmt: skip
+                if not mine:
+                    continue
+                sums, counts = [0.0] * windows, [0] * windows
+                for r in mine:
+                    w = min(windows - 1, int(int(r["last_step"]) / width))
+                    sums[w] += float(r[metric])
+                    counts[w] += 1
+                curve = [s / c if c else math.nan for s, c in zip(sums, counts, strict=True)]
+                ax.plot(centres, curve, color=colours[m % len(colours)], alpha=0.25, lw=0.8)
+                curves.append(curve)
+            if curves:
+                mean = [
+                    sum(v) / len(v) if (v := [c[w] for c in curves if not math.isnan(c[w])])
+                    else math.nan
+                    for w in range(windows)
+                ]  # fmt: skip
+                ax.plot(centres, mean, "o-", color=colours[m % len(colours)], ms=3,
+                        label=f"{model} ({len(curves)} run{'s' if len(curves) > 1 else ''})")  # fmt: skip
+        low, high = key
+        ax.set_title(f"Δt {low:g} s" if low == high else f"Δt in [{low:g}, {high:g}) s", fontsize=9)
+        ax.set_xlabel("environment steps")
+        ax.grid(True, alpha=0.3)
+    axes[0][0].set_ylabel(f"training episodes' {metric}")
+    labels = {}  # each model once, from whichever panel drew it
+    for ax in axes[0]:
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            labels.setdefault(label, handle)
+    fig.legend(labels.values(), labels.keys(), loc="lower center", ncol=len(labels), fontsize=8)
+    fig.suptitle(
+        f"Training episodes by Δt: {metric} per {width:,.0f}-step window "
+        "(thick: mean over runs; faint: each run)",
+        fontsize=9,
+    )
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
+    path = out / "learning.png"
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
 def steps_for_simulated_time(cfg, seconds: float) -> int:
     """The fewest environment steps whose transitions span ``seconds`` of simulated time.
 
@@ -267,10 +449,12 @@ def plot_coverage(out: Path) -> Path:
 
 
 def write_coverage(runs: list[str | Path], out: str | Path) -> Path:
-    """Write each run's histogram ``<out>/<run>.csv``, its row of ``<out>/budgets.csv``, the plot.
+    """Write each run's histogram ``<out>/<run>.csv``, its row of ``<out>/budgets.csv``, the plots.
 
     Rows of other runs already in ``budgets.csv`` are kept, a run's own replaced; the
-    plot ``<out>/coverage.png`` is drawn from every run CSV in ``out``. Returns the plot's path.
+    plot ``<out>/coverage.png`` is drawn from every run CSV in ``out``. Each run's
+    training episodes go to ``<out>/episodes/<run>.csv`` (:func:`run_episodes`), drawn in
+    ``<out>/learning.png`` (:func:`plot_learning`). Returns the coverage plot's path.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -279,15 +463,19 @@ def write_coverage(runs: list[str | Path], out: str | Path) -> Path:
     if budgets_path.exists():
         with budgets_path.open() as file:
             budgets = {row["run"]: row for row in csv.DictReader(file)}
+    (out / EPISODES).mkdir(exist_ok=True)
     for run in runs:
         budget, bins = run_coverage(run)
         budgets[budget["run"]] = budget
         _write(out / f"{budget['run']}.csv", BIN_FIELDS, bins)
+        _write(out / EPISODES / f"{budget['run']}.csv", EPISODE_FIELDS, run_episodes(run))
         print(
             f"{budget['run']}: {budget['steps']} steps, {budget['updates']} updates, "
             f"{budget['episodes']} episodes, {budget['simulated_time']:.1f} s simulated"
         )
     _write(budgets_path, BUDGET_FIELDS, [budgets[k] for k in sorted(budgets)])
+    if runs:
+        plot_learning(out)
     return plot_coverage(out)
 
 
