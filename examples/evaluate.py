@@ -26,7 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from recipe.runtime import configure_torch  # noqa: E402
 from recipe.study import command_line  # noqa: E402
-from recipe.sweep import sweep  # noqa: E402
+from recipe.sweep import EXPLORATION, sweep  # noqa: E402
 
 from torchrl_tawm.evaluation import BASELINE_VARIANTS  # noqa: E402
 
@@ -117,6 +117,13 @@ def main(argv: list[str] | None = None) -> None:
         help="time-aware planners model the latency as their run was trained (auto), or "
         "always (on) or never (off); recorded as <model>-planner-latency-on/-off otherwise",
     )
+    parser.add_argument(
+        "--exploration",
+        choices=list(EXPLORATION),
+        default="deterministic",
+        help="how the agents act: deterministic (no exploration noise, the protocol's) or "
+        "random (with the noise training collects with; recorded as <model>-exploring)",
+    )
     args = parser.parse_args(argv)
     configure_torch(args.threads)
     sweep(
@@ -134,6 +141,7 @@ def main(argv: list[str] | None = None) -> None:
         jitter_bound=args.jitter_bound,
         latency=args.latency,
         planner_latency=args.planner_latency,
+        exploration=args.exploration,
         command=command_line(__file__, argv),
     )
 

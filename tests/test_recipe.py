@@ -209,6 +209,12 @@ def test_run_plans_with_its_plan_dt_and_the_sweep_can_change_it(tmp_path):
         {"tawm-euler-plan_dt0.03"},
     )
     assert with_own != without  # the run's plan_dt reaches the planner at 0.01 s
+    # acting with training's exploration noise: recorded apart, other actions, reproducible
+    exploring, noisy = returns(exploration="random")
+    assert exploring == {"tawm-euler-exploring"}
+    assert noisy != with_own and returns(exploration="random")[1] == noisy
+    with pytest.raises(ValueError, match="exploration must be one of"):
+        returns(exploration="greedy")
     result = run_example("evaluate.py", "run", "--out", "x", "--plan-dt", "fast", cwd=tmp_path)
     assert result.returncode == 2 and "expected seconds or 'off', got 'fast'" in result.stderr
     assert not (tmp_path / "x").exists()

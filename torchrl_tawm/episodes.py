@@ -140,6 +140,7 @@ def seeded_episodes(
     env_seed: int,
     dt_index: int,
     bar: Any = None,
+    exploration_type: ExplorationType = ExplorationType.DETERMINISTIC,
 ) -> Iterator[dict]:
     """``episodes`` episodes of ``policy`` at ``dt``, yielded as each batch of ``make_env`` ends.
 
@@ -150,7 +151,7 @@ def seeded_episodes(
     ``env_seed + 1000 * dt_index + i`` however the episodes are batched, and no two
     batches share an initial state. ``bar`` (tqdm's ``update``) advances by the batch's
     recorded episodes at each step, and by the rest of their ``steps`` decisions when the
-    batch ends.
+    batch ends. ``exploration_type`` is the policy's mode (:func:`run_episodes`).
 
     Examples:
         >>> from torchrl.envs import GymEnv, TransformedEnv
@@ -183,7 +184,11 @@ def seeded_episodes(
                 bar.update(counted)
 
             results = run_episodes(
-                env, policy, max_steps=steps, callback=None if bar is None else tick
+                env,
+                policy,
+                max_steps=steps,
+                exploration_type=exploration_type,
+                callback=None if bar is None else tick,
             )
         if bar is not None:
             bar.update(counted * (steps - advanced[0]))

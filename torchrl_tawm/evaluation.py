@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 
 from tensordict import TensorDictBase
 from torchrl.envs import EnvBase
+from torchrl.envs.utils import ExplorationType
 
 if TYPE_CHECKING:
     from torchrl_tawm.planner import TAWMPlanner
@@ -327,6 +328,7 @@ def dt_sweep(
     progress: bool | Callable[..., Any] = True,
     on_record: Callable[[EpisodeRecord], None] | None = None,
     episode_set: str = "",
+    exploration_type: ExplorationType = ExplorationType.DETERMINISTIC,
 ) -> list[EpisodeRecord]:
     """Run every agent at every evaluation Δt.
 
@@ -361,6 +363,9 @@ def dt_sweep(
             ``episode_set``: which initial states ``env_seed`` stands for, e.g.
             ``"dev"`` (settings are chosen on them) or ``"test"`` (held out).
             Defaults to ``""``.
+        exploration_type (ExplorationType, optional): the policies' mode while they act.
+            Defaults to ``ExplorationType.DETERMINISTIC`` (a planner adds no exploration
+            noise); ``ExplorationType.RANDOM`` acts as training collects.
 
     Returns:
         The records, one per agent and episode; the episodes of agents that share a
@@ -426,6 +431,7 @@ def dt_sweep(
                 env_seed,
                 [float(x) for x in eval_dts].index(dt),
                 bar,
+                exploration_type=exploration_type,
             )
         kept = []
         for episode, result in enumerate(results):

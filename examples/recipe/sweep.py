@@ -8,12 +8,14 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import torch
 from omegaconf import DictConfig, OmegaConf
 from torchrl.envs import EnvBase, Transform
+from torchrl.envs.utils import ExplorationType
 
 from torchrl_tawm import FixedDt, read_csv, write_csv
 from torchrl_tawm.episodes import closing
@@ -30,6 +32,9 @@ from torchrl_tawm.report import write_report
 from .config import env_margin, env_rate_margins, episode_seed, task_name
 from .envs import episode_steps, make_env, train_dt, train_range
 from .models import load_run
+
+#: how a sweep's agents act: ``sweep(exploration=...)``, ``evaluate.py --exploration``
+EXPLORATION = {"deterministic": ExplorationType.DETERMINISTIC, "random": ExplorationType.RANDOM}
 
 
 @contextmanager
@@ -130,13 +135,15 @@ def run_agents(
     progress: bool = True,
     on_record: Callable[[EpisodeRecord], None] | None = None,
     make_transform: Callable[[], Transform] | None = None,
+    exploration_type: ExplorationType = ExplorationType.DETERMINISTIC,
 ) -> list[EpisodeRecord]:
     """:func:`~torchrl_tawm.dt_sweep` of ``agents`` on ``cfg``'s task and episode lengths.
 
     The episodes start from the initial states ``episode_set`` (``"dev"`` or ``"test"``,
     :func:`~recipe.config.episode_seed`), recorded in each row. ``min(num_envs,
     episodes)`` episodes run side by side; ``make_transform()``, if given, is appended
-    to each evaluation environment (a planner's primer).
+    to each evaluation environment (a planner's primer). The agents act in
+    ``exploration_type`` (:func:`~torchrl_tawm.dt_sweep`).
     """
     env_seed = episode_seed(episode_set)
 
@@ -156,6 +163,7 @@ def run_agents(
         progress=progress,
         on_record=on_record,
         episode_set=episode_set,
+        exploration_type=exploration_type,
     )
 
 
@@ -178,6 +186,7 @@ def sweep(
     jitter_bound: float = 2.0,
     latency: float | None = None,
     planner_latency: str = "auto",
+    exploration: str = "deterministic",
 ) -> list[dict]:
     """Evaluate ``runs`` over ``eval_dts`` (default: the first run's ``env.eval_dts``).
 
@@ -195,12 +204,17 @@ def sweep(
     of the runs' own (their ``timing`` config; both ``None``: none). A time-aware planner
     then plans with the nominal Δt under jitter, and models the latency as its run was
     trained (``planner_latency="auto"``: with ``timing.latency``) or as ``"on"`` /
-    ``"off"`` say, recorded as ``<model>-planner-latency-on`` / ``-off``. Returns the rows.
+    ``"off"`` say, recorded as ``<model>-planner-latency-on`` / ``-off``. ``exploration``
+    is how the agents act: ``"deterministic"`` (a planner adds no exploration noise, as
+    every headline sweep) or ``"random"`` (with the noise training collects with, recorded
+    as ``<model>-exploring``). Returns the rows.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     if planner_latency not in ("auto", "on", "off"):
         raise ValueError(f"planner_latency must be 'auto', 'on' or 'off', got {planner_latency!r}.")
+    if exploration not in EXPLORATION:
+        raise ValueError(f"exploration must be one of {sorted(EXPLORATION)}, got {exploration!r}.")
     loaded = [load_run(run) for run in runs]
     timing_cfg = {
         "jitter": jitter, "jitter_bound": jitter_bound, "latency": latency,
@@ -222,6 +236,8 @@ def sweep(
             if plan_dt is not None and cfg.model.time_aware:
                 parts.planner.plan_dt = None if plan_dt == "off" else plan_dt
             agents = agents_for(cfg, parts, tuple(baseline_variants), baseline_plan_steps)
+            if exploration == "random":
+                agents = [replace(a, name=f"{a.name}-exploring") for a in agents]
             with torch.no_grad():
                 run_agents(
                     cfg,
@@ -233,6 +249,7 @@ def sweep(
                     progress=progress,
                     on_record=save,
                     make_transform=parts.planner.make_tensordict_primer,
+                    exploration_type=EXPLORATION[exploration],
                 )
     rows = read_csv(csv_path)
     write_report(
