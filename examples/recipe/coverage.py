@@ -99,13 +99,17 @@ def histogram(
     inside = (dt >= edges[0] * (1 - tol)) & (dt <= edges[-1] * (1 + tol))
     rows = []
     for i, (low, high) in enumerate(zip(edges[:-1], edges[1:], strict=True)):
-        last = i == len(edges) - 2
-        upper = dt <= high * (1 + tol) if last else dt < high * (1 - tol)
-        mask = (dt >= low * (1 - tol)) & upper
-        rows.append(_bin(low, high, dt, episode, mask))
+        rows.append(_bin(low, high, dt, episode, _in_bin(dt, low, high, i == len(edges) - 2)))
     for value in sorted(set(dt[~inside].tolist())):
         rows.append(_bin(value, value, dt, episode, dt == value))
     return rows
+
+
+def _in_bin(dt: torch.Tensor, low: float, high: float, last: bool) -> torch.Tensor:
+    """Where ``dt`` lies in ``[low, high)`` (``[low, high]`` for the last bin), to float32's tolerance."""
+    tol = DT_RTOL
+    upper = dt <= high * (1 + tol) if last else dt < high * (1 - tol)
+    return (dt >= low * (1 - tol)) & upper
 
 
 def _bin(low, high, dt, episode, mask) -> tuple[float, float, int, int, float]:
@@ -149,11 +153,16 @@ def run_coverage(run_dir: str | Path) -> tuple[dict, list[dict]]:
             (``checkpoint.include_replay_buffer=false``).
     """
     run_dir = Path(run_dir)
-    cfg, state, data = training_data(run_dir)
+    return _coverage_rows(run_dir.name, *training_data(run_dir))
+
+
+def _coverage_rows(
+    name: str, cfg: DictConfig, state: dict, data: TensorDict
+) -> tuple[dict, list[dict]]:
     length = data.shape[0]
     dt = data["dt"].reshape(-1)
     episode = data["collector", "traj_ids"].reshape(-1)
-    name, model, seed = run_dir.name, str(cfg.model.name), int(cfg.seed)
+    model, seed = str(cfg.model.name), int(cfg.seed)
     span = decision_span(cfg.env)  # simulated seconds per second of Δt
     seconds = float(dt.double().sum()) * span
     budget = {
@@ -210,31 +219,25 @@ def episode_table(
     success = data.get(("next", "success"), None)
     if success is not None:
         success = success.reshape(-1)[last]
+    low, high = mean_dt.clone(), mean_dt.clone()  # outside the edges: a bin of its own
+    for i, (lo, hi) in enumerate(zip(edges[:-1], edges[1:], strict=True)):
+        mask = _in_bin(mean_dt, lo, hi, i == len(edges) - 2) & (low == mean_dt)
+        low[mask], high[mask] = lo, hi
     rows = []
-    for k in sorted(range(count), key=lambda k: int(last[k])):  # collection order
-        low, high = _edges_of(float(mean_dt[k]), edges)
+    for k in torch.argsort(last).tolist():  # collection order
         rows.append(
             (
                 int(ids[k]),
                 int(last[k]),
                 int(steps[k]),
                 float(mean_dt[k]),
-                low,
-                high,
+                float(low[k]),
+                float(high[k]),
                 float(returns[k]),
                 None if success is None else bool(success[k]),
             )
         )
     return rows
-
-
-def _edges_of(dt: float, edges: list[float]) -> tuple[float, float]:
-    tol = DT_RTOL
-    for i, (low, high) in enumerate(zip(edges[:-1], edges[1:], strict=True)):
-        last = i == len(edges) - 2
-        if dt >= low * (1 - tol) and (dt <= high * (1 + tol) if last else dt < high * (1 - tol)):
-            return float(low), float(high)
-    return dt, dt  # outside the edges: a bin of its own, as in histogram()
 
 
 def run_episodes(run_dir: str | Path) -> list[dict]:
@@ -248,7 +251,11 @@ def run_episodes(run_dir: str | Path) -> list[dict]:
     """
     run_dir = Path(run_dir)
     cfg, _, data = training_data(run_dir)
-    name, model, seed = run_dir.name, str(cfg.model.name), int(cfg.seed)
+    return _episode_rows(run_dir.name, cfg, data)
+
+
+def _episode_rows(name: str, cfg: DictConfig, data: TensorDict) -> list[dict]:
+    model, seed = str(cfg.model.name), int(cfg.seed)
     rows = []
     for episode, last, steps, dt, low, high, ret, success in episode_table(
         data, octave_edges(*train_range(cfg))
@@ -465,10 +472,12 @@ def write_coverage(runs: list[str | Path], out: str | Path) -> Path:
             budgets = {row["run"]: row for row in csv.DictReader(file)}
     (out / EPISODES).mkdir(exist_ok=True)
     for run in runs:
-        budget, bins = run_coverage(run)
+        cfg, state, data = training_data(run)  # the replay buffer, read once for both records
+        budget, bins = _coverage_rows(Path(run).name, cfg, state, data)
         budgets[budget["run"]] = budget
         _write(out / f"{budget['run']}.csv", BIN_FIELDS, bins)
-        _write(out / EPISODES / f"{budget['run']}.csv", EPISODE_FIELDS, run_episodes(run))
+        episodes = _episode_rows(budget["run"], cfg, data)
+        _write(out / EPISODES / f"{budget['run']}.csv", EPISODE_FIELDS, episodes)
         print(
             f"{budget['run']}: {budget['steps']} steps, {budget['updates']} updates, "
             f"{budget['episodes']} episodes, {budget['simulated_time']:.1f} s simulated"
