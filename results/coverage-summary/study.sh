@@ -13,6 +13,7 @@ python examples/coverage_summary.py \
     "cartpole-swingup, balanced at TD-MPC2's 160 s=results/dmc-cartpole-coverage/equal-time/coverage:tawm-euler-time-matched" \
     "cartpole-swingup, log-uniform per episode at TD-MPC2's 160 s=results/dmc-cartpole-coverage/equal-time/coverage:tawm-euler-loguniform-time-matched" \
     "Meta-World faucet-open, log-uniform per episode (paper)=results/metaworld-faucet-open/coverage:tawm-euler" \
+    "Meta-World box-close, log-uniform per episode (paper)=results/metaworld-box-close/coverage:tawm-euler" \
     "Wave, log-uniform per episode (paper)=results/pde-wave-coverage/test/coverage:tawm-euler" \
     "Wave, balanced per episode=results/pde-wave-coverage/dev/coverage:tawm-euler-loguniform-balanced" \
     "Wave, log-uniform per decision=results/pde-wave-coverage/dev/coverage:tawm-euler-loguniform-per-step" \
