@@ -221,7 +221,7 @@ def episode_table(
         success = success.reshape(-1)[last]
     low, high = mean_dt.clone(), mean_dt.clone()  # outside the edges: a bin of its own
     for i, (lo, hi) in enumerate(zip(edges[:-1], edges[1:], strict=True)):
-        mask = _in_bin(mean_dt, lo, hi, i == len(edges) - 2) & (low == mean_dt)
+        mask = _in_bin(mean_dt, lo, hi, i == len(edges) - 2)  # the bins are disjoint
         low[mask], high[mask] = lo, hi
     rows = []
     for k in torch.argsort(last).tolist():  # collection order
