@@ -13,7 +13,7 @@
 3. writes ``sweep.csv``, ``sweep.png`` and ``sweep.md`` (its command, commit and wall time first) under ``--out``
    and prints the table and the verdict (:func:`torchrl_tawm.verdict`); ``coverage/``
    beside them holds each run's budgets (steps, updates, episodes, simulated time) and
-   its transitions by octave of Δt (``examples/coverage.py``), which the report lists.
+   its transitions by octave of Δt (``studies/tools/coverage.py``), which the report lists.
 
 Training logs and checkpoints go to ``--runs``; a killed job continues where it
 stopped when run again with ``--resume``, and a run whose whole sweep and coverage are
@@ -22,7 +22,7 @@ a study's results) is kept as it is. Hydra overrides after the options go to
 every training run (and choose the task), e.g.
 
     python examples/main_job.py --variants tawm-euler tawm-rk4 baseline --seeds 0 1 2 \
-        --out results/pendulum_seeds --runs runs/pendulum_seeds
+        --out results/pendulum/dev-seeds --runs runs/pendulum_seeds
 """
 
 from __future__ import annotations
@@ -38,8 +38,9 @@ sys.path.insert(0, str(HERE))
 
 from omegaconf import DictConfig  # noqa: E402
 from recipe.config import (  # noqa: E402
-    CONFIG_DIR,
     compose_config,
+    config_dir_override,
+    config_dirs,
     env_margin,
     env_rate_margins,
     task_name,
@@ -65,7 +66,6 @@ from torchrl_tawm.report import write_report  # noqa: E402
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     """The command line: the options, then Hydra overrides for every training run."""
-    variants = model_variants(CONFIG_DIR)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "--steps", type=int, default=None, help="environment steps per model (config.yaml's)"
@@ -97,9 +97,16 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--variants",
         nargs="+",
         default=["tawm-euler", "baseline"],
-        choices=variants,
-        help="model configs (examples/config/model); a config with reference: true is "
-        "swept and reported beside the verdict (role reference), not compared",
+        help="model configs (examples/config/model, and those of --config-dir); a config with "
+        "reference: true is swept and reported beside the verdict (role reference), not compared",
+    )
+    parser.add_argument(
+        "--config-dir",
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="another folder of configs (e.g. a lab's study arms under DIR/model), searched "
+        "after examples/config; passed to every run as Hydra's search path",
     )
     parser.add_argument("--preset", default=None, help="model size (the model config's)")
     parser.add_argument(
@@ -120,6 +127,18 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "overrides", nargs="*", help="Hydra overrides for train.py, e.g. env=pde-wave"
     )
     args = parser.parse_intermixed_args(argv)  # Hydra overrides may follow the options
+    if args.config_dir:
+        missing = [d for d in args.config_dir if not Path(d).is_dir()]
+        if missing:
+            parser.error(f"--config-dir {missing[0]!r} is not a folder")
+        args.overrides = [config_dir_override(*args.config_dir), *args.overrides]
+    variants = model_variants(config_dirs(args.overrides))
+    unknown = [v for v in args.variants if v not in variants]
+    if unknown:
+        parser.error(
+            f"--variants {unknown[0]!r} is no model config; the configs found: {variants} "
+            "(a study's arms: pass their folder with --config-dir)"
+        )
     if args.steps is not None and args.simulated_time is not None:
         parser.error("--steps and --simulated-time are two budgets: give one")
     if args.simulated_time is not None and not args.simulated_time > 0:

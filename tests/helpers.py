@@ -12,7 +12,11 @@ from hydra import compose, initialize_config_dir
 from torchrl.checkpoint import Checkpoint, resolve_checkpoint_path
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+STUDIES = EXAMPLES.parent / "studies"
 sys.path.insert(0, str(EXAMPLES))
+sys.path.insert(0, str(STUDIES / "tools"))  # the lab's scripts, imported by their tests
+#: the Hydra override that finds the lab's study arms (studies/config/model) beside the recipe's
+STUDY_CONFIG = f"hydra.searchpath=[file://{STUDIES / 'config'}]"
 
 TINY = [
     "model.preset=tiny",

@@ -76,3 +76,80 @@ def test_the_check_sees_a_wrong_import(tmp_path):
     copy = tmp_path / "world_model.py"
     copy.write_text(text)
     assert "transforms" in _imports(copy) - ALLOWED["world_model"]
+
+
+ROOT = PACKAGE.parent
+RECIPE_SCRIPTS = sorted((ROOT / "examples").rglob("*.py"))
+LAB_SCRIPTS = sorted((ROOT / "studies").rglob("*.py"))
+LAB_MODULES = {p.stem for p in (ROOT / "studies" / "tools").glob("*.py")}
+
+
+def _top_imports(path: Path) -> set[str]:
+    """The top-level names ``path`` imports (``recipe``, ``torchrl_tawm._dispatch``'s first two)."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            found.add(node.module)
+            found.update(f"{node.module}.{a.name}" for a in node.names)
+        elif isinstance(node, ast.Import):
+            found.update(a.name for a in node.names)
+    return found
+
+
+@pytest.mark.parametrize("path", MODULES, ids=lambda p: str(p.relative_to(PACKAGE)))
+def test_the_package_imports_neither_recipe_nor_lab(path):
+    wrong = {n for n in _top_imports(path) if n.split(".")[0] in {"recipe"} | LAB_MODULES}
+    assert not wrong, f"{path} imports {sorted(wrong)}: the package knows no recipe or study"
+
+
+@pytest.mark.parametrize("path", RECIPE_SCRIPTS, ids=lambda p: str(p.relative_to(ROOT)))
+def test_the_recipe_imports_nothing_of_the_lab(path):
+    # package <- recipe <- studies: examples/ is what a user copies, without studies/
+    wrong = {n for n in _top_imports(path) if n.split(".")[0] in LAB_MODULES}
+    assert not wrong, f"{path} imports the lab's {sorted(wrong)}"
+
+
+@pytest.mark.parametrize(
+    "path", RECIPE_SCRIPTS + LAB_SCRIPTS, ids=lambda p: str(p.relative_to(ROOT))
+)
+def test_scripts_use_the_packages_public_modules_only(path):
+    # the recipe may use the one door to upstream's private names (its collectors and
+    # checkpoints reach into TorchRL's); the lab uses public names only
+    door = {"_upstream"} if path.is_relative_to(ROOT / "examples") else set()
+    private = set()
+    for name in _top_imports(path):
+        parts = name.split(".")
+        if parts[0] == "torchrl_tawm" and len(parts) > 1 and parts[1].startswith("_"):
+            if parts[1] not in door and parts[1] != "__init__":
+                private.add(name)
+    assert not private, f"{path} imports {sorted(private)}: private to the package"
+
+
+def test_the_recipe_keeps_the_four_models_and_the_lab_its_arms():
+    models = {p.stem for p in (ROOT / "examples" / "config" / "model").glob("*.yaml")}
+    assert models == {"tawm", "tawm-euler", "tawm-rk4", "baseline"}
+    arms = {p.stem for p in (ROOT / "studies" / "config" / "model").glob("*.yaml")}
+    assert arms and not arms & models, "a study arm shadows a recipe model"
+
+
+def test_results_hold_records_not_code():
+    code = [
+        p for p in (ROOT / "results").rglob("*") if p.suffix in {".py", ".sh", ".ipynb", ".yaml"}
+    ]
+    assert not code, f"code under results/ (it belongs in studies/): {code}"
+
+
+def test_results_are_task_then_study_in_one_naming_style():
+    import re
+
+    for path in (ROOT / "results").rglob("*"):
+        if path.is_dir() and path.name != "__pycache__":
+            parts = path.relative_to(ROOT / "results").parts
+            assert all(re.fullmatch(r"[a-z0-9][a-z0-9.-]*", p) for p in parts), (
+                f"{path}: folder names under results/ are kebab-case"
+            )
+    for folder in (ROOT / "results").iterdir():
+        if folder.is_dir():
+            assert not (folder / "sweep.md").exists(), (
+                f"{folder}: a record at task level; results/<task>/<study>/ holds it"
+            )

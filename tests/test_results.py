@@ -1,6 +1,6 @@
 """The committed reports say what their records say: each results/**/sweep.md is made again
 from its sweep.csv by today's code, and each env config's margin follows the rule from the
-records in results/margins (numbers that cannot drift)."""
+records in results/all-tasks/margins (numbers that cannot drift)."""
 
 import os
 import re
@@ -14,6 +14,7 @@ from torchrl_tawm.report import markdown_table
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "examples"))
+sys.path.insert(0, str(ROOT / "studies" / "tools"))
 REPORTS = sorted(p for p in (ROOT / "results").rglob("sweep.md"))
 
 
@@ -33,10 +34,11 @@ def test_each_report_is_its_records_judged_by_todays_verdict(report):
     text = report.read_text()
     assert re.search(r"Commit: `[0-9a-f]{7}", text), f"{report} names no commit"
     assert "Wall time: " in text and text.splitlines()[2].startswith("Command: `")
-    # the study's commands: its folder's study.sh, or that of the study it is a part of
+    # the study's commands: studies/<its folder>/study.sh, or that of the study it is a part of
     folders = [report.parent, *report.parent.parents]
-    scripts = [f / "study.sh" for f in folders[: folders.index(ROOT / "results")]]
-    assert any(script.exists() for script in scripts), f"no study.sh for {report}"
+    folders = folders[: folders.index(ROOT / "results")]
+    scripts = [ROOT / "studies" / f.relative_to(ROOT / "results") / "study.sh" for f in folders]
+    assert any(script.exists() for script in scripts), f"no studies/.../study.sh for {report}"
     cfg = compose_config(env_of(report))
     rows = read_csv(report.with_suffix(".csv"))
     claims = verdict(rows, train_dt=float(cfg.env.default_dt), margin=env_margin(cfg.env))
@@ -57,22 +59,22 @@ def test_reports_are_found():
 @pytest.mark.parametrize(
     "env, baseline_rows",
     [
-        ("pendulum", "pendulum_seeds"),
-        ("dmc-cartpole-swingup", "dmc-cartpole-swingup"),
-        ("pde-wave", "pde-wave"),
-        ("pde-allen-cahn", "pde-allen-cahn"),
-        ("pde-burgers", "pde-burgers"),
+        ("pendulum", "pendulum/dev-seeds"),
+        ("dmc-cartpole-swingup", "dmc-cartpole-swingup/dev-seeds"),
+        ("pde-wave", "pde-wave/dev-seeds"),
+        ("pde-allen-cahn", "pde-allen-cahn/dev-seeds"),
+        ("pde-burgers", "pde-burgers/dev-seeds"),
     ],
 )
 def test_each_margin_follows_the_rule_from_development_records(env, baseline_rows):
+    from margins import margin_by_rule
     from recipe.config import compose_config
-    from recipe.study import margin_by_rule
 
     cfg = compose_config([f"env={env}"])
     baseline = read_csv(ROOT / "results" / baseline_rows / "sweep.csv")
     assert {row["episode_set"] for row in baseline} == {"dev"}
     assert {row["seed"] for row in baseline} == {"0", "1", "2"}  # config.yaml's dev_seeds
-    random = read_csv(ROOT / "results" / "margins" / f"{env}-random-action.csv")
+    random = read_csv(ROOT / "results" / "all-tasks" / "margins" / f"{env}-random-action.csv")
     assert {row["model"] for row in random} == {"random-action"}
     assert {row["episode_set"] for row in random} == {"dev"} and len(random) == 10
     margin, _, _ = margin_by_rule(baseline, random, float(cfg.env.default_dt))
@@ -81,17 +83,21 @@ def test_each_margin_follows_the_rule_from_development_records(env, baseline_row
 
 @pytest.mark.parametrize("task", ["faucet-open", "box-close"])
 def test_meta_world_success_margins_follow_the_rule_from_published_and_random_records(task):
+    from margins import margin_by_rule
     from recipe.config import compose_config, env_rate_margins
-    from recipe.study import margin_by_rule
 
     cfg = compose_config(["env=metaworld", f"env.task={task}"])
     published = [
         row
-        for row in read_csv(ROOT / "results" / "margins" / "metaworld-tdmpc2-published.csv")
+        for row in read_csv(
+            ROOT / "results" / "all-tasks" / "margins" / "metaworld-tdmpc2-published.csv"
+        )
         if row["task"] == task
     ]
     assert {row["step"] for row in published} == {"100000"} and len(published) == 3
-    random = read_csv(ROOT / "results" / "margins" / f"metaworld-{task}-random-action.csv")
+    random = read_csv(
+        ROOT / "results" / "all-tasks" / "margins" / f"metaworld-{task}-random-action.csv"
+    )
     assert {row["episode_set"] for row in random} == {"dev"} and len(random) == 10
     margin, _, _ = margin_by_rule(published, random, float(cfg.env.default_dt), metric="success")
     assert env_rate_margins(cfg.env) == {"success": margin}
@@ -134,14 +140,14 @@ def test_numbers_in_prose_come_from_the_reports(page):
 
 
 def test_the_coverage_summary_is_what_its_records_give(tmp_path):
-    # results/coverage-summary/summary.md, recomputed from the coverage folders its command names
+    # results/all-tasks/coverage-summary/summary.md, recomputed from the coverage folders its command names
     import shlex
 
     import coverage_summary
 
-    committed = (ROOT / "results" / "coverage-summary" / "summary.md").read_text()
+    committed = (ROOT / "results" / "all-tasks" / "coverage-summary" / "summary.md").read_text()
     command = committed.split("Command: `", 1)[1].split("`", 1)[0]
-    entries = shlex.split(command)[2:-2]  # python examples/coverage_summary.py ... --out DIR
+    entries = shlex.split(command)[2:-2]  # python studies/tools/coverage_summary.py ... --out DIR
     cwd = os.getcwd()
     os.chdir(ROOT)
     try:
@@ -159,15 +165,18 @@ def test_coverage_summary_refuses_an_entry_without_folder_and_model(tmp_path, ca
     import coverage_summary
 
     with pytest.raises(SystemExit):
-        coverage_summary.main(["Wave, paper=results/pde-wave/coverage", "--out", str(tmp_path)])
-    assert "An entry is LABEL=FOLDER:MODEL, got 'Wave, paper=results/pde-wave/coverage'" in (
-        capsys.readouterr().err
+        coverage_summary.main(
+            ["Wave, paper=results/pde-wave/dev-seeds/coverage", "--out", str(tmp_path)]
+        )
+    assert (
+        "An entry is LABEL=FOLDER:MODEL, got 'Wave, paper=results/pde-wave/dev-seeds/coverage'"
+        in (capsys.readouterr().err)
     )
 
 
 def test_the_pde_pages_plan_probe_table_is_its_record():
     # docs/pde.md's probe of the Wave planners: each cell the mean over runs of plan_probe.csv
-    rows = read_csv(ROOT / "results" / "pde-wave-plan-probe" / "default" / "plan_probe.csv")
+    rows = read_csv(ROOT / "results" / "pde-wave" / "plan-probe" / "default" / "plan_probe.csv")
     names = {"TD-MPC2": "baseline", "TAWM-Euler": "tawm-euler"}
     text = (ROOT / "docs" / "pde.md").read_text()
     table = text.split("| Wave, model | Δt [s] |", 1)[1].split("\n\n", 1)[0].splitlines()[2:]
@@ -190,7 +199,15 @@ def test_the_pde_pages_plan_probe_table_is_its_record():
 
 
 @pytest.mark.parametrize(
-    "module", ["recipe.study", "recipe.coverage", "recipe.envs", "recipe.sweep", "pde_action_scale"]
+    "module",
+    [
+        "recipe.study",
+        "recipe.coverage",
+        "recipe.envs",
+        "recipe.sweep",
+        "pde_action_scale",
+        "margins",
+    ],
 )
 def test_the_protocol_helpers_examples_hold(module):
     # the examples/ tree is not collected as doctests (pyproject's testpaths): these are the
@@ -211,7 +228,7 @@ def test_the_pde_pages_action_scale_tables_are_their_records(env, label):
     # docs/pde.md's tables of open-loop actions: each cell from action_scale.csv
     cells = {
         (row["policy"], float(row["dt"])): row
-        for row in read_csv(ROOT / "results" / "pde-action-scale" / "action_scale.csv")
+        for row in read_csv(ROOT / "results" / "pde" / "action-scale" / "action_scale.csv")
         if row["env"] == env
     }
     text = (ROOT / "docs" / "pde.md").read_text()

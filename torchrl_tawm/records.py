@@ -13,7 +13,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-__all__ = ["FIELDS", "ROLES", "rows_of", "write_csv", "read_csv"]
+__all__ = ["FIELDS", "ROLES", "rows_of", "write_csv", "read_csv", "merge_csvs"]
 
 #: What a model is to the verdict, recorded in the ``role`` column: a ``time-aware``
 #: model (a candidate), a ``fixed-dt`` model (a baseline it is compared with), or a
@@ -91,3 +91,42 @@ def read_csv(path: str | Path) -> list[dict]:
     """
     with Path(path).open(newline="") as file:
         return list(csv.DictReader(file))
+
+
+def merge_csvs(paths: Iterable[str | Path]) -> list[dict]:
+    """The rows of every sweep CSV in ``paths``, refusing an episode that two of them hold.
+
+    An episode is ``(model, seed, dt, episode)``: the seeds of a study, swept one run at a time,
+    merge into one table; the same episode twice means a run was swept twice or two files were
+    named by mistake.
+
+    Raises:
+        ValueError: naming the episode and both files, or if the files hold no row.
+
+    Examples:
+        >>> import tempfile
+        >>> from pathlib import Path
+        >>> from torchrl_tawm.records import merge_csvs, write_csv
+        >>> folder = Path(tempfile.mkdtemp())
+        >>> a = write_csv([{"model": "m", "seed": 0, "dt": 0.1, "episode": 0}], folder / "a.csv")
+        >>> b = write_csv([{"model": "m", "seed": 1, "dt": 0.1, "episode": 0}], folder / "b.csv")
+        >>> [row["seed"] for row in merge_csvs([a, b])]
+        ['0', '1']
+        >>> merge_csvs([a, a])
+        Traceback (most recent call last):
+        ...
+        ValueError: The episode ('m', '0', 0.1, 0) is in both ...a.csv and ...a.csv.
+    """
+    rows: list[dict] = []
+    seen: dict[tuple, Path] = {}
+    paths = [Path(p) for p in paths]
+    for path in paths:
+        for row in read_csv(path):
+            key = (row["model"], row["seed"], float(row["dt"]), int(row["episode"]))
+            if key in seen:
+                raise ValueError(f"The episode {key} is in both {seen[key]} and {path}.")
+            seen[key] = path
+            rows.append(row)
+    if not rows:
+        raise ValueError(f"No rows in {[str(p) for p in paths]}.")
+    return rows

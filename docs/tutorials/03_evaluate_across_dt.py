@@ -9,7 +9,7 @@ turns its records into intervals, paired differences, a verdict and a plot.
 
 The first half runs a sweep end to end on Pendulum with two *untrained* tiny models, so that it
 takes seconds when this page is built: the mechanics, not a result. The second half reads the
-records of the study in ``results/pendulum_main/`` (two models trained for 8000 steps, 30
+records of the study in ``results/pendulum/main/`` (two models trained for 8000 steps, 30
 episodes per Δt) and analyses them with the same functions.
 """
 
@@ -117,13 +117,13 @@ print(path.name, len(read_csv(path)), "rows")
 #
 # ``python examples/main_job.py`` trains TAWM-Euler (Δt drawn uniformly in [0.01, 0.2] s per
 # episode) and TorchRL's TD-MPC2 (at 0.05 s) on Pendulum, sweeps Δt from 0.01 to 0.2 s with 30
-# episodes of 10 s each, and writes ``results/pendulum_main/sweep.csv``. Its records (one
+# episodes of 10 s each, and writes ``results/pendulum/main/sweep.csv``. Its records (one
 # trained model per method, so each model's interval is over its 30 episodes):
 from torchrl_tawm.report import markdown_table
 
 candidates = [
-    Path("results/pendulum_main/sweep.csv"),
-    Path("../../results/pendulum_main/sweep.csv"),
+    Path("results/pendulum/main/sweep.csv"),
+    Path("../../results/pendulum/main/sweep.csv"),
 ]
 study = read_csv(next(p for p in candidates if p.exists()))  # from the repository root or here
 print(len(study), "episodes;", sorted({row["model"] for row in study}))

@@ -11,6 +11,37 @@ from omegaconf import DictConfig, OmegaConf
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "config"
 
 
+def config_dir_override(*dirs: str | Path) -> str:
+    """The Hydra override that adds ``dirs`` to the config search path (Hydra's ``--config-dir``).
+
+    A lab keeps its own ``model`` configs (study arms) in a folder of its own and passes this
+    override to :func:`compose_config`, ``train.py`` and ``main_job.py``; a config there may
+    extend the recipe's (``defaults: [tawm]``).
+
+    Example:
+        >>> config_dir_override("/tmp/arms")
+        'hydra.searchpath=[file:///tmp/arms]'
+    """
+    return "hydra.searchpath=[" + ",".join(f"file://{Path(d).resolve()}" for d in dirs) + "]"
+
+
+def config_dirs(overrides: Sequence[str] = ()) -> list[Path]:
+    """:data:`CONFIG_DIR` and the folders a ``hydra.searchpath`` override among ``overrides`` adds.
+
+    Example:
+        >>> [d.name for d in config_dirs([config_dir_override("/tmp/arms"), "env=pde-wave"])]
+        ['config', 'arms']
+    """
+    dirs = [CONFIG_DIR]
+    for override in overrides:
+        key, _, value = override.partition("=")
+        if key.lstrip("+") == "hydra.searchpath":
+            for entry in value.strip("[]").split(","):
+                if entry.strip().startswith("file://"):
+                    dirs.append(Path(entry.strip()[len("file://") :]))
+    return dirs
+
+
 def compose_config(overrides: Sequence[str] = ()) -> DictConfig:
     """``config.yaml`` with Hydra ``overrides`` applied, e.g. ``["env=pde-wave", "model=baseline"]``.
 

@@ -7,7 +7,6 @@ core each; this module runs such commands and says how they go.
 
 from __future__ import annotations
 
-import math
 import shlex
 import subprocess
 import sys
@@ -16,7 +15,6 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from torchrl_tawm import read_csv
-from torchrl_tawm.dt import DT_RTOL
 
 from .checkpoints import checkpoints_in
 from .checkpoints import has_checkpoints as _has_checkpoints
@@ -161,9 +159,9 @@ def run_pool(commands: dict[str, list[str]], logs: Path, jobs: int, poll: float 
 MODEL_BASES = ("tawm",)
 
 
-def model_variants(config_dir: Path) -> list[str]:
-    """The models a study can train: the ``model`` configs, less :data:`MODEL_BASES`."""
-    names = (path.stem for path in (Path(config_dir) / "model").glob("*.yaml"))
+def model_variants(config_dirs: Sequence[Path]) -> list[str]:
+    """The models a study can train: the ``model`` configs of ``config_dirs``, less :data:`MODEL_BASES`."""
+    names = {path.stem for d in config_dirs for path in (Path(d) / "model").glob("*.yaml")}
     return sorted(name for name in names if name not in MODEL_BASES)
 
 
@@ -194,17 +192,22 @@ def describe_training(models: dict, default_dt: float, dt_range: tuple[float, fl
 
 
 def command_line(script: str | Path, argv: Sequence[str] | None = None) -> str:
-    """The command a report records: ``python examples/<script> <arguments>``.
+    """The command a report records: ``python <script> <arguments>``, the script's path from the
+    repository root (``examples/main_job.py``, or a lab's ``studies/tools/merge_sweeps.py``).
 
     ``argv`` are the script's arguments (``None``: this process's), so that a script's
     ``main(argv)`` called in-process records what it was given, not its caller's command line.
 
     Examples:
-        >>> command_line("examples/merge_sweeps.py", ["a.csv", "--out", "my results"])
-        "python examples/merge_sweeps.py a.csv --out 'my results'"
+        >>> command_line("studies/tools/merge_sweeps.py", ["a.csv", "--out", "my results"])
+        "python studies/tools/merge_sweeps.py a.csv --out 'my results'"
     """
     arguments = sys.argv[1:] if argv is None else list(argv)
-    return shlex.join(["python", f"examples/{Path(script).name}", *arguments])
+    path = Path(script)
+    if path.is_absolute():
+        root = Path(__file__).resolve().parents[2]  # examples/recipe/study.py
+        path = path.resolve().relative_to(root) if path.resolve().is_relative_to(root) else path
+    return shlex.join(["python", path.as_posix(), *arguments])
 
 
 def current_commit() -> str:
@@ -245,49 +248,6 @@ def provenance(
     return line + (
         " Wall time: not recorded." if wall_time is None else f" Wall time: {wall_time:.0f} s."
     )
-
-
-#: the share of what a fixed-Δt baseline gains over random actions that a margin δ is
-MARGIN_FRACTION = 0.02
-
-
-def margin_by_rule(
-    baseline_rows: Sequence[dict],
-    random_rows: Sequence[dict],
-    train_dt: float,
-    metric: str = "time_avg_reward",
-) -> tuple[float, float, float]:
-    """The margin δ of every task's rule, and the two means it comes from.
-
-    δ = :data:`MARGIN_FRACTION` × |baseline − random|, each the mean ``metric`` at the
-    baseline's training Δt on the development set: the baseline's rows (role ``fixed-dt``)
-    over the development training seeds, the random actions' over the same initial states
-    (``reference_sweep.py --policy random``). Rounded to four decimals, as the env configs
-    state it. Where no baseline of ours was trained on the development seeds (Meta-World's
-    success), the baseline's rows are TD-MPC2's published ones at the study's budget.
-
-    Examples:
-        >>> base = [{"role": "fixed-dt", "dt": "0.05", "time_avg_reward": v} for v in (-0.3, -0.5)]
-        >>> rand = [{"role": "reference", "dt": "0.05", "time_avg_reward": -6.4}]
-        >>> margin_by_rule(base, rand, 0.05)
-        (0.12, -0.4, -6.4)
-        >>> margin_by_rule(base[:1], rand, 0.05)[0]
-        0.122
-    """
-
-    def mean(rows: Sequence[dict], role: str) -> float:
-        values = [
-            float(r[metric])
-            for r in rows
-            if r["role"] == role and math.isclose(float(r["dt"]), train_dt, rel_tol=DT_RTOL)
-        ]
-        if not values:
-            raise ValueError(f"No {role} rows at the training Δt {train_dt:g} s.")
-        return sum(values) / len(values)
-
-    baseline, random = mean(baseline_rows, "fixed-dt"), mean(random_rows, "reference")
-    margin = round(MARGIN_FRACTION * abs(baseline - random), 4)
-    return margin, baseline, random
 
 
 def describe_budget(env_cfg, steps: int) -> str:

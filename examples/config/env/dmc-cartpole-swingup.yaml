@@ -10,7 +10,7 @@
 defaults:
   # TAWM draws one Δt per episode, episodes weighted by their decisions so that the transitions
   # are log-uniform (TransitionBalancedDt): chosen on development seeds by the rule of
-  # results/dmc-cartpole-coverage and ahead on its test seeds (docs/decisions.md, "TAWM on
+  # results/dmc-cartpole-swingup/coverage and ahead on its test seeds (docs/decisions.md, "TAWM on
   # cartpole-swingup draws balanced episodes")
   - override /dt@_global_.dt: loguniform-balanced
 name: dmc-cartpole-swingup
@@ -29,5 +29,5 @@ published_by: TD-MPC2 on DMC (its results/tdmpc2/*.csv run to 4M steps)
 # The practical-equivalence margin δ of the verdict's "not below" (docs/results.md, "How a claim
 # is judged"), by the one rule of every task: 2 % of what the fixed-Δt baseline gains over
 # random actions at its training Δt on the development set, stated before the test studies ran
-# (results/margins: baseline 0.4142 over dev seeds 0-2, random 0.0445, 10 episodes each).
+# (results/all-tasks/margins: baseline 0.4142 over dev seeds 0-2, random 0.0445, 10 episodes each).
 margin: 0.0074

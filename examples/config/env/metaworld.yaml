@@ -27,8 +27,8 @@ published_by: the TAWM paper per Meta-World task
 # The margin δ of the "not below" claims on success (the verdict's rate interval), by the rule of
 # every task (docs/results.md, "How a claim is judged"): 2 % of what TD-MPC2 gains over random
 # actions at 2.5 ms, here TD-MPC2's published success at the studies' 100k steps (faucet-open
-# 0.933, box-close 0.833; results/margins/metaworld-tdmpc2-published.csv) against random actions
-# on the dev initial states (0 and 0, results/margins). A task not named is judged with 0. Return
+# 0.933, box-close 0.833; results/all-tasks/margins/metaworld-tdmpc2-published.csv) against random actions
+# on the dev initial states (0 and 0, results/all-tasks/margins). A task not named is judged with 0. Return
 # keeps margin null (0): no baseline of ours was trained on the development seeds.
 success_margins:
   faucet-open: 0.0187

@@ -21,7 +21,7 @@ published_steps: 1000000   # the budget a study's note compares its steps with (
 published_by: the TAWM paper on Allen-Cahn
 # The practical-equivalence margin δ of the verdict's "not below" (docs/results.md, "How a claim
 # is judged"), by the one rule of every task: 2 % of |baseline − random actions| at the training
-# Δt on the development set (results/margins: baseline -238.1757 over dev seeds 0-2, random
+# Δt on the development set (results/all-tasks/margins: baseline -238.1757 over dev seeds 0-2, random
 # -233.6216, 10 episodes each), stated after this task's development study ran, before it was judged
 # again by it.
 # Here the baseline does worse than random actions: the rule takes the size of the gap, and the

@@ -21,7 +21,7 @@ published_steps: 750000   # the budget a study's note compares its steps with (m
 published_by: the TAWM paper on Burgers
 # The practical-equivalence margin δ of the verdict's "not below" (docs/results.md, "How a claim
 # is judged"), by the one rule of every task: 2 % of |baseline − random actions| at the training
-# Δt on the development set (results/margins: baseline -11.4545 over dev seeds 0-2, random
+# Δt on the development set (results/all-tasks/margins: baseline -11.4545 over dev seeds 0-2, random
 # -15.3755, 10 episodes each), stated after this task's development study ran, before it was judged
 # again by it.
 margin: 0.0784

@@ -4,7 +4,7 @@
 defaults:
   # TAWM redraws Δt every 1 s of simulated time within the episode, each draw weighted by its
   # decisions so that the transitions are log-uniform: chosen on development seeds by the rule
-  # of results/pde-wave-coverage, reported on its test seeds (docs/decisions.md, "The Δt draw
+  # of results/pde-wave/coverage, reported on its test seeds (docs/decisions.md, "The Δt draw
   # of each family"); dt=loguniform is the paper's per-episode draw
   - override /dt@_global_.dt: loguniform-segments-1s
 name: pde-wave
@@ -27,7 +27,7 @@ published_steps: 1000000   # the budget a study's note compares its steps with (
 published_by: the TAWM paper on Wave
 # The practical-equivalence margin δ of the verdict's "not below" (docs/results.md, "How a claim
 # is judged"), by the one rule of every task: 2 % of |baseline − random actions| at the training
-# Δt on the development set (results/margins: baseline -2954.7026 over dev seeds 0-2, random
+# Δt on the development set (results/all-tasks/margins: baseline -2954.7026 over dev seeds 0-2, random
 # -2007.6172, 10 episodes each), stated after this task's development study ran, before it was judged
 # again by it.
 # Here the baseline does worse than random actions: the rule takes the size of the gap, and the

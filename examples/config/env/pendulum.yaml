@@ -22,5 +22,5 @@ eval_dts: [0.01, 0.02, 0.05, 0.1, 0.2]
 # The practical-equivalence margin δ of the verdict's "not below" (docs/results.md, "How a claim
 # is judged"), by the one rule of every task: 2 % of what the fixed-Δt baseline gains over
 # random actions at its training Δt on the development set, stated before the test studies ran
-# (results/margins: baseline −0.3025 over dev seeds 0-2, random −6.2040, 10 episodes each).
+# (results/all-tasks/margins: baseline −0.3025 over dev seeds 0-2, random −6.2040, 10 episodes each).
 margin: 0.118

@@ -1,9 +1,0 @@
-#!/bin/bash
-# Issue 27 on box-close: the faucet-open study's design and settings, on this task (its
-# comments say what they are and why). Stated before any box-close sweep ran: beside the verdict
-# on the last checkpoints, each run is swept again at the checkpoint before its last, both
-# models (results/metaworld-faucet-open/snapshots.sh, TASK=box-close), as a secondary analysis
-# of how far one snapshot moves the figures. Run from the repository root:
-#     bash results/metaworld-box-close/study.sh
-TASK=box-close OUT=${OUT:-results/metaworld-box-close} RUNS=${RUNS:-runs/metaworld-box-close} \
-    exec bash results/metaworld-faucet-open/study.sh

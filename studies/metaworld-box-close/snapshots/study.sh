@@ -1,0 +1,7 @@
+#!/bin/bash
+# Box-close's snapshot analysis: faucet-open's design (studies/metaworld-faucet-open/snapshots/
+# study.sh), stated for box-close before any of its sweeps ran, run with TASK=box-close.
+# From the repository root, on the machine that trained the runs:
+#     RUNS=runs/metaworld-box-close bash studies/metaworld-box-close/snapshots/study.sh
+set -e
+TASK=box-close exec bash "$(dirname "$0")/../../metaworld-faucet-open/snapshots/study.sh" "$@"
