@@ -1,6 +1,6 @@
 """The main job: TAWM against TD-MPC2 when the control rate changes, on one task.
 
-    python examples/main_job.py                     # Pendulum, ~16 minutes on two idle CPU cores
+    python examples/main_job.py                     # Pendulum, ~9 minutes on two idle CPU cores
     python examples/main_job.py env=pde-wave        # another task: any env config
 
 1. trains each model (a ``model`` config: by default TAWM-Euler and the TD-MPC2
@@ -10,10 +10,14 @@
    ``dt`` choice of ``env/pendulum.yaml``) and the baseline trains at 0.05 s;
 2. runs the Δt sweep (the env config's ``eval_dts``) for TAWM and for both baseline
    variants (``repeat`` and ``adjusted``), ``eval_episodes`` episodes per Δt;
-3. writes ``sweep.csv``, ``sweep.png`` and ``sweep.md`` (its command, commit and wall time first) under ``--out``
+3. writes ``sweep.csv``, ``sweep.png`` and ``sweep.md`` (its command, commit and wall time
+   first) under ``--out`` (default ``runs/<env config>_main/report``, scratch that git ignores)
    and prints the table and the verdict (:func:`torchrl_tawm.verdict`); ``coverage/``
    beside them holds each run's budgets (steps, updates, episodes, simulated time) and
-   its transitions by octave of Δt (``studies/tools/coverage.py``), which the report lists.
+   its transitions by octave of Δt, which the report lists;
+4. run with every option at its default, compares its ``sweep.csv`` with the committed record
+   ``results/<env config>/main/sweep.csv`` where there is one, and says whether it made the
+   same bytes (two runs of one commit do; a change of behaviour shows here first).
 
 Training logs and checkpoints go to ``--runs``; a killed job continues where it
 stopped when run again with ``--resume``, and a run whose whole sweep and coverage are
@@ -22,7 +26,7 @@ a study's results) is kept as it is. Hydra overrides after the options go to
 every training run (and choose the task), e.g.
 
     python examples/main_job.py --variants tawm-euler tawm-rk4 baseline --seeds 0 1 2 \
-        --out results/pendulum/dev-seeds --runs runs/pendulum_seeds
+        --out runs/pendulum-seeds/report --runs runs/pendulum-seeds
 """
 
 from __future__ import annotations
@@ -35,6 +39,8 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
+#: the committed records: ``results/<env config>/main/`` is what this job makes by default
+RECORDS = HERE.parent / "results"
 
 from omegaconf import DictConfig  # noqa: E402
 from recipe.config import (  # noqa: E402
@@ -113,7 +119,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--episodes", type=int, default=None, help="episodes per model and Δt (eval_episodes)"
     )
     parser.add_argument("--jobs", type=int, default=2, help="processes at a time, one core each")
-    parser.add_argument("--out", default=None, help="default: results/<env config>_main")
+    parser.add_argument(
+        "--out", default=None, help="the records' folder (default: runs/<env config>_main/report)"
+    )
     parser.add_argument("--runs", default=None, help="default: runs/<env config>_main")
     parser.add_argument(
         "--resume",
@@ -180,7 +188,7 @@ def plan(args: argparse.Namespace) -> Study:
         args=args,
         cfg=cfg,
         models={v: compose_config([*args.overrides, f"model={v}"]) for v in args.variants},
-        out=Path(args.out or Path("results") / name),
+        out=Path(args.out or runs / "report"),
         runs=runs,
         steps=int(cfg.total_steps if args.steps is None else args.steps),
         episodes=int(cfg.eval_episodes if args.episodes is None else args.episodes),
@@ -382,6 +390,30 @@ def main(argv: list[str] | None = None) -> None:
     elapsed = time.perf_counter() - started
     report(study, rows, budgets, elapsed)
     print(f"wrote {study.out}/sweep.csv, sweep.png, sweep.md in {elapsed:.0f} s")
+    if vars(study.args) == vars(parse_args([])):
+        compare_with_record(study)
+
+
+def compare_with_record(study: Study) -> bool | None:
+    """Whether the default job's ``sweep.csv`` is, byte for byte, the committed record's.
+
+    ``None`` where the task has no record (``results/<env config>/main/sweep.csv``).
+    """
+    record = RECORDS / str(study.cfg.hydra.runtime.choices.env) / "main" / "sweep.csv"
+    if not record.is_file():
+        return None
+    made, kept = (study.out / "sweep.csv").read_bytes(), record.read_bytes()
+    if made == kept:
+        print(f"same bytes as the committed record {record.relative_to(RECORDS.parent)}")
+        return True
+    ours, theirs = made.decode().splitlines(), kept.decode().splitlines()
+    differ = sum(a != b for a, b in zip(ours, theirs, strict=False)) + abs(len(ours) - len(theirs))
+    print(
+        f"NOT the committed record {record.relative_to(RECORDS.parent)}: {differ} of "
+        f"{len(theirs)} lines differ. The record says the commit it was made at; CHANGELOG.md "
+        "says which changes of behaviour came after it (docs/reliability.md, fingerprints)."
+    )
+    return False
 
 
 if __name__ == "__main__":

@@ -246,3 +246,30 @@ def test_the_pde_pages_action_scale_tables_are_their_records(env, label):
         ratio = float(row["last_state_cost"]) / float(row["first_state_cost"])
         assert (f"{ratio:.0f} ×" if ratio >= 10 else f"{ratio:.2f} ×") == growth, (dt, growth)
         assert f"{100 * float(row['value_beyond_support']):.0f} %" == beyond
+
+
+def test_the_index_of_the_records_is_complete_and_current():
+    # results/README.md: a line per results/<task>/<study>/, made from its records and script
+    import results_index
+
+    assert results_index.main(["--check"]) == 0, "run python studies/tools/results_index.py"
+    text = (ROOT / "results" / "README.md").read_text()
+    for study in results_index.study_folders():
+        name = str(study.relative_to(ROOT / "results"))
+        assert f"| [{name}]({name}/) |" in text
+        for report in results_index.reports(study):
+            commit = re.search(r"Commit: `([0-9a-f]{7})", report.read_text()).group(1)
+            assert f"`{commit}`" in results_index.row(study)
+
+
+def test_the_index_refuses_a_study_without_its_question(tmp_path, monkeypatch):
+    import results_index
+
+    monkeypatch.setattr(results_index, "STUDIES", tmp_path / "studies")
+    study = ROOT / "results" / "pendulum" / "test"
+    with pytest.raises(FileNotFoundError, match="has no script"):
+        results_index.row(study)
+    (tmp_path / "studies" / "pendulum" / "test").mkdir(parents=True)
+    (tmp_path / "studies" / "pendulum" / "test" / "study.sh").write_text("#!/bin/bash\n")
+    with pytest.raises(ValueError, match="has no '# Asks: ...' line"):
+        results_index.row(study)

@@ -1,4 +1,5 @@
 #!/bin/bash
+# Asks: What each Δt draw puts in the training data, across the studies that recorded it.
 # Issue 26: what each Δt draw puts in the training data, across the studies that recorded it
 # (their coverage/ folders). Nothing trains here: the table is read from the records. Rerun it
 # when a study's coverage lands. Run from the repository root in the README's environment.

@@ -1,4 +1,5 @@
 #!/bin/bash
+# Asks: Each task's margin δ for "not below", by one rule: 2 % of what the baseline gains over random actions (dev set).
 # The margin δ of each task's "not below" claims (docs/results.md, "How a claim is judged"), by
 # one rule for every task: 2 % of what the fixed-Δt baseline gains over random actions at its
 # training Δt, both measured on the development set (seeds 0-2 and the dev initial states, the

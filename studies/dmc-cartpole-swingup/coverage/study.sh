@@ -1,4 +1,5 @@
 #!/bin/bash
+# Asks: Does shaping the training Δt to the range (balanced episodes, per-decision redraws, segments) help at its top?
 # Issue 26 on DMC cartpole-swingup: does shaping the Δt of the training data to the range help
 # at its top? Three arms against the paper's per-episode log-uniform draw in [0.01, 0.16] s,
 # each 8000 environment steps and updates, preset cpu (0.20 % of TD-MPC2's 4M on DMC):

@@ -1,4 +1,5 @@
 #!/bin/bash
+# Asks: TAWM-Euler against TD-MPC2 on cartpole-swingup, development seeds (before the protocol; judged again).
 # Its report (sweep.md) is the records judged again by the evidence protocol: studies/rejudge.sh.
 # The first DMC cartpole-swingup study (issue 15), as run at commit 5bf53b0's parent on the
 # development seeds and initial states: TAWM-Euler (Δt log-uniform per episode in [0.01, 0.16] s)

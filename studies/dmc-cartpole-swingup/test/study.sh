@@ -1,4 +1,5 @@
 #!/bin/bash
+# Asks: The cartpole-swingup headline: TAWM-Euler against TD-MPC2 on 5 fresh seeds and the test initial states.
 # The DMC cartpole-swingup headline study under the evidence protocol (docs/results.md, "How a
 # claim is judged"): TAWM-Euler (Δt log-uniform per episode in [0.01, 0.16] s) against TD-MPC2 at
 # 0.02 s, 5 fresh training seeds (the first five of config.yaml's test_seeds), 8000 steps and

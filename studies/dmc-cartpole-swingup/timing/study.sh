@@ -1,4 +1,5 @@
 #!/bin/bash
+# Asks: What loop jitter and late commands do to TD-MPC2 and TAWM-Euler on cartpole-swingup.
 # Issue 28 on DMC cartpole-swingup: what jitter and late commands do to TD-MPC2 (trained at its
 # 0.02 s), to TAWM-Euler trained as today (the env config's draw: Δt in [0.01, 0.16] s, episodes
 # balanced so that transitions are log-uniform; no timing) and to TAWM-Euler trained with jitter

@@ -1,4 +1,5 @@
 #!/bin/bash
+# Asks: How far one snapshot of weights (the checkpoint before the last) moves box-close's figures.
 # Box-close's snapshot analysis: faucet-open's design (studies/metaworld-faucet-open/snapshots/
 # study.sh), stated for box-close before any of its sweeps ran, run with TASK=box-close.
 # From the repository root, on the machine that trained the runs:

@@ -1,4 +1,5 @@
 #!/bin/bash
+# Asks: TAWM-Euler against TD-MPC2 on Meta-World box-close, the paper's protocol at 100k steps.
 # Issue 27 on box-close: the faucet-open study's design and settings, on this task (its
 # comments say what they are and why). Stated before any box-close sweep ran: beside the verdict
 # on the last checkpoints, each run is swept again at the checkpoint before its last, both

@@ -1,4 +1,5 @@
 #!/bin/bash
+# Asks: Does faucet-open's TAWM seed 100 succeed with training's exploration noise where it fails without?
 # Probe (results/metaworld-faucet-open/exploration/README.md says why): the faucet-open study's
 # TAWM-Euler seed 100, its checkpoint at 100k steps, swept at the study's first two Δt on the
 # same test initial states, acting with the planner's exploration noise as in training.

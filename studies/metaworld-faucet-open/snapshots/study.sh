@@ -1,4 +1,5 @@
 #!/bin/bash
+# Asks: How far one snapshot of weights (the checkpoint before the last) moves faucet-open's figures.
 # Issue 27, a secondary analysis beside the study's verdict (which stays on each run's last
 # checkpoint): every run of the study swept again at the checkpoint it keeps before its last
 # (1000 or fewer updates earlier), both models, the same seven Δt, 30 test episodes and initial

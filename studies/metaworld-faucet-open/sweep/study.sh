@@ -1,4 +1,5 @@
 #!/bin/bash
+# Asks: TAWM-Euler against TD-MPC2 on Meta-World faucet-open, the paper's protocol at 100k steps.
 # Issue 27: TAWM-Euler against TD-MPC2 on Meta-World, the paper's headline family. Stated before
 # any run; nothing here is tuned (no setting is chosen, so there is no development phase):
 # - TAWM-Euler (model tawm-euler, the paper's best on Meta-World) with Δt log-uniform in

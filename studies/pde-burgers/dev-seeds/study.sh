@@ -1,4 +1,5 @@
 #!/bin/bash
+# Asks: TAWM-RK4 against TD-MPC2 on Burgers, development seeds (before the protocol; judged again).
 # Its report (sweep.md) is the records judged again by the evidence protocol: studies/rejudge.sh.
 # The Burgers study (issue 18), run from the repository root in the environment of the README's
 # commands: TAWM-RK4 against TD-MPC2, 8000 steps and updates per model, 4 environments per

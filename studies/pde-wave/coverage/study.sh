@@ -1,4 +1,5 @@
 #!/bin/bash
+# Asks: Does shaping the training Δt (balanced, per decision, segments) help on Wave?
 # Issue 26 on PDE Wave: does shaping the Δt of the training data help? The paper's per-episode
 # log-uniform draw in [0.01, 1] s (episodes of clip(ceil(10 / Δt), 100, 500) decisions, so
 # 50-62 % of the transitions lie below 0.03 s) against the three arms of the cartpole study:

@@ -1,4 +1,5 @@
 #!/bin/bash
+# Asks: TAWM against TD-MPC2 on Wave, development seeds (before the protocol; judged again).
 # Its report (sweep.md) is the records judged again by the evidence protocol: studies/rejudge.sh.
 # The Wave study (issues 14 and 18), run from the repository root in the environment of the
 # README's commands. 8000 steps and updates per model, 3 seeds, 10 episodes per seed and Δt.

@@ -1,4 +1,5 @@
 #!/bin/bash
+# Asks: Why the trained Wave planners act near the bound where no action costs far less.
 # Issue 26, "why nothing beats doing nothing" on Wave: why do the trained planners act at
 # 0.77-0.89 of the bound (results/pde-wave/value-range) on a task where no action costs
 # 12.6 per decision and theirs thousands? studies/tools/pde_plan_probe.py scores, at every decision

@@ -1,4 +1,5 @@
 #!/bin/bash
+# Asks: Does a seed phase with smaller random actions let Wave's controllers learn to hold back?
 # Issue 26, "why nothing beats doing nothing" on Wave, the fix of what is ours: the seed phase.
 # results/pde-wave/plan-probe measured that no transition the value-range runs trained on has an
 # action rms below 0.19 (TD-MPC2's uniform seed actions in 8 dimensions concentrate near

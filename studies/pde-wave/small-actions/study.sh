@@ -1,4 +1,5 @@
 #!/bin/bash
+# Asks: Does the same Wave training with actions ten times smaller beat doing nothing?
 # Issue 26, "why nothing beats doing nothing" on Wave: the same training with actions ten times
 # smaller. results/pde-wave/dev-seeds trained TAWM-Euler and TD-MPC2 with control-gym's actions in [-1, 1];
 # results/pde/action-scale measured that uniform actions in [-1, 1] (what the seed phase collects)

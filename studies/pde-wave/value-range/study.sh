@@ -1,4 +1,5 @@
 #!/bin/bash
+# Asks: Does the critic's two-hot support (symlog range) cause Wave's large actions?
 # Issue 26, "why nothing beats doing nothing" on Wave: does the critic's support cause it?
 # TD-MPC2 (and so TAWM) predicts rewards and values as two-hot distributions over 101 bins in
 # [-10, 10] of symlog space: nothing beyond symexp(10) = 22026 in size. results/pde/action-scale

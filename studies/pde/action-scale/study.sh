@@ -1,4 +1,5 @@
 #!/bin/bash
+# Asks: What open-loop actions of known size cost on the PDE tasks.
 # What open-loop actions of known size cost on the PDE tasks (issue 26, "why nothing beats doing
 # nothing"; docs/pde.md). As run: from a clone at a2e6b8f, on two cores shared with a training
 # study, stopped after about 30 minutes with every Wave cell and the Burgers cells up to 0.5 s in

@@ -1,4 +1,5 @@
 #!/bin/bash
+# Asks: Pendulum's per-episode Δt draw against a redraw at every decision.
 # Issue 26 on Pendulum: its uniform per-episode draw in [0.01, 0.2] s (the env config's, chosen
 # by results/pendulum/dt-min-ablation's study) against the within-episode redraw, uniform at
 # every decision (tawm-euler-uniform-per-step), 8000 environment steps and updates each.

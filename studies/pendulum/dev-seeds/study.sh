@@ -1,4 +1,5 @@
 #!/bin/bash
+# Asks: TAWM-Euler against TD-MPC2 on Pendulum at the defaults, development seeds 0-2, where the settings were chosen.
 # Its report (sweep.md) is the records judged again by the evidence protocol: studies/rejudge.sh.
 # The Pendulum study at the current defaults (since issue 13's second change TAWM plans with model
 # steps of at least 0.1 s, env/pendulum.yaml's plan_dt): 3 seeds of TAWM-Euler and TD-MPC2, 8000

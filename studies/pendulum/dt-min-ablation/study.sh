@@ -1,4 +1,5 @@
 #!/bin/bash
+# Asks: Does training only on Δt ≥ plan_dt change Pendulum's sweep?
 # Its report (sweep.md) is the records judged again by the evidence protocol: studies/rejudge.sh.
 # Issue 13's probe of the training range: TAWM-Euler trained with Δt uniform per episode in
 # [0.05, 0.2] s (env.dt_min = plan_dt: with plan_dt = 0.05 the planner never queries the model

@@ -1,4 +1,5 @@
 #!/bin/bash
+# Asks: plan_dt on Pendulum: trained and evaluated with or without it.
 # Its report (sweep.md) is the records judged again by the evidence protocol: studies/rejudge.sh.
 # Issue 13's ablation of plan_dt on Pendulum: TAWM-Euler trained with plan_dt = 0.05 s (the
 # default between issue 13's two changes) or without it, and evaluated with or without it; 3 seeds x 10 episodes

@@ -1,4 +1,5 @@
 #!/bin/bash
+# Asks: Model steps of at least 0.1 s against 0.05 s in Pendulum's planner, and other step lengths at evaluation.
 # Its report (sweep.md) is the records judged again by the evidence protocol: studies/rejudge.sh.
 # Issue 13's second change on Pendulum: TAWM-Euler's planner takes model steps of at least 0.1 s
 # (env/pendulum.yaml's plan_dt, the default now) instead of 0.05 s (the default before, as

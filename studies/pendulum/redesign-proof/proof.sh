@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# Asks: Tiny fixed-seed runs whose bytes show a refactor changed no behaviour (superseded by tests/test_fingerprints.py).
 # Behaviour proof for the redesign: tiny training runs (TAWM and baseline) and a sweep, fixed seeds.
 # Usage (in the README's environment): bash studies/pendulum/redesign-proof/proof.sh REPO OUTDIR
 set -euo pipefail

@@ -1,4 +1,5 @@
 #!/bin/bash
+# Asks: Does training with two collector workers learn as the single collector does?
 # Its report (sweep.md) is the records judged again by the evidence protocol: studies/rejudge.sh.
 # Issue 16's learning check: TAWM-Euler on Pendulum trained with collector=multi (2 worker
 # processes) against the single collector, the same 8000 environment steps (8008 updates against

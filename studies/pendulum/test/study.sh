@@ -1,4 +1,5 @@
 #!/bin/bash
+# Asks: The Pendulum headline: TAWM-Euler against TD-MPC2 on 10 fresh seeds and the test initial states, at equal steps and equal simulated time.
 # The Pendulum headline study under the evidence protocol (docs/results.md, "How a claim is
 # judged"): TAWM-Euler against TD-MPC2 at the recipe's defaults, 10 fresh training seeds
 # (config.yaml's test_seeds; the defaults were chosen on seeds 0-2 and the dev initial states),

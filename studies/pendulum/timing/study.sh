@@ -1,4 +1,5 @@
 #!/bin/bash
+# Asks: What loop jitter and late commands do to TD-MPC2 and TAWM-Euler on Pendulum.
 # Issue 28 on Pendulum: what jitter and late commands do to TD-MPC2 (trained at 0.05 s), to
 # TAWM-Euler trained as today (uniform per-episode Δt in [0.01, 0.2] s, no timing) and to
 # TAWM-Euler trained with jitter σ 0.25 and latency ℓ/Δt ~ U[0.01, 0.75] per episode, planning
