@@ -273,3 +273,59 @@ def test_the_index_refuses_a_study_without_its_question(tmp_path, monkeypatch):
     (tmp_path / "studies" / "pendulum" / "test" / "study.sh").write_text("#!/bin/bash\n")
     with pytest.raises(ValueError, match="has no '# Asks: ...' line"):
         results_index.row(study)
+
+
+def _cells(line: str) -> int:
+    """The cells of a Markdown table row (``\\|`` is a pipe inside a cell)."""
+    return len(re.sub(r"\\\|", "", line).strip().strip("|").split("|"))
+
+
+TABLE_PAGES = sorted(
+    [ROOT / "README.md", *(ROOT / "docs").rglob("*.md"), *(ROOT / "results").rglob("*.md")]
+)
+
+
+@pytest.mark.parametrize("page", TABLE_PAGES, ids=lambda p: str(p.relative_to(ROOT)))
+def test_every_markdown_table_has_its_headers_cell_count(page):
+    # a row pasted from another table (README.md once carried a report's budget row and its
+    # means header under the claims' header) has another count than the header it sits under
+    header = None
+    for number, line in enumerate(page.read_text().splitlines(), 1):
+        if not line.startswith("|"):
+            header = None
+        elif header is None:
+            header = _cells(line)
+        else:
+            assert _cells(line) == header, (
+                f"{page.relative_to(ROOT)}:{number} has {_cells(line)} cells under a header of "
+                f"{header}: {line[:120]}"
+            )
+
+
+@pytest.mark.parametrize("page", CHECKED_PAGES)
+def test_figures_on_a_line_that_names_a_report_are_that_reports(page):
+    # a line (a table row or a sentence) that links a report quotes that report, not another
+    text = (ROOT / page).read_text().replace("−", "-")
+    for line in text.splitlines():
+        linked = [
+            (ROOT / page).parent / target
+            for target in re.findall(r"\]\(([^)#]*results/[^)#]+\.md)\)", line)
+        ]
+        if not linked:
+            continue
+        named = "\n".join(path.resolve().read_text() for path in linked)
+        for figure in re.findall(r"[+-]\d+\.\d{3}\b|\d+\.\d+ ± \d+\.\d+", line):
+            assert figure in named, f"{page} quotes {figure} beside {linked}, which lack it"
+        for row in re.findall(r"\b(\d+) of (\d+)(?: success)? claims shown", line):
+            shown, claims = (int(n) for n in row)
+            assert re.search(
+                rf"\b{claims - shown} of {claims} claims not shown|every claim shown \({claims}",
+                named,
+            ), f"{page}: '{shown} of {claims} claims shown' is not what {linked} says"
+
+
+def test_the_docs_link_every_study():
+    docs = "\n".join(p.read_text() for p in (ROOT / "docs").rglob("*.md"))
+    for study in sorted(p for p in (ROOT / "results").glob("*/*") if p.is_dir()):
+        name = study.relative_to(ROOT / "results").as_posix()
+        assert re.search(rf"results/{re.escape(name)}\b", docs), f"no page of docs/ names {name}"
