@@ -192,9 +192,7 @@ def test_roles_come_from_the_records():
 
 
 def test_holm_controls_the_family():
-    assert holm([0.01, 0.04, 0.03]) == pytest.approx([0.03, 0.06, 0.06])
-    assert holm([0.5]) == [0.5] and holm([]) == []
-    # four claims, each alone just significant: Holm over four is not
+    # (Holm's adjustment itself is tests/test_stats.py's) four claims, each alone just significant: Holm over four is not
     gains = {0.2: 0.02, 0.3: 0.02, 0.4: 0.02, 0.5: 0.02}  # t = 2.74 over 6 seeds
     rows = rows_of(
         [

@@ -27,8 +27,9 @@ ALLOWED = {
     "loss": {"dt", "_dispatch", "_upstream"},
     "builders": {"dt", "integrators", "layers", "world_model", "planner", "loss", "_upstream"},
     "records": set(),
-    "claims": {"dt", "records"},
-    "report": {"dt", "records", "claims"},
+    "stats": set(),  # numbers only: the statistics under both claims and report
+    "claims": {"dt", "records", "stats"},
+    "report": {"dt", "records", "claims", "stats"},
     "episodes": set(),
 }
 #: evaluation sits on top of the core (but runs any environment it is given)

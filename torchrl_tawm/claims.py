@@ -31,18 +31,21 @@ are reported beside the comparison, never one of its sides. :func:`verdict` make
   a claim *not made*, which counts as not shown; baselines whose rows are identical at a
   Δt (TD-MPC2's ``repeat`` and ``adjusted`` at and below its training Δt, the same policy
   on the same episodes) make one claim, named ``a = b``.
+
+The statistics themselves (the pooling over seeds, the t and rate intervals, Holm) are
+:mod:`torchrl_tawm.stats`', the same as the tables' of :mod:`torchrl_tawm.report`.
 """
 
 from __future__ import annotations
 
-import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
 from torchrl_tawm.dt import DT_RTOL
 from torchrl_tawm.records import ROLES
 from torchrl_tawm.records import rows_of as _rows
+from torchrl_tawm.stats import holm, rate_test, seed_observations, t_test
 
 __all__ = ["Claim", "Verdict", "verdict", "holm", "seed_means", "roles_of"]
 
@@ -305,74 +308,8 @@ def seed_means(
     return found
 
 
-def holm(p_values: Sequence[float]) -> list[float]:
-    """Holm's step-down adjustment of ``p_values`` (family-wise error control).
-
-    Examples:
-        >>> [round(p, 3) for p in holm([0.01, 0.04, 0.03])]
-        [0.03, 0.06, 0.06]
-    """
-    m = len(p_values)
-    order = sorted(range(m), key=lambda i: p_values[i])
-    adjusted = [0.0] * m
-    running = 0.0
-    for rank, i in enumerate(order):
-        running = max(running, min(1.0, (m - rank) * p_values[i]))
-        adjusted[i] = running
-    return adjusted
-
-
 def _same_dt(a: float, b: float) -> bool:
     return abs(a - b) <= DT_RTOL * max(abs(a), abs(b))
-
-
-def _t_test(
-    values: Sequence[float], threshold: float, level: float
-) -> tuple[float, float, float, float]:
-    """Mean, interval ends and the one-sided p-value of ``mean > threshold`` (Student t)."""
-    from scipy import stats
-
-    n = len(values)
-    mean = sum(values) / n
-    var = sum((v - mean) ** 2 for v in values) / (n - 1)
-    se = math.sqrt(var / n)
-    half = float(stats.t.ppf((1 + level) / 2, n - 1)) * se
-    if se == 0:
-        p = 0.0 if mean > threshold else 1.0
-    else:
-        p = float(stats.t.sf((mean - threshold) / se, n - 1))
-    return mean, mean - half, mean + half, p
-
-
-def _rate_test(
-    outcomes: Sequence[tuple[Sequence[float], Sequence[float]]], threshold: float, level: float
-) -> tuple[float, float, float, float]:
-    """Centre, interval ends and the one-sided p-value of ``difference > threshold`` for
-    paired 0/1 outcomes, one ``(candidate's, baseline's)`` pair of lists per seed.
-
-    Each seed's difference and sampling variance are Agresti–Caffo's (one success and one
-    failure added to each side); over several seeds the variance of their mean is the
-    larger of the seeds' spread and their mean sampling variance, over ``n`` (Student t,
-    ``n − 1`` degrees of freedom); one seed is judged on its episodes (normal).
-    """
-    from scipy import stats
-
-    centres, variances = [], []
-    for a, b in outcomes:
-        m = len(a)
-        pa, pb = (sum(a) + 1) / (m + 2), (sum(b) + 1) / (m + 2)
-        centres.append(pa - pb)
-        variances.append((pa * (1 - pa) + pb * (1 - pb)) / (m + 2))
-    k = len(centres)
-    centre = sum(centres) / k
-    within = sum(variances) / k
-    if k >= 2:
-        spread = sum((c - centre) ** 2 for c in centres) / (k - 1)
-        se, dist = math.sqrt(max(spread, within) / k), stats.t(k - 1)
-    else:
-        se, dist = math.sqrt(within), stats.norm
-    half = float(dist.ppf((1 + level) / 2)) * se
-    return centre, centre - half, centre + half, float(dist.sf((centre - threshold) / se))
 
 
 def _regime(dt: float, train_dt: float) -> str:
@@ -543,32 +480,28 @@ def _claim(
     if missing:
         claim["reason"] = f"no rows of {' or '.join(missing)} at this Δt"
         return claim
-    per_seed, means_a, means_b, outcomes = [], [], [], []
-    for seed in sorted(a.keys() & b.keys()):
-        common = sorted(a[seed].keys() & b[seed].keys())
-        if common:
-            per_seed.append((seed, sum(a[seed][e] - b[seed][e] for e in common) / len(common)))
-            means_a.append(sum(a[seed][e] for e in common) / len(common))
-            means_b.append(sum(b[seed][e] for e in common) / len(common))
-            outcomes.append(([a[seed][e] for e in common], [b[seed][e] for e in common]))
-    if not per_seed:
+    common = {s: sorted(a[s].keys() & b[s].keys()) for s in sorted(a.keys() & b.keys())}
+    common = {s: episodes for s, episodes in common.items() if episodes}
+    if not common:
         claim["reason"] = "no training seed and episode in both"
         return claim
-    if len(per_seed) >= 2:
-        values = [d for _, d in per_seed]
-        claim["n"], claim["unit"] = len(values), "seed"
-    else:
-        (seed,) = [s for s, _ in per_seed]
-        common = sorted(a[seed].keys() & b[seed].keys())
-        values = [a[seed][e] - b[seed][e] for e in common]
-        claim["n"], claim["unit"] = len(values), "episode"
-    claim["per_seed"] = tuple(per_seed)
+    on_a = {s: [a[s][e] for e in episodes] for s, episodes in common.items()}
+    on_b = {s: [b[s][e] for e in episodes] for s, episodes in common.items()}
+    differences = {s: [x - y for x, y in zip(on_a[s], on_b[s], strict=True)] for s in common}
+    seed_differences, _ = seed_observations(differences, "seed")
+    means_a, _ = seed_observations(on_a, "seed")
+    means_b, _ = seed_observations(on_b, "seed")
+    claim["per_seed"] = tuple(zip(common, seed_differences, strict=True))
     claim["candidate_mean"] = sum(means_a) / len(means_a)
     claim["baseline_mean"] = sum(means_b) / len(means_b)
+    # two seeds or more: the seeds' mean differences; one: its episodes' differences
+    values, claim["unit"] = seed_observations(differences)
+    claim["n"] = len(values)
     if interval == "rate":
-        _, low, high, p = _rate_test(outcomes, threshold, level)
+        outcomes = [(on_a[s], on_b[s]) for s in common]
+        _, low, high, p = rate_test(outcomes, threshold, level)
         claim.update(
-            difference=sum(d for _, d in per_seed) / len(per_seed),
+            difference=sum(seed_differences) / len(seed_differences),
             low=low,
             high=high,
             p_value=p,
@@ -580,6 +513,6 @@ def _claim(
         claim["reason"] = "one observation: no interval"
         claim["outcome"] = "not made"
         return claim
-    mean, low, high, p = _t_test(values, threshold, level)
+    mean, low, high, p = t_test(values, threshold, level)
     claim.update(difference=mean, low=low, high=high, p_value=p, outcome="pending")
     return claim

@@ -10,8 +10,9 @@ where there are several), :func:`plot_sweep` draws them,
 
 This module knows rows, not how they were made: it imports nothing of the
 evaluation's runners. A row is a mapping, or any object with a ``row()`` method
-returning one (an :class:`~torchrl_tawm.evaluation.EpisodeRecord`). matplotlib and
-scipy are imported by the functions that need them.
+returning one (an :class:`~torchrl_tawm.evaluation.EpisodeRecord`). The statistics
+(the t interval, the pooling over training seeds) are :mod:`torchrl_tawm.stats`', the
+same as the verdict's. matplotlib and scipy are imported by the functions that need them.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from typing import TYPE_CHECKING, Any
 
 from torchrl_tawm import claims as _claims
 from torchrl_tawm.records import rows_of as _rows
+from torchrl_tawm.stats import confidence_interval, seed_observations
 
 if TYPE_CHECKING:
     from torchrl_tawm.claims import Verdict
@@ -37,50 +39,10 @@ __all__ = [
     "write_report",
 ]
 
-#: how :func:`summarize` and :func:`paired_difference` pool a model's rows
-UNITS = ("auto", "seed", "episode")
-
-
-def confidence_interval(values: Sequence[float], level: float = 0.95) -> tuple[float, float, int]:
-    """The mean, the half-width of its Student-t confidence interval, and n.
-
-    The half-width is ``t_{(1+level)/2, n-1} · s / sqrt(n)`` with ``s`` the sample
-    standard deviation; it is ``nan`` for ``n < 2``.
-
-    Examples:
-        >>> from torchrl_tawm.report import confidence_interval
-        >>> mean, half, n = confidence_interval([1.0, 2.0, 3.0])
-        >>> mean, round(half, 3), n
-        (2.0, 2.484, 3)
-    """
-    from scipy import stats
-
-    n = len(values)
-    if n == 0:
-        raise ValueError("confidence_interval needs at least one value.")
-    mean = sum(values) / n
-    if n < 2:
-        return mean, math.nan, n
-    var = sum((v - mean) ** 2 for v in values) / (n - 1)
-    half = float(stats.t.ppf((1 + level) / 2, n - 1)) * math.sqrt(var / n)
-    return mean, half, n
-
-
-def _unit(seeds: int, unit: str) -> str:
-    if unit not in UNITS:
-        raise ValueError(f"unit must be one of {list(UNITS)}, got {unit!r}.")
-    if unit == "auto":
-        return "seed" if seeds >= 2 else "episode"
-    return unit
-
 
 def _pooled(by_seed: dict[int, list[float]], unit: str) -> tuple[float, float, int, str]:
     """Mean, half-width and n over the seeds' means (``seed``) or over every episode."""
-    unit = _unit(len(by_seed), unit)
-    if unit == "seed":
-        values = [sum(v) / len(v) for _, v in sorted(by_seed.items())]
-    else:
-        values = [x for _, v in sorted(by_seed.items()) for x in v]
+    values, unit = seed_observations(by_seed, unit)
     mean, half, n = confidence_interval(values)
     return mean, half, n, unit
 
@@ -93,7 +55,8 @@ def summarize(
     With ``unit="seed"`` each training seed's mean over its episodes is one observation
     and n counts seeds; with ``unit="episode"`` every episode is one and n counts
     episodes; ``"auto"`` (the default) takes seeds for a model with two or more, else
-    episodes. Each entry says its ``unit``.
+    episodes (:func:`~torchrl_tawm.stats.seed_observations`). Each entry says its ``unit``;
+    the interval is :func:`confidence_interval`'s.
 
     Examples:
         >>> from torchrl_tawm.report import summarize
