@@ -7,16 +7,16 @@ numbers only and imports nothing of the package.
 - :func:`seed_observations` pools a quantity measured per (training seed, episode), a
   paired difference or a model's own metric, into the observations of the unit: each
   training seed's mean (``unit="seed"``), or every episode (``unit="episode"``).
-- :func:`confidence_interval` is the Student-t interval of a mean (the tables'
-  ``mean ± ci95``); :func:`t_test` adds the one-sided p-value of ``mean > threshold``
-  (a claim).
+- :func:`~torchrl_tawm.report.confidence_interval` is the Student-t interval of a mean
+  (the tables' ``mean ± ci95``); :func:`t_test` adds the one-sided p-value of
+  ``mean > threshold`` (a claim).
 - :func:`rate_test` is the interval and test for paired 0/1 outcomes, where the t
   interval over seeds has zero width as soon as the seeds tie: Agresti–Caffo per seed,
   the modified Knapp–Hartung interval over seeds.
-- :func:`holm` adjusts a family of p-values (Holm's step-down method).
+- :func:`~torchrl_tawm.claims.holm` adjusts a family of p-values (Holm's step-down method).
 
-The quantiles are scipy's, imported by the functions that need them: importing this
-module (and so the package) does not need scipy.
+The quantiles are scipy's (an extra), imported by the functions that need them:
+importing this module needs the standard library alone.
 """
 
 from __future__ import annotations
@@ -46,9 +46,13 @@ class OneSidedTest(NamedTuple):
     p-value of ``estimate > threshold`` (what :func:`t_test` and :func:`rate_test`
     return; it unpacks as a tuple)."""
 
+    #: the mean (or the difference of the rates)
     estimate: float
+    #: the lower end of the interval
     low: float
+    #: the upper end of the interval
     high: float
+    #: the one-sided p-value of ``estimate > threshold``
     p_value: float
 
 
@@ -146,7 +150,7 @@ def t_test(values: Sequence[float], threshold: float = 0.0, level: float = 0.95)
     """The mean of ``values``, its Student-t interval at ``level`` and the one-sided
     p-value of ``mean > threshold`` (``n − 1`` degrees of freedom).
 
-    The interval is :func:`confidence_interval`'s. Where every value is the same the
+    The interval is :func:`~torchrl_tawm.report.confidence_interval`'s. Where every value is the same the
     standard error is zero: the p-value is then ``0`` if the mean exceeds the threshold,
     else ``1``.
 
