@@ -138,6 +138,7 @@ API_MODULES = (
     "torchrl_tawm.records",
     "torchrl_tawm.report",
     "torchrl_tawm.claims",
+    "torchrl_tawm.stats",
     "torchrl_tawm.envs.pde",
     "torchrl_tawm.envs.metaworld",
     "torchrl_tawm.envs.dmc",

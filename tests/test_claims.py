@@ -7,8 +7,9 @@ import pytest
 from scipy import stats
 
 from torchrl_tawm import Claim, Verdict, verdict
-from torchrl_tawm.claims import holm, roles_of
+from torchrl_tawm.claims import roles_of
 from torchrl_tawm.report import paired_difference
+from torchrl_tawm.stats import holm
 
 TAWM, BASE = ("tawm", "time-aware"), ("base", "fixed-dt")
 

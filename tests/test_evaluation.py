@@ -11,12 +11,12 @@ from torchrl_tawm import FixedDt, VariableDtTransform, read_csv, write_csv
 from torchrl_tawm.episodes import run_episodes
 from torchrl_tawm.evaluation import SweepAgent, dt_sweep
 from torchrl_tawm.report import (
-    confidence_interval,
     markdown_table,
     paired_difference,
     plot_sweep,
     summarize,
 )
+from torchrl_tawm.stats import confidence_interval
 
 
 def make_env(dt, seed, num_envs=2):

@@ -21,8 +21,8 @@ from torchrl_tawm.stats import (
 
 
 def test_report_and_claims_compute_with_the_one_module():
-    assert report.confidence_interval is confidence_interval
-    assert claims.holm is holm
+    # one import path a name: report and claims use the statistics, they do not re-export them
+    assert "confidence_interval" not in report.__all__ and "holm" not in claims.__all__
     assert confidence_interval.__module__ == holm.__module__ == "torchrl_tawm.stats"
 
 

@@ -47,7 +47,7 @@ from torchrl_tawm.records import ROLES
 from torchrl_tawm.records import rows_of as _rows
 from torchrl_tawm.stats import holm, rate_test, seed_observations, t_test
 
-__all__ = ["Claim", "Verdict", "verdict", "holm", "seed_means", "roles_of"]
+__all__ = ["Claim", "Verdict", "verdict", "seed_means", "roles_of"]
 
 #: the regimes of a claim: above the training Δt, at it, below it
 REGIMES = ("above", "train", "below")

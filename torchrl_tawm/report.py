@@ -31,7 +31,6 @@ if TYPE_CHECKING:
     from torchrl_tawm.claims import Verdict
 
 __all__ = [
-    "confidence_interval",
     "summarize",
     "paired_difference",
     "markdown_table",
