@@ -207,10 +207,12 @@ def test_the_pde_pages_plan_probe_table_is_its_record():
         "recipe.sweep",
         "pde_action_scale",
         "margins",
+        "coverage_summary",
+        "results_index",
     ],
 )
 def test_the_protocol_helpers_examples_hold(module):
-    # the examples/ tree is not collected as doctests (pyproject's testpaths): these are the
+    # examples/ and studies/ are not collected as doctests (pyproject's testpaths): these are the
     # Examples of the protocol's helpers there (margin rule, provenance, octaves, budgets,
     # the sweep's CSV)
     import doctest
