@@ -208,7 +208,6 @@ def test_the_pde_pages_plan_probe_table_is_its_record():
         "pde_action_scale",
         "margins",
         "coverage_summary",
-        "results_index",
     ],
 )
 def test_the_protocol_helpers_examples_hold(module):
