@@ -55,6 +55,7 @@ from torchrl_tawm import (
 from torchrl_tawm.dt import check_dt, episode_steps
 from torchrl_tawm.integrators import INTEGRATORS
 
+# ---- TAWM: Pendulum's own Δt, and the samplers a time-aware model trains with ----
 #: Gymnasium Pendulum-v1's own control interval (its ``dt``), in seconds
 PENDULUM_DT = 0.05
 #: how a time-aware model's training episodes draw their Δt (``--dt-sampler``)
@@ -66,7 +67,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         description=__doc__.split("\n\n")[0],
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--seed", type=int, default=0, help="seeds torch, the initial states and the Δt draws"
+    )
     parser.add_argument("--steps", type=int, default=3000, help="environment steps (decisions)")
     parser.add_argument(
         "--seed-steps",
@@ -88,7 +91,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         nargs=2,
         default=(0.01, 0.2),
         metavar=("LOW", "HIGH"),
-        help="seconds; the range TAWM draws each training episode's Δt in",
+        help="seconds; the range TAWM draws each training episode's Δt in (TAWM only)",
     )
     parser.add_argument(
         "--dt-sampler",
@@ -98,7 +101,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         # uniform episodes make the transitions log-uniform in Δt. The recipe's Pendulum runs
         # draw uniformly, which did better at 0.2 s (docs/decisions.md, "TAWM on Pendulum draws
         # the time step uniformly per episode").
-        help="how TAWM draws each training episode's Δt: log-uniformly (the paper's) or uniformly",
+        help="how TAWM draws each training episode's Δt (TAWM only): log-uniformly (the paper's)",
     )
     parser.add_argument(
         "--fixed-dt",
@@ -151,6 +154,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
             check()
         except ValueError as err:
             parser.error(f"argument {flag}: {err}")
+
     return args
 
 
