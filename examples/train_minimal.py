@@ -101,7 +101,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         # uniform episodes make the transitions log-uniform in Δt. The recipe's Pendulum runs
         # draw uniformly, which did better at 0.2 s (docs/decisions.md, "TAWM on Pendulum draws
         # the time step uniformly per episode").
-        help="how TAWM draws each training episode's Δt (TAWM only): log-uniformly (the paper's)",
+        help="how TAWM draws each training episode's Δt (TAWM only); loguniform is the paper's",
     )
     parser.add_argument(
         "--fixed-dt",
