@@ -4,7 +4,8 @@
 defaults:
   # TAWM draws Δt uniformly per episode here: an episode at Δt holds 10/Δt transitions, so
   # uniform episodes make the transitions log-uniform in Δt, which did better at 0.2 s than
-  # log-uniform episodes (docs/decisions.md, "The Δt sampler").
+  # log-uniform episodes (docs/decisions.md, "TAWM on Pendulum draws the time step uniformly per
+  # episode").
   - override /dt@_global_.dt: uniform
 kind: gym
 name: Pendulum-v1
