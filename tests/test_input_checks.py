@@ -1,6 +1,7 @@
 """Bad inputs are refused with a message, and VariableDtTransform keeps TorchRL's transform contract
 (clone, state_dict, one per simulator, an error without a parent)."""
 
+import numpy as np
 import pytest
 import torch
 from hypothesis import given, settings
@@ -21,6 +22,7 @@ from torchrl_tawm import (
     make_q_ensemble,
 )
 from torchrl_tawm.dt import episode_steps
+from torchrl_tawm.envs import WaveEnv
 
 OBS, ACT, LATENT, MLP, B, H = 3, 1, 16, 32, 4, 3
 SEARCH = dict(num_samples=16, num_elites=4, num_pi_trajs=2, iterations=2, horizon=H)
@@ -230,3 +232,59 @@ def test_transform_writes_the_dt_the_pendulum_runs_at(dt):
     assert (td["dt"] == td["dt"][0]).all() and td["dt"][0].item() == pytest.approx(dt, rel=1e-6)
     # as many decisions as one second holds at the float32 Δt it ran at (the one rule)
     assert td.shape[0] == episode_steps(td["dt"][0].item(), 1.0)
+
+
+# -- arguments of the wrong type or shape ------------------------------------------------------
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (
+            {"jitter": "0.1"},
+            r"jitter must be a real number \(the relative spread.*got '0\.1' \(str\)",
+        ),
+        ({"jitter": True}, r"jitter must be a real number .*got True \(bool\)"),
+        ({"jitter": 0.1, "jitter_bound": "2"}, r"jitter_bound must be a real number .*got '2'"),
+        ({"jitter_bound": None}, r"jitter_bound must be a real number .*got None"),
+        ({"max_time": "10"}, r"max_time must be a real number \(an episode's length in seconds\)"),
+        ({"segment_time": "0.5"}, r"segment_time must be a real number .*got '0\.5' \(str\)"),
+        ({"latency": "0.01"}, r"latency must be a number of seconds or a DtSampler, got '0\.01'"),
+        ({"latency": 0.01, "initial_action": "0"}, r"initial_action must be a number or a tensor"),
+        ({"latency": 0.01, "initial_action": True}, r"initial_action must be .*got True"),
+        ({"latency": 0.01, "initial_action": torch.tensor([True])}, r"got a tensor of torch\.bool"),
+    ],
+)
+def test_transform_refuses_arguments_that_are_not_numbers(kwargs, message):
+    with pytest.raises(TypeError, match=message):
+        VariableDtTransform(FixedDt(0.05), **kwargs)
+
+
+def test_transform_takes_numbers_of_any_real_type():
+    transform = VariableDtTransform(
+        FixedDt(0.05), jitter=np.float32(0.1), jitter_bound=2, max_time=np.float64(1.0)
+    )
+    assert (transform.jitter, transform.jitter_bound, transform.max_time) == pytest.approx(
+        (0.1, 2.0, 1.0)
+    )
+
+
+def test_an_initial_action_of_the_wrong_shape_names_both_shapes():
+    env = pendulum(FixedDt(0.05), latency=0.01, initial_action=torch.zeros(3))
+    with pytest.raises(ValueError, match=r"initial_action has shape \[3\], .* shape \[1\]: pass"):
+        env.reset()
+    env = pendulum(FixedDt(0.05), latency=0.01, initial_action=torch.full((1,), 0.5))
+    assert env.reset()["prev_action"].tolist() == [0.5]
+    # batched: one action for every element, or one each
+    for shape in ((8,), (2, 8)):
+        env = TransformedEnv(
+            WaveEnv(batch_size=2, seed=0),
+            VariableDtTransform(FixedDt(0.1), latency=0.01, initial_action=torch.full(shape, 0.5)),
+        )
+        assert (env.reset()["prev_action"] == 0.5).all()
+    env = TransformedEnv(
+        WaveEnv(batch_size=2, seed=0),
+        VariableDtTransform(FixedDt(0.1), latency=0.01, initial_action=torch.zeros(3)),
+    )
+    with pytest.raises(
+        ValueError, match=r"shape \[3\].*tensor of shape \[8\] \(the same .*\[2, 8\]"
+    ):
+        env.reset()

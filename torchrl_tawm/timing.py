@@ -24,16 +24,54 @@ from torchrl_tawm._upstream import base_step, transform_step
 from torchrl_tawm.dt import DT_RTOL, check_dt, check_seconds
 from torchrl_tawm.samplers import DtSampler, FixedDt
 
-__all__ = ["Latency", "LatencyPhases", "JitterDraws", "check_jitter", "check_latency"]
+__all__ = [
+    "Latency",
+    "LatencyPhases",
+    "JitterDraws",
+    "check_jitter",
+    "check_initial_action",
+    "check_latency",
+    "check_real",
+]
+
+
+def check_real(name: str, value: float, expected: str) -> float:
+    """``value`` as a float, refused unless it is a real number (``bool`` and strings included).
+
+    ``float()`` would take ``"0.1"`` and ``True``: a setting read from text or a flag passed
+    in the wrong place would run as a number.
+
+    Raises:
+        TypeError: naming the argument, the value and its type, and ``expected``.
+
+    Examples:
+        >>> from torchrl_tawm.timing import check_real
+        >>> check_real("jitter", 0.1, "the relative spread of Δt")
+        0.1
+        >>> check_real("jitter", "0.1", "the relative spread of Δt")
+        Traceback (most recent call last):
+            ...
+        TypeError: jitter must be a real number (the relative spread of Δt), got '0.1' (str).
+    """
+    if isinstance(value, bool) or not isinstance(value, Real):
+        raise TypeError(
+            f"{name} must be a real number ({expected}), got {value!r} ({type(value).__name__})."
+        )
+    return float(value)
 
 
 def check_jitter(
     jitter: float | None, jitter_bound: float, dt_key, nominal_dt_key
 ) -> tuple[float | None, float]:
     """``jitter`` and ``jitter_bound`` as floats, refused where Δt could reach zero."""
+    jitter_bound = check_real(
+        "jitter_bound",
+        jitter_bound,
+        "where the jitter's normal draws are truncated, in standard deviations",
+    )
     if jitter is None:
-        return None, float(jitter_bound)
-    jitter, jitter_bound = float(jitter), float(jitter_bound)
+        return None, jitter_bound
+    jitter = check_real("jitter", jitter, "the relative spread of each decision's Δt, e.g. 0.1")
     if not (math.isfinite(jitter) and jitter >= 0):
         raise ValueError(f"jitter must be a finite spread >= 0, got {jitter}.")
     if not (math.isfinite(jitter_bound) and jitter_bound > 0):
@@ -50,6 +88,29 @@ def check_jitter(
             "realized Δt need two keys."
         )
     return jitter, jitter_bound
+
+
+def check_initial_action(initial_action: torch.Tensor | float | None) -> torch.Tensor | None:
+    """``initial_action`` as a tensor: numbers, or a tensor (or sequence) of them.
+
+    A ``bool`` (or a boolean tensor) is refused rather than run as ``1.0``; its shape is
+    checked against the action spec at the first reset, where the spec is known.
+    """
+    if initial_action is None:
+        return None
+    expected = "a number or a tensor of the action's shape, e.g. torch.zeros(action_dim)"
+    if isinstance(initial_action, (bool, str)):
+        raise TypeError(f"initial_action must be {expected}, got {initial_action!r}.")
+    try:
+        action = torch.as_tensor(initial_action)
+    except (TypeError, ValueError, RuntimeError) as err:
+        raise TypeError(
+            f"initial_action must be {expected}, got {initial_action!r} "
+            f"({type(initial_action).__name__})."
+        ) from err
+    if action.dtype == torch.bool or action.is_complex():
+        raise TypeError(f"initial_action must be {expected}, got a tensor of {action.dtype}.")
+    return action
 
 
 def check_latency(latency, initial_action, *keys) -> Latency | None:
@@ -141,7 +202,8 @@ class Latency:
             sampler = FixedDt(check_seconds("latency", float(latency)))
         else:
             raise TypeError(
-                f"latency must be a number of seconds or a DtSampler, got {type(latency).__name__}."
+                "latency must be a number of seconds or a DtSampler, got "
+                f"{latency!r} ({type(latency).__name__})."
             )
         if relative and not sampler.high < 1:
             raise ValueError(
@@ -203,6 +265,19 @@ class LatencyPhases:
         spec = self._action_spec()
         if self.initial_action is None:
             return spec.zero()
+        given = self.initial_action.shape
+        try:
+            fits = torch.broadcast_shapes(given, spec.shape) == spec.shape
+        except RuntimeError:
+            fits = False
+        if not fits:
+            shapes = f"{list(spec.shape)}"
+            if spec.ndim > 1:  # a batched environment: one action for all, or one each
+                shapes = f"{list(spec.shape[-1:])} (the same for every batch element) or {shapes}"
+            raise ValueError(
+                f"initial_action has shape {list(given)}, which does not broadcast to the action "
+                f"spec's shape {list(spec.shape)}: pass one number or a tensor of shape {shapes}."
+            )
         action = self.initial_action.to(spec.dtype).expand(spec.shape).clone()
         if not spec.is_in(action):
             raise ValueError(

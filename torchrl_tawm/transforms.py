@@ -13,7 +13,15 @@ from torchrl_tawm.adapters import DtAdapter, check_adapter_name, make_adapter
 from torchrl_tawm.clocks import EpisodeClocks
 from torchrl_tawm.dt import check_dt, check_positive_int
 from torchrl_tawm.samplers import DtSampler, FixedDt, check_balanced_draws
-from torchrl_tawm.timing import JitterDraws, Latency, LatencyPhases, check_jitter, check_latency
+from torchrl_tawm.timing import (
+    JitterDraws,
+    Latency,
+    LatencyPhases,
+    check_initial_action,
+    check_jitter,
+    check_latency,
+    check_real,
+)
 
 __all__ = ["VariableDtTransform"]
 
@@ -186,6 +194,7 @@ class VariableDtTransform(EpisodeClocks, JitterDraws, LatencyPhases, Transform):
                 f"got {type(sampler).__name__}."
             )
         if max_time is not None:
+            max_time = check_real("max_time", max_time, "an episode's length in seconds")
             max_time = float(check_dt(max_time, "max_time"))
         for name, value in (("min_steps", min_steps), ("max_steps", max_steps)):
             if value is not None:
@@ -203,6 +212,7 @@ class VariableDtTransform(EpisodeClocks, JitterDraws, LatencyPhases, Transform):
         if segment_steps is not None:
             check_positive_int("segment_steps", segment_steps)
         if segment_time is not None:
+            segment_time = check_real("segment_time", segment_time, "a segment's length in seconds")
             segment_time = float(check_dt(segment_time, "segment_time"))
         jitter, jitter_bound = check_jitter(jitter, jitter_bound, dt_key, nominal_dt_key)
         latency = check_latency(
@@ -236,7 +246,7 @@ class VariableDtTransform(EpisodeClocks, JitterDraws, LatencyPhases, Transform):
         # the decisions and seconds of the segment in progress (segment redraws only)
         self._segment: tuple[torch.Tensor, torch.Tensor] | None = None
         self.latency = latency
-        self.initial_action = None if initial_action is None else torch.as_tensor(initial_action)
+        self.initial_action = check_initial_action(initial_action)
         self.latency_key = latency_key
         self.prev_action_key = prev_action_key
         # the latency's draws, ℓ in seconds, the action in force, and the step's input
