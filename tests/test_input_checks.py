@@ -288,3 +288,15 @@ def test_an_initial_action_of_the_wrong_shape_names_both_shapes():
         ValueError, match=r"shape \[3\].*tensor of shape \[8\] \(the same .*\[2, 8\]"
     ):
         env.reset()
+
+
+# -- the PDE envs' actions ----------------------------------------------------------------------
+@pytest.mark.parametrize("dtype", [torch.int64, torch.bool])
+def test_pde_envs_refuse_an_action_that_is_not_floating_point(dtype):
+    env = WaveEnv(batch_size=2, seed=0)
+    td = env.reset().set("action", torch.ones(2, env.n_action, dtype=dtype))
+    with pytest.raises(
+        TypeError, match=rf"WaveEnv: the action must be floating point .*float32\), got {dtype}"
+    ):
+        env.step(td)
+    env.step(td.set("action", torch.ones(2, env.n_action, dtype=torch.float64)))  # floats run

@@ -441,6 +441,13 @@ class PDEControlEnv(EnvBase):
                 f"{type(self).__name__}: expected an action of shape {expected}, got "
                 f"{tuple(action.shape)}."
             )
+        # a cast would run an integer or boolean action as its value silently: refuse it
+        if not action.is_floating_point():
+            raise TypeError(
+                f"{type(self).__name__}: the action must be floating point (the action spec's "
+                f"dtype is {self.action_spec.dtype}), got {action.dtype}. Cast it first, e.g. "
+                f"action.to({self.action_spec.dtype})."
+            )
         action = action.to(self.physics_dtype).reshape(self._numel, self.n_action)
         if not bool(torch.isfinite(action).all()):
             raise ValueError(
