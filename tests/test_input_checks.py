@@ -300,3 +300,29 @@ def test_pde_envs_refuse_an_action_that_is_not_floating_point(dtype):
     ):
         env.step(td)
     env.step(td.set("action", torch.ones(2, env.n_action, dtype=torch.float64)))  # floats run
+
+
+# -- the loss without the next states' Δt --------------------------------------------------------
+def test_loss_without_the_next_dt_names_the_key_the_keys_present_and_the_fix():
+    loss = TAWMLoss(*modules(), discount=0.97)
+    data = sample(torch.full((B, H, 1), 0.05))
+    del data["next", "dt"]
+    with pytest.raises(
+        KeyError,
+        match=r"needs \('next', 'dt'\) in the sample \(the Δt at each next state.*its keys are "
+        r"\[.*\('next', 'observation'\).*VariableDtTransform.*loss\.set_keys\(dt=\.\.\.\)",
+    ):
+        loss(data)
+    with pytest.raises(KeyError, match=r"needs 'dt' in the sample \(the span of each transition"):
+        loss(sample(torch.full((B, H, 1), 0.05)).exclude("dt"))
+    # under another name, set_keys points the loss at it
+    loss.set_keys(dt="tau")
+    renamed = sample(torch.full((B, H, 1), 0.05)).rename_key_("dt", "tau")
+    renamed.rename_key_(("next", "dt"), ("next", "tau"))
+    assert set(loss(renamed).keys()) >= {"loss_consistency", "loss_pi"}
+    # a loss that reads Δt for its discount only needs no next Δt
+    fixed = [TAWMWorldModel(OBS, ACT, LATENT, encoder_dim=MLP, mlp_dim=MLP, time_aware=False)]
+    fixed += [make_policy_prior(LATENT, ACT, mlp_dim=MLP, time_aware=False)]
+    fixed += [make_q_ensemble(LATENT, ACT, mlp_dim=MLP, num_q=2, time_aware=False)]
+    discounting = TAWMLoss(*fixed, discount=0.97, discount_dt_ref=0.05)
+    assert set(discounting(data).keys()) >= {"loss_consistency", "loss_pi"}

@@ -59,11 +59,13 @@ class TAWMLoss(TdMpc2Loss):
     The sample is TD-MPC2's: batch-major sequences ``[B, horizon]`` with the
     observation, action, ``("next", observation)``, ``("next", reward)``,
     ``("next", terminated)`` and, for time-aware modules, the time step
-    ``"dt"`` (``[B, horizon, 1]``, seconds; ``("next", "dt")`` is used for the
-    next states when present). Transition ``t`` is predicted with Δt of step
-    ``t``; the TD target's policy and target Qs at the next state read the
-    next Δt. With modules that do not read ``"dt"`` and no
-    ``discount_dt_ref``, the loss equals :class:`~torchrl.objectives.TdMpc2Loss`.
+    ``"dt"`` and the next states' ``("next", "dt")`` (``[B, horizon, 1]``,
+    seconds, as :class:`~torchrl_tawm.VariableDtTransform` writes them; a
+    missing one is a ``KeyError`` that names it). Transition ``t`` is predicted
+    with Δt of step ``t``; the TD target's policy and target Qs at the next state
+    read the next Δt, which differs where Δt is redrawn within an episode. With
+    ``discount_dt_ref`` and modules that do not read Δt, only ``"dt"`` is read;
+    with neither, the loss equals :class:`~torchrl.objectives.TdMpc2Loss`.
 
     ``model_loss`` / ``actor_loss_from_latents`` keep upstream's contract, so
     :class:`~torchrl.trainers.algorithms.TdMpc2OptimizationStepper` and
@@ -105,10 +107,11 @@ class TAWMLoss(TdMpc2Loss):
         >>> wm = TAWMWorldModel(3, 1, 16, encoder_dim=32, mlp_dim=32)
         >>> loss = TAWMLoss(wm, make_policy_prior(16, 1, mlp_dim=32), make_q_ensemble(16, 1, mlp_dim=32, num_q=2))
         >>> B, H = 4, 3
+        >>> dt = torch.full((B, H, 1), 0.05)
         >>> sample = TensorDict({
-        ...     "observation": torch.randn(B, H, 3), "action": torch.rand(B, H, 1), "dt": torch.full((B, H, 1), 0.05),
+        ...     "observation": torch.randn(B, H, 3), "action": torch.rand(B, H, 1), "dt": dt,
         ...     "next": {"observation": torch.randn(B, H, 3), "reward": torch.randn(B, H, 1),
-        ...              "terminated": torch.zeros(B, H, 1, dtype=torch.bool)},
+        ...              "terminated": torch.zeros(B, H, 1, dtype=torch.bool), "dt": dt},
         ... }, batch_size=[B, H])
         >>> sorted(loss(sample).keys())
         ['loss_consistency', 'loss_pi', 'loss_reward', 'loss_value']
@@ -214,6 +217,17 @@ class TAWMLoss(TdMpc2Loss):
                     )
 
     # -- Δt of the sample ---------------------------------------------------------------
+    def _missing_dt(self, sample: TensorDictBase, key: NestedKey, role: str) -> KeyError:
+        """The error for a sample without ``key``: what it is, the keys present, the fix."""
+        present = sorted(sample.keys(True, True), key=str)
+        return KeyError(
+            f"{type(self).__name__} needs {key!r} in the sample ({role}; float32 "
+            f"[*batch, horizon, 1], seconds), but the sample has none; its keys are {present}. "
+            "VariableDtTransform writes the time step at the root and under 'next' at every "
+            "step, so a replay buffer filled from it holds both; if the sample stores it under "
+            f"another name, point the loss at it: loss.set_keys(dt=...) (now {self.tensor_keys.dt!r})."
+        )
+
     def _read_dt(self, sample: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor] | None:
         """The sample's Δt ``[B, H, 1]`` and the next states' Δt (``("next", dt)`` or the same)."""
         if not self.reads_dt:
@@ -221,8 +235,16 @@ class TAWMLoss(TdMpc2Loss):
         key = self.tensor_keys.dt
         dt = sample.get(key, None)
         if dt is None:
-            raise missing_dt_error(key, type(self).__name__)
+            raise self._missing_dt(sample, key, "the span of each transition")
         next_dt = sample.get(next_key(key), None)
+        # The next states' Δt differs from the transition's where Δt is redrawn within an
+        # episode: standing in for it with "dt" would bootstrap at the wrong Δt there.
+        if next_dt is None and self.time_aware:
+            raise self._missing_dt(
+                sample,
+                next_key(key),
+                "the Δt at each next state, read by the TD target's policy and Q",
+            )
         expected = (*sample.batch_size, 1)
         for name, value in ((key, dt), (next_key(key), next_dt)):
             if value is None:
