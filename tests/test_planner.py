@@ -422,3 +422,81 @@ def test_control_dt_key_and_latency_can_be_set_at_deployment():
     fixed = TAWMPlanner(*parts(time_aware=False), **SEARCH)
     with pytest.raises(ValueError, match="needs dynamics that read Δt"):
         fixed.latency = True
+
+
+# -- keys: set_keys, as a TorchRL loss's ------------------------------------------------------
+RENAMED = {
+    "observation": "state",
+    "dt": "tau",
+    "is_init": "first",
+    "prev_mean": ("planner", "_mean"),
+    "latency": "ell",
+    "prev_action": "in_force",
+}
+
+
+def renamed(td):
+    """``td`` with its entries under the RENAMED keys."""
+    out = td.empty()
+    for name, new in RENAMED.items():
+        old = "_tdmpc2_prev_mean" if name == "prev_mean" else name
+        out.set(new, td.get(old))
+    return out
+
+
+@pytest.mark.parametrize("how", ["set_keys", "constructor"])
+def test_a_re_keyed_planner_reads_and_writes_its_keys(how):
+    wm, pi, q = parts()
+    plain = TAWMPlanner(wm, pi, q, latency=True, **SEARCH)
+    if how == "set_keys":
+        planner = TAWMPlanner(wm, pi, q, latency=True, **SEARCH)
+        planner.set_keys(action="command", **RENAMED)
+    else:  # upstream's keyword arguments, and ours
+        keys = dict(observation_key="state", action_key="command", is_init_key="first")
+        keys.update(prev_mean_key=("planner", "_mean"), latency_key="ell")
+        planner = TAWMPlanner(wm, pi, q, latency=True, prev_action_key="in_force", **keys, **SEARCH)
+        planner.set_keys(dt="tau")
+    assert planner.in_keys == ["state", "tau", "first", ("planner", "_mean"), "ell", "in_force"]
+    assert planner.out_keys == ["command", ("next", "planner", "_mean")]
+    assert planner.control_dt_key == "tau" and planner.action_key == "command"
+    out = _plan(planner, renamed(latency_td()))
+    expected = _plan(plain, latency_td())
+    assert "action" not in out.keys() and ("next", "_tdmpc2_prev_mean") not in out.keys(True)
+    torch.testing.assert_close(out["command"], expected["action"], rtol=0, atol=0)
+    torch.testing.assert_close(
+        out["next", "planner", "_mean"], expected["next", "_tdmpc2_prev_mean"], rtol=0, atol=0
+    )
+    # the old names are no longer read (the modules keep reading Δt under their own key)
+    with pytest.raises(KeyError, match=r"observation under 'state'.*set_keys\(observation="):
+        _plan(planner, latency_td())
+    with pytest.raises(KeyError, match="under the key 'tau'"):
+        _plan(planner, renamed(latency_td()).exclude("tau").set("dt", latency_td()["dt"]))
+
+
+def test_control_dt_follows_dt_unless_set_and_none_restores_the_defaults():
+    planner = TAWMPlanner(*parts(), **SEARCH)
+    planner.set_keys(dt="tau")
+    assert planner.control_dt_key == "tau" and planner.in_keys[1] == "tau"
+    planner.set_keys(control_dt="dt_nominal")
+    planner.set_keys(dt="dt")
+    assert planner.control_dt_key == "dt_nominal"
+    planner.set_keys(control_dt=None, action="command")
+    assert planner.control_dt_key == "dt" and planner.in_keys[1] == "dt"
+    planner.set_keys(action=None)
+    assert planner.out_keys == ["action", ("next", "_tdmpc2_prev_mean")]
+
+
+def test_set_keys_refuses_unknown_names_and_bad_keys():
+    planner = TAWMPlanner(*parts(), **SEARCH)
+    accepted = r"keys are \['observation', 'action', 'dt', 'control_dt', 'is_init', 'prev_mean'"
+    with pytest.raises(
+        ValueError, match=r"got \['obs'\], which the planner does not .*" + accepted
+    ):
+        planner.set_keys(obs="state")
+    with pytest.raises(TypeError, match="planner's action key must be a TensorDict key.*got 3"):
+        planner.set_keys(action=3)
+    with pytest.raises(ValueError, match="prev_mean must be private.*got 'mean'"):
+        planner.set_keys(prev_mean="mean")
+    with pytest.raises(AttributeError, match="set prev_mean_key"):
+        planner.next_prev_mean_key = ("next", "other")
+    assert planner.in_keys == ["observation", "dt", "is_init", "_tdmpc2_prev_mean"]

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
+from dataclasses import dataclass, fields
 
 import torch
-from tensordict import NestedKey, TensorDictBase
+from tensordict import NestedKey, TensorDictBase, unravel_key
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, exploration_type
 from torchrl.modules import TdMpc2Planner
@@ -28,6 +29,37 @@ __all__ = ["TAWMPlanner"]
 #: does not move a TAWM latent.
 _NO_TIME = 10.0**-LOG_TIME_OFFSET
 
+#: The keyword arguments of upstream's constructor that name keys: :meth:`TAWMPlanner.set_keys`
+#: takes them, so that the planner's keys have one place.
+_UPSTREAM_KEYS = {
+    "observation_key": "observation",
+    "action_key": "action",
+    "is_init_key": "is_init",
+    "prev_mean_key": "prev_mean",
+}
+
+
+def _check_key(name: str, key: NestedKey) -> None:
+    """Refuse a value of :meth:`TAWMPlanner.set_keys` that is not a TensorDict key."""
+    try:
+        valid = unravel_key(key) not in ((), "")
+    except RuntimeError:
+        valid = False
+    if not valid:
+        raise TypeError(
+            f"The planner's {name} key must be a TensorDict key (a string or a tuple of "
+            f"strings), got {key!r}."
+        )
+
+
+def _key_view(name: str, doc: str) -> property:
+    """A ``<name>_key`` attribute of upstream's planner, as a view of ``tensor_keys.<name>``."""
+    return property(
+        lambda self: getattr(self.tensor_keys, name),
+        lambda self, key: self.set_keys(**{name: key}),
+        doc=f"{doc} (``tensor_keys.{name}``; :meth:`TAWMPlanner.set_keys`).",
+    )
+
 
 @contextmanager
 def _two_q_input_keys(q_ensemble: TdMpc2QEnsemble) -> Iterator[None]:
@@ -45,7 +77,8 @@ class TAWMPlanner(TdMpc2Planner):
 
     The planner reads the observation, the time step ``"dt"``, ``"is_init"``
     and its warm-start mean, and writes the action and
-    ``("next", "_tdmpc2_prev_mean")``, like
+    ``("next", "_tdmpc2_prev_mean")`` (keys set with :meth:`set_keys`, as a
+    TorchRL loss's), like
     :class:`~torchrl.modules.TdMpc2Planner`, whose search it keeps: policy-prior
     trajectories, Gaussian samples, elites, temperature, std clamp, warm start
     from the shifted previous mean, reset on ``is_init``, Gumbel choice among
@@ -78,10 +111,12 @@ class TAWMPlanner(TdMpc2Planner):
             time-aware ones read ``dt_key`` (see :func:`~torchrl_tawm.make_tawm`).
 
     Keyword Args:
-        dt_key (NestedKey, optional): the time step key. Defaults to ``"dt"``.
+        dt_key (NestedKey, optional): the time step key: the one the modules read
+            Δt under, and the one read from the input unless ``control_dt_key`` or
+            :meth:`set_keys` (``dt=...``) say otherwise. Defaults to ``"dt"``.
         control_dt_key (NestedKey, optional): the key the planner reads the control
             Δt from, the one it plans with; its modules still get it under
-            ``dt_key``. With a loop that jitters
+            ``dt_key`` (:meth:`set_keys` ``control_dt=...``). With a loop that jitters
             (:class:`~torchrl_tawm.VariableDtTransform` ``jitter``), the transform's
             ``nominal_dt_key``: ``dt_key`` there holds the interval about to run,
             which a real controller does not know. Defaults to ``dt_key``.
@@ -107,7 +142,10 @@ class TAWMPlanner(TdMpc2Planner):
         **kwargs: the keyword arguments of :class:`~torchrl.modules.TdMpc2Planner`
             (``horizon``, ``discount``, ``num_samples``, ``num_elites``,
             ``num_pi_trajs``, ``iterations``, ``min_std``, ``max_std``,
-            ``temperature``, keys, ``action_dim``).
+            ``temperature``, ``action_dim``) and its keys (``observation_key``,
+            ``action_key``, ``is_init_key``, ``prev_mean_key``), which go to
+            :meth:`set_keys`; unlike upstream, ``observation_key`` may differ from
+            the encoder's input key (the observation is handed to it under its own).
 
     Examples:
         >>> import torch
@@ -121,7 +159,32 @@ class TAWMPlanner(TdMpc2Planner):
         >>> td = TensorDict({"observation": torch.randn(5, 3), "dt": torch.full((5, 1), 0.05)}, [5])
         >>> planner(td)["action"].shape
         torch.Size([5, 1])
+        >>> planner.set_keys(observation="state", dt="tau", action="command")  # as a loss's
+        >>> planner.in_keys, planner.out_keys
+        (['state', 'tau', 'is_init', '_tdmpc2_prev_mean'], ['command', ('next', '_tdmpc2_prev_mean')])
+        >>> td = TensorDict({"state": torch.randn(2, 3), "tau": torch.full((2, 1), 0.05)}, [2])
+        >>> planner(td)["command"].shape
+        torch.Size([2, 1])
     """
+
+    @dataclass
+    class _AcceptedKeys:
+        """The TensorDict entries the planner reads and writes; see :meth:`TAWMPlanner.set_keys`.
+
+        ``control_dt`` ``None`` reads the control Δt from ``dt``.
+        """
+
+        observation: NestedKey = "observation"
+        action: NestedKey = "action"
+        dt: NestedKey = "dt"
+        control_dt: NestedKey | None = None
+        is_init: NestedKey = "is_init"
+        prev_mean: NestedKey = "_tdmpc2_prev_mean"
+        latency: NestedKey = "latency"
+        prev_action: NestedKey = "prev_action"
+
+    tensor_keys: _AcceptedKeys
+    default_keys = _AcceptedKeys
 
     def __init__(
         self,
@@ -140,16 +203,19 @@ class TAWMPlanner(TdMpc2Planner):
         prev_action_key: NestedKey = "prev_action",
         **kwargs,
     ) -> None:
+        # upstream refuses an observation key other than the encoder's; this planner reads the
+        # observation under its own key and hands it to the encoder under the encoder's
+        keys = {name: kwargs.pop(arg) for arg, name in _UPSTREAM_KEYS.items() if arg in kwargs}
         with _two_q_input_keys(q_ensemble):
             super().__init__(world_model, policy_prior, q_ensemble, **kwargs)
         check_positive_int("model_steps_per_action", model_steps_per_action)
         if discount_dt_ref is not None:
             discount_dt_ref = check_seconds("discount_dt_ref", discount_dt_ref)
-        self.dt_key = dt_key
-        self.control_dt_key = dt_key if control_dt_key is None else control_dt_key
         self.model_steps_per_action = model_steps_per_action
         self.mpc = bool(mpc)
         self.discount_dt_ref = discount_dt_ref
+        # the key the modules read Δt under is theirs: set_keys(dt=...) renames the input only
+        self._module_dt_key = dt_key
         self._dynamics_dt = dt_key in world_model.dynamics.in_keys
         self._reward_dt = dt_key in world_model.reward_head.in_keys
         self._policy_dt = dt_key in policy_prior.in_keys
@@ -157,20 +223,111 @@ class TAWMPlanner(TdMpc2Planner):
         self.reads_dt = discount_dt_ref is not None or any(
             (self._dynamics_dt, self._reward_dt, self._policy_dt, self._q_dt)
         )
-        self.latency_key, self.prev_action_key = latency_key, prev_action_key
+        self.set_keys(
+            **keys,
+            dt=dt_key,
+            control_dt=control_dt_key,
+            latency=latency_key,
+            prev_action=prev_action_key,
+        )
         self.latency = latency  # sets in_keys
         self.plan_dt = plan_dt
+
+    # -- keys -------------------------------------------------------------------------
+    @property
+    def tensor_keys(self) -> _AcceptedKeys:
+        """The planner's keys (:meth:`set_keys` changes them)."""
+        keys = self.__dict__.get("_tensor_keys")
+        if keys is None:  # upstream's constructor sets its keys before ours runs
+            keys = self.__dict__["_tensor_keys"] = self._AcceptedKeys()
+        return keys
+
+    def set_keys(self, **kwargs: NestedKey | None) -> None:
+        """Set the keys the planner reads and writes, as a TorchRL loss's ``set_keys``.
+
+        Keyword Args:
+            observation: the observation read (handed to the encoder under its own key).
+            action: the action written.
+            dt: the time step; read as the control Δt unless ``control_dt`` is set.
+            control_dt: the key the control Δt is read from when it is not ``dt`` (the
+                nominal Δt under jitter); ``None`` reads ``dt``.
+            is_init: the reset flag read.
+            prev_mean: the warm-start mean read, written under ``("next", prev_mean)``;
+                private (its last name starts with ``_``), as upstream requires.
+            latency, prev_action: with ``latency=True``, ``ℓ`` and the action in force.
+
+        The modules keep reading Δt under their own key (``dt_key`` at construction). A
+        value ``None`` restores the default (``TAWMPlanner._AcceptedKeys``).
+
+        Raises:
+            ValueError: for a name that is not one of the keys above, or a ``prev_mean``
+                that is not private.
+            TypeError: for a value that is not a TensorDict key.
+
+        The class's example ends with a re-keyed planner.
+        """
+        accepted = [field.name for field in fields(self._AcceptedKeys)]
+        unknown = [name for name in kwargs if name not in accepted]
+        if unknown:
+            raise ValueError(
+                f"{type(self).__name__}.set_keys got {unknown}, which the planner does not read "
+                f"or write; its keys are {accepted}."
+            )
+        defaults = self._AcceptedKeys()
+        values = {}
+        for name, value in kwargs.items():
+            if value is None:
+                value = getattr(defaults, name)
+            if value is not None:
+                _check_key(name, value)
+            values[name] = value
+        prev_mean = values.get("prev_mean")
+        if prev_mean is not None:
+            leaf = unravel_key(prev_mean)
+            leaf = leaf[-1] if isinstance(leaf, tuple) else leaf
+            if not leaf.startswith("_"):
+                raise ValueError(
+                    "prev_mean must be private (its last name starts with '_'), as upstream's "
+                    f"planner requires: the collector carries it, the replay buffer need not; got "
+                    f"{prev_mean!r}."
+                )
+        for name, value in values.items():
+            setattr(self.tensor_keys, name, value)
+        self._set_in_keys()
+
+    # Upstream's code reads and sets these names; they are views of tensor_keys.
+    observation_key = _key_view("observation", "The observation read.")
+    action_key = _key_view("action", "The action written.")
+    is_init_key = _key_view("is_init", "The reset flag read.")
+    prev_mean_key = _key_view("prev_mean", "The warm-start mean read.")
+    dt_key = _key_view("dt", "The time-step key.")
+    latency_key = _key_view("latency", "The latency ``ℓ``, read with ``latency=True``.")
+    prev_action_key = _key_view("prev_action", "The action in force, read with ``latency=True``.")
+
+    @property
+    def next_prev_mean_key(self) -> NestedKey:
+        """Where the fitted mean is written: ``("next", prev_mean_key)``."""
+        return next_key(self.tensor_keys.prev_mean)
+
+    @next_prev_mean_key.setter
+    def next_prev_mean_key(self, key: NestedKey) -> None:
+        # upstream's constructor sets it from prev_mean_key; it follows prev_mean_key here
+        if unravel_key(key) != unravel_key(self.next_prev_mean_key):
+            raise AttributeError(
+                f"next_prev_mean_key is ('next', prev_mean_key) = {self.next_prev_mean_key!r}; "
+                f"set prev_mean_key (set_keys(prev_mean=...)) instead of writing {key!r}."
+            )
 
     # The control Δt key and latency can change at deployment (evaluate under other timing).
     @property
     def control_dt_key(self) -> NestedKey:
-        """The key the planner reads the control Δt from."""
-        return self.__dict__["_control_dt_key"]
+        """The key the planner reads the control Δt from (``tensor_keys.control_dt``, else ``dt``)."""
+        keys = self.tensor_keys
+        return keys.dt if keys.control_dt is None else keys.control_dt
 
     @control_dt_key.setter
-    def control_dt_key(self, key: NestedKey) -> None:
-        self.__dict__["_control_dt_key"] = key
-        self._set_in_keys()
+    def control_dt_key(self, key: NestedKey | None) -> None:
+        self.set_keys(control_dt=key)
 
     @property
     def latency(self) -> bool:
@@ -194,12 +351,17 @@ class TAWMPlanner(TdMpc2Planner):
         self._set_in_keys()
 
     def _set_in_keys(self) -> None:
-        if not self.__dict__.get("reads_dt") or "_latency" not in self.__dict__:
-            return  # upstream's in_keys (no Δt), or still in __init__
-        keys = [self.observation_key, self.control_dt_key, self.is_init_key, self.prev_mean_key]
+        if "_latency" not in self.__dict__:
+            return  # still in __init__
+        keys = self.tensor_keys
+        in_keys = [keys.observation]
+        if self.reads_dt:
+            in_keys.append(self.control_dt_key)
+        in_keys += [keys.is_init, keys.prev_mean]
         if self.latency:
-            keys += [self.latency_key, self.prev_action_key]
-        self.in_keys = keys
+            in_keys += [keys.latency, keys.prev_action]
+        self.in_keys = in_keys
+        self.out_keys = [keys.action, self.next_prev_mean_key]
 
     @property
     def plan_dt(self) -> float | None:
@@ -254,7 +416,7 @@ class TAWMPlanner(TdMpc2Planner):
     def _with_dt(
         self, entries: list, reads: bool, dt: torch.Tensor | None, latent: torch.Tensor
     ) -> list:
-        return with_dt(entries, self.dt_key, dt, latent) if reads else entries
+        return with_dt(entries, self._module_dt_key, dt, latent) if reads else entries
 
     def _policy_outputs(self, latent: torch.Tensor, dt: torch.Tensor | None) -> TensorDictBase:
         entries = self._with_dt([(self.policy_latent_key, latent)], self._policy_dt, dt, latent)
@@ -496,13 +658,25 @@ class TAWMPlanner(TdMpc2Planner):
         """Plan actions for a TensorDict and write the action and warm-start outputs.
 
         Args:
-            tensordict: holds the observation, ``dt_key`` (when the model reads
-                it), and optionally ``is_init`` and the previous mean.
+            tensordict: holds the observation, ``control_dt_key`` (when the model
+                reads Δt), and optionally ``is_init`` and the previous mean.
+
+        Raises:
+            KeyError: for an observation or a Δt (when read) that the tensordict lacks.
+            ValueError: for a non-finite observation, or a Δt that is not finite and
+                positive.
 
         Returns:
             The input TensorDict with the action and ``("next", prev_mean_key)``.
         """
-        observation = tensordict.get(self.observation_key)
+        observation = tensordict.get(self.observation_key, None)
+        if observation is None:
+            raise KeyError(
+                f"{type(self).__name__} reads the observation under {self.observation_key!r}, "
+                f"which the tensordict lacks; its keys are "
+                f"{sorted(tensordict.keys(True, True), key=str)}. Point the planner at the "
+                "observation with planner.set_keys(observation=...)."
+            )
         if not torch.isfinite(observation).all():
             raise ValueError(
                 f"{self.observation_key!r} holds non-finite values (NaN or inf): "
