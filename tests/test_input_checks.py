@@ -1,6 +1,8 @@
 """Bad inputs are refused with a message, and VariableDtTransform keeps TorchRL's transform contract
 (clone, state_dict, one per simulator, an error without a parent)."""
 
+import warnings
+
 import numpy as np
 import pytest
 import torch
@@ -300,6 +302,47 @@ def test_pde_envs_refuse_an_action_that_is_not_floating_point(dtype):
     ):
         env.step(td)
     env.step(td.set("action", torch.ones(2, env.n_action, dtype=torch.float64)))  # floats run
+
+
+# -- the planner far outside its training range --------------------------------------------------
+def test_planner_warns_once_per_dt_outside_its_training_range():
+    planner = TAWMPlanner(*modules(), train_dt_range=(0.01, 0.2), **SEARCH)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # inside the range: no warning
+        planner(observation(torch.tensor([[0.01], [0.05], [0.2], [0.1]])))
+    far = torch.tensor([[1e4], [0.05], [1e4], [0.05]])
+    with pytest.warns(
+        UserWarning,
+        match=r"plans at Δt = 10000 s, outside the model's training range train_dt_range = "
+        r"\[0\.01, 0\.2\] s: its predictions there are extrapolation",
+    ):
+        planner(observation(far))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the same Δt again: reported once
+        planner(observation(far))
+    with pytest.warns(UserWarning, match=r"Δt = 0\.001, 0\.5 s"):  # only the new ones
+        planner(observation(torch.tensor([[1e4], [0.001], [0.5], [0.5]])))
+    for bad in (float("inf"), 0.0, -1e4):  # not a time step at all: refused
+        with pytest.raises(ValueError, match="dt must be finite and positive"):
+            planner(observation(torch.tensor([[0.05], [bad], [0.05], [0.05]])))
+
+
+def test_planner_checks_the_dt_it_plans_with_and_refuses_a_bad_range():
+    # plan_dt plans a 1 ms control step at 0.05 s, inside the range
+    planner = TAWMPlanner(*modules(), plan_dt=0.05, train_dt_range=(0.01, 0.2), **SEARCH)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        planner(observation(torch.full((B, 1), 0.001)))
+    for bad, error in (((0.2, 0.01), "low <= high"), ((0.01,), "a pair"), ((0.0, 1.0), "positive")):
+        with pytest.raises(ValueError, match=error):
+            TAWMPlanner(*modules(), train_dt_range=bad, **SEARCH)
+    with pytest.raises(TypeError, match="real number of seconds"):
+        TAWMPlanner(*modules(), train_dt_range=("0.01", 0.2), **SEARCH)
+    fixed = [TAWMWorldModel(OBS, ACT, LATENT, encoder_dim=MLP, mlp_dim=MLP, time_aware=False)]
+    fixed += [make_policy_prior(LATENT, ACT, mlp_dim=MLP, time_aware=False)]
+    fixed += [make_q_ensemble(LATENT, ACT, mlp_dim=MLP, num_q=2, time_aware=False)]
+    with pytest.raises(ValueError, match="modules read none"):
+        TAWMPlanner(*fixed, train_dt_range=(0.01, 0.2), **SEARCH)
 
 
 # -- the loss without the next states' Δt --------------------------------------------------------

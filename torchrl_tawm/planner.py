@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, fields
@@ -21,7 +22,7 @@ from torchrl_tawm._dispatch import (
     with_dt,
 )
 from torchrl_tawm._upstream import next_key, q_templates
-from torchrl_tawm.dt import LOG_TIME_OFFSET, check_dt, check_positive_int, check_seconds
+from torchrl_tawm.dt import DT_RTOL, LOG_TIME_OFFSET, check_dt, check_positive_int, check_seconds
 
 __all__ = ["TAWMPlanner"]
 
@@ -106,6 +107,12 @@ class TAWMPlanner(TdMpc2Planner):
 
     Actions are expected in ``[-1, 1]``.
 
+    A Δt that is not finite and positive is refused (``ValueError``): no model
+    has a step of it. A valid Δt outside ``train_dt_range``, when that is
+    given, is planned with and warned about (:class:`UserWarning`, once per
+    distinct value): the model's predictions there are extrapolation, which an
+    evaluation may mean to measure (the Δt sweeps do).
+
     Args:
         world_model, policy_prior, q_ensemble: as :class:`~torchrl.modules.TdMpc2Planner`;
             time-aware ones read ``dt_key`` (see :func:`~torchrl_tawm.make_tawm`).
@@ -129,6 +136,10 @@ class TAWMPlanner(TdMpc2Planner):
             seconds; a Δt below it is planned at ``plan_dt``. Needs a model that
             reads Δt and should lie in its training range. Defaults to ``None``
             (plan at the control Δt).
+        train_dt_range (tuple of float, optional): the ``(low, high)`` Δt range the
+            model was trained on, in seconds: the Δt the search plans with (after
+            ``plan_dt``) is warned about outside it. Needs a model that reads Δt.
+            Defaults to ``None`` (not checked).
         latency (bool, optional): the commands arrive ``ℓ`` late
             (:class:`~torchrl_tawm.VariableDtTransform` ``latency=``): the search
             starts from the model's prediction of the state after ``ℓ`` under the
@@ -198,6 +209,7 @@ class TAWMPlanner(TdMpc2Planner):
         mpc: bool = True,
         discount_dt_ref: float | None = None,
         plan_dt: float | None = None,
+        train_dt_range: tuple[float, float] | None = None,
         latency: bool = False,
         latency_key: NestedKey = "latency",
         prev_action_key: NestedKey = "prev_action",
@@ -232,6 +244,7 @@ class TAWMPlanner(TdMpc2Planner):
         )
         self.latency = latency  # sets in_keys
         self.plan_dt = plan_dt
+        self.train_dt_range = train_dt_range
 
     # -- keys -------------------------------------------------------------------------
     @property
@@ -379,6 +392,53 @@ class TAWMPlanner(TdMpc2Planner):
                     "TD-MPC2 takes model_steps_per_action instead)."
                 )
         self.__dict__["_plan_dt"] = plan_dt
+
+    @property
+    def train_dt_range(self) -> tuple[float, float] | None:
+        """The Δt range the model was trained on, in seconds (``None``: not known)."""
+        return self.__dict__.get("_train_dt_range")
+
+    @train_dt_range.setter
+    def train_dt_range(self, dt_range: tuple[float, float] | None) -> None:
+        if dt_range is not None:
+            if isinstance(dt_range, (str, bytes)) or len(dt_range) != 2:
+                raise ValueError(
+                    f"train_dt_range must be a pair (low, high) of seconds, got {dt_range!r}."
+                )
+            low = check_seconds("train_dt_range[0]", dt_range[0])
+            high = check_seconds("train_dt_range[1]", dt_range[1])
+            if low > high:
+                raise ValueError(f"train_dt_range must have low <= high, got {dt_range!r}.")
+            if not self.reads_dt:
+                raise ValueError(
+                    f"train_dt_range={dt_range!r} is checked against the Δt the planner reads; "
+                    "this planner's modules read none (a fixed-Δt TD-MPC2 is trained at one Δt)."
+                )
+            dt_range = (low, high)
+        self.__dict__["_train_dt_range"] = dt_range
+        self.__dict__["_extrapolated"] = set()  # the Δt values already warned about
+
+    def _warn_outside_training(self, dt: torch.Tensor) -> None:
+        """Warn, once per value, of a Δt the model is run at outside ``train_dt_range``."""
+        low, high = self.train_dt_range
+        outside = (dt < low * (1 - DT_RTOL)) | (dt > high * (1 + DT_RTOL))
+        if not bool(outside.any()):
+            return
+        warned = self.__dict__["_extrapolated"]
+        new = sorted(set(dt[outside].tolist()) - warned)
+        if not new:
+            return
+        warned.update(new)
+        shown = ", ".join(f"{value:g}" for value in new[:5])
+        if len(new) > 5:
+            shown += f" and {len(new) - 5} more"
+        warnings.warn(
+            f"{type(self).__name__} plans at Δt = {shown} s, outside the model's training range "
+            f"train_dt_range = [{low:g}, {high:g}] s: its predictions there are extrapolation. "
+            "Each such Δt is reported once.",
+            UserWarning,
+            stacklevel=2,
+        )
 
     # Upstream calls .train() recursively twice per plan (milliseconds at small sizes): flip flags.
     @contextmanager
@@ -666,6 +726,9 @@ class TAWMPlanner(TdMpc2Planner):
             ValueError: for a non-finite observation, or a Δt that is not finite and
                 positive.
 
+        Warns:
+            UserWarning: once per distinct Δt outside ``train_dt_range``.
+
         Returns:
             The input TensorDict with the action and ``("next", prev_mean_key)``.
         """
@@ -690,6 +753,9 @@ class TAWMPlanner(TdMpc2Planner):
         dt = None
         if self.reads_dt:
             dt = self._read_dt(tensordict, batch_shape).reshape(num_envs, 1).to(observation.dtype)
+            if self.train_dt_range is not None:
+                planned = self.plan_dt is not None and self.mpc
+                self._warn_outside_training(dt.clamp_min(self.plan_dt) if planned else dt)
         previous_mean = tensordict.get(self.prev_mean_key, None)
         if previous_mean is not None:
             previous_mean = previous_mean.reshape(num_envs, self.horizon, self.action_dim)
