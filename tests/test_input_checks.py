@@ -1,6 +1,9 @@
 """Bad inputs are refused with a message, and VariableDtTransform keeps TorchRL's transform contract
 (clone, state_dict, one per simulator, an error without a parent)."""
 
+import warnings
+
+import numpy as np
 import pytest
 import torch
 from hypothesis import given, settings
@@ -21,6 +24,7 @@ from torchrl_tawm import (
     make_q_ensemble,
 )
 from torchrl_tawm.dt import episode_steps
+from torchrl_tawm.envs import WaveEnv
 
 OBS, ACT, LATENT, MLP, B, H = 3, 1, 16, 32, 4, 3
 SEARCH = dict(num_samples=16, num_elites=4, num_pi_trajs=2, iterations=2, horizon=H)
@@ -230,3 +234,138 @@ def test_transform_writes_the_dt_the_pendulum_runs_at(dt):
     assert (td["dt"] == td["dt"][0]).all() and td["dt"][0].item() == pytest.approx(dt, rel=1e-6)
     # as many decisions as one second holds at the float32 Δt it ran at (the one rule)
     assert td.shape[0] == episode_steps(td["dt"][0].item(), 1.0)
+
+
+# -- arguments of the wrong type or shape ------------------------------------------------------
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (
+            {"jitter": "0.1"},
+            r"jitter must be a real number \(the relative spread.*got '0\.1' \(str\)",
+        ),
+        ({"jitter": True}, r"jitter must be a real number .*got True \(bool\)"),
+        ({"jitter": 0.1, "jitter_bound": "2"}, r"jitter_bound must be a real number .*got '2'"),
+        ({"jitter_bound": None}, r"jitter_bound must be a real number .*got None"),
+        ({"max_time": "10"}, r"max_time must be a real number \(an episode's length in seconds\)"),
+        ({"segment_time": "0.5"}, r"segment_time must be a real number .*got '0\.5' \(str\)"),
+        ({"latency": "0.01"}, r"latency must be a number of seconds or a DtSampler, got '0\.01'"),
+        ({"latency": 0.01, "initial_action": "0"}, r"initial_action must be a number or a tensor"),
+        ({"latency": 0.01, "initial_action": True}, r"initial_action must be .*got True"),
+        ({"latency": 0.01, "initial_action": torch.tensor([True])}, r"got a tensor of torch\.bool"),
+    ],
+)
+def test_transform_refuses_arguments_that_are_not_numbers(kwargs, message):
+    with pytest.raises(TypeError, match=message):
+        VariableDtTransform(FixedDt(0.05), **kwargs)
+
+
+def test_transform_takes_numbers_of_any_real_type():
+    transform = VariableDtTransform(
+        FixedDt(0.05), jitter=np.float32(0.1), jitter_bound=2, max_time=np.float64(1.0)
+    )
+    assert (transform.jitter, transform.jitter_bound, transform.max_time) == pytest.approx(
+        (0.1, 2.0, 1.0)
+    )
+
+
+def test_an_initial_action_of_the_wrong_shape_names_both_shapes():
+    env = pendulum(FixedDt(0.05), latency=0.01, initial_action=torch.zeros(3))
+    with pytest.raises(ValueError, match=r"initial_action has shape \[3\], .* shape \[1\]: pass"):
+        env.reset()
+    env = pendulum(FixedDt(0.05), latency=0.01, initial_action=torch.full((1,), 0.5))
+    assert env.reset()["prev_action"].tolist() == [0.5]
+    # batched: one action for every element, or one each
+    for shape in ((8,), (2, 8)):
+        env = TransformedEnv(
+            WaveEnv(batch_size=2, seed=0),
+            VariableDtTransform(FixedDt(0.1), latency=0.01, initial_action=torch.full(shape, 0.5)),
+        )
+        assert (env.reset()["prev_action"] == 0.5).all()
+    env = TransformedEnv(
+        WaveEnv(batch_size=2, seed=0),
+        VariableDtTransform(FixedDt(0.1), latency=0.01, initial_action=torch.zeros(3)),
+    )
+    with pytest.raises(
+        ValueError, match=r"shape \[3\].*tensor of shape \[8\] \(the same .*\[2, 8\]"
+    ):
+        env.reset()
+
+
+# -- the PDE envs' actions ----------------------------------------------------------------------
+@pytest.mark.parametrize("dtype", [torch.int64, torch.bool])
+def test_pde_envs_refuse_an_action_that_is_not_floating_point(dtype):
+    env = WaveEnv(batch_size=2, seed=0)
+    td = env.reset().set("action", torch.ones(2, env.n_action, dtype=dtype))
+    with pytest.raises(
+        TypeError, match=rf"WaveEnv: the action must be floating point .*float32\), got {dtype}"
+    ):
+        env.step(td)
+    env.step(td.set("action", torch.ones(2, env.n_action, dtype=torch.float64)))  # floats run
+
+
+# -- the planner far outside its training range --------------------------------------------------
+def test_planner_warns_once_per_dt_outside_its_training_range():
+    planner = TAWMPlanner(*modules(), train_dt_range=(0.01, 0.2), **SEARCH)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # inside the range: no warning
+        planner(observation(torch.tensor([[0.01], [0.05], [0.2], [0.1]])))
+    far = torch.tensor([[1e4], [0.05], [1e4], [0.05]])
+    with pytest.warns(
+        UserWarning,
+        match=r"plans at Δt = 10000 s, outside the model's training range train_dt_range = "
+        r"\[0\.01, 0\.2\] s: its predictions there are extrapolation",
+    ):
+        planner(observation(far))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the same Δt again: reported once
+        planner(observation(far))
+    with pytest.warns(UserWarning, match=r"Δt = 0\.001, 0\.5 s"):  # only the new ones
+        planner(observation(torch.tensor([[1e4], [0.001], [0.5], [0.5]])))
+    for bad in (float("inf"), 0.0, -1e4):  # not a time step at all: refused
+        with pytest.raises(ValueError, match="dt must be finite and positive"):
+            planner(observation(torch.tensor([[0.05], [bad], [0.05], [0.05]])))
+
+
+def test_planner_checks_the_dt_it_plans_with_and_refuses_a_bad_range():
+    # plan_dt plans a 1 ms control step at 0.05 s, inside the range
+    planner = TAWMPlanner(*modules(), plan_dt=0.05, train_dt_range=(0.01, 0.2), **SEARCH)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        planner(observation(torch.full((B, 1), 0.001)))
+    for bad, error in (((0.2, 0.01), "low <= high"), ((0.01,), "a pair"), ((0.0, 1.0), "positive")):
+        with pytest.raises(ValueError, match=error):
+            TAWMPlanner(*modules(), train_dt_range=bad, **SEARCH)
+    with pytest.raises(TypeError, match="real number of seconds"):
+        TAWMPlanner(*modules(), train_dt_range=("0.01", 0.2), **SEARCH)
+    fixed = [TAWMWorldModel(OBS, ACT, LATENT, encoder_dim=MLP, mlp_dim=MLP, time_aware=False)]
+    fixed += [make_policy_prior(LATENT, ACT, mlp_dim=MLP, time_aware=False)]
+    fixed += [make_q_ensemble(LATENT, ACT, mlp_dim=MLP, num_q=2, time_aware=False)]
+    with pytest.raises(ValueError, match="modules read none"):
+        TAWMPlanner(*fixed, train_dt_range=(0.01, 0.2), **SEARCH)
+
+
+# -- the loss without the next states' Δt --------------------------------------------------------
+def test_loss_without_the_next_dt_names_the_key_the_keys_present_and_the_fix():
+    loss = TAWMLoss(*modules(), discount=0.97)
+    data = sample(torch.full((B, H, 1), 0.05))
+    del data["next", "dt"]
+    with pytest.raises(
+        KeyError,
+        match=r"needs \('next', 'dt'\) in the sample \(the Δt at each next state.*its keys are "
+        r"\[.*\('next', 'observation'\).*VariableDtTransform.*loss\.set_keys\(dt=\.\.\.\)",
+    ):
+        loss(data)
+    with pytest.raises(KeyError, match=r"needs 'dt' in the sample \(the span of each transition"):
+        loss(sample(torch.full((B, H, 1), 0.05)).exclude("dt"))
+    # under another name, set_keys points the loss at it
+    loss.set_keys(dt="tau")
+    renamed = sample(torch.full((B, H, 1), 0.05)).rename_key_("dt", "tau")
+    renamed.rename_key_(("next", "dt"), ("next", "tau"))
+    assert set(loss(renamed).keys()) >= {"loss_consistency", "loss_pi"}
+    # a loss that reads Δt for its discount only needs no next Δt
+    fixed = [TAWMWorldModel(OBS, ACT, LATENT, encoder_dim=MLP, mlp_dim=MLP, time_aware=False)]
+    fixed += [make_policy_prior(LATENT, ACT, mlp_dim=MLP, time_aware=False)]
+    fixed += [make_q_ensemble(LATENT, ACT, mlp_dim=MLP, num_q=2, time_aware=False)]
+    discounting = TAWMLoss(*fixed, discount=0.97, discount_dt_ref=0.05)
+    assert set(discounting(data).keys()) >= {"loss_consistency", "loss_pi"}
