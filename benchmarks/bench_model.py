@@ -56,26 +56,24 @@ def _upstream(preset: str):
     wm = _make_tdmpc2_world_model(
         observation_dim=OBS_DIM,
         action_dim=ACT_DIM,
-        latent_dim=p["latent_dim"],
-        encoder_dim=p["encoder_dim"],
-        mlp_dim=p["mlp_dim"],
+        latent_dim=p.latent_dim,
+        encoder_dim=p.encoder_dim,
+        mlp_dim=p.mlp_dim,
     )
     q = _make_tdmpc2_q_ensemble(
-        latent_dim=p["latent_dim"], action_dim=ACT_DIM, mlp_dim=p["mlp_dim"], num_q=p["num_q"]
+        latent_dim=p.latent_dim, action_dim=ACT_DIM, mlp_dim=p.mlp_dim, num_q=p.num_q
     )
-    pi = _make_tdmpc2_policy_prior(
-        latent_dim=p["latent_dim"], action_dim=ACT_DIM, mlp_dim=p["mlp_dim"]
-    )
+    pi = _make_tdmpc2_policy_prior(latent_dim=p.latent_dim, action_dim=ACT_DIM, mlp_dim=p.mlp_dim)
     planner = TdMpc2Planner(
         wm,
         pi,
         q,
         horizon=HORIZON,
         discount=0.99,
-        num_samples=p["num_samples"],
-        num_elites=p["num_elites"],
-        num_pi_trajs=p["num_pi_trajs"],
-        iterations=p["iterations"],
+        num_samples=p.num_samples,
+        num_elites=p.num_elites,
+        num_pi_trajs=p.num_pi_trajs,
+        iterations=p.iterations,
     )
     loss = TdMpc2Loss(wm, pi, q, horizon=HORIZON, discount=0.99)
     return SimpleNamespace(
@@ -140,7 +138,7 @@ def _interleaved(
 
 
 def bench_preset(preset: str, reps: int) -> list[tuple[str, float, float, str]]:
-    batch_size = PRESETS[preset]["batch_size"]
+    batch_size = PRESETS[preset].batch_size
     torch.manual_seed(0)
     upstream = _upstream(preset)
     euler = make_tawm(_specs(), preset=preset, integrator="euler", discount=0.99)
@@ -193,7 +191,7 @@ def _training_loop(preset: str, steps: int) -> tuple[float, float]:
     parts = make_tawm(_specs(), preset=preset, integrator="euler", episode_length=200)
     stepper = TdMpc2OptimizationStepper(parts.loss, *parts.optimizers())  # the recipe's
     trainer = SimpleNamespace(loss_module=parts.loss, clip_grad_norm=True, clip_norm=20.0)
-    batch = _batch(PRESETS[preset]["batch_size"])
+    batch = _batch(PRESETS[preset].batch_size)
     env = GymEnv("Pendulum-v1")
     td = env.reset()
     td["dt"] = torch.full((1,), 0.05)

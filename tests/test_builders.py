@@ -1,3 +1,5 @@
+import dataclasses
+import re
 from types import SimpleNamespace
 
 import pytest
@@ -8,7 +10,7 @@ from torchrl.envs import GymEnv
 from torchrl.trainers.algorithms import TdMpc2OptimizationStepper
 from torchrl.trainers.algorithms.tdmpc2 import _validate_tdmpc2_planner
 
-from torchrl_tawm import PRESETS, TAWMLoss, TAWMPlanner, make_tawm
+from torchrl_tawm import PRESETS, TAWMConfig, TAWMLoss, TAWMPlanner, make_tawm
 
 
 def specs(dt=True, low=-1.0, high=1.0):
@@ -37,14 +39,99 @@ def test_make_tawm_builds_a_consistent_set():
 
 def test_presets():
     assert set(PRESETS) == {"tiny", "cpu", "1M", "5M"}
-    assert PRESETS["1M"]["latent_dim"] == 128 and PRESETS["1M"]["mlp_dim"] == 384
-    assert PRESETS["1M"]["num_q"] == 2 and PRESETS["5M"]["num_q"] == 5
+    assert all(isinstance(preset, TAWMConfig) for preset in PRESETS.values())
+    assert PRESETS["1M"].latent_dim == 128 and PRESETS["1M"].mlp_dim == 384
+    assert PRESETS["1M"].num_q == 2 and PRESETS["5M"].num_q == 5
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        PRESETS["cpu"].horizon = 5
     with pytest.raises(ValueError, match="expected one of"):
         make_tawm(specs(), preset="2M")
-    with pytest.raises(TypeError, match="unknown options"):
-        make_tawm(specs(), preset="tiny", latent=3)
     with pytest.raises(ValueError, match="expected one of"):
         make_tawm(specs(), preset="tiny", integrator="midpoint")
+
+
+def test_an_unknown_option_is_named_beside_the_known_ones():
+    with pytest.raises(TypeError, match=r"unknown options \['latent'\]") as err:
+        make_tawm(specs(), preset="tiny", latent=3)
+    known = [field.name for field in dataclasses.fields(TAWMConfig)]
+    assert str(err.value).endswith(f"valid ones are {sorted(known)}.")
+
+
+@pytest.mark.parametrize(
+    "option, value, expected",
+    [
+        ("horizon", "3", "int"),
+        ("num_q", True, "int"),  # a bool is not a count
+        ("plan_dt", "0.05", r"float \| None"),
+        ("mpc", 1, "bool"),
+        ("dt_key", ["next", "dt"], r"NestedKey \(a str, or a tuple of str"),
+        ("simnorm", None, "str"),
+    ],
+)
+def test_a_value_of_the_wrong_type_names_the_field_the_type_and_the_value(option, value, expected):
+    with pytest.raises(
+        TypeError, match=rf"TAWMConfig\.{option} must be {expected}.*{re.escape(repr(value))}"
+    ):
+        make_tawm(specs(), preset="tiny", **{option: value})
+    with pytest.raises(TypeError, match=rf"TAWMConfig\.{option} must be {expected}"):
+        dataclasses.replace(PRESETS["tiny"], **{option: value})
+
+
+def test_values_of_the_right_type_pass_unchanged():
+    # an integer for a float (as PEP 484's numeric tower), a nested key as a tuple
+    parts = make_tawm(specs(), preset="tiny", vmax=7, plan_dt=0.05, dt_key="dt", device="cpu")
+    assert parts.q_ensemble.vmax == 7 and type(parts.config["vmax"]) is int
+    config = dataclasses.replace(PRESETS["tiny"], control_dt_key=("next", "dt"), plan_dt=None)
+    assert config.control_dt_key == ("next", "dt")
+
+
+def test_make_tawm_records_every_field_of_its_config():
+    parts = make_tawm(specs(), preset="tiny", num_samples=8, episode_length=100)
+    expected = {**dataclasses.asdict(PRESETS["tiny"]), "num_samples": 8, "episode_length": 100}
+    expected.update(
+        preset="tiny", time_aware=True, observation_dim=4, action_dim=2, integrator="euler"
+    )
+    expected["discount"] = pytest.approx(0.95)  # resolved from episode_length
+    assert parts.config == expected
+    assert list(parts.config)[: len(expected) - 5] == [
+        field.name for field in dataclasses.fields(TAWMConfig)
+    ]
+
+
+def test_the_config_mirrors_upstreams_tdmpc2_config_dataclasses():
+    from omegaconf import MISSING
+    from torchrl.trainers.algorithms.configs import (
+        TdMpc2LossConfig,
+        TdMpc2PlannerConfig,
+        TdMpc2PolicyPriorConfig,
+        TdMpc2QEnsembleConfig,
+        TdMpc2WorldModelConfig,
+    )
+
+    from torchrl_tawm.loss import resolve_discount
+
+    ours = {field.name: field for field in dataclasses.fields(TAWMConfig)}
+    upstream = (
+        TdMpc2WorldModelConfig,
+        TdMpc2QEnsembleConfig,
+        TdMpc2PolicyPriorConfig,
+        TdMpc2PlannerConfig,
+        TdMpc2LossConfig,
+    )
+    compared = set()
+    for config in upstream:
+        for field in dataclasses.fields(config):
+            # None in upstream's planner config: the loss's horizon, the world model's key
+            if field.name not in ours or field.default in (MISSING, None):
+                continue
+            mine = ours[field.name].default
+            if mine is dataclasses.MISSING:  # a preset's size: TD-MPC2's default is the 5M
+                mine = getattr(PRESETS["5M"], field.name)
+            if field.name == "discount":  # ours is resolved at build time
+                mine = resolve_discount(mine, ours["episode_length"].default)
+            assert mine == field.default, (config.__name__, field.name, mine, field.default)
+            compared.add(field.name)
+    assert {"horizon", "discount", "num_samples", "encoder_dim", "rho", "vmax"} <= compared
 
 
 def test_environment_checks():
@@ -79,7 +166,7 @@ def test_every_setting_of_make_tawm_reaches_the_part_that_takes_it():
 
     from torchrl_tawm import TAWMLoss, TAWMPlanner, TAWMWorldModel, make_policy_prior
     from torchrl_tawm import make_q_ensemble as q_builder
-    from torchrl_tawm.builders import _DESTINATIONS, _OPTIONS, PRESETS
+    from torchrl_tawm.builders import _DESTINATIONS
 
     targets = {
         "world_model": [TAWMWorldModel],
@@ -94,9 +181,7 @@ def test_every_setting_of_make_tawm_reaches_the_part_that_takes_it():
     sent = set().union(*_DESTINATIONS.values())
     # positional, resolving discount, given to every part, or the recipe's
     elsewhere = {"latent_dim", "episode_length", "dt_encoding", "device", "batch_size"}
-    for sizes in PRESETS.values():
-        assert set(sizes) <= sent | elsewhere
-    assert set(_OPTIONS) <= sent | elsewhere
+    assert {field.name for field in dataclasses.fields(TAWMConfig)} <= sent | elsewhere
 
 
 def test_make_tawm_settings_reach_their_parts():

@@ -17,6 +17,7 @@ from torchrl_tawm.adapters import (
 )
 from torchrl_tawm.builders import (
     PRESETS,
+    TAWMConfig,
     TAWMParts,
     make_policy_prior,
     make_q_ensemble,
@@ -85,6 +86,7 @@ __all__ = [
     # building
     "make_tawm",
     "TAWMParts",
+    "TAWMConfig",
     "PRESETS",
     "make_q_ensemble",
     "make_policy_prior",

@@ -1,19 +1,23 @@
 """Builders: the Q ensemble, the policy prior, and make_tawm with its presets.
 
 :func:`make_tawm` builds the world model, policy prior, Q ensemble, planner and
-loss from an environment's specs. Its defaults have one source: the model
-sizes and planning budgets are the :data:`PRESETS` table, every other option
-takes the default of the class or builder it is passed to (read from their
-signatures, upstream's included), so a default changed there is the default
-here.
+loss from an environment's specs. Its settings are one typed record,
+:class:`TAWMConfig`: the model sizes and planning budgets are its :data:`PRESETS`,
+every other field takes the default of the class or builder it is passed to (read
+from their signatures, upstream's included), so a default changed there is the
+default here.
 """
 
 from __future__ import annotations
 
+import functools
 import inspect
 import math
+import numbers
+import types
+import typing
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import torch
@@ -31,7 +35,14 @@ from torchrl_tawm.loss import TAWMLoss, resolve_discount
 from torchrl_tawm.planner import TAWMPlanner
 from torchrl_tawm.world_model import TAWMPolicyPrior, TAWMQEnsemble, TAWMWorldModel
 
-__all__ = ["PRESETS", "TAWMParts", "make_policy_prior", "make_q_ensemble", "make_tawm"]
+__all__ = [
+    "PRESETS",
+    "TAWMConfig",
+    "TAWMParts",
+    "make_policy_prior",
+    "make_q_ensemble",
+    "make_tawm",
+]
 
 
 def make_q_ensemble(
@@ -167,13 +178,155 @@ def make_policy_prior(
     )
 
 
+def _default(function: Callable, name: str) -> Any:
+    """The signature default of ``function``'s parameter ``name``."""
+    return inspect.signature(function).parameters[name].default
+
+
+def _accepts(hint: Any, value: Any) -> bool:
+    """Whether ``value`` is of the type ``hint`` (a class or a union of classes).
+
+    ``bool`` is not taken for ``int`` or ``float``; an integer is taken for ``float``
+    (the numeric tower of PEP 484).
+    """
+    members = typing.get_args(hint) if isinstance(hint, types.UnionType) else (hint,)
+    for member in members:
+        if member is type(None):
+            matches = value is None
+        elif member in (int, float):
+            number = numbers.Integral if member is int else numbers.Real
+            matches = isinstance(value, number) and not isinstance(value, bool)
+        else:
+            matches = isinstance(value, member)
+        if matches:
+            return True
+    return False
+
+
+@dataclass(frozen=True, kw_only=True)
+class TAWMConfig:
+    """The settings of a model :func:`make_tawm` builds: sizes, planning budget, options.
+
+    TorchRL describes TD-MPC2 with one config dataclass per part
+    (``TdMpc2WorldModelConfig``, ``TdMpc2QEnsembleConfig``, ``TdMpc2PolicyPriorConfig``,
+    ``TdMpc2PlannerConfig``, ``TdMpc2LossConfig`` in
+    ``torchrl.trainers.algorithms.configs``); this is their fields in one flat record,
+    with their names and defaults (a test compares them), plus the time-aware options.
+    It does not subclass them: that module needs Hydra to import, which the core does
+    not require, and each of them builds upstream's part, which is not time aware.
+
+    The sizes and the planning budget have no default: each of :data:`PRESETS` states
+    them. Every other field takes the default of the class or builder it is passed to,
+    read from its signature (upstream's included), so a default changed there is the
+    default here. Instances are frozen; :func:`dataclasses.replace` makes a variant, and
+    a value of the wrong type raises a :class:`TypeError` naming the field.
+
+    Args:
+        encoder_depth, simnorm_dim, num_bins, dt_encoding, simnorm: the world model's
+            (:class:`~torchrl_tawm.TAWMWorldModel`); ``num_bins`` and ``dt_encoding``
+            reach the Q ensemble and the policy prior too.
+        vmin, vmax, dropout: the Q ensemble's (:func:`make_q_ensemble`).
+        log_std_min, log_std_max: the policy prior's (:func:`make_policy_prior`).
+        horizon, min_std, max_std, temperature: TD-MPC2's planning (``horizon`` is the
+            loss's too).
+        control_dt_key, model_steps_per_action, mpc, discount_dt_ref, plan_dt, latency:
+            the planner's (:class:`~torchrl_tawm.TAWMPlanner`); ``discount_dt_ref`` and
+            ``latency`` are the loss's too.
+        discount, episode_length: the discount, or the episode length its TD-MPC2
+            heuristic reads (:func:`~torchrl_tawm.tdmpc2_discount`); neither: 0.99.
+        rho, consistency_coef, reward_coef, value_coef, entropy_coef: the loss's
+            (:class:`~torchrl_tawm.TAWMLoss`).
+        observation_key, dt_key, device: where the parts read and live.
+        latent_dim, mlp_dim, encoder_dim, num_q: the model's sizes.
+        num_samples, num_elites, num_pi_trajs, iterations: the planning budget.
+        batch_size: the replay batch the recipes train with (sub-trajectories).
+
+    Examples:
+        >>> from dataclasses import replace
+        >>> from torchrl_tawm import PRESETS
+        >>> PRESETS["cpu"].latent_dim, PRESETS["cpu"].iterations, PRESETS["cpu"].horizon
+        (32, 3, 3)
+        >>> replace(PRESETS["cpu"], num_samples=128).num_samples
+        128
+        >>> replace(PRESETS["cpu"], horizon="3")
+        Traceback (most recent call last):
+            ...
+        TypeError: TAWMConfig.horizon must be int, got '3' (str).
+    """
+
+    # The order of the fields is the order of TAWMParts.config, which checkpoints store.
+    encoder_depth: int = _default(TAWMWorldModel, "encoder_depth")
+    simnorm_dim: int = _default(TAWMWorldModel, "simnorm_dim")
+    num_bins: int = _default(TAWMWorldModel, "num_bins")
+    dt_encoding: str = _default(TAWMWorldModel, "dt_encoding")
+    simnorm: str = _default(TAWMWorldModel, "simnorm")
+    vmin: float = _default(make_q_ensemble, "vmin")
+    vmax: float = _default(make_q_ensemble, "vmax")
+    dropout: float = _default(make_q_ensemble, "dropout")
+    log_std_min: float = _default(make_policy_prior, "log_std_min")
+    log_std_max: float = _default(make_policy_prior, "log_std_max")
+    horizon: int = _default(TdMpc2Planner, "horizon")
+    min_std: float = _default(TdMpc2Planner, "min_std")
+    max_std: float = _default(TdMpc2Planner, "max_std")
+    temperature: float = _default(TdMpc2Planner, "temperature")
+    control_dt_key: NestedKey | None = _default(TAWMPlanner, "control_dt_key")
+    model_steps_per_action: int = _default(TAWMPlanner, "model_steps_per_action")
+    mpc: bool = _default(TAWMPlanner, "mpc")
+    discount_dt_ref: float | None = _default(TAWMPlanner, "discount_dt_ref")
+    plan_dt: float | None = _default(TAWMPlanner, "plan_dt")
+    latency: bool = _default(TAWMPlanner, "latency")
+    discount: float | None = _default(TAWMLoss, "discount")
+    episode_length: int | None = _default(TAWMLoss, "episode_length")
+    rho: float = _default(TdMpc2Loss, "rho")
+    consistency_coef: float = _default(TdMpc2Loss, "consistency_coef")
+    reward_coef: float = _default(TdMpc2Loss, "reward_coef")
+    value_coef: float = _default(TdMpc2Loss, "value_coef")
+    entropy_coef: float = _default(TdMpc2Loss, "entropy_coef")
+    observation_key: NestedKey = _default(TAWMWorldModel, "observation_key")
+    dt_key: NestedKey = _default(TAWMWorldModel, "dt_key")
+    # what torch.device takes
+    device: torch.device | str | int | None = _default(TAWMWorldModel, "device")
+    # the preset's
+    latent_dim: int
+    mlp_dim: int
+    encoder_dim: int
+    num_q: int
+    num_samples: int
+    num_elites: int
+    num_pi_trajs: int
+    iterations: int
+    batch_size: int
+
+    def __post_init__(self) -> None:
+        hints = _field_types()
+        for item in fields(self):
+            value = getattr(self, item.name)
+            if not _accepts(hints[item.name], value):
+                key = (
+                    " (a str, or a tuple of str for a nested key)"
+                    if "NestedKey" in item.type
+                    else ""
+                )
+                raise TypeError(
+                    f"TAWMConfig.{item.name} must be {item.type}{key}, got {value!r} "
+                    f"({type(value).__name__})."
+                )
+
+
+@functools.cache
+def _field_types() -> dict[str, Any]:
+    """:class:`TAWMConfig`'s annotations as types (they are strings in this module)."""
+    return typing.get_type_hints(TAWMConfig)
+
+
 _PLANNING_1M = dict(num_samples=512, num_elites=64, num_pi_trajs=24, iterations=6)
 
-#: Model sizes and planning budgets by name. ``batch_size`` is the replay batch
-#: the recipes train with; ``make_tawm`` records it in :attr:`TAWMParts.config`.
-PRESETS: dict[str, dict[str, Any]] = {
+#: Model sizes and planning budgets by name, each a :class:`TAWMConfig` whose other
+#: fields are the defaults. ``batch_size`` is the replay batch the recipes train with;
+#: ``make_tawm`` records it in :attr:`TAWMParts.config`.
+PRESETS: dict[str, TAWMConfig] = {
     # for tests: seconds per test
-    "tiny": dict(
+    "tiny": TAWMConfig(
         latent_dim=16,
         mlp_dim=32,
         encoder_dim=32,
@@ -195,7 +348,7 @@ PRESETS: dict[str, dict[str, Any]] = {
     # of 18.6 (Pendulum, one thread, idle machine), but TAWM then lost its lead
     # at 0.2 s over 3 seeds (docs/decisions.md, "The cpu preset plans with 3 MPPI
     # iterations"), so this keeps 3.
-    "cpu": dict(
+    "cpu": TAWMConfig(
         latent_dim=32,
         mlp_dim=64,
         encoder_dim=64,
@@ -207,54 +360,19 @@ PRESETS: dict[str, dict[str, Any]] = {
         batch_size=64,
     ),
     # TD-MPC2's 1M model (num_q=2; official num_enc_layers=2 is encoder_depth=1 here)
-    "1M": dict(
+    "1M": TAWMConfig(
         latent_dim=128, mlp_dim=384, encoder_dim=256, num_q=2, batch_size=256, **_PLANNING_1M
     ),
     # TD-MPC2's default (5M) model
-    "5M": dict(
+    "5M": TAWMConfig(
         latent_dim=512, mlp_dim=512, encoder_dim=256, num_q=5, batch_size=256, **_PLANNING_1M
     ),
 }
 
 
-def _defaults(function: Callable, names: Sequence[str]) -> dict[str, Any]:
-    """The signature defaults of ``function`` for ``names``."""
-    parameters = inspect.signature(function).parameters
-    return {name: parameters[name].default for name in names}
-
-
-#: Options of :func:`make_tawm` beyond the preset's sizes, with their defaults: those of
-#: the class or builder each is passed to.
-_OPTIONS: dict[str, Any] = {
-    **_defaults(
-        TAWMWorldModel,
-        ("encoder_depth", "simnorm_dim", "num_bins", "dt_encoding", "simnorm"),
-    ),
-    **_defaults(make_q_ensemble, ("vmin", "vmax", "dropout")),
-    **_defaults(make_policy_prior, ("log_std_min", "log_std_max")),
-    **_defaults(TdMpc2Planner, ("horizon", "min_std", "max_std", "temperature")),
-    **_defaults(
-        TAWMPlanner,
-        (
-            "control_dt_key",
-            "model_steps_per_action",
-            "mpc",
-            "discount_dt_ref",
-            "plan_dt",
-            "latency",
-        ),
-    ),
-    **_defaults(TAWMLoss, ("discount", "episode_length")),
-    **_defaults(
-        TdMpc2Loss, ("rho", "consistency_coef", "reward_coef", "value_coef", "entropy_coef")
-    ),
-    **_defaults(TAWMWorldModel, ("observation_key", "dt_key", "device")),
-}
-
-
-#: Where each setting of :func:`make_tawm` goes: the keywords each part is built with. The
-#: sizes are the preset's, the rest :data:`_OPTIONS`; ``latent_dim`` is positional and
-#: ``episode_length`` resolves ``discount``.
+#: Where each setting of :func:`make_tawm` goes: the keywords each part is built with, by
+#: :class:`TAWMConfig` field; ``latent_dim`` is positional, ``episode_length`` resolves
+#: ``discount``, ``dt_encoding`` and ``device`` reach every part.
 _DESTINATIONS: dict[str, tuple[str, ...]] = {
     "world_model": (
         "encoder_dim", "encoder_depth", "mlp_dim", "simnorm_dim", "num_bins", "simnorm",
@@ -393,12 +511,16 @@ def make_tawm(
         integrator (str, optional): ``"euler"`` (default when time aware),
             ``"rk4"``, ``"rk4_classic"`` or ``"none"``.
         time_aware (bool, optional): condition on Δt. Defaults to ``True``.
-        **overrides: any preset entry (sizes, planning budget) or option:
-            ``dt_encoding``, ``simnorm``, ``horizon``, ``discount``,
-            ``episode_length`` (TD-MPC2's discount heuristic),
-            ``discount_dt_ref``, ``model_steps_per_action``, ``mpc``,
-            ``latency`` (loss and planner model late commands), loss
+        **overrides: any :class:`TAWMConfig` field, replacing the preset's value
+            (:func:`dataclasses.replace`): sizes, planning budget, ``dt_encoding``,
+            ``simnorm``, ``horizon``, ``discount``, ``episode_length`` (TD-MPC2's
+            discount heuristic), ``discount_dt_ref``, ``model_steps_per_action``,
+            ``mpc``, ``latency`` (loss and planner model late commands), loss
             coefficients, keys, ``device``...
+
+    Raises:
+        TypeError: an unknown option (naming the known ones), or a value of the
+            wrong type for its field.
 
     Returns:
         A :class:`TAWMParts` whose planner and loss share the modules.
@@ -417,13 +539,12 @@ def make_tawm(
     """
     if preset not in PRESETS:
         raise ValueError(f"Unknown preset {preset!r}; expected one of {list(PRESETS)}.")
-    unknown = sorted(set(overrides) - set(PRESETS[preset]) - set(_OPTIONS))
+    known = [item.name for item in fields(TAWMConfig)]
+    unknown = sorted(set(overrides) - set(known))
     if unknown:
-        raise TypeError(
-            f"make_tawm got unknown options {unknown}; valid ones are "
-            f"{sorted(set(PRESETS[preset]) | set(_OPTIONS))}."
-        )
-    cfg = {**_OPTIONS, **PRESETS[preset], **overrides}
+        raise TypeError(f"make_tawm got unknown options {unknown}; valid ones are {sorted(known)}.")
+    settings = replace(PRESETS[preset], **overrides)
+    cfg = {name: getattr(settings, name) for name in known}
     cfg.update(preset=preset, time_aware=time_aware)
     observation_dim, action_dim = _spec_dims(env, cfg["observation_key"], cfg["dt_key"], time_aware)
     cfg.update(observation_dim=observation_dim, action_dim=action_dim)
