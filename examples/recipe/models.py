@@ -6,6 +6,7 @@ configuration into TorchRL objects, as TorchRL's own recipes do.
 
 from __future__ import annotations
 
+from dataclasses import fields
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -15,7 +16,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.data.replay_buffers.samplers import SliceSampler
 from torchrl.envs import EnvBase
 
-from torchrl_tawm import make_tawm, tdmpc2_discount
+from torchrl_tawm import TAWMConfig, make_tawm, tdmpc2_discount
 
 from .checkpoints import checkpoint_problem, intact_checkpoint
 from .envs import episode_steps, make_env, make_sampler, timing
@@ -23,9 +24,10 @@ from .envs import episode_steps, make_env, make_sampler, timing
 if TYPE_CHECKING:
     from torchrl_tawm import TAWMParts
 
-#: ``model`` entries passed to ``make_tawm`` only when the config sets them: ``null``
-#: leaves ``make_tawm``'s own default, so the YAML files do not restate the library's
-MAKE_TAWM_OPTIONS = ("integrator", "dt_encoding", "simnorm", "discount_dt_ref", "plan_dt")
+#: ``model`` entries passed to ``make_tawm`` only when the config sets them: the integrator
+#: and every :class:`~torchrl_tawm.TAWMConfig` field. ``null`` or absent leaves
+#: ``make_tawm``'s own default, so the YAML files need not restate the library's
+MAKE_TAWM_OPTIONS = ("integrator", *(item.name for item in fields(TAWMConfig)))
 
 
 def make_model(cfg: DictConfig, env: EnvBase) -> TAWMParts:
@@ -33,13 +35,16 @@ def make_model(cfg: DictConfig, env: EnvBase) -> TAWMParts:
 
     ``model.preset`` and ``model.time_aware`` are always passed; the entries of
     :data:`MAKE_TAWM_OPTIONS` only when set, and ``model.overrides`` (any
-    ``make_tawm`` keyword) as given. The discount is TD-MPC2's for an episode at
-    the environment's default Δt. With ``timing.latency`` a time-aware model's loss and
-    planner model the late commands; with ``timing.jitter`` it plans with the nominal Δt.
+    ``make_tawm`` keyword) as given. Unless ``model.discount`` is set, the discount is
+    TD-MPC2's for an episode at the environment's default Δt; unless ``model.device``
+    is, the device is ``cfg.device``. With ``timing.latency`` a time-aware model's loss
+    and planner model the late commands; with ``timing.jitter`` it plans with the
+    nominal Δt.
     """
     model = cfg.model
     default_length = episode_steps(cfg, float(cfg.env.default_dt))
-    options = {key: model.get(key) for key in MAKE_TAWM_OPTIONS}
+    options = {"discount": tdmpc2_discount(default_length), "device": cfg.device}
+    options.update({key: model.get(key) for key in MAKE_TAWM_OPTIONS if model.get(key) is not None})
     overrides = OmegaConf.to_container(model.get("overrides", {}), resolve=True) or {}
     settings = timing(cfg)
     if "latency" in settings and model.time_aware:  # a fixed-Δt model cannot split an interval
@@ -47,13 +52,7 @@ def make_model(cfg: DictConfig, env: EnvBase) -> TAWMParts:
     if "jitter" in settings:  # the interval about to run is not the controller's to know
         options["control_dt_key"] = "dt_nominal"
     return make_tawm(
-        env,
-        preset=model.preset,
-        time_aware=bool(model.time_aware),
-        discount=tdmpc2_discount(default_length),
-        device=cfg.device,
-        **{key: value for key, value in options.items() if value is not None},
-        **overrides,
+        env, preset=model.preset, time_aware=bool(model.time_aware), **options, **overrides
     )
 
 
