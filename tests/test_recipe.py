@@ -878,3 +878,21 @@ def test_plot_learning_draws_training_episodes_and_refuses_none(tmp_path):
         (tmp_path / "episodes" / f"{run}.csv").write_text("\n".join(rows) + "\n")
     path = plot_learning(tmp_path, windows=4)
     assert path == tmp_path / "learning.png" and path.stat().st_size > 0
+
+
+def test_the_recipes_time_aware_planner_warns_outside_its_training_range():
+    from recipe.config import compose_config
+    from recipe.envs import make_env, make_sampler
+    from recipe.models import make_model
+
+    from torchrl_tawm import FixedDt
+
+    cfg = compose_config(["model.preset=tiny"])
+    env = make_env(cfg, make_sampler(cfg, 0), 0)
+    parts = make_model(cfg, env)
+    assert parts.planner.train_dt_range == (0.01, 0.2)  # env/pendulum.yaml's dt_min, dt_max
+    baseline = make_model(compose_config(["model=baseline", "model.preset=tiny"]), env)
+    assert baseline.planner.train_dt_range is None  # it reads no Δt
+    far = make_env(cfg, FixedDt(0.5), 0)
+    with pytest.warns(UserWarning, match=r"plans at Δt = 0.5 s, outside the model's training"):
+        parts.planner(far.reset())

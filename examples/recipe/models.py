@@ -19,7 +19,7 @@ from torchrl.envs import EnvBase
 from torchrl_tawm import TAWMConfig, make_tawm, tdmpc2_discount
 
 from .checkpoints import checkpoint_problem, intact_checkpoint
-from .envs import episode_steps, make_env, make_sampler, timing
+from .envs import episode_steps, make_env, make_sampler, timing, train_range
 
 if TYPE_CHECKING:
     from torchrl_tawm import TAWMParts
@@ -39,7 +39,8 @@ def make_model(cfg: DictConfig, env: EnvBase) -> TAWMParts:
     TD-MPC2's for an episode at the environment's default Δt; unless ``model.device``
     is, the device is ``cfg.device``. With ``timing.latency`` a time-aware model's loss
     and planner model the late commands; with ``timing.jitter`` it plans with the
-    nominal Δt.
+    nominal Δt. A time-aware planner knows its training range (:func:`~recipe.envs.train_range`)
+    and warns when it plans at a Δt outside it.
     """
     model = cfg.model
     default_length = episode_steps(cfg, float(cfg.env.default_dt))
@@ -51,9 +52,12 @@ def make_model(cfg: DictConfig, env: EnvBase) -> TAWMParts:
         options["latency"] = True
     if "jitter" in settings:  # the interval about to run is not the controller's to know
         options["control_dt_key"] = "dt_nominal"
-    return make_tawm(
+    parts = make_tawm(
         env, preset=model.preset, time_aware=bool(model.time_aware), **options, **overrides
     )
+    if model.time_aware:  # a Δt outside the training range is extrapolation: the planner warns
+        parts.planner.train_dt_range = train_range(cfg)
+    return parts
 
 
 def make_replay_buffer(
