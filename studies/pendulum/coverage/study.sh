@@ -1,7 +1,8 @@
 #!/bin/bash
 # Asks: Pendulum's per-episode Δt draw against a redraw at every decision.
 # Issue 26 on Pendulum: its uniform per-episode draw in [0.01, 0.2] s (the env config's, chosen
-# by results/pendulum/dt-min-ablation's study) against the within-episode redraw, uniform at
+# by the sampler study of commit 478aad9: docs/decisions.md, "TAWM on Pendulum draws the time step
+# uniformly per episode") against the within-episode redraw, uniform at
 # every decision (tawm-euler-uniform-per-step), 8000 environment steps and updates each.
 #
 # Development (seeds 0 1, dev initial states, 10 episodes per seed and Δt). The rule, stated
