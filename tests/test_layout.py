@@ -19,7 +19,7 @@ ALLOWED = {
     "clocks": {"dt"},
     "transforms": {"dt", "samplers", "adapters", "timing", "clocks"},
     "mujoco_state": set(),
-    "envs": {"dt", "adapters", "mujoco_state", "envs"},
+    "envs": {"dt", "adapters", "mujoco_state", "envs", "_upstream"},
     "layers": {"dt"},
     "_dispatch": {"_upstream"},
     "world_model": {"dt", "integrators", "layers", "_upstream"},

@@ -9,11 +9,17 @@ The integrators (chosen by name: ``make_tawm(..., integrator="rk4")``) live in
 environments in :mod:`torchrl_tawm.envs`.
 """
 
+# the core's simulator families (Gymnasium's, the PDEs') register themselves on import, so that
+# adapter="auto" and the recipe find them in the registry of torchrl_tawm.adapters
+import torchrl_tawm.envs  # noqa: F401
 from torchrl_tawm.adapters import (
     AttributeAdapter,
     DtAdapter,
     MuJoCoSubstepAdapter,
     MuJoCoTimestepAdapter,
+    SimulatorFamily,
+    register_family,
+    unregister_family,
 )
 from torchrl_tawm.builders import (
     PRESETS,
@@ -73,6 +79,9 @@ __all__ = [
     "AttributeAdapter",
     "MuJoCoSubstepAdapter",
     "MuJoCoTimestepAdapter",
+    "SimulatorFamily",
+    "register_family",
+    "unregister_family",
     # the model
     "TAWMWorldModel",
     "TAWMDynamics",

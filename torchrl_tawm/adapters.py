@@ -1,4 +1,4 @@
-"""How a time step Δt reaches a simulator.
+"""How a time step Δt reaches a simulator, and the simulator families ``adapter="auto"`` reads.
 
 An adapter binds to the base environment of a
 :class:`~torchrl_tawm.VariableDtTransform` and makes one decision of that
@@ -13,10 +13,61 @@ environment span Δt seconds of simulated time. Three ship with the package:
 
 To drive another simulator, subclass :class:`DtAdapter` and implement
 :meth:`~DtAdapter.bind`, :meth:`~DtAdapter.apply` and the ``low``/``high``
-range; pass an instance as ``VariableDtTransform(sampler, adapter=...)``, or
-give the subclass an :attr:`~DtAdapter.auto_priority` and a
-:meth:`~DtAdapter.detect` so that ``adapter="auto"`` picks it (environment
-families of :mod:`torchrl_tawm.envs` register theirs this way).
+range, and pass an instance as ``VariableDtTransform(sampler, adapter=...)``.
+
+Simulator families
+------------------
+What the package knows of one kind of simulator is a :class:`SimulatorFamily`: its
+:attr:`~SimulatorFamily.name`, how to recognise one of its environments
+(:meth:`~SimulatorFamily.recognises`), the adapter that applies Δt to it
+(:meth:`~SimulatorFamily.adapter`), the factory that builds one from settings
+(:meth:`~SimulatorFamily.make_env`, what the recipe's ``env.kind`` names), what a checkpoint
+keeps of it (:meth:`~SimulatorFamily.simulator_state` /
+:meth:`~SimulatorFamily.load_simulator_state`) and its simulated clock
+(:meth:`~SimulatorFamily.simulated_time`). One registry holds them: :func:`register_family`,
+:func:`unregister_family`, :func:`families`, :func:`family_of` (the family of an environment,
+whose adapter ``adapter="auto"`` takes; the recipe's resume asks it for the state) and
+:func:`family_named` (the family the recipe's ``env.kind`` names, whose factory builds the
+environment).
+
+The package's families, highest :attr:`~SimulatorFamily.priority` first: ``metaworld``
+(:mod:`torchrl_tawm.envs.metaworld`), ``dmc`` (:mod:`torchrl_tawm.envs.dmc`), ``gym-mujoco``
+(Gymnasium's MuJoCo environments), ``pde`` (:mod:`torchrl_tawm.envs.pde`) and ``gym``
+(Gymnasium's classic control); the two Gymnasium ones live in :mod:`torchrl_tawm.envs.gym`. Each
+registers itself when its module is imported: the package imports the Gymnasium and PDE ones,
+and the registry imports the module of an extra's family (Meta-World, DeepMind Control) when it
+meets one of its simulators or is asked for it by name. A new family is one module that
+subclasses :class:`SimulatorFamily` and calls :func:`register_family`.
+
+Examples:
+    A family for Gymnasium's Acrobot that honours Δt in [50 ms, 400 ms], asked before the
+    Gymnasium family (which would set Acrobot's ``dt`` over its default range):
+
+    >>> from torchrl.envs import GymEnv, TransformedEnv
+    >>> from torchrl_tawm import (
+    ...     AttributeAdapter, FixedDt, SimulatorFamily, VariableDtTransform, register_family,
+    ...     unregister_family,
+    ... )
+    >>> from torchrl_tawm.adapters import family_named, family_of, find_simulator
+    >>> class AcrobotFamily(SimulatorFamily):
+    ...     name = "acrobot"
+    ...     priority = 1
+    ...     def recognises(self, env):
+    ...         return type(find_simulator(env)).__name__ == "AcrobotEnv"
+    ...     def adapter(self, env):
+    ...         return AttributeAdapter("dt", low=0.05, high=0.4)
+    ...     def make_env(self, settings, *, seed=None, device=None, num_envs=1):
+    ...         return GymEnv(settings.get("name", "Acrobot-v1"), device=device)
+    >>> family = register_family(AcrobotFamily())
+    >>> env = TransformedEnv(family_named("acrobot").make_env({}), VariableDtTransform(FixedDt(0.1)))
+    >>> family_of(env.base_env).name, env.reset()["dt"].item()
+    ('acrobot', 0.10000000149011612)
+    >>> env.transform.adapter  # adapter="auto": the family's
+    AttributeAdapter(low=0.05, high=0.4)
+    >>> unregister_family("acrobot") is family
+    True
+    >>> family_of(GymEnv("Acrobot-v1")).name  # the Gymnasium family again
+    'gym'
 
 This module knows nothing of models.
 """
@@ -27,6 +78,7 @@ import abc
 import copy
 import importlib
 import math
+from collections.abc import Mapping
 from typing import Any, ClassVar, Literal
 
 import torch
@@ -42,6 +94,12 @@ __all__ = [
     "AttributeAdapter",
     "MuJoCoTimestepAdapter",
     "MuJoCoSubstepAdapter",
+    "SimulatorFamily",
+    "register_family",
+    "unregister_family",
+    "families",
+    "family_of",
+    "family_named",
     "find_simulator",
     "make_adapter",
     "check_adapter_name",
@@ -93,10 +151,11 @@ class DtAdapter(abc.ABC):
     :attr:`low` / :attr:`high` range they honour, and may override :meth:`step`
     to run extra simulator steps within one decision.
 
-    A subclass with an :attr:`auto_priority` takes part in ``adapter="auto"``:
-    :func:`make_adapter` asks the registered adapters, highest priority first,
-    whether they :meth:`detect` the environment, and builds the first that does
-    with :meth:`for_env`.
+    ``adapter="auto"`` takes the adapter of the environment's :class:`SimulatorFamily`. A
+    subclass that sets an :attr:`auto_priority` is registered as a family of its own, at that
+    priority: it recognises the environments the class :meth:`detect`-s and builds the
+    adapter with :meth:`for_env` (a whole family, with its factory, checkpoint state and
+    clock, is a :class:`SimulatorFamily`).
 
     Examples:
         >>> import torch
@@ -116,16 +175,15 @@ class DtAdapter(abc.ABC):
     """
 
     name: str = "base"
-    #: Rank in ``adapter="auto"`` (higher is asked first); ``None``: never chosen automatically.
+    #: Set on a subclass: registers it as a :class:`SimulatorFamily` of that priority (higher is
+    #: asked first by ``adapter="auto"``); ``None``: the class registers nothing.
     auto_priority: ClassVar[int | None] = None
-    #: The adapters ``adapter="auto"`` chooses from, filled as their classes are defined.
-    _auto_adapters: ClassVar[list[type[DtAdapter]]] = []
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         if cls.__dict__.get("auto_priority") is not None:
-            DtAdapter._auto_adapters.append(cls)
-            DtAdapter._auto_adapters.sort(key=lambda adapter: -adapter.auto_priority)
+            # keyed by the class's own path: defining the class again replaces its family
+            register_family(_AdapterFamily(cls), replace=True)
 
     def __init__(self) -> None:
         self.sim: Any = None
@@ -133,7 +191,7 @@ class DtAdapter(abc.ABC):
 
     @classmethod
     def detect(cls, env: EnvBase) -> bool:
-        """Whether this adapter can drive ``env`` (asked by ``adapter="auto"``)."""
+        """Whether this adapter can drive ``env`` (its families ask it for ``adapter="auto"``)."""
         return False
 
     @classmethod
@@ -248,7 +306,6 @@ class AttributeAdapter(DtAdapter):
     """
 
     name = "attribute"
-    auto_priority = 0
 
     def __init__(
         self,
@@ -432,7 +489,6 @@ class MuJoCoSubstepAdapter(_MuJoCoAdapter):
     """
 
     name = "mujoco-substep"
-    auto_priority = 10
     _reductions = ("last", "sum", "mean")
 
     def __init__(
@@ -516,26 +572,293 @@ ADAPTERS: dict[str, type[DtAdapter]] = {
 }
 
 
-#: Simulators whose adapter lives in an environment family of this package, by the top-level
-#: package of the simulator's (or the TorchRL env's) class: ``adapter="auto"`` imports the
-#: family, which registers its adapter, when it meets one of them.
-_FAMILY_ADAPTERS = {
-    "dm_control": "torchrl_tawm.envs.dmc",
-    "metaworld": "torchrl_tawm.envs.metaworld",
+class SimulatorFamily(abc.ABC):
+    """What the package knows of one kind of simulator (see the module's "Simulator families").
+
+    A subclass sets :attr:`name` (and :attr:`priority` or :attr:`batched` where the defaults do
+    not fit), implements :meth:`recognises` and :meth:`adapter`, and overrides what its
+    simulators offer: :meth:`make_env` (the factory), :meth:`simulator_state` /
+    :meth:`load_simulator_state` (what a checkpoint keeps) and :meth:`simulated_time`. Register
+    an instance with :func:`register_family`. The methods that take an environment take the
+    one :class:`~torchrl_tawm.VariableDtTransform` wraps (its ``base_env``).
+
+    Examples:
+        >>> from torchrl.envs import GymEnv
+        >>> from torchrl_tawm.adapters import family_of
+        >>> family = family_of(GymEnv("Pendulum-v1"))
+        >>> family.name, family.adapter(GymEnv("Pendulum-v1"))
+        ('gym', AttributeAdapter(unbound))
+        >>> env = family.make_env({"name": "Pendulum-v1"})  # as the recipe's env.kind=gym does
+        >>> type(env).__name__, type(env.base_env).__name__  # its actions scaled onto [-1, 1]
+        ('TransformedEnv', 'GymWrapper')
+        >>> list(family.simulator_state(env.base_env))  # the Gymnasium environment's attributes
+        ['gym']
+    """
+
+    #: The family's name, unique in the registry: the recipe's ``env.kind``.
+    name: str
+    #: Rank in :func:`family_of`, higher asked first: a family whose environments another one
+    #: recognises as well (Meta-World's are MuJoCo's) ranks above it.
+    priority: int = 0
+    #: Whether :meth:`make_env` builds ``num_envs`` environments as one batched environment (the
+    #: PDEs); otherwise it builds one and a caller batches several (``SerialEnv``).
+    batched: bool = False
+
+    @abc.abstractmethod
+    def recognises(self, env: EnvBase) -> bool:
+        """Whether ``env`` is an environment of this family."""
+
+    @abc.abstractmethod
+    def adapter(self, env: EnvBase) -> DtAdapter | None:
+        """A new, unbound adapter that applies Δt to ``env`` (what ``adapter="auto"`` takes).
+
+        ``None`` where the family knows the environment but not how Δt reaches it (Gymnasium's
+        CartPole calls its step ``tau``): ``adapter="auto"`` then raises, naming the fix.
+        """
+
+    def make_env(
+        self,
+        settings: Mapping[str, Any],
+        *,
+        seed: int | None = None,
+        device: torch.device | str | None = None,
+        num_envs: int = 1,
+    ) -> EnvBase:
+        """A bare environment of the family (no Δt transform), built from ``settings``.
+
+        Args:
+            settings (Mapping): what to build, as the recipe's ``env`` config group gives it
+                (e.g. ``{"name": "Pendulum-v1"}``, ``{"domain": "cartpole", "task": "swingup"}``);
+                an error names a setting as ``env.<key>``.
+
+        Keyword Args:
+            seed (int, optional): seeds what the construction draws (Meta-World's goals); the
+                caller seeds the environment itself with ``env.set_seed(seed)``.
+            device (torch.device, optional): the device of the tensordicts.
+            num_envs (int, optional): the batch size of a :attr:`batched` family; any other
+                family builds one environment. Defaults to 1.
+        """
+        raise NotImplementedError(
+            f"The {self.name!r} simulator family has no factory: build its environment yourself, "
+            f"or override {type(self).__name__}.make_env."
+        )
+
+    def simulator_state(self, env: EnvBase) -> dict[str, Any] | None:
+        """What a checkpoint keeps of ``env``'s simulator to continue its episode in progress.
+
+        ``None`` where the family cannot save it (a resume then restarts the episode). By
+        default the environment's own ``simulator_state()``, as ``{"own": ...}``, where it has one
+        (:class:`~torchrl_tawm.envs.PDEControlEnv`, :class:`~torchrl_tawm.envs.dmc.FlatDMControlEnv`).
+        """
+        own = getattr(env, "simulator_state", None)
+        return {"own": own()} if callable(own) else None
+
+    def load_simulator_state(self, env: EnvBase, state: dict[str, Any]) -> None:
+        """Restore what :meth:`simulator_state` returned into an environment built the same way."""
+        if "own" not in state:
+            raise ValueError(
+                f"The {self.name!r} simulator family loads the state its simulator_state saves "
+                f"({{'own': ...}}), got one with the keys {sorted(state)}: resume with the "
+                "environment the checkpoint was written with."
+            )
+        env.load_simulator_state(state["own"])
+
+    def simulated_time(self, env: EnvBase) -> float:
+        """The simulator's clock, in seconds (``env`` bare or a ``TransformedEnv`` of it)."""
+        raise TypeError(
+            f"The {self.name!r} simulator family keeps no simulated clock for "
+            f'{type(env).__name__}: sum the transitions\' "dt" instead, or override '
+            f"{type(self).__name__}.simulated_time."
+        )
+
+    def _check_single(self, num_envs: int) -> None:
+        """Refuse a batch from the factory of a family that builds one environment at a time."""
+        if num_envs != 1:
+            raise ValueError(
+                f"The {self.name!r} simulator family builds one environment at a time, got "
+                f"num_envs={num_envs!r}: batch several in a SerialEnv or ParallelEnv."
+            )
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(name={self.name!r}, priority={self.priority})"
+
+
+class _AdapterFamily(SimulatorFamily):
+    """The family of a :class:`DtAdapter` subclass with an ``auto_priority``: its adapter only."""
+
+    def __init__(self, adapter_class: type[DtAdapter]) -> None:
+        self.adapter_class = adapter_class
+        self.name = f"{adapter_class.__module__}.{adapter_class.__qualname__}"
+        self.priority = adapter_class.auto_priority
+
+    def recognises(self, env: EnvBase) -> bool:
+        return self.adapter_class.detect(env)
+
+    def adapter(self, env: EnvBase) -> DtAdapter:
+        return self.adapter_class.for_env(env)
+
+
+#: The registered families, highest priority first (registration order among equals).
+_FAMILIES: list[SimulatorFamily] = []
+
+#: The package's families that need an extra, by name: the module that registers each, and the
+#: top-level package of the simulators it recognises. The registry imports the module when it
+#: meets one of them (:func:`family_of`) or is asked for the name (:func:`family_named`).
+_EXTRA_FAMILIES: dict[str, tuple[str, str]] = {
+    "dmc": ("torchrl_tawm.envs.dmc", "dm_control"),
+    "metaworld": ("torchrl_tawm.envs.metaworld", "metaworld"),
 }
 
+_RAISE = object()
 
-def _import_family_adapters(env: EnvBase) -> None:
+
+def _names() -> str:
+    return ", ".join(family.name for family in _FAMILIES)
+
+
+def register_family(family: SimulatorFamily, *, replace: bool = False) -> SimulatorFamily:
+    """Add ``family`` to the registry that :func:`family_of` and :func:`family_named` read.
+
+    Args:
+        family (SimulatorFamily): the family, with a :attr:`~SimulatorFamily.name` no other
+            registered family has.
+
+    Keyword Args:
+        replace (bool, optional): replace a registered family of the same name instead of
+            refusing it. Defaults to ``False``.
+
+    Returns:
+        ``family``, so that a module can keep it: ``FAMILY = register_family(MyFamily())``.
+
+    Examples: the module's docstring registers one and removes it again.
+    """
+    if not isinstance(family, SimulatorFamily):
+        raise TypeError(
+            f"register_family takes a SimulatorFamily instance, got {family!r}: subclass "
+            "torchrl_tawm.SimulatorFamily and register an instance of it."
+        )
+    name = getattr(family, "name", None)
+    if not isinstance(name, str) or not name:
+        raise ValueError(
+            f"{type(family).__name__} needs a name (a non-empty str, the recipe's env.kind), "
+            f"got {name!r}."
+        )
+    if isinstance(family.priority, bool) or not isinstance(family.priority, int):
+        raise TypeError(
+            f"{type(family).__name__}.priority must be an int, got {family.priority!r}."
+        )
+    taken = [other for other in _FAMILIES if other.name == name]
+    if taken and not replace:
+        raise ValueError(
+            f"A simulator family named {name!r} is registered already ({taken[0]!r}): "
+            f"unregister_family({name!r}) first, or pass replace=True."
+        )
+    _FAMILIES[:] = [other for other in _FAMILIES if other.name != name]
+    _FAMILIES.append(family)
+    _FAMILIES.sort(key=lambda other: -other.priority)
+    return family
+
+
+def unregister_family(name: str) -> SimulatorFamily:
+    """Remove the family named ``name`` from the registry and return it.
+
+    Raises:
+        ValueError: if no registered family has that name (the message lists them).
+    """
+    for index, family in enumerate(_FAMILIES):
+        if family.name == name:
+            return _FAMILIES.pop(index)
+    raise ValueError(f"No simulator family named {name!r} is registered; the families: {_names()}.")
+
+
+def families() -> tuple[SimulatorFamily, ...]:
+    """The registered families, in the order :func:`family_of` asks them (highest priority first).
+
+    Those of the extras (``dmc``, ``metaworld``) are there once their module has been imported.
+
+    Examples:
+        >>> from torchrl_tawm.adapters import families
+        >>> [family.name for family in families() if family.name in ("gym", "gym-mujoco", "pde")]
+        ['gym-mujoco', 'pde', 'gym']
+    """
+    return tuple(_FAMILIES)
+
+
+def _import_extra_families(env: EnvBase) -> None:
     classes = [*type(env).__mro__, *type(find_simulator(env)).__mro__]
     packages = {cls.__module__.split(".")[0] for cls in classes}
     packages |= {"dm_control" for cls in classes if cls.__module__.endswith("libs.dm_control")}
-    for package, module in _FAMILY_ADAPTERS.items():
+    for module, package in _EXTRA_FAMILIES.values():
         if package in packages:
             importlib.import_module(module)
 
 
+def family_of(env: EnvBase, default: Any = _RAISE) -> SimulatorFamily:
+    """The family of ``env``: the registered family of highest priority that recognises it.
+
+    ``env`` is the environment :class:`~torchrl_tawm.VariableDtTransform` wraps (its
+    ``base_env``).
+
+    Args:
+        env (EnvBase): the environment.
+        default (optional): returned where no family recognises ``env``; without it, that is a
+            ``TypeError``.
+
+    Raises:
+        TypeError: if ``env`` is a batched environment (its simulators live in its workers), or
+            if no family recognises it and no ``default`` is given.
+
+    Examples:
+        >>> from torchrl.envs import GymEnv
+        >>> from torchrl_tawm.adapters import family_of
+        >>> family_of(GymEnv("Hopper-v5")).name
+        'gym-mujoco'
+        >>> from torchrl.envs import PendulumEnv  # TorchRL's own: no attribute holds its Δt
+        >>> family_of(PendulumEnv(), None) is None
+        True
+    """
+    _import_extra_families(env)
+    for family in _FAMILIES:
+        if family.recognises(env):
+            return family
+    if default is not _RAISE:
+        return default
+    raise TypeError(
+        f"No simulator family recognises {type(find_simulator(env)).__name__} (from "
+        f"{type(env).__name__}); the families: {_names()}. Register one with "
+        "torchrl_tawm.register_family (see torchrl_tawm.adapters)."
+    )
+
+
+def family_named(name: str) -> SimulatorFamily:
+    """The registered family called ``name`` (the recipe's ``env.kind``).
+
+    The family of an extra (``dmc``, ``metaworld``) is imported on first use.
+
+    Raises:
+        ValueError: if no family has that name (the message lists them).
+
+    Examples:
+        >>> from torchrl_tawm.adapters import family_named
+        >>> family_named("pde").batched
+        True
+    """
+    if name in _EXTRA_FAMILIES and all(family.name != name for family in _FAMILIES):
+        importlib.import_module(_EXTRA_FAMILIES[name][0])
+    for family in _FAMILIES:
+        if family.name == name:
+            return family
+    known = sorted({*(family.name for family in _FAMILIES), *_EXTRA_FAMILIES})
+    raise ValueError(
+        f"No simulator family is named {name!r}; the families: {', '.join(known)}. Register "
+        "another with torchrl_tawm.register_family."
+    )
+
+
 def make_adapter(adapter: str | DtAdapter, env: EnvBase) -> DtAdapter:
     """Resolve ``adapter`` (an instance, a name in :data:`ADAPTERS` or ``"auto"``) for ``env``.
+
+    ``"auto"`` is the adapter of the environment's family (:func:`family_of`).
 
     Examples:
         >>> from torchrl.envs import GymEnv
@@ -548,19 +871,25 @@ def make_adapter(adapter: str | DtAdapter, env: EnvBase) -> DtAdapter:
     if isinstance(adapter, DtAdapter):
         return adapter
     if adapter == "auto":
-        _import_family_adapters(env)
-        for candidate in DtAdapter._auto_adapters:
-            if candidate.detect(env):
-                return candidate.for_env(env)
+        family = family_of(env, None)
+        chosen = None if family is None else family.adapter(env)
+        if chosen is not None:
+            return chosen
         sim = find_simulator(env)
+        known = (
+            ""
+            if family is None
+            else f"; the {family.name!r} family recognises it but knows nothing of it to set Δt on"
+        )
         raise TypeError(
             f"No Δt adapter understands {type(sim).__name__} (from {type(env).__name__}). "
-            f"The adapters are: {', '.join(ADAPTERS)}; 'auto' asked "
-            f"{', '.join(a.__name__ for a in DtAdapter._auto_adapters)}. An AttributeAdapter(name) sets a float "
+            f"The adapters are: {', '.join(ADAPTERS)}; 'auto' asked the simulator families "
+            f"{_names()}{known}. An AttributeAdapter(name) sets a float "
             "or tensor attribute of the simulator, the MuJoCo adapters need an mujoco.MjModel "
             "`model`. To drive another simulator, subclass torchrl_tawm.adapters.DtAdapter "
             "(implement bind, apply, low and high) and pass VariableDtTransform(sampler, "
-            "adapter=YourAdapter())."
+            "adapter=YourAdapter()), or register a SimulatorFamily whose adapter it is "
+            "(torchrl_tawm.register_family)."
         )
     check_adapter_name(adapter)
     return ADAPTERS[adapter]()

@@ -3,7 +3,9 @@
 Each function turns the ``env`` and ``dt`` groups of the Hydra configuration into
 TorchRL objects: the environment carries ``VariableDtTransform`` and ``DoubleToFloat``
 inside each worker and the usual ``StepCounter``, ``InitTracker`` and ``RewardSum``
-outside.
+outside. ``env.kind`` names the simulator family that builds the environment
+(:func:`torchrl_tawm.adapters.family_named`): ``gym``, ``pde``, ``metaworld``, ``dmc``, or
+one a user registered (``torchrl_tawm.register_family``).
 """
 
 from __future__ import annotations
@@ -11,16 +13,13 @@ from __future__ import annotations
 import copy
 import warnings
 
-import gymnasium as gym
 import torch
 from omegaconf import DictConfig
 from tensordict import TensorDictBase
 from torchrl.envs import (
-    ActionScaling,
     Compose,
     DoubleToFloat,
     EnvBase,
-    GymWrapper,
     InitTracker,
     RewardSum,
     SerialEnv,
@@ -34,13 +33,13 @@ from torchrl_tawm import (
     Latency,
     LogUniformDt,
     PiecewiseConstantSchedule,
+    SimulatorFamily,
     TransitionBalancedDt,
     UniformDt,
     VariableDtTransform,
 )
+from torchrl_tawm.adapters import family_named
 from torchrl_tawm.dt import episode_steps as _episode_steps
-
-ENV_KINDS = ("gym", "pde", "metaworld", "dmc")
 
 # Gymnasium warns at every construction that Pendulum's float64 bounds become float32.
 warnings.filterwarnings("ignore", message=".*precision lowered by casting to float32.*")
@@ -198,52 +197,35 @@ def train_range(cfg: DictConfig) -> tuple[float, float]:
     return float(cfg.env.dt_min), float(cfg.env.dt_max)
 
 
-def _gym_env(env_cfg: DictConfig, device) -> EnvBase:
-    """A Gymnasium environment whose actions lie in [-1, 1], where the TD-MPC2 planner acts."""
-    gym_env = gym.make(env_cfg.name, max_episode_steps=10**9)
-    env = GymWrapper(gym_env, device=device)
-    low, high = gym_env.action_space.low, gym_env.action_space.high
-    if not ((low == -1).all() and (high == 1).all()):
-        env = TransformedEnv(env, ActionScaling())
-    return env
+def env_family(env_cfg: DictConfig) -> SimulatorFamily:
+    """The simulator family ``env.kind`` names, which builds the task's environment.
+
+    Examples:
+        >>> from omegaconf import OmegaConf
+        >>> from recipe.envs import env_family
+        >>> env_family(OmegaConf.create({"kind": "pde"})).batched
+        True
+    """
+    try:
+        return family_named(str(env_cfg.kind))
+    except ValueError as err:
+        raise ValueError(f"env.kind: {err}") from None
 
 
 def _task_env(cfg: DictConfig, sampler: DtSampler, seed: int) -> EnvBase:
     """The task's environment with ``VariableDtTransform``: the one place that builds it.
 
-    Every factory returns the bare simulator (``torchrl_tawm.envs``' contract); the
+    The family's factory returns the bare simulator (``torchrl_tawm.envs``' contract); the
     transform, with the env config's episode limit, is added here.
     """
     env_cfg = cfg.env
-    if env_cfg.kind == "metaworld":
-        from torchrl_tawm.envs.metaworld import make_metaworld_env
-
-        base = make_metaworld_env(
-            env_cfg.task, seed=seed, device=cfg.device, action_repeat=int(env_cfg.action_repeat)
-        )
-    elif env_cfg.kind == "dmc":
-        from torchrl_tawm.envs.dmc import make_dmc_env
-
-        base = make_dmc_env(env_cfg.domain, env_cfg.task, seed=seed, device=cfg.device)
-    elif env_cfg.kind == "gym":
-        base = _gym_env(env_cfg, cfg.device)
-    elif env_cfg.kind == "pde":
-        from torchrl_tawm.envs.pde import make_pde_env
-
-        limit = float(env_cfg.get("action_limit", 1.0))
-        if not limit > 0:
-            raise ValueError(f"env.action_limit must be positive, got {limit}.")
-        base = make_pde_env(
-            env_cfg.task,
-            num_envs=int(cfg.num_envs),
-            device=cfg.device,
-            seed=seed,
-            action_limit=limit,
-        )
-        if limit != 1.0:  # the planner acts in [-1, 1]: map it onto [-limit, limit]
-            base = TransformedEnv(base, ActionScaling())
-    else:
-        raise ValueError(f"env.kind must be one of {list(ENV_KINDS)}, got {env_cfg.kind!r}.")
+    family = env_family(env_cfg)
+    base = family.make_env(
+        env_cfg,
+        seed=seed,
+        device=cfg.device,
+        num_envs=int(cfg.num_envs) if family.batched else 1,
+    )
     transform = VariableDtTransform(
         sampler, **redraws(cfg.dt), **episode_limits(env_cfg), **timing(cfg)
     )
@@ -299,14 +281,14 @@ def make_env(
     """The full training or evaluation environment.
 
     ``VariableDtTransform`` and ``DoubleToFloat`` sit inside each worker; the usual
-    ``StepCounter``, ``InitTracker`` and ``RewardSum`` sit outside. A PDE
-    environment is batched natively (``cfg.num_envs``); the others run ``num_envs``
-    workers (default ``cfg.num_envs``) in a ``SerialEnv``, worker ``i`` seeded
+    ``StepCounter``, ``InitTracker`` and ``RewardSum`` sit outside. The environment of a
+    batched family (the PDEs) is batched natively (``cfg.num_envs``); the others run
+    ``num_envs`` workers (default ``cfg.num_envs``) in a ``SerialEnv``, worker ``i`` seeded
     ``seed + i`` with its own copy of the sampler. Under ``seed_action_scale=uniform`` the
     outer environment is a :class:`ScaledRandomActions`.
     """
     num_envs = int(cfg.num_envs if num_envs is None else num_envs)
-    if cfg.env.kind == "pde" or num_envs == 1:
+    if env_family(cfg.env).batched or num_envs == 1:
         base = make_base_env(cfg, sampler, seed)
     else:
         base = SerialEnv(

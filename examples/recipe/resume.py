@@ -6,16 +6,17 @@ the episodes in progress of every environment (:func:`collector_state`):
 
 - each ``VariableDtTransform``'s extra state: its Δt sampler, the Δt in force, the episode
   clocks, the jitter's and latency's generators and draws;
-- each simulator's state (:func:`simulator_state`): Gymnasium environments (classic control,
-  MuJoCo, Meta-World) by their attributes and MuJoCo's integration state, DeepMind Control
-  and the PDE environments by their own ``simulator_state``;
+- each simulator's state (:func:`simulator_state`), as its simulator family saves it
+  (:meth:`torchrl_tawm.SimulatorFamily.simulator_state`): Gymnasium environments (classic
+  control, MuJoCo, Meta-World) by their attributes and MuJoCo's integration state, DeepMind
+  Control and the PDE environments by their own ``simulator_state``;
 - the collector's carrier (the observation, step count, return and planner state the next
   step starts from) and its trajectory counter; a worker's global random state.
 
 The single collector is one worker, in the training process; ``multi`` and ``ray`` workers
-answer through :class:`~recipe.collectors.WorkerCollector`. A simulator this module cannot
-save (an environment of another family) leaves its entry ``None``; a resume then restarts
-the episodes in progress and says so.
+answer through :class:`~recipe.collectors.WorkerCollector`. A simulator whose family cannot
+save it (or that no registered family recognises) leaves its entry ``None``; a resume then
+restarts the episodes in progress and says so.
 
 Whether a run resumes, and from which checkpoint, is :func:`resolve_resume`: it refuses to
 overwrite a run or to mix runs (another environment, seed, collector or model:
@@ -28,16 +29,14 @@ import copy
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-import torch
 from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDict
 from torchrl.checkpoint import Checkpoint, GlobalRNGState
-from torchrl.envs import EnvBase, GymWrapper, SerialEnv, TransformedEnv
+from torchrl.envs import EnvBase, SerialEnv, TransformedEnv
 
 from torchrl_tawm import TAWMParts, VariableDtTransform
-from torchrl_tawm._upstream import collector_carrier, serial_workers, trajectory_pool, wrapped_env
-from torchrl_tawm.mujoco_state import load_mujoco_integration_state, mujoco_integration_state
+from torchrl_tawm._upstream import collector_carrier, serial_workers, trajectory_pool
+from torchrl_tawm.adapters import family_of
 
 from .checkpoints import (
     checkpoint_dir,
@@ -51,129 +50,25 @@ from .checkpoints import (
 )
 from .config import collector_kind, num_workers
 
-_NUMBERS = (bool, int, float, np.ndarray, torch.Tensor)
-_GENERATORS = (np.random.Generator, np.random.RandomState, torch.Generator)
-
-
-def _plain(value: Any) -> bool:
-    if isinstance(value, _NUMBERS):
-        return True
-    if isinstance(value, (list, tuple)):
-        return all(_plain(v) for v in value)
-    return False
-
-
-def _generator_state(generator) -> Any:
-    if isinstance(generator, np.random.Generator):
-        return copy.deepcopy(generator.bit_generator.state)
-    return generator.get_state()
-
-
-def _set_generator_state(generator, state: Any) -> None:
-    if isinstance(generator, np.random.Generator):
-        generator.bit_generator.state = copy.deepcopy(state)
-    else:
-        generator.set_state(state)
-
-
-def _attributes(obj: Any) -> dict[str, dict]:
-    """``obj``'s own numbers, arrays and random generators (their states), copied."""
-    values, scalars, generators = {}, {}, {}
-    for name, value in vars(obj).items():
-        if _plain(value):
-            values[name] = copy.deepcopy(value)
-        elif isinstance(value, np.generic):  # kept as a 0-d array: checkpoints store arrays
-            scalars[name] = np.asarray(value)
-        elif isinstance(value, _GENERATORS):
-            generators[name] = _generator_state(value)
-    return {"values": values, "scalars": scalars, "generators": generators}
-
-
-def _set_attributes(obj: Any, state: dict[str, dict]) -> None:
-    for name, value in state["values"].items():
-        current = vars(obj).get(name)
-        # in place where the shape allows: other objects may hold the same array
-        if (
-            isinstance(current, np.ndarray)
-            and current.shape == value.shape
-            and current.flags.writeable
-        ):
-            current[...] = value
-        elif isinstance(current, torch.Tensor) and current.shape == value.shape:
-            current.copy_(value)
-        else:
-            vars(obj)[name] = copy.deepcopy(value)
-    for name, value in state["scalars"].items():
-        vars(obj)[name] = np.asarray(value)[()]
-    for name, generator_state in state["generators"].items():
-        _set_generator_state(vars(obj)[name], generator_state)
-
-
-def _gym_layers(gym_env) -> list:
-    """A Gymnasium environment's wrappers, outermost first, then the environment itself."""
-    layers = [gym_env]
-    while hasattr(layers[-1], "env"):
-        layers.append(layers[-1].env)
-    return layers
-
-
-def _mujoco_parts(sim) -> tuple | None:
-    try:
-        import mujoco
-    except ImportError:
-        return None
-    model, data = vars(sim).get("model"), vars(sim).get("data")
-    if isinstance(model, mujoco.MjModel) and isinstance(data, mujoco.MjData):
-        return model, data
-    return None
-
-
-def _gym_state(gym_env) -> dict:
-    layers = _gym_layers(gym_env)
-    state: dict[str, Any] = {"layers": [_attributes(layer) for layer in layers]}
-    parts = _mujoco_parts(layers[-1])
-    if parts is not None:
-        state["mujoco"] = mujoco_integration_state(*parts)
-    return state
-
-
-def _load_gym_state(gym_env, state: dict) -> None:
-    layers = _gym_layers(gym_env)
-    if len(layers) != len(state["layers"]):
-        raise ValueError(
-            f"The saved Gymnasium environment had {len(state['layers'])} wrapper layers, this one "
-            f"{len(layers)}: resume with the same environment."
-        )
-    for layer, saved in zip(layers, state["layers"], strict=True):
-        _set_attributes(layer, saved)
-    if "mujoco" in state:
-        # a MuJoCo step starts from the integration state: derived quantities are recomputed
-        load_mujoco_integration_state(*_mujoco_parts(layers[-1]), state["mujoco"])
-
 
 def simulator_state(env: EnvBase) -> dict | None:
     """The state of the simulator under ``env`` (the environment ``VariableDtTransform`` wraps).
 
-    ``None`` where this module does not know how to save it: a resume then restarts the
+    What its family saves (:meth:`torchrl_tawm.SimulatorFamily.simulator_state`); ``None`` where
+    the family cannot save it or no family recognises ``env``: a resume then restarts the
     episode in progress.
     """
     if isinstance(env, TransformedEnv):  # e.g. ActionScaling between the simulator and Δt
         return simulator_state(env.base_env)
-    if isinstance(env, GymWrapper):
-        return {"gym": _gym_state(wrapped_env(env))}
-    if callable(getattr(env, "simulator_state", None)):  # DMC, PDE (torchrl_tawm.envs)
-        return {"own": env.simulator_state()}
-    return None
+    family = family_of(env, None)
+    return None if family is None else family.simulator_state(env)
 
 
 def load_simulator_state(env: EnvBase, state: dict) -> None:
     """Restore what :func:`simulator_state` returned into an environment built the same way."""
     if isinstance(env, TransformedEnv):
         return load_simulator_state(env.base_env, state)
-    if "gym" in state:
-        _load_gym_state(wrapped_env(env), state["gym"])
-    else:
-        env.load_simulator_state(state["own"])
+    family_of(env).load_simulator_state(env, state)
 
 
 def dt_transforms(env: EnvBase) -> list[VariableDtTransform]:

@@ -24,6 +24,12 @@ sampler whose range that adapter cannot honour, and the paper's episode limit:
   (dm_control's own episode length in seconds, 10 s for cartpole: its time limit, a count of
   control steps, is lifted).
 
+Each family is a :class:`~torchrl_tawm.SimulatorFamily` its module registers (see
+:mod:`torchrl_tawm.adapters`), which ``adapter="auto"`` and the recipe's ``env.kind`` read:
+``gym`` and ``gym-mujoco`` (:mod:`torchrl_tawm.envs.gym`: Gymnasium's classic control and
+MuJoCo environments), ``pde`` (:class:`~torchrl_tawm.envs.pde.family.PDEFamily`), ``metaworld``
+and ``dmc``.
+
 :mod:`torchrl_tawm.envs.metaworld` needs the ``metaworld`` extra and is imported on its
 own. :mod:`torchrl_tawm.envs.dmc` needs the ``dmc`` extra; its public names
 (``make_dmc_env``, ``DMControlDtAdapter``, ``default_control_timestep``, ...) can also be
@@ -54,6 +60,7 @@ Examples:
     (True, True)
 """
 
+from torchrl_tawm.envs.gym import GymnasiumFamily, GymnasiumMuJoCoFamily
 from torchrl_tawm.envs.pde import (
     PDE_EPISODE_MAX_STEPS,
     PDE_EPISODE_MIN_STEPS,
@@ -62,6 +69,7 @@ from torchrl_tawm.envs.pde import (
     AllenCahnEnv,
     BurgersEnv,
     PDEControlEnv,
+    PDEFamily,
     SpectralPDEEnv,
     WaveEnv,
     episode_steps,
@@ -69,6 +77,8 @@ from torchrl_tawm.envs.pde import (
 )
 
 __all__ = [
+    "GymnasiumFamily",
+    "GymnasiumMuJoCoFamily",
     "PDE_TASKS",
     "PDE_EPISODE_TIME",
     "PDE_EPISODE_MIN_STEPS",
@@ -76,6 +86,7 @@ __all__ = [
     "AllenCahnEnv",
     "BurgersEnv",
     "PDEControlEnv",
+    "PDEFamily",
     "SpectralPDEEnv",
     "WaveEnv",
     "episode_steps",
@@ -90,6 +101,7 @@ _DMC_NAMES = frozenset(
         "TRAIN_DT_FACTORS",
         "EVAL_DT_FACTORS",
         "DMControlDtAdapter",
+        "DMControlFamily",
         "FlatDMControlEnv",
         "make_dmc_env",
         "physics_timestep",

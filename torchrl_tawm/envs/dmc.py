@@ -25,9 +25,11 @@ after the whole Δt. At the default Δt this is dm_control's own step, bit for b
 :func:`make_dmc_env` builds the bare environment of the package's contract (see
 :mod:`torchrl_tawm.envs`): a :class:`FlatDMControlEnv` (TorchRL's ``DMControlEnv`` with the
 task's observations in one ``"observation"`` vector and actions in [-1, 1]), no ``"dt"``, no
-step counter, no episode limit. ``adapter="auto"`` chooses :class:`DMControlDtAdapter` once
-this module is imported (it registers itself; :mod:`torchrl_tawm.envs` imports it on first
-use of one of its names).
+step counter, no episode limit. The module registers the ``dmc`` simulator family
+(:class:`DMControlFamily`): ``adapter="auto"`` chooses :class:`DMControlDtAdapter` (the
+registry imports this module when it meets a dm_control simulator, :mod:`torchrl_tawm.envs`
+on first use of one of its names), and the recipe's ``env.kind=dmc`` builds
+:func:`make_dmc_env`.
 
 Only the suite's ``dm_control.rl.control.Environment`` tasks are covered; ``composer``
 environments (locomotion, manipulation) step their physics another way.
@@ -38,6 +40,7 @@ from __future__ import annotations
 import difflib
 import functools
 import math
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import mujoco
@@ -51,7 +54,7 @@ from torchrl.data.utils import numpy_to_torch_dtype_dict
 from torchrl.envs import DMControlEnv, EnvBase
 from torchrl.envs.batched_envs import BatchedEnvBase
 
-from torchrl_tawm.adapters import DtAdapter
+from torchrl_tawm.adapters import DtAdapter, SimulatorFamily, register_family
 from torchrl_tawm.dt import DT_RTOL, check_positive_int
 from torchrl_tawm.mujoco_state import load_mujoco_integration_state, mujoco_integration_state
 
@@ -60,6 +63,7 @@ __all__ = [
     "TRAIN_DT_FACTORS",
     "EVAL_DT_FACTORS",
     "DMControlDtAdapter",
+    "DMControlFamily",
     "FlatDMControlEnv",
     "make_dmc_env",
     "physics_timestep",
@@ -231,7 +235,6 @@ class DMControlDtAdapter(DtAdapter):
     """
 
     name = "dm-control"
-    auto_priority = 15  # before MuJoCoSubstepAdapter (10): dm_control runs MuJoCo too
 
     #: The default ``low`` as a fraction of the physics timestep.
     low_fraction: ClassVar[float] = 0.1
@@ -595,3 +598,47 @@ def simulated_time(env: EnvBase) -> float:
     if dm_env is None:
         raise TypeError(f"{type(env).__name__} holds no dm_control environment.")
     return float(dm_env.physics.data.time)
+
+
+class DMControlFamily(SimulatorFamily):
+    """The dm_control suite's tasks as a simulator family (``dmc``).
+
+    - **Recognises** a TorchRL environment of a dm_control ``rl.control.Environment``
+      (:class:`FlatDMControlEnv`, TorchRL's ``DMControlEnv`` or ``DMControlWrapper``);
+    - **adapter**: :class:`DMControlDtAdapter`;
+    - **factory**: :func:`make_dmc_env` of ``settings["domain"]``, ``settings["task"]``;
+    - **state**: :meth:`FlatDMControlEnv.simulator_state` (``{"own": ...}``);
+    - **clock**: :func:`simulated_time`.
+
+    Examples:
+        >>> from torchrl_tawm.adapters import family_named, family_of
+        >>> env = family_named("dmc").make_env({"domain": "cartpole", "task": "swingup"}, seed=0)
+        >>> family_of(env).name, family_of(env).adapter(env)
+        ('dmc', DMControlDtAdapter(unbound))
+    """
+
+    name = "dmc"
+    priority = 15  # above gym-mujoco (10): dm_control runs MuJoCo too
+
+    def recognises(self, env: EnvBase) -> bool:
+        return DMControlDtAdapter.detect(env)
+
+    def adapter(self, env: EnvBase) -> DtAdapter:
+        return DMControlDtAdapter.for_env(env)
+
+    def make_env(
+        self,
+        settings: Mapping[str, Any],
+        *,
+        seed: int | None = None,
+        device: torch.device | str | None = None,
+        num_envs: int = 1,
+    ) -> EnvBase:
+        self._check_single(num_envs)
+        return make_dmc_env(settings["domain"], settings["task"], seed=seed, device=device)
+
+    def simulated_time(self, env: EnvBase) -> float:
+        return simulated_time(env)
+
+
+register_family(DMControlFamily())

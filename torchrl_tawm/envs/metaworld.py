@@ -21,7 +21,9 @@ runs at the default timestep: the initial state does not depend on Δt.
 :func:`make_metaworld_env` builds the bare TorchRL environment (the contract of
 :mod:`torchrl_tawm.envs`: no Δt, no episode limit); the caller adds
 ``VariableDtTransform(sampler, max_steps=EPISODE_DECISIONS)``, whose ``adapter="auto"``
-chooses :class:`MetaWorldDtAdapter` once this module is imported.
+chooses :class:`MetaWorldDtAdapter`: the module registers the ``metaworld`` simulator family
+(:class:`MetaWorldFamily`; the registry imports the module when it meets a Meta-World
+simulator), which the recipe's ``env.kind=metaworld`` builds too.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from __future__ import annotations
 import difflib
 import math
 import sys
+from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -43,8 +46,9 @@ from torchrl.data import Categorical, Composite
 from torchrl.envs import EnvBase, GymWrapper
 from torchrl.envs.gym_like import default_info_dict_reader
 
-from torchrl_tawm.adapters import DtAdapter, find_simulator
+from torchrl_tawm.adapters import DtAdapter, find_simulator, register_family
 from torchrl_tawm.dt import DT_RTOL
+from torchrl_tawm.envs.gym import GymnasiumMuJoCoFamily
 
 __all__ = [
     "PAPER_TASKS",
@@ -55,6 +59,7 @@ __all__ = [
     "EPISODE_DECISIONS",
     "MetaWorldDtAdapter",
     "MetaWorldDecisionWrapper",
+    "MetaWorldFamily",
     "metaworld_task_id",
     "make_metaworld_env",
     "make_metaworld_gym_env",
@@ -150,7 +155,6 @@ class MetaWorldDtAdapter(DtAdapter):
     """
 
     name = "metaworld"
-    auto_priority = 20  # before MuJoCoSubstepAdapter: a Meta-World env is MuJoCo too
 
     def __init__(self, low: float = DT_RANGE[0], high: float = DT_RANGE[1]) -> None:
         super().__init__()
@@ -509,4 +513,52 @@ def simulated_time(env: EnvBase) -> float:
         >>> round(simulated_time(env) - start, 6)  # 3 decisions of 10 frames of 5 ms
         0.15
     """
-    return float(find_simulator(getattr(env, "base_env", env)).data.time)
+    return _FAMILY.simulated_time(env)
+
+
+class MetaWorldFamily(GymnasiumMuJoCoFamily):
+    """Meta-World's v3 tasks as a simulator family (``metaworld``).
+
+    A Gymnasium MuJoCo environment (its checkpoint state and clock are
+    :class:`~torchrl_tawm.envs.gym.GymnasiumMuJoCoFamily`'s), with its own adapter and factory:
+
+    - **Recognises** an environment whose simulator is Meta-World's ``SawyerXYZEnv``;
+    - **adapter**: :class:`MetaWorldDtAdapter` (Δt is the MuJoCo timestep);
+    - **factory**: :func:`make_metaworld_env` of ``settings["task"]`` with
+      ``settings["action_repeat"]`` (default :data:`ACTION_REPEAT`);
+    - **clock**: :func:`simulated_time`.
+
+    Examples:
+        >>> from torchrl_tawm.adapters import family_named, family_of
+        >>> env = family_named("metaworld").make_env({"task": "reach"}, seed=0)
+        >>> family_of(env).name, family_of(env).adapter(env)
+        ('metaworld', MetaWorldDtAdapter(unbound))
+    """
+
+    name = "metaworld"
+    priority = 20  # above gym-mujoco (10): a Meta-World environment is MuJoCo too
+
+    def recognises(self, env: EnvBase) -> bool:
+        return MetaWorldDtAdapter.detect(env)
+
+    def adapter(self, env: EnvBase) -> DtAdapter:
+        return MetaWorldDtAdapter.for_env(env)
+
+    def make_env(
+        self,
+        settings: Mapping[str, Any],
+        *,
+        seed: int | None = None,
+        device: torch.device | str | None = None,
+        num_envs: int = 1,
+    ) -> EnvBase:
+        self._check_single(num_envs)
+        return make_metaworld_env(
+            settings["task"],
+            seed=seed,
+            device=device,
+            action_repeat=int(settings.get("action_repeat", ACTION_REPEAT)),
+        )
+
+
+_FAMILY = register_family(MetaWorldFamily())

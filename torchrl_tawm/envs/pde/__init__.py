@@ -24,9 +24,12 @@ The modules, each importing only those before it:
 - :mod:`~torchrl_tawm.envs.pde.burgers`, :mod:`~torchrl_tawm.envs.pde.allen_cahn`,
   :mod:`~torchrl_tawm.envs.pde.wave`: one equation each;
 - :mod:`~torchrl_tawm.envs.pde.factory`: :func:`make_pde_env`, :data:`PDE_TASKS` and the
-  paper's episode lengths (:func:`episode_steps`).
+  paper's episode lengths (:func:`episode_steps`);
+- :mod:`~torchrl_tawm.envs.pde.family`: :class:`~torchrl_tawm.envs.pde.family.PDEFamily`, the
+  ``pde`` simulator family (registered on import: ``adapter="auto"`` and the recipe read it).
 
-Of the rest of :mod:`torchrl_tawm`, only :mod:`torchrl_tawm.dt` is imported.
+Of the rest of :mod:`torchrl_tawm`, only :mod:`torchrl_tawm.dt` is imported, and
+:mod:`torchrl_tawm.adapters` by the family.
 """
 
 from torchrl_tawm.envs.pde.allen_cahn import AllenCahnEnv
@@ -40,6 +43,7 @@ from torchrl_tawm.envs.pde.factory import (
     episode_steps,
     make_pde_env,
 )
+from torchrl_tawm.envs.pde.family import PDEFamily
 from torchrl_tawm.envs.pde.spectral import SpectralPDEEnv
 from torchrl_tawm.envs.pde.wave import WaveEnv
 
@@ -49,6 +53,7 @@ __all__ = [
     "BurgersEnv",
     "AllenCahnEnv",
     "WaveEnv",
+    "PDEFamily",
     "make_pde_env",
     "episode_steps",
     "PDE_TASKS",
