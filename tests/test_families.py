@@ -36,8 +36,7 @@ class AcrobotFamily(SimulatorFamily):
     def adapter(self, env):
         return AttributeAdapter("dt", low=0.005, high=0.5)
 
-    def make_env(self, settings, *, seed=None, device=None, num_envs=1):
-        self._check_single(num_envs)
+    def _make_env(self, settings, seed, device, num_envs):
         self.built.append(settings["name"])
         return GymEnv(settings["name"], device=device)
 
@@ -171,6 +170,15 @@ def test_the_registry_refuses_what_it_cannot_hold(acrobot):
 
     with pytest.raises(ValueError, match="Nameless needs a name"):
         register_family(Nameless())
+
+    class Blind(SimulatorFamily):  # neither an adapter_class nor its own recognises / adapter
+        name = "test-blind"
+
+    with pytest.raises(
+        TypeError, match="Blind has no adapter_class and does not override recognises and adapter"
+    ):
+        register_family(Blind())
+    assert all(f.name != "test-blind" for f in families())
     with pytest.raises(ValueError, match="No simulator family named 'nope' is registered"):
         unregister_family("nope")
     with pytest.raises(

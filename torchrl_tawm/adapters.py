@@ -56,7 +56,7 @@ Examples:
     ...         return type(find_simulator(env)).__name__ == "AcrobotEnv"
     ...     def adapter(self, env):
     ...         return AttributeAdapter("dt", low=0.05, high=0.4)
-    ...     def make_env(self, settings, *, seed=None, device=None, num_envs=1):
+    ...     def _make_env(self, settings, seed, device, num_envs):  # behind make_env
     ...         return GymEnv(settings.get("name", "Acrobot-v1"), device=device)
     >>> family = register_family(AcrobotFamily())
     >>> env = TransformedEnv(family_named("acrobot").make_env({}), VariableDtTransform(FixedDt(0.1)))
@@ -83,11 +83,12 @@ from typing import Any, ClassVar, Literal
 
 import torch
 from tensordict import TensorDictBase
+from torchrl.data.utils import DEVICE_TYPING
 from torchrl.envs import EnvBase
 from torchrl.envs.batched_envs import BatchedEnvBase
 
 from torchrl_tawm._upstream import base_step
-from torchrl_tawm.dt import DT_RTOL
+from torchrl_tawm.dt import DT_RTOL, check_positive_int
 
 __all__ = [
     "DtAdapter",
@@ -572,15 +573,17 @@ ADAPTERS: dict[str, type[DtAdapter]] = {
 }
 
 
-class SimulatorFamily(abc.ABC):
+class SimulatorFamily:
     """What the package knows of one kind of simulator (see the module's "Simulator families").
 
     A subclass sets :attr:`name` (and :attr:`priority` or :attr:`batched` where the defaults do
-    not fit), implements :meth:`recognises` and :meth:`adapter`, and overrides what its
-    simulators offer: :meth:`make_env` (the factory), :meth:`simulator_state` /
+    not fit) and either an :attr:`adapter_class`, whose :meth:`~DtAdapter.detect` and
+    :meth:`~DtAdapter.for_env` then are :meth:`recognises` and :meth:`adapter`, or overrides
+    those two. It overrides what its simulators offer: :meth:`_make_env` (the factory behind
+    :meth:`make_env`, as TorchRL's ``_step`` is behind ``step``), :meth:`simulator_state` /
     :meth:`load_simulator_state` (what a checkpoint keeps) and :meth:`simulated_time`. Register
-    an instance with :func:`register_family`. The methods that take an environment take the
-    one :class:`~torchrl_tawm.VariableDtTransform` wraps (its ``base_env``).
+    an instance with :func:`register_family`. The methods that take an environment take the one
+    :class:`~torchrl_tawm.VariableDtTransform` wraps (its ``base_env``).
 
     Examples:
         >>> from torchrl.envs import GymEnv
@@ -603,25 +606,29 @@ class SimulatorFamily(abc.ABC):
     #: Whether :meth:`make_env` builds ``num_envs`` environments as one batched environment (the
     #: PDEs); otherwise it builds one and a caller batches several (``SerialEnv``).
     batched: bool = False
+    #: The adapter whose ``detect`` recognises the family's environments and whose ``for_env``
+    #: builds their adapter; ``None`` for a family that overrides :meth:`recognises` and
+    #: :meth:`adapter`.
+    adapter_class: type[DtAdapter] | None = None
 
-    @abc.abstractmethod
     def recognises(self, env: EnvBase) -> bool:
         """Whether ``env`` is an environment of this family."""
+        return self.adapter_class.detect(env)
 
-    @abc.abstractmethod
     def adapter(self, env: EnvBase) -> DtAdapter | None:
         """A new, unbound adapter that applies Δt to ``env`` (what ``adapter="auto"`` takes).
 
         ``None`` where the family knows the environment but not how Δt reaches it (Gymnasium's
         CartPole calls its step ``tau``): ``adapter="auto"`` then raises, naming the fix.
         """
+        return self.adapter_class.for_env(env)
 
     def make_env(
         self,
         settings: Mapping[str, Any],
         *,
         seed: int | None = None,
-        device: torch.device | str | None = None,
+        device: DEVICE_TYPING | None = None,
         num_envs: int = 1,
     ) -> EnvBase:
         """A bare environment of the family (no Δt transform), built from ``settings``.
@@ -637,10 +644,26 @@ class SimulatorFamily(abc.ABC):
             device (torch.device, optional): the device of the tensordicts.
             num_envs (int, optional): the batch size of a :attr:`batched` family; any other
                 family builds one environment. Defaults to 1.
+
+        Raises:
+            ValueError: for ``num_envs`` other than 1 where the family is not :attr:`batched`.
+            NotImplementedError: if the family has no factory (:meth:`_make_env`).
         """
+        if num_envs != 1 and not self.batched:
+            raise ValueError(
+                f"The {self.name!r} simulator family builds one environment at a time, got "
+                f"num_envs={num_envs!r}: batch several in a SerialEnv or ParallelEnv."
+            )
+        check_positive_int("num_envs", num_envs)
+        return self._make_env(settings, seed, device, num_envs)
+
+    def _make_env(
+        self, settings: Mapping[str, Any], seed: int | None, device: DEVICE_TYPING | None, n: int
+    ) -> EnvBase:
+        """The factory behind :meth:`make_env`, ``n`` its checked ``num_envs``."""
         raise NotImplementedError(
             f"The {self.name!r} simulator family has no factory: build its environment yourself, "
-            f"or override {type(self).__name__}.make_env."
+            f"or override {type(self).__name__}._make_env."
         )
 
     def simulator_state(self, env: EnvBase) -> dict[str, Any] | None:
@@ -671,14 +694,6 @@ class SimulatorFamily(abc.ABC):
             f"{type(self).__name__}.simulated_time."
         )
 
-    def _check_single(self, num_envs: int) -> None:
-        """Refuse a batch from the factory of a family that builds one environment at a time."""
-        if num_envs != 1:
-            raise ValueError(
-                f"The {self.name!r} simulator family builds one environment at a time, got "
-                f"num_envs={num_envs!r}: batch several in a SerialEnv or ParallelEnv."
-            )
-
     def __repr__(self) -> str:
         return f"{type(self).__name__}(name={self.name!r}, priority={self.priority})"
 
@@ -690,12 +705,6 @@ class _AdapterFamily(SimulatorFamily):
         self.adapter_class = adapter_class
         self.name = f"{adapter_class.__module__}.{adapter_class.__qualname__}"
         self.priority = adapter_class.auto_priority
-
-    def recognises(self, env: EnvBase) -> bool:
-        return self.adapter_class.detect(env)
-
-    def adapter(self, env: EnvBase) -> DtAdapter:
-        return self.adapter_class.for_env(env)
 
 
 #: The registered families, highest priority first (registration order among equals).
@@ -746,6 +755,17 @@ def register_family(family: SimulatorFamily, *, replace: bool = False) -> Simula
     if isinstance(family.priority, bool) or not isinstance(family.priority, int):
         raise TypeError(
             f"{type(family).__name__}.priority must be an int, got {family.priority!r}."
+        )
+    inherited = [
+        method
+        for method in ("recognises", "adapter")
+        if getattr(type(family), method) is getattr(SimulatorFamily, method)
+    ]
+    if family.adapter_class is None and inherited:
+        raise TypeError(
+            f"{type(family).__name__} has no adapter_class and does not override "
+            f"{' and '.join(inherited)}: set adapter_class (a DtAdapter with detect and for_env) "
+            "or implement them."
         )
     taken = [other for other in _FAMILIES if other.name == name]
     if taken and not replace:

@@ -50,7 +50,7 @@ from dm_control import suite
 from dm_control.mujoco import Physics as MjPhysics
 from dm_control.rl import control
 from torchrl.data import Bounded, Composite, Unbounded
-from torchrl.data.utils import numpy_to_torch_dtype_dict
+from torchrl.data.utils import DEVICE_TYPING, numpy_to_torch_dtype_dict
 from torchrl.envs import DMControlEnv, EnvBase
 from torchrl.envs.batched_envs import BatchedEnvBase
 
@@ -619,22 +619,11 @@ class DMControlFamily(SimulatorFamily):
 
     name = "dmc"
     priority = 15  # above gym-mujoco (10): dm_control runs MuJoCo too
+    adapter_class = DMControlDtAdapter
 
-    def recognises(self, env: EnvBase) -> bool:
-        return DMControlDtAdapter.detect(env)
-
-    def adapter(self, env: EnvBase) -> DtAdapter:
-        return DMControlDtAdapter.for_env(env)
-
-    def make_env(
-        self,
-        settings: Mapping[str, Any],
-        *,
-        seed: int | None = None,
-        device: torch.device | str | None = None,
-        num_envs: int = 1,
+    def _make_env(
+        self, settings: Mapping[str, Any], seed: int | None, device: DEVICE_TYPING | None, n: int
     ) -> EnvBase:
-        self._check_single(num_envs)
         return make_dmc_env(settings["domain"], settings["task"], seed=seed, device=device)
 
     def simulated_time(self, env: EnvBase) -> float:

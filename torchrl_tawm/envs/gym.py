@@ -14,7 +14,7 @@ Both register themselves when this module is imported (the package imports it), 
 A checkpoint keeps of a Gymnasium environment (:meth:`GymnasiumFamily.simulator_state`) the
 numbers, arrays and random generators of each of its wrappers and of the environment itself,
 and MuJoCo's integration state: a copy built the same way continues the episode in progress
-bit for bit. The factory (:meth:`GymnasiumFamily.make_env`) is ``gymnasium.make(name)`` in a
+bit for bit. The factory (``make_env``) is ``gymnasium.make(name)`` in a
 :class:`~torchrl.envs.GymWrapper`, Gymnasium's step limit lifted (episodes are ended by
 :class:`~torchrl_tawm.VariableDtTransform`), its actions mapped onto [-1, 1]
 (:class:`~torchrl.envs.ActionScaling`) where their bounds are others.
@@ -44,6 +44,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch
+from torchrl.data.utils import DEVICE_TYPING
 from torchrl.envs import ActionScaling, EnvBase, GymWrapper, TransformedEnv
 
 from torchrl_tawm._upstream import wrapped_env
@@ -162,64 +163,17 @@ def _load_gym_state(gym_env, state: dict) -> None:
         load_mujoco_integration_state(*_mujoco_parts(layers[-1]), state["mujoco"])
 
 
-class GymnasiumFamily(SimulatorFamily):
-    """Gymnasium's classic control, and any simulator whose Δt is a settable attribute (``gym``).
+class _GymnasiumFamily(SimulatorFamily):
+    """The factory and checkpoint state of Gymnasium's environments, for the families below."""
 
-    - **Recognises** a :class:`~torchrl.envs.GymWrapper` / :class:`~torchrl.envs.GymEnv` whose
-      simulator is not MuJoCo, and any simulator with a settable float ``dt`` or tensor
-      ``sample_time``;
-    - **adapter**: :class:`~torchrl_tawm.AttributeAdapter` on that attribute (``None``, so
-      ``adapter="auto"`` refuses, for a Gymnasium environment without one);
-    - **factory**: ``gymnasium.make(settings["name"])`` (:meth:`GymnasiumFamily.make_env`);
-    - **state**: each wrapper's and the environment's attributes (and MuJoCo's integration
-      state), as ``{"gym": ...}``; an environment that is not Gymnasium's keeps its own
-      ``simulator_state`` where it has one;
-    - **clock**: none (Pendulum keeps no time).
-
-    Examples:
-        >>> from torchrl.envs import GymEnv
-        >>> from torchrl_tawm.adapters import family_of
-        >>> family = family_of(GymEnv("CartPole-v1"))
-        >>> family.name, family.adapter(GymEnv("CartPole-v1"))  # its step is `tau`, not `dt`
-        ('gym', None)
-    """
-
-    name = "gym"
-    priority = 0
-
-    def recognises(self, env: EnvBase) -> bool:
-        if MuJoCoSubstepAdapter.detect(env):
-            return False
-        return isinstance(env, GymWrapper) or AttributeAdapter.detect(env)
-
-    def adapter(self, env: EnvBase) -> DtAdapter | None:
-        return AttributeAdapter.for_env(env) if AttributeAdapter.detect(env) else None
-
-    def make_env(
-        self,
-        settings: Mapping[str, Any],
-        *,
-        seed: int | None = None,
-        device: torch.device | str | None = None,
-        num_envs: int = 1,
+    def _make_env(
+        self, settings: Mapping[str, Any], seed: int | None, device: DEVICE_TYPING | None, n: int
     ) -> EnvBase:
-        """``gymnasium.make(settings["name"])`` as a TorchRL environment whose actions lie in [-1, 1].
-
-        The planner acts in [-1, 1]: other bounds get an :class:`~torchrl.envs.ActionScaling`.
-        ``seed`` is unused (Gymnasium draws nothing at construction): seed the environment
-        with ``env.set_seed(seed)``.
-
-        Examples:
-            >>> from torchrl_tawm.adapters import family_named
-            >>> env = family_named("gym").make_env({"name": "Pendulum-v1"})
-            >>> env.action_spec.space.low, type(env.transform).__name__  # Pendulum's ±2 N·m
-            (tensor([-1.]), 'ActionScaling')
-        """
-        self._check_single(num_envs)
+        # Gymnasium draws nothing at construction: the caller's env.set_seed(seed) seeds it
         gym_env = gym.make(settings["name"], max_episode_steps=_NO_LIMIT)
         env = GymWrapper(gym_env, device=device)
         low, high = gym_env.action_space.low, gym_env.action_space.high
-        if not ((low == -1).all() and (high == 1).all()):
+        if not ((low == -1).all() and (high == 1).all()):  # the planner acts in [-1, 1]
             env = TransformedEnv(env, ActionScaling())
         return env
 
@@ -235,7 +189,45 @@ class GymnasiumFamily(SimulatorFamily):
             super().load_simulator_state(env, state)
 
 
-class GymnasiumMuJoCoFamily(GymnasiumFamily):
+class GymnasiumFamily(_GymnasiumFamily):
+    """Gymnasium's classic control, and any simulator whose Δt is a settable attribute (``gym``).
+
+    - **Recognises** a :class:`~torchrl.envs.GymWrapper` / :class:`~torchrl.envs.GymEnv` whose
+      simulator is not MuJoCo, and any simulator with a settable float ``dt`` or tensor
+      ``sample_time``;
+    - **adapter**: :class:`~torchrl_tawm.AttributeAdapter` on that attribute (``None``, so
+      ``adapter="auto"`` refuses, for a Gymnasium environment without one);
+    - **factory**: ``gymnasium.make(settings["name"])`` in a :class:`~torchrl.envs.GymWrapper`,
+      its actions mapped onto [-1, 1] where their bounds are others;
+    - **state**: each wrapper's and the environment's attributes (and MuJoCo's integration
+      state), as ``{"gym": ...}``; an environment that is not Gymnasium's keeps its own
+      ``simulator_state`` where it has one;
+    - **clock**: none (Pendulum keeps no time).
+
+    Examples:
+        >>> from torchrl.envs import GymEnv
+        >>> from torchrl_tawm.adapters import family_named, family_of
+        >>> family = family_of(GymEnv("CartPole-v1"))
+        >>> family.name, family.adapter(GymEnv("CartPole-v1"))  # its step is `tau`, not `dt`
+        ('gym', None)
+        >>> env = family_named("gym").make_env({"name": "Pendulum-v1"})
+        >>> env.action_spec.space.low, type(env.transform).__name__  # Pendulum's ±2 N·m
+        (tensor([-1.]), 'ActionScaling')
+    """
+
+    name = "gym"
+    priority = 0
+
+    def recognises(self, env: EnvBase) -> bool:
+        if MuJoCoSubstepAdapter.detect(env):
+            return False
+        return isinstance(env, GymWrapper) or AttributeAdapter.detect(env)
+
+    def adapter(self, env: EnvBase) -> DtAdapter | None:
+        return AttributeAdapter.for_env(env) if AttributeAdapter.detect(env) else None
+
+
+class GymnasiumMuJoCoFamily(_GymnasiumFamily):
     """Gymnasium's MuJoCo environments, and any simulator with a MuJoCo ``model`` and ``data`` (``gym-mujoco``).
 
     As :class:`GymnasiumFamily` (its factory and checkpoint state), with a
@@ -245,12 +237,7 @@ class GymnasiumMuJoCoFamily(GymnasiumFamily):
 
     name = "gym-mujoco"
     priority = 10  # above the attribute simulators': MuJoCo's dt is read-only
-
-    def recognises(self, env: EnvBase) -> bool:
-        return MuJoCoSubstepAdapter.detect(env)
-
-    def adapter(self, env: EnvBase) -> DtAdapter:
-        return MuJoCoSubstepAdapter.for_env(env)
+    adapter_class = MuJoCoSubstepAdapter
 
     def simulated_time(self, env: EnvBase) -> float:
         """MuJoCo's clock (``data.time``, seconds); ``env`` bare or a ``TransformedEnv`` of it."""

@@ -43,6 +43,7 @@ from metaworld.env_dict import ALL_V3_ENVIRONMENTS
 from metaworld.sawyer_xyz_env import SawyerXYZEnv
 from metaworld.wrappers import RandomTaskSelectWrapper
 from torchrl.data import Categorical, Composite
+from torchrl.data.utils import DEVICE_TYPING
 from torchrl.envs import EnvBase, GymWrapper
 from torchrl.envs.gym_like import default_info_dict_reader
 
@@ -537,28 +538,13 @@ class MetaWorldFamily(GymnasiumMuJoCoFamily):
 
     name = "metaworld"
     priority = 20  # above gym-mujoco (10): a Meta-World environment is MuJoCo too
+    adapter_class = MetaWorldDtAdapter
 
-    def recognises(self, env: EnvBase) -> bool:
-        return MetaWorldDtAdapter.detect(env)
-
-    def adapter(self, env: EnvBase) -> DtAdapter:
-        return MetaWorldDtAdapter.for_env(env)
-
-    def make_env(
-        self,
-        settings: Mapping[str, Any],
-        *,
-        seed: int | None = None,
-        device: torch.device | str | None = None,
-        num_envs: int = 1,
+    def _make_env(
+        self, settings: Mapping[str, Any], seed: int | None, device: DEVICE_TYPING | None, n: int
     ) -> EnvBase:
-        self._check_single(num_envs)
-        return make_metaworld_env(
-            settings["task"],
-            seed=seed,
-            device=device,
-            action_repeat=int(settings.get("action_repeat", ACTION_REPEAT)),
-        )
+        repeat = int(settings.get("action_repeat", ACTION_REPEAT))
+        return make_metaworld_env(settings["task"], seed=seed, device=device, action_repeat=repeat)
 
 
 _FAMILY = register_family(MetaWorldFamily())

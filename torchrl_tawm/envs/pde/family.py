@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-import torch
+from torchrl.data.utils import DEVICE_TYPING
 from torchrl.envs import ActionScaling, EnvBase, TransformedEnv
 
 from torchrl_tawm.adapters import AttributeAdapter, DtAdapter, SimulatorFamily, register_family
@@ -46,13 +46,8 @@ class PDEFamily(SimulatorFamily):
     def adapter(self, env: EnvBase) -> DtAdapter:
         return AttributeAdapter("sample_time")
 
-    def make_env(
-        self,
-        settings: Mapping[str, Any],
-        *,
-        seed: int | None = None,
-        device: torch.device | str | None = None,
-        num_envs: int = 1,
+    def _make_env(
+        self, settings: Mapping[str, Any], seed: int | None, device: DEVICE_TYPING | None, n: int
     ) -> EnvBase:
         """:func:`~torchrl_tawm.envs.make_pde_env` of ``settings["task"]``, ``num_envs`` in one batch.
 
@@ -64,7 +59,7 @@ class PDEFamily(SimulatorFamily):
             raise ValueError(f"env.action_limit must be positive, got {limit}.")
         env = make_pde_env(
             settings["task"],
-            num_envs=int(num_envs),
+            num_envs=n,
             device="cpu" if device is None else device,
             seed=seed,
             action_limit=limit,
