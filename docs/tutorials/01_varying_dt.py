@@ -205,8 +205,9 @@ for _ in range(3):
 
 # %%
 # Passing the instance works for one environment. To have ``adapter="auto"`` pick it, give the
-# class an ``auto_priority`` and a ``detect`` classmethod; that is how
-# :mod:`torchrl_tawm.envs.metaworld` and :mod:`torchrl_tawm.envs.dmc` register theirs.
+# class an ``auto_priority`` and a ``detect`` classmethod. A whole simulator family (its adapter,
+# factory, checkpoint state and clock) is a :class:`~torchrl_tawm.SimulatorFamily` that its module
+# registers, as :mod:`torchrl_tawm.envs.metaworld` and :mod:`torchrl_tawm.envs.dmc` do.
 #
 # Batched environments
 # --------------------
