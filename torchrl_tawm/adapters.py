@@ -18,7 +18,7 @@ range, and pass an instance as ``VariableDtTransform(sampler, adapter=...)``.
 Simulator families
 ------------------
 What the package knows of one kind of simulator is a :class:`SimulatorFamily`: its
-:attr:`~SimulatorFamily.name`, how to recognise one of its environments
+``name``, how to recognise one of its environments
 (:meth:`~SimulatorFamily.recognises`), the adapter that applies Δt to it
 (:meth:`~SimulatorFamily.adapter`), the factory that builds one from settings
 (:meth:`~SimulatorFamily.make_env`, what the recipe's ``env.kind`` names), what a checkpoint
@@ -576,10 +576,10 @@ ADAPTERS: dict[str, type[DtAdapter]] = {
 class SimulatorFamily:
     """What the package knows of one kind of simulator (see the module's "Simulator families").
 
-    A subclass sets :attr:`name` (and :attr:`priority` or :attr:`batched` where the defaults do
-    not fit) and either an :attr:`adapter_class`, whose :meth:`~DtAdapter.detect` and
-    :meth:`~DtAdapter.for_env` then are :meth:`recognises` and :meth:`adapter`, or overrides
-    those two. It overrides what its simulators offer: :meth:`_make_env` (the factory behind
+    A subclass sets ``name`` (unique in the registry: the recipe's ``env.kind``), and
+    :attr:`priority` or :attr:`batched` where the defaults do not fit, and either an
+    :attr:`adapter_class`, whose :meth:`~DtAdapter.detect` and :meth:`~DtAdapter.for_env` then
+    are :meth:`recognises` and :meth:`adapter`, or overrides those two. It overrides what its simulators offer: :meth:`_make_env` (the factory behind
     :meth:`make_env`, as TorchRL's ``_step`` is behind ``step``), :meth:`simulator_state` /
     :meth:`load_simulator_state` (what a checkpoint keeps) and :meth:`simulated_time`. Register
     an instance with :func:`register_family`. The methods that take an environment take the one
@@ -598,7 +598,8 @@ class SimulatorFamily:
         ['gym']
     """
 
-    #: The family's name, unique in the registry: the recipe's ``env.kind``.
+    # the family's name, unique in the registry: the recipe's env.kind (a plain comment: a
+    # documented `name` attribute would take the cross-references to `name` of other pages)
     name: str
     #: Rank in :func:`family_of`, higher asked first: a family whose environments another one
     #: recognises as well (Meta-World's are MuJoCo's) ranks above it.
@@ -729,7 +730,7 @@ def register_family(family: SimulatorFamily, *, replace: bool = False) -> Simula
     """Add ``family`` to the registry that :func:`family_of` and :func:`family_named` read.
 
     Args:
-        family (SimulatorFamily): the family, with a :attr:`~SimulatorFamily.name` no other
+        family (SimulatorFamily): the family, with a ``name`` no other
             registered family has.
 
     Keyword Args:
