@@ -142,6 +142,7 @@ API_MODULES = (
     "torchrl_tawm.envs.pde",
     "torchrl_tawm.envs.metaworld",
     "torchrl_tawm.envs.dmc",
+    "torchrl_tawm.envs.gym",
 )
 
 
