@@ -7,7 +7,10 @@
 # initial states, where its settings were chosen: they speak for development, not for test.
 # --commit names the commit that committed each study's records (its code is that commit's
 # parent or older, as its study.sh says); --wall-time is the study's own, where it was recorded.
-# Run from the repository root.
+# Run from the repository root. As it ran (commit cc7f087 and after): since then the per-run CSVs
+# it merges were dropped once each report's sweep.csv held them (git show d1ac208:<old path>
+# brings them back; results/README.md maps the old paths), and results/pendulum/main was made
+# again at a later commit, so its first line and the step-lengths merge now read other rows.
 set -e
 merge=studies/tools/merge_sweeps.py
 python $merge results/pendulum/main/sweep.csv --out results/pendulum/main --commit cc7f087 \
