@@ -154,3 +154,18 @@ def test_results_are_task_then_study_in_one_naming_style():
             assert not (folder / "sweep.md").exists(), (
                 f"{folder}: a record at task level; results/<task>/<study>/ holds it"
             )
+
+
+def test_the_architecture_pages_import_table_is_this_files():
+    # docs/architecture.md shows ALLOWED as a table: a part, and what it may import
+    import re
+
+    text = (ROOT / "docs" / "architecture.md").read_text()
+    table = {}
+    for parts, allowed in re.findall(r"^\| (`[^|]+) \| ([^|]+) \|$", text, flags=re.M):
+        for part in re.findall(r"`(\w+)`", parts):
+            table[part] = set() if "nothing" in allowed else set(re.findall(r"`(\w+)`", allowed))
+    assert set(table) == set(ALLOWED), "a part is missing from the page's table, or extra"
+    for part, allowed in ALLOWED.items():
+        if part != "evaluation":  # the page says "everything but envs"
+            assert table[part] == allowed - {part}, f"docs/architecture.md's row of {part}"
