@@ -57,6 +57,7 @@ from recipe.study import (  # noqa: E402
     command_line,
     committed_run,
     describe_budget,
+    describe_environment,
     describe_training,
     finished_sweep,
     has_checkpoints,
@@ -347,6 +348,7 @@ def report(study: Study, rows: list[dict], budgets: str, elapsed: float) -> None
     args, cfg = study.args, study.cfg
     notes = (
         provenance(cfg.hydra.runtime.choices.env, wall_time=elapsed, overrides=args.overrides)
+        + f" {describe_environment()}"
         + (
             f" Each run trained for the environment steps (and updates) whose data span "
             f"{args.simulated_time:g} s of simulated time (coverage/budgets.csv has each run's),"

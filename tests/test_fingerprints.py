@@ -13,7 +13,14 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "fingerprints"))
 
-from record import COMMON, FINGERPRINTS, fingerprint, mismatch_message, read_records  # noqa: E402
+from record import (  # noqa: E402
+    COMMON,
+    FINGERPRINTS,
+    environment,
+    fingerprint,
+    mismatch_message,
+    read_records,
+)
 
 RECORDS = read_records()
 
@@ -37,4 +44,4 @@ def test_every_fingerprint_is_recorded():
 @pytest.mark.parametrize("name", sorted(FINGERPRINTS))
 def test_fingerprint(name, tmp_path):
     sha = fingerprint(name, tmp_path)
-    assert sha == RECORDS[name]["sha256"], mismatch_message(name, RECORDS[name], sha)
+    assert sha == RECORDS[name]["sha256"], mismatch_message(name, RECORDS[name], sha, environment())

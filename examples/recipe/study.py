@@ -225,6 +225,55 @@ def current_commit() -> str:
     return out.stdout.strip()
 
 
+#: the packages whose versions can change a run's numbers (docs/reliability.md: the same
+#: commit in another environment trained other weights)
+ENVIRONMENT_PACKAGES = (
+    "torch", "torchrl", "tensordict", "numpy", "gymnasium", "mujoco", "dm-control", "metaworld",
+)  # fmt: skip
+
+
+def environment() -> dict[str, str]:
+    """The Python, the versions of :data:`ENVIRONMENT_PACKAGES` installed, and the CPU.
+
+    Example:
+        >>> found = environment()
+        >>> found["torch"] == __import__("torch").__version__ and "cpu" in found
+        True
+    """
+    import platform
+    from importlib import metadata
+
+    found = {"python": platform.python_version()}
+    for package in ENVIRONMENT_PACKAGES:
+        try:
+            found[package] = metadata.version(package)
+        except metadata.PackageNotFoundError:
+            continue
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as info:
+            names = [
+                line.split(":", 1)[1].strip() for line in info if line.startswith("model name")
+            ]
+        cpu = names[0] if names else cpu
+    except OSError:
+        pass
+    found["cpu"] = cpu
+    return found
+
+
+def describe_environment(found: dict[str, str] | None = None) -> str:
+    """``environment()`` as the sentence a report keeps beside its commit.
+
+    Example:
+        >>> describe_environment({"python": "3.11.7", "torch": "2.13.0", "cpu": "x86_64"})
+        'Environment: python 3.11.7, torch 2.13.0; CPU x86_64.'
+    """
+    found = dict(environment() if found is None else found)
+    cpu = found.pop("cpu", "unknown")
+    return "Environment: " + ", ".join(f"{k} {v}" for k, v in found.items()) + f"; CPU {cpu}."
+
+
 def provenance(
     env: str,
     commit: str | None = None,

@@ -36,6 +36,8 @@ from torchrl.checkpoint import Checkpoint, resolve_checkpoint_path
 
 ROOT = Path(__file__).resolve().parents[2]
 RECORDS = Path(__file__).resolve().parent / "fingerprints.json"
+sys.path.insert(0, str(ROOT / "examples"))
+from recipe.study import environment  # noqa: E402
 
 # What every fingerprint shares: the study's seed and threads, a seed phase of 200
 # random steps (the cpu preset's batch of 64 sub-trajectories needs 192 transitions) and
@@ -150,16 +152,35 @@ def read_records(path: Path = RECORDS) -> dict[str, dict]:
     return json.loads(path.read_text()) if path.exists() else {}
 
 
-def mismatch_message(name: str, recorded: dict, sha: str) -> str:
+def mismatch_message(name: str, recorded: dict, sha: str, found: dict | None = None) -> str:
     """What a changed fingerprint means and what to do about it.
+
+    ``found`` is this environment (:func:`recipe.study.environment`); where it differs from the
+    recorded one, the message says so first: the same code in another environment trains
+    other weights (docs/reliability.md), so the records are then not for the code to answer.
 
     Examples:
         >>> recorded = {"sha256": "ab" * 32, "commit": "d1ac208", "date": "2026-12-24",
-        ...             "overrides": ["env=pendulum"]}
+        ...             "overrides": ["env=pendulum"], "environment": {"numpy": "2.2.6"}}
         >>> print(mismatch_message("pendulum-tawm-euler", recorded, "cd" * 32).split(", this")[0])
         Fingerprint 'pendulum-tawm-euler' changed: recorded abababababababab at commit d1ac208 (2026-12-24)
+        >>> print(mismatch_message("p", recorded, "cd" * 32, {"numpy": "2.3.0"}).split(":")[0])
+        The environment differs from the one fingerprint 'p' was recorded in
     """
-    return (
+    recorded_env = recorded.get("environment", {})
+    differs = sorted(
+        f"{k} {recorded_env.get(k, 'absent')} -> {found.get(k, 'absent')}"
+        for k in set(recorded_env) | set(found or {})
+        if found is not None and recorded_env.get(k) != found.get(k)
+    )
+    first = (
+        f"The environment differs from the one fingerprint {name!r} was recorded in: "
+        f"{'; '.join(differs)}. Make the environment the recorded one (the README's commands), "
+        "or, if the new one is to stay, re-record and say so in CHANGELOG.md. "
+        if differs
+        else ""
+    )
+    return first + (
         f"Fingerprint {name!r} changed: recorded {recorded['sha256'][:16]} at commit "
         f"{recorded['commit']} ({recorded['date']}), this checkout gives {sha[:16]}. The recipe's "
         f"behaviour changed (train.py {' '.join(recorded['overrides'])}): records under results/ "
@@ -204,11 +225,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                     "sha256": sha,
                     "commit": _commit(),
                     "date": datetime.date.today().isoformat(),
+                    "environment": environment(),
                 }
             elif name not in records:
                 failed.append(f"Fingerprint {name!r} is not recorded: run --write {name}.")
             elif records[name]["sha256"] != sha:
-                failed.append(mismatch_message(name, records[name], sha))
+                failed.append(mismatch_message(name, records[name], sha, environment()))
     if args.write:
         RECORDS.write_text(json.dumps(records, indent=2, sort_keys=True) + "\n")
     for message in failed:
