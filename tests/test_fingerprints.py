@@ -32,6 +32,9 @@ def test_every_fingerprint_is_recorded():
         f"the entries no longer defined."
     )
     for name, entry in RECORDS.items():
+        assert entry.get("environment", {}).get("torch"), (
+            f"{name} was recorded without its environment: re-record it with --write {name}"
+        )
         defined = {"overrides": [*COMMON, *FINGERPRINTS[name][0]], "sweep": FINGERPRINTS[name][1]}
         for key, value in defined.items():
             assert entry[key] == value, (
