@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+from types import SimpleNamespace
 
 import pytest
 import torch
@@ -583,7 +584,9 @@ def test_make_model_passes_only_the_options_a_config_sets(monkeypatch):
     from recipe.config import compose_config
 
     calls = []
-    monkeypatch.setattr(models, "make_tawm", lambda env, **kwargs: calls.append(kwargs))
+    # the parts' planner only receives the training range: a namespace stands in for it
+    built = SimpleNamespace(planner=SimpleNamespace())
+    monkeypatch.setattr(models, "make_tawm", lambda env, **kwargs: calls.append(kwargs) or built)
     models.make_model(compose_config(["model=tawm-euler-dt-tau", STUDY_CONFIG]), env=None)
     models.make_model(compose_config(["model=baseline"]), env=None)
     tawm, baseline = calls
