@@ -380,7 +380,9 @@ def report(study: Study, rows: list[dict], budgets: str, elapsed: float) -> None
 
 
 def main(argv: list[str] | None = None) -> None:
-    study = plan(parse_args(argv))
+    args = parse_args(argv)
+    defaults = vars(args) == vars(parse_args([]))  # before plan() fills in the seeds
+    study = plan(args)
     study.out.mkdir(parents=True, exist_ok=True)
     study.command = command_line(__file__, argv)
     started = time.perf_counter()
@@ -392,7 +394,7 @@ def main(argv: list[str] | None = None) -> None:
     elapsed = time.perf_counter() - started
     report(study, rows, budgets, elapsed)
     print(f"wrote {study.out}/sweep.csv, sweep.png, sweep.md in {elapsed:.0f} s")
-    if vars(study.args) == vars(parse_args([])):
+    if defaults:
         compare_with_record(study)
 
 

@@ -899,3 +899,28 @@ def test_the_recipes_time_aware_planner_warns_outside_its_training_range():
     far = make_env(cfg, FixedDt(0.5), 0)
     with pytest.warns(UserWarning, match=r"plans at Δt = 0.5 s, outside the model's training"):
         parts.planner(far.reset())
+
+
+def test_the_main_job_compares_its_default_run_with_its_record(tmp_path, monkeypatch, capsys):
+    import main_job
+    from recipe.config import compose_config
+
+    record = tmp_path / "results" / "pendulum" / "main"
+    record.mkdir(parents=True)
+    (record / "sweep.csv").write_text("model,return\nbaseline,-1.5\ntawm,-0.5\n")
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "sweep.csv").write_text("model,return\nbaseline,-1.5\ntawm,-0.5\n")
+    monkeypatch.setattr(main_job, "RECORDS", tmp_path / "results")
+    study = SimpleNamespace(cfg=compose_config([]), out=out)
+    assert main_job.compare_with_record(study) is True
+    assert "same bytes as the committed record results/pendulum/main/sweep.csv" in (
+        capsys.readouterr().out
+    )
+    (out / "sweep.csv").write_text("model,return\nbaseline,-1.5\ntawm,-0.4\n")
+    assert main_job.compare_with_record(study) is False
+    assert "NOT the committed record results/pendulum/main/sweep.csv: 1 of 3 lines differ" in (
+        capsys.readouterr().out
+    )
+    other = SimpleNamespace(cfg=compose_config(["env=pde-wave"]), out=out)
+    assert main_job.compare_with_record(other) is None  # no record of that task's main job
