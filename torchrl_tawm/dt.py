@@ -55,6 +55,21 @@ def log_time(dt: torch.Tensor | float) -> torch.Tensor:
     return (torch.log10(dt) + LOG_TIME_OFFSET).clamp_min(0.0)
 
 
+def is_vmapped(value: torch.Tensor) -> bool:
+    """Whether ``value`` is a tensor batched by :func:`torch.vmap` (seen inside the vmapped function).
+
+    Checks of values (``.item()``, a Python ``if`` on a tensor) cannot run there; the
+    code that vmaps runs them on the stacked tensors first.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_tawm.dt import is_vmapped
+        >>> is_vmapped(torch.ones(2)), bool(torch.vmap(lambda x: torch.tensor(is_vmapped(x)))(torch.ones(2)).all())
+        (False, True)
+    """
+    return isinstance(value, torch.Tensor) and torch._C._functorch.is_batchedtensor(value)
+
+
 def check_dt(dt: torch.Tensor | float, name: str = "dt") -> torch.Tensor:
     """Check that every entry of ``dt`` is a finite, positive number of seconds.
 
@@ -91,7 +106,9 @@ def check_dt(dt: torch.Tensor | float, name: str = "dt") -> torch.Tensor:
     dt = torch.as_tensor(dt)
     if not dt.is_floating_point():
         dt = dt.to(torch.get_default_dtype())
-    if dt.numel() == 0:
+    # under torch.vmap a value check cannot run (``.item()``): the caller that vmaps
+    # (StackedTAWM) checks the stacked values before it
+    if dt.numel() == 0 or is_vmapped(dt):
         return dt
     low, high = torch.aminmax(dt)  # NaN propagates to both; one kernel on the common path
     if not (low.item() > 0 and high.item() < math.inf):

@@ -24,7 +24,7 @@ from tensordict import TensorDictBase
 from torchrl.modules import MLP
 from torchrl.modules.models.tdmpc2 import SimplicialNormalization
 
-from torchrl_tawm.dt import log_time
+from torchrl_tawm.dt import is_vmapped, log_time
 
 __all__ = [
     "DT_ENCODINGS",
@@ -169,7 +169,8 @@ def mish(input: torch.Tensor) -> torch.Tensor:
         >>> torch.allclose(mish(x), torch.nn.functional.mish(x), rtol=1e-6, atol=1e-7)
         True
     """
-    if input.device.type != "cpu" or input.numel() < _MISH_MIN_NUMEL:
+    # under vmap the closed form's in-place kernels cannot run: torch's kernel does
+    if input.device.type != "cpu" or input.numel() < _MISH_MIN_NUMEL or is_vmapped(input):
         return F.mish(input)
     if torch.is_grad_enabled() and input.requires_grad:
         return _ClosedFormMish.apply(input)

@@ -15,7 +15,7 @@ from torchrl.objectives import TdMpc2Loss
 
 from torchrl_tawm._dispatch import call_module, call_world_model, missing_dt_error, with_dt
 from torchrl_tawm._upstream import next_key, q_templates
-from torchrl_tawm.dt import check_dt, check_positive_int, check_seconds
+from torchrl_tawm.dt import check_dt, check_positive_int, check_seconds, is_vmapped
 
 __all__ = ["TAWMLoss", "resolve_discount", "tdmpc2_discount"]
 
@@ -209,7 +209,9 @@ class TAWMLoss(TdMpc2Loss):
         for key in (keys.observation, keys.reward):
             for candidate in (key, next_key(key)):
                 value = sample.get(candidate, None)
-                if value is not None and not torch.isfinite(value).all():
+                if value is None or is_vmapped(value):  # StackedTAWM checks before vmap
+                    continue
+                if not torch.isfinite(value).all():
                     raise ValueError(
                         f"The sample's {candidate!r} holds non-finite values (NaN or inf): "
                         f"{int((~torch.isfinite(value)).sum())} of {value.numel()}. Check the "
@@ -286,7 +288,7 @@ class TAWMLoss(TdMpc2Loss):
                 f"got {list(latency.shape)}."
             )
         latency = latency.to(dt.dtype)
-        if not ((latency > 0) & (latency < dt)).all():
+        if not is_vmapped(latency) and not ((latency > 0) & (latency < dt)).all():
             raise ValueError(
                 f"{keys.latency!r} must lie in (0, Δt) for every transition: the action in force "
                 "runs for part of the interval, the new action for the rest."
@@ -367,7 +369,8 @@ class TAWMLoss(TdMpc2Loss):
         )
         discount = self._transition_discount(dt)
         target = reward + discount * (1 - terminated.to(reward.dtype)) * next_value
-        if not torch.isfinite(target).all():
+        # under vmap StackedTAWM checks each seed's losses instead
+        if not is_vmapped(target) and not torch.isfinite(target).all():
             raise FloatingPointError(
                 "The value targets hold NaN or inf although the sample is finite: the target Q "
                 "or the policy prior produce non-finite values, so their weights do (a damaged "
