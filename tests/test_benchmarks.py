@@ -35,6 +35,13 @@ def test_bench_model():
     assert "plan, 1 env" in out or "plan" in out
 
 
+def test_bench_batched():
+    out = bench(
+        "bench_batched.py", "--ks", "1", "2", "--reps", "1", "--updates", "1", "--preset", "tiny"
+    )
+    assert "stacked/solo" in out and "load average" in out
+
+
 def test_bench_collectors():
     out = bench(
         "bench_collectors.py", "--steps", "4", "--pde-steps", "2", "--rounds", "1",

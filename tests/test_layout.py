@@ -32,6 +32,8 @@ ALLOWED = {
     "report": {"dt", "records", "claims", "stats"},
     "episodes": set(),
 }
+#: batched stacks what builders makes
+ALLOWED["batched"] = ALLOWED["builders"] | {"builders"}
 #: evaluation sits on top of the core (but runs any environment it is given)
 ALLOWED["evaluation"] = set(ALLOWED) - {"envs"}
 

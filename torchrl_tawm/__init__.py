@@ -21,6 +21,7 @@ from torchrl_tawm.adapters import (
     register_family,
     unregister_family,
 )
+from torchrl_tawm.batched import StackedTAWM
 from torchrl_tawm.builders import (
     PRESETS,
     TAWMConfig,
@@ -96,6 +97,7 @@ __all__ = [
     "make_tawm",
     "TAWMParts",
     "TAWMConfig",
+    "StackedTAWM",
     "PRESETS",
     "make_q_ensemble",
     "make_policy_prior",
