@@ -25,8 +25,6 @@ from types import SimpleNamespace
 
 import torch
 from torchrl.collectors import Collector
-from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
-from torchrl.data.replay_buffers.samplers import SliceSampler
 from torchrl.envs import (
     ActionScaling,
     Compose,
@@ -223,17 +221,9 @@ def main(argv: list[str] | None = None) -> None:
     )
     # Each update learns from the preset's batch_size sub-trajectories of horizon transitions
     # (horizon + 1 observations: each transition holds its "next"), cut along the collector's
-    # trajectory ids. TD-MPC2 keeps every transition of the run.
-    replay_buffer = TensorDictReplayBuffer(
-        storage=LazyTensorStorage(args.steps),
-        sampler=SliceSampler(
-            slice_len=loss.horizon,
-            traj_key=("collector", "traj_ids"),
-            strict_length=True,
-            output_layout="batch_time",
-        ),
-        batch_size=parts.config["batch_size"] * loss.horizon,
-    )
+    # trajectory ids. TD-MPC2 keeps every transition of the run. parts.replay_buffer is TorchRL's
+    # TensorDictReplayBuffer with a SliceSampler of loss.horizon transitions, batch-major.
+    replay_buffer = parts.replay_buffer(args.steps)
     # TorchRL's TD-MPC2 update: the model and the online Qs, then the policy prior on the
     # latents of that update, then the target Qs (Polyak, τ = 0.01). TD-MPC2's optimizers: Adam,
     # lr 3e-4, the encoder's lr x 0.3. The stepper reads the loss and the gradient clipping

@@ -24,7 +24,7 @@ import torch
 import torch.nn as nn
 from tensordict import NestedKey
 from tensordict.nn import TensorDictModule
-from torchrl.data import Bounded
+from torchrl.data import Bounded, LazyTensorStorage, SliceSampler, TensorDictReplayBuffer
 from torchrl.modules import TdMpc2Planner
 from torchrl.modules.models.tdmpc2 import TdMpc2QEnsemble
 from torchrl.objectives import TdMpc2Loss
@@ -451,6 +451,42 @@ class TAWMParts:
         )
         actor = torch.optim.Adam(actor_parameters, lr=lr, eps=1e-5, fused=fused or None)
         return model, actor
+
+    def replay_buffer(
+        self,
+        size: int,
+        batch_size: int | None = None,
+        *,
+        traj_key: NestedKey = ("collector", "traj_ids"),
+        device: torch.device | str | None = None,
+    ) -> TensorDictReplayBuffer:
+        """The replay buffer the loss learns from: sub-trajectories of ``horizon`` transitions.
+
+        A :class:`~torchrl.data.TensorDictReplayBuffer` of ``size`` transitions whose
+        :class:`~torchrl.data.SliceSampler` cuts ``batch_size`` sub-trajectories (the
+        preset's by default) of ``loss.horizon`` transitions, ``horizon + 1`` observations with
+        each transition's ``"next"``, along the collector's trajectory ids, batch-major
+        (``[batch_size, horizon]``), as :class:`~torchrl.objectives.TdMpc2Loss` reads them.
+
+        Examples:
+            >>> from torchrl.envs import GymEnv, TransformedEnv, ActionScaling, Compose
+            >>> from torchrl_tawm import LogUniformDt, VariableDtTransform, make_tawm
+            >>> env = TransformedEnv(GymEnv("Pendulum-v1"), Compose(
+            ...     VariableDtTransform(LogUniformDt(0.01, 0.2, seed=0)), ActionScaling()))
+            >>> parts = make_tawm(env, preset="tiny")
+            >>> buffer = parts.replay_buffer(1000)
+            >>> buffer.sampler.slice_len == parts.loss.horizon
+            True
+        """
+        horizon = self.loss.horizon
+        return TensorDictReplayBuffer(
+            storage=LazyTensorStorage(int(size), device="cpu" if device is None else device),
+            sampler=SliceSampler(
+                slice_len=horizon, traj_key=traj_key, strict_length=True, output_layout="batch_time"
+            ),
+            batch_size=int(self.config["batch_size"] if batch_size is None else batch_size)
+            * horizon,
+        )
 
 
 def _spec_dims(env: Any, observation_key: Any, dt_key: Any, time_aware: bool) -> tuple[int, int]:

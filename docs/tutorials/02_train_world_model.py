@@ -74,8 +74,6 @@ print(type(planner).__name__, type(loss).__name__, "discount", planner.discount)
 # :class:`~torchrl.data.replay_buffers.samplers.SliceSampler` cuts along the collector's
 # trajectory ids; every transition carries its ``"dt"``.
 from torchrl.collectors import Collector
-from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
-from torchrl.data.replay_buffers.samplers import SliceSampler
 
 total_frames = 300
 collector = Collector(
@@ -86,16 +84,7 @@ collector = Collector(
     init_random_frames=100,
     trust_policy=True,  # the planner's modules are the learner's: no weights to copy
 )
-replay_buffer = TensorDictReplayBuffer(
-    storage=LazyTensorStorage(total_frames),
-    sampler=SliceSampler(
-        slice_len=loss.horizon,
-        traj_key=("collector", "traj_ids"),
-        strict_length=True,
-        output_layout="batch_time",
-    ),
-    batch_size=parts.config["batch_size"] * loss.horizon,
-)
+replay_buffer = parts.replay_buffer(total_frames)
 
 # %%
 # TorchRL's trainer

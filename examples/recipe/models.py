@@ -12,8 +12,7 @@ from typing import TYPE_CHECKING
 
 from omegaconf import DictConfig, OmegaConf
 from torchrl.checkpoint import Checkpoint, CheckpointError
-from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
-from torchrl.data.replay_buffers.samplers import SliceSampler
+from torchrl.data import TensorDictReplayBuffer
 from torchrl.envs import EnvBase
 
 from torchrl_tawm import TAWMConfig, make_tawm, tdmpc2_discount
@@ -68,19 +67,11 @@ def make_replay_buffer(
     The batch holds ``cfg.batch_size`` sub-trajectories, or the preset's batch size if unset;
     the buffer ``size`` transitions (default ``cfg.buffer_size``).
     """
-    horizon = parts.loss.horizon
-    batch_size = cfg.batch_size if cfg.get("batch_size") is not None else parts.config["batch_size"]
-    return TensorDictReplayBuffer(
-        storage=LazyTensorStorage(
-            int(cfg.buffer_size if size is None else size), device=cfg.device
-        ),
-        sampler=SliceSampler(
-            slice_len=horizon,
-            traj_key=("collector", "traj_ids"),
-            strict_length=True,
-            output_layout="batch_time",
-        ),
-        batch_size=int(batch_size) * horizon,
+    batch_size = cfg.batch_size if cfg.get("batch_size") is not None else None
+    return parts.replay_buffer(
+        int(cfg.buffer_size if size is None else size),
+        None if batch_size is None else int(batch_size),
+        device=cfg.device,
     )
 
 
