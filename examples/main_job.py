@@ -1,6 +1,6 @@
 """The main job: TAWM against TD-MPC2 when the control rate changes, on one task.
 
-    python examples/main_job.py                     # Pendulum, ~9 minutes on two idle CPU cores
+    python examples/main_job.py                     # Pendulum, ~8 minutes on two idle CPU cores
     python examples/main_job.py env=pde-wave        # another task: any env config
 
 1. trains each model (a ``model`` config: by default TAWM-Euler and the TD-MPC2
