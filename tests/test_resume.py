@@ -364,8 +364,12 @@ def test_a_killed_and_resumed_run_reaches_the_weights_of_the_run_straight_throug
     checkpoints, seen, steps = run_dir / "checkpoints", set(), []
     for kill in range(kills):
         proc = start_training(run_dir, *task, *(["resume=true"] if kill else []))
-        seen = kill_after_a_new_checkpoint(proc, checkpoints, seen)
-        steps.append(Checkpoint.read_component(resolve_checkpoint_path(checkpoints), "run_state"))
+        before, seen = seen, kill_after_a_new_checkpoint(proc, checkpoints, seen)
+        # the checkpoint the kill waited for: on a fast machine the run may write the next one
+        # (the final one at total_steps, mid-episode) in the moment before the kill lands
+        new = sorted(seen - before)
+        trigger = checkpoints / new[0] if new else resolve_checkpoint_path(checkpoints)
+        steps.append(Checkpoint.read_component(trigger, "run_state"))
     assert len({s["collected_frames"] for s in steps}) == kills  # each kill at another moment
     result = run_train(*task, "resume=true", f"run_dir={run_dir}", cwd=tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]
