@@ -15,8 +15,10 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 STUDIES = EXAMPLES.parent / "studies"
 sys.path.insert(0, str(EXAMPLES))
 sys.path.insert(0, str(STUDIES / "tools"))  # the lab's scripts, imported by their tests
+from recipe.config import config_dir_override  # noqa: E402
+
 #: the Hydra override that finds the lab's study arms (studies/config/model) beside the recipe's
-STUDY_CONFIG = f"hydra.searchpath=[file://{STUDIES / 'config'}]"
+STUDY_CONFIG = config_dir_override(STUDIES / "config")
 
 TINY = [
     "model.preset=tiny",

@@ -43,19 +43,22 @@ def _part(path: Path) -> str:
     return relative.parts[0] if len(relative.parts) > 1 else relative.stem
 
 
-def _imports(path: Path) -> set[str]:
-    """The parts of the package that ``path`` imports (at any depth of the file)."""
+def _imported_names(path: Path) -> set[str]:
+    """The absolute names ``path`` imports at any depth (``recipe``, ``torchrl_tawm._dispatch``)."""
     found = set()
     for node in ast.walk(ast.parse(path.read_text())):
-        names = []
-        if isinstance(node, ast.ImportFrom) and node.module:
-            names = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            found.add(node.module)
+            found.update(f"{node.module}.{a.name}" for a in node.names)
         elif isinstance(node, ast.Import):
-            names = [a.name for a in node.names]
-        for name in names:
-            parts = name.split(".")
-            if parts[0] == "torchrl_tawm" and len(parts) > 1:
-                found.add(parts[1])
+            found.update(a.name for a in node.names)
+    return found
+
+
+def _imports(path: Path) -> set[str]:
+    """The parts of the package that ``path`` imports (at any depth of the file)."""
+    parts = (name.split(".") for name in _imported_names(path))
+    found = {p[1] for p in parts if p[0] == "torchrl_tawm" and len(p) > 1}
     return found & (set(ALLOWED) | {"__init__"})
 
 
@@ -87,28 +90,16 @@ LAB_SCRIPTS = sorted((ROOT / "studies").rglob("*.py"))
 LAB_MODULES = {p.stem for p in (ROOT / "studies" / "tools").glob("*.py")}
 
 
-def _top_imports(path: Path) -> set[str]:
-    """The top-level names ``path`` imports (``recipe``, ``torchrl_tawm._dispatch``'s first two)."""
-    found = set()
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            found.add(node.module)
-            found.update(f"{node.module}.{a.name}" for a in node.names)
-        elif isinstance(node, ast.Import):
-            found.update(a.name for a in node.names)
-    return found
-
-
 @pytest.mark.parametrize("path", MODULES, ids=lambda p: str(p.relative_to(PACKAGE)))
 def test_the_package_imports_neither_recipe_nor_lab(path):
-    wrong = {n for n in _top_imports(path) if n.split(".")[0] in {"recipe"} | LAB_MODULES}
+    wrong = {n for n in _imported_names(path) if n.split(".")[0] in {"recipe"} | LAB_MODULES}
     assert not wrong, f"{path} imports {sorted(wrong)}: the package knows no recipe or study"
 
 
 @pytest.mark.parametrize("path", RECIPE_SCRIPTS, ids=lambda p: str(p.relative_to(ROOT)))
 def test_the_recipe_imports_nothing_of_the_lab(path):
     # package <- recipe <- studies: examples/ is what a user copies, without studies/
-    wrong = {n for n in _top_imports(path) if n.split(".")[0] in LAB_MODULES}
+    wrong = {n for n in _imported_names(path) if n.split(".")[0] in LAB_MODULES}
     assert not wrong, f"{path} imports the lab's {sorted(wrong)}"
 
 
@@ -120,7 +111,7 @@ def test_scripts_use_the_packages_public_modules_only(path):
     # checkpoints reach into TorchRL's); the lab uses public names only
     door = {"_upstream"} if path.is_relative_to(ROOT / "examples") else set()
     private = set()
-    for name in _top_imports(path):
+    for name in _imported_names(path):
         parts = name.split(".")
         if parts[0] == "torchrl_tawm" and len(parts) > 1 and parts[1].startswith("_"):
             if parts[1] not in door and parts[1] != "__init__":

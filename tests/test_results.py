@@ -258,9 +258,10 @@ def test_the_index_of_the_records_is_complete_and_current():
     for study in results_index.study_folders():
         name = str(study.relative_to(ROOT / "results"))
         assert f"| [{name}]({name}/) |" in text
+        row = results_index.row(study)
         for report in results_index.reports(study):
             commit = re.search(r"Commit: `([0-9a-f]{7})", report.read_text()).group(1)
-            assert f"`{commit}`" in results_index.row(study)
+            assert f"`{commit}`" in row
 
 
 def test_the_index_refuses_a_study_without_its_question(tmp_path, monkeypatch):

@@ -67,7 +67,7 @@ def make_replay_buffer(
     The batch holds ``cfg.batch_size`` sub-trajectories, or the preset's batch size if unset;
     the buffer ``size`` transitions (default ``cfg.buffer_size``).
     """
-    batch_size = cfg.batch_size if cfg.get("batch_size") is not None else None
+    batch_size = cfg.get("batch_size")
     return parts.replay_buffer(
         int(cfg.buffer_size if size is None else size),
         None if batch_size is None else int(batch_size),
