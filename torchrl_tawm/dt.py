@@ -154,6 +154,31 @@ def episode_steps(
     return steps
 
 
+def check_real(name: str, value: float, expected: str) -> float:
+    """``value`` as a float, refused unless it is a real number (``bool`` and strings included).
+
+    ``float()`` would take ``"0.1"`` and ``True``: a setting read from text or a flag passed
+    in the wrong place would run as a number.
+
+    Raises:
+        TypeError: naming the argument, the value and its type, and ``expected``.
+
+    Examples:
+        >>> from torchrl_tawm.dt import check_real
+        >>> check_real("jitter", 0.1, "the relative spread of Δt")
+        0.1
+        >>> check_real("jitter", "0.1", "the relative spread of Δt")
+        Traceback (most recent call last):
+            ...
+        TypeError: jitter must be a real number (the relative spread of Δt), got '0.1' (str).
+    """
+    if isinstance(value, bool) or not isinstance(value, Real):
+        raise TypeError(
+            f"{name} must be a real number ({expected}), got {value!r} ({type(value).__name__})."
+        )
+    return float(value)
+
+
 def check_seconds(name: str, value: float) -> float:
     """A scalar duration (a Δt bound, a reference Δt) as a float, checked finite and positive.
 

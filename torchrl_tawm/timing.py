@@ -21,7 +21,7 @@ import torch
 from tensordict import TensorDictBase
 
 from torchrl_tawm._upstream import base_step, transform_step
-from torchrl_tawm.dt import DT_RTOL, check_dt, check_seconds
+from torchrl_tawm.dt import DT_RTOL, check_dt, check_real, check_seconds
 from torchrl_tawm.samplers import DtSampler, FixedDt
 
 __all__ = [
@@ -31,33 +31,7 @@ __all__ = [
     "check_jitter",
     "check_initial_action",
     "check_latency",
-    "check_real",
 ]
-
-
-def check_real(name: str, value: float, expected: str) -> float:
-    """``value`` as a float, refused unless it is a real number (``bool`` and strings included).
-
-    ``float()`` would take ``"0.1"`` and ``True``: a setting read from text or a flag passed
-    in the wrong place would run as a number.
-
-    Raises:
-        TypeError: naming the argument, the value and its type, and ``expected``.
-
-    Examples:
-        >>> from torchrl_tawm.timing import check_real
-        >>> check_real("jitter", 0.1, "the relative spread of Δt")
-        0.1
-        >>> check_real("jitter", "0.1", "the relative spread of Δt")
-        Traceback (most recent call last):
-            ...
-        TypeError: jitter must be a real number (the relative spread of Δt), got '0.1' (str).
-    """
-    if isinstance(value, bool) or not isinstance(value, Real):
-        raise TypeError(
-            f"{name} must be a real number ({expected}), got {value!r} ({type(value).__name__})."
-        )
-    return float(value)
 
 
 def check_jitter(

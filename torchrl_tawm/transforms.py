@@ -11,7 +11,7 @@ from torchrl.envs import Transform
 
 from torchrl_tawm.adapters import DtAdapter, check_adapter_name, make_adapter
 from torchrl_tawm.clocks import EpisodeClocks
-from torchrl_tawm.dt import check_dt, check_positive_int
+from torchrl_tawm.dt import check_dt, check_positive_int, check_real
 from torchrl_tawm.samplers import DtSampler, FixedDt, check_balanced_draws
 from torchrl_tawm.timing import (
     JitterDraws,
@@ -20,7 +20,6 @@ from torchrl_tawm.timing import (
     check_initial_action,
     check_jitter,
     check_latency,
-    check_real,
 )
 
 __all__ = ["VariableDtTransform"]
