@@ -11,6 +11,9 @@ defaults:
   - _self_
 
 seed: 0
+# a list trains those seeds in this process, lockstep, with one stacked update (each seed the
+# run seed=s would be, in its own run_dir: docs/batched-seeds.md); null trains `seed` alone
+seeds: null
 # The protocol's two sets (docs/results.md, "How a claim is judged"). Settings are chosen on the
 # development training seeds and initial states; a headline study trains fresh seeds (the first
 # n of test_seeds) and is evaluated once on the test initial states, used for nothing else.

@@ -150,6 +150,34 @@ class TrainingRun:
         self.progress = ProgressBar(cfg.total_steps, self.run_state, str(cfg.model.name))
         self.trainer: TdMpc2Trainer | None = None
 
+    def make_collector(self):
+        """The collector for the steps still to run; on resume, the episodes and random state go on.
+
+        Its construction resets the environments and draws random numbers that the run
+        straight through drew before the checkpoint: the saved ones are loaded back into
+        it (:class:`~recipe.resume.CollectorStates`) and the saved random state after it.
+        """
+        cfg = self.cfg
+        collected, total = int(self.run_state["collected_frames"]), int(cfg.total_steps)
+        collector = make_collector(
+            cfg,
+            self.env,
+            self.planner,
+            frames_per_batch=self.frames_per_batch,
+            total_frames=total - collected,
+            init_random_frames=max(0, int(cfg.seed_steps) - collected),
+        )
+        self.environments.collector = collector
+        if self._restored_rng is not None:
+            if not self.environments.apply():
+                print(
+                    f"Resuming from {self.resume_path}: a simulator's state could not be saved "
+                    "(recipe.resume), so the episodes in progress restart and the run will not be "
+                    "bit-identical to one run straight through."
+                )
+            self.rng.load_state_dict(self._restored_rng)
+        return collector
+
     def make_trainer(self) -> TdMpc2Trainer:
         """The collector and TorchRL's ``TdMpc2Trainer`` for the steps still to run.
 
@@ -165,25 +193,7 @@ class TrainingRun:
         """
         cfg = self.cfg
         collected, total = int(self.run_state["collected_frames"]), int(cfg.total_steps)
-        collector = make_collector(
-            cfg,
-            self.env,
-            self.planner,
-            frames_per_batch=self.frames_per_batch,
-            total_frames=total - collected,
-            init_random_frames=max(0, int(cfg.seed_steps) - collected),
-        )
-        self.environments.collector = collector
-        if self._restored_rng is not None:
-            # the collector's construction reset its environments and drew random numbers that
-            # the run straight through drew before the checkpoint: continue the saved ones
-            if not self.environments.apply():
-                print(
-                    f"Resuming from {self.resume_path}: a simulator's state could not be saved "
-                    "(recipe.resume), so the episodes in progress restart and the run will not be "
-                    "bit-identical to one run straight through."
-                )
-            self.rng.load_state_dict(self._restored_rng)
+        collector = self.make_collector()
         trainer = TdMpc2Trainer(
             collector=collector,
             total_frames=total,
@@ -238,10 +248,16 @@ class TrainingRun:
     # The trainer's hooks of the run itself, in the order the trainer runs them.
 
     def _schedule_updates(self, batch: TensorDictBase) -> TensorDictBase:
-        """``batch_process`` (after the trainer's replay-buffer extend): this batch's updates.
+        """``batch_process`` (after the trainer's replay-buffer extend): this batch's updates."""
+        self.trainer.optim_steps_per_batch = self.updates_due(batch)
+        return batch
 
-        No updates before ``seed_steps`` or while the buffer cannot serve a full
-        batch; then ``updates_per_step`` per collected step, plus ``seed_updates`` once.
+    def updates_due(self, batch: TensorDictBase) -> int:
+        """Count ``batch``'s steps as collected; the number of updates they call for.
+
+        No updates before ``seed_steps`` or while the buffer (already extended with
+        ``batch``) cannot serve a full batch; then ``updates_per_step`` per collected step,
+        plus ``seed_updates`` once.
         """
         cfg, run_state = self.cfg, self.run_state
         collected = int(run_state["collected_frames"]) + batch.numel()
@@ -251,9 +267,8 @@ class TrainingRun:
             if not run_state["seed_burst_done"]:
                 updates += int(cfg.seed_updates)
                 run_state["seed_burst_done"] = True
-        self.trainer.optim_steps_per_batch = updates
         run_state["collected_frames"] = collected
-        return batch
+        return updates
 
     def _record_episodes(self, batch: TensorDictBase) -> None:
         """``pre_steps_log``: count the episodes that ended in ``batch``; log the last one."""

@@ -1,0 +1,147 @@
+"""seeds=[...]: K seeds' runs in one process, each its solo run but for the batched kernels' rounding."""
+
+import shutil
+
+import numpy as np
+import pytest
+import torch
+from helpers import compose_cfg, run_train
+from omegaconf import OmegaConf
+from torchrl.checkpoint import Checkpoint, resolve_checkpoint_path
+
+SEEDS = [0, 1]
+
+
+def _seeds_run(tmp_path, *overrides, name="batched"):
+    from recipe.seeds import SeedsRun
+
+    run_dir = f"run_dir={tmp_path / name}" + "-s${seed}"
+    return SeedsRun(compose_cfg(f"seeds={SEEDS}", run_dir, *overrides))
+
+
+def _solo_run(tmp_path, seed, *overrides):
+    from recipe.training import TrainingRun
+
+    return TrainingRun(
+        compose_cfg(f"seed={seed}", f"run_dir={tmp_path / 'solo'}-s{seed}", *overrides)
+    )
+
+
+def _final(run_dir):
+    final = resolve_checkpoint_path(run_dir / "checkpoints")
+    return {
+        name: Checkpoint.read_component(final, name)
+        for name in ("loss_module", "run_state", "rng", "environments")
+    }
+
+
+def _transitions(buffer):
+    return buffer[: len(buffer)].to_dict()
+
+
+def _flat(state, prefix=""):
+    """The tensors of a nested state, by dotted name."""
+    if isinstance(state, np.ndarray):
+        state = torch.from_numpy(state)
+    if isinstance(state, torch.Tensor):
+        return {prefix: state}
+    if isinstance(state, dict):
+        items = state.items()
+    elif isinstance(state, (list, tuple)):
+        items = enumerate(state)
+    else:
+        return {prefix: state}
+    found = {}
+    for key, value in items:
+        found.update(_flat(value, f"{prefix}.{key}" if prefix else str(key)))
+    return found
+
+
+def _assert_equal(a, b, what):
+    a, b = _flat(a), _flat(b)
+    assert a.keys() == b.keys(), what
+    differ = [
+        k
+        for k in a
+        if (torch.is_tensor(a[k]) and not torch.equal(a[k], b[k]))
+        or (not torch.is_tensor(a[k]) and a[k] != b[k])
+    ]
+    assert differ == [], f"{what}: {len(differ)} of {len(a)} entries differ: {differ[:5]}"
+
+
+def test_each_seed_draws_what_its_solo_run_draws_and_learns_its_weights(tmp_path):
+    # 50 random seed steps, then the burst of 10 seed updates and one: every draw of the seed
+    # phase and of the 11 updates (replay samples, loss noise) from the seed's own stream
+    settings = ("total_steps=50", "checkpoint.interval=1000")
+    seeds_run = _seeds_run(tmp_path, *settings)
+    seeds_run.run()
+    for index, seed in enumerate(SEEDS):
+        solo_run = _solo_run(tmp_path, seed, *settings)
+        solo_run.run()
+        solo, batched = _final(tmp_path / f"solo-s{seed}"), _final(tmp_path / f"batched-s{seed}")
+        for name in ("run_state", "rng", "environments"):
+            _assert_equal(batched[name], solo[name], f"seed {seed}'s {name}")
+        _assert_equal(
+            _transitions(seeds_run.runs[index].replay_buffer),
+            _transitions(solo_run.replay_buffer),
+            f"seed {seed}'s transitions",
+        )
+        assert batched["run_state"]["updates"] == 11
+        weights_solo, weights = _flat(solo["loss_module"]), _flat(batched["loss_module"])
+        assert weights.keys() == weights_solo.keys()
+        for key, tensor in weights_solo.items():
+            torch.testing.assert_close(weights[key], tensor, rtol=1e-5, atol=1e-6, msg=key)
+
+
+def test_a_stopped_and_resumed_seeds_run_ends_where_the_run_straight_through_does(tmp_path):
+    # 100 steps straight; and 80 steps (checkpoints at 40 and 80) with seed 1's newest
+    # checkpoint lost, as a run stopped between two seeds' writes leaves it, resumed to 100:
+    # both seeds go back to step 40 and end bit for bit where the straight run does
+    common = ("checkpoint.interval=40", "buffer_size=200")
+    straight_run = _seeds_run(tmp_path, "total_steps=100", *common, name="straight")
+    straight_run.run()
+    _seeds_run(tmp_path, "total_steps=80", *common, name="stopped").run()
+    lost = resolve_checkpoint_path(tmp_path / "stopped-s1" / "checkpoints")
+    assert lost.name.endswith("80")
+    shutil.rmtree(lost)
+    resumed = _seeds_run(tmp_path, "total_steps=100", *common, "resume=true", name="stopped")
+    assert resumed.runs[0].run_state["collected_frames"] == 40
+    assert (tmp_path / "stopped-s0" / "checkpoints" / "checkpoint-000000000080.ahead").is_dir()
+    resumed.run()
+    for seed in SEEDS:
+        straight, again = (
+            _final(tmp_path / f"straight-s{seed}"),
+            _final(tmp_path / f"stopped-s{seed}"),
+        )
+        for name, state in straight.items():
+            _assert_equal(again[name], state, f"seed {seed}'s {name}")
+
+
+def test_train_py_trains_the_seeds_into_their_own_run_dirs(tmp_path):
+    result = run_train("seeds=[3,4]", "total_steps=60", "run_dir=runs/s${seed}", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    for seed in (3, 4):
+        final = resolve_checkpoint_path(tmp_path / "runs" / f"s{seed}" / "checkpoints")
+        config = OmegaConf.create(Checkpoint.read_component(final, "config"))
+        assert (config.seed, config.seeds) == (seed, None)  # the solo run's configuration
+        assert Checkpoint.read_component(final, "run_state")["collected_frames"] == 60
+
+
+@pytest.mark.parametrize(
+    "overrides, error, match",
+    [
+        (["seeds=[1,1]"], ValueError, "holds a seed twice"),
+        (["seeds=[]"], ValueError, "non-empty list"),
+        (["seeds=[0,1]", "run_dir=runs/one"], ValueError, r"put \$\{seed\} in it"),
+        (
+            ["seeds=[0,1]", "collector=multi", "collector.workers=2"],
+            ValueError,
+            "single collector",
+        ),
+    ],
+)
+def test_seeds_that_cannot_run_together_are_refused(overrides, error, match):
+    from recipe.seeds import seed_configs
+
+    with pytest.raises(error, match=match):
+        seed_configs(compose_cfg(*overrides))
