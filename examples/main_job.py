@@ -121,6 +121,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     parser.add_argument("--jobs", type=int, default=2, help="processes at a time, one core each")
     parser.add_argument(
+        "--batch-seeds",
+        action="store_true",
+        help="train each variant's seeds in one process (train.py seeds=[...]: one stacked "
+        "update for all, each seed on its own random stream; docs/batched-seeds.md); not with "
+        "--simulated-time, whose seeds train for different step counts",
+    )
+    parser.add_argument(
         "--out", default=None, help="the records' folder (default: runs/<env config>_main/report)"
     )
     parser.add_argument("--runs", default=None, help="default: runs/<env config>_main")
@@ -152,6 +159,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         parser.error("--steps and --simulated-time are two budgets: give one")
     if args.simulated_time is not None and not args.simulated_time > 0:
         parser.error(f"--simulated-time must be positive seconds, got {args.simulated_time}")
+    if args.batch_seeds and args.simulated_time is not None:
+        parser.error(
+            "--batch-seeds trains a variant's seeds in lockstep, and --simulated-time gives each "
+            "seed its own step count: drop one of them"
+        )
     return args
 
 
@@ -247,23 +259,50 @@ def train(study: Study) -> None:
             print(f"[{name}] {n} steps span {args.simulated_time:g} s of simulated time")
     elif args.steps is not None:
         run_steps = {name: [f"total_steps={args.steps}"] for name in study.run_dirs}
-    commands = {
-        name: [
+
+    def command(variant: str, seeds: str, run_dir: str, steps: list[str], resume: bool):
+        return [
             sys.executable,
             str(HERE / "train.py"),
             f"model={variant}",
             f"model.name={variant}",
-            f"seed={name.rsplit('seed', 1)[1]}",
+            seeds,
             f"run_dir={run_dir}",
-            *run_steps.get(name, []),
+            *steps,
             "threads=1",
             *([] if args.preset is None else [f"model.preset={args.preset}"]),
-            *(["resume=true"] if args.resume and has_checkpoints(run_dir) else []),
+            *(["resume=true"] if resume else []),
             *args.overrides,
         ]
-        for name, (variant, run_dir) in study.run_dirs.items()
-        if name not in study.committed
-    }
+
+    to_train = {n: r for n, r in study.run_dirs.items() if n not in study.committed}
+    if not args.batch_seeds:
+        commands = {
+            name: command(
+                variant,
+                f"seed={name.rsplit('seed', 1)[1]}",
+                str(run_dir),
+                run_steps.get(name, []),
+                args.resume and has_checkpoints(run_dir),
+            )
+            for name, (variant, run_dir) in to_train.items()
+        }
+    else:
+        # one process per variant and state (resumed or new): seeds=[...] resumes all or none
+        groups: dict[tuple[str, bool], list[str]] = {}
+        for name, (variant, run_dir) in to_train.items():
+            resume = args.resume and has_checkpoints(run_dir)
+            groups.setdefault((variant, resume), []).append(name.rsplit("seed", 1)[1])
+        commands = {
+            f"{variant}-seeds{'-'.join(seeds)}": command(
+                variant,
+                f"seeds=[{','.join(seeds)}]",
+                str(study.runs / variant) + "-seed${seed}",
+                [f"total_steps={args.steps}"] if args.steps is not None else [],
+                resume,
+            )
+            for (variant, resume), seeds in groups.items()
+        }
     run_pool(commands, study.runs / "logs", args.jobs)
 
 

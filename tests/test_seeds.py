@@ -5,7 +5,13 @@ import shutil
 import numpy as np
 import pytest
 import torch
-from helpers import compose_cfg, run_train
+from helpers import (
+    compose_cfg,
+    kill_after_a_new_checkpoint,
+    run_main_job,
+    run_train,
+    start_training,
+)
 from omegaconf import OmegaConf
 from torchrl.checkpoint import Checkpoint, resolve_checkpoint_path
 
@@ -145,3 +151,46 @@ def test_seeds_that_cannot_run_together_are_refused(overrides, error, match):
 
     with pytest.raises(error, match=match):
         seed_configs(compose_cfg(*overrides))
+
+
+def test_main_job_batch_seeds_trains_each_variant_in_one_process(tmp_path):
+    import csv
+
+    result = run_main_job(
+        "--batch-seeds", "--seeds", "0", "1",
+        "--steps", "100", "--preset", "tiny", "--episodes", "1",
+        "--out", str(tmp_path / "out"), "--runs", str(tmp_path / "runs"),
+        "seed_steps=50", "seed_updates=10", "batch_size=16", "env.episode_time=1.0",
+        "progress=false",
+        cwd=tmp_path,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-3000:]
+    logs = sorted(p.name for p in (tmp_path / "runs" / "logs").glob("*.log"))
+    training = [name for name in logs if not name.startswith("sweep-")]
+    assert training == ["baseline-seeds0-1.log", "tawm-euler-seeds0-1.log"]
+    with (tmp_path / "out" / "coverage" / "budgets.csv").open() as file:
+        budgets = {r["run"]: r["steps"] for r in csv.DictReader(file)}
+    assert budgets == {f"{m}-seed{s}": "100" for m in ("baseline", "tawm-euler") for s in (0, 1)}
+    assert "--batch-seeds" in (tmp_path / "out" / "sweep.md").read_text()
+
+
+def test_main_job_refuses_batch_seeds_with_a_simulated_time_budget(tmp_path):
+    result = run_main_job("--batch-seeds", "--simulated-time", "9", cwd=tmp_path)
+    assert result.returncode == 2 and "drop one of them" in result.stderr
+
+
+def test_a_killed_seeds_run_resumed_ends_bit_for_bit_where_the_run_straight_through_does(
+    tmp_path,
+):
+    settings = ("seeds=[0,1]", "total_steps=200", "checkpoint.interval=60", "buffer_size=200")
+    straight = run_train(*settings, "run_dir=straight-s${seed}", cwd=tmp_path)
+    assert straight.returncode == 0, straight.stderr[-3000:]
+    killed = tmp_path / "killed-s${seed}"
+    proc = start_training(killed, *settings)
+    kill_after_a_new_checkpoint(proc, tmp_path / "killed-s0" / "checkpoints", set())
+    result = run_train(*settings, f"run_dir={killed}", "resume=true", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    for seed in SEEDS:
+        a, b = _final(tmp_path / f"straight-s{seed}"), _final(tmp_path / f"killed-s{seed}")
+        for name, state in a.items():
+            _assert_equal(b[name], state, f"seed {seed}'s {name}")

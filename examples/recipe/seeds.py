@@ -333,7 +333,9 @@ class SeedsRun:
             with StopOnSignal(on_request=self._on_signal):
                 while step < total and self.stop_signal is None:
                     batches = self._collect(iterators)
-                    counts = {run.updates_due(batch) for run, batch in zip(runs, batches)}
+                    counts = {
+                        run.updates_due(batch) for run, batch in zip(runs, batches, strict=True)
+                    }
                     if len(counts) != 1:  # the seeds' buffers hold equally many transitions
                         raise RuntimeError(f"The seeds call for different updates: {counts}.")
                     self._update(counts.pop(), batches)
