@@ -1,0 +1,30 @@
+#!/bin/bash
+# Asks: Do 5 seeds trained in one process (train.py seeds=[...]) give the sweep their solo runs give?
+# Design, committed before the first run (issue 42). A development study: it tests the
+# batching, not TAWM, and spends no test set (training seeds 0-4, the dev initial states).
+# Arms: TAWM-Euler at the recipe's Pendulum defaults (cpu preset, Δt uniform per episode in
+# [0.01, 0.2] s, 8000 steps and updates), trained two ways on the same seeds: solo (main_job.py,
+# one process per seed, --jobs 1) and batched (main_job.py --batch-seeds: the 5 seeds in one
+# process). Each seed draws the same random numbers either way (tests/test_seeds.py); the two
+# differ only by the rounding of the stacked update's kernels, which thousands of updates
+# amplify, so the runs are not expected to be equal, only alike.
+# Evaluation: the main job's sweep, the 5 evaluation Δt, 10 episodes per seed and Δt from the
+# dev initial states, the same episodes for both arms.
+# The one family of claims (5 claims, Holm over them): at each evaluation Δt, the paired
+# difference batched − solo of a seed's mean time-averaged reward lies within ±0.118 (Pendulum's
+# margin, env config), by two one-sided t tests over the 5 seeds (TOST, 95 %). The report
+# (studies/tools/paired_arms.py) gives the intervals beside the between-seed spread of solo.
+# Budget: 10 runs of 8000 steps, each 1/62.5 of TD-MPC2's 500k steps at the cpu preset.
+# Run from the repository root in the README's environment.
+set -e
+OUT=${OUT:-results/pendulum/batched-vs-solo}
+RUNS=${RUNS:-runs/pendulum_batched_vs_solo}
+start=$(date +%s)
+python examples/main_job.py --variants tawm-euler --seeds 0 1 2 3 4 --episodes 10 --episode-set dev \
+    --jobs 1 --out "$OUT/solo" --runs "$RUNS/solo" --resume
+echo "solo done $(( $(date +%s) - start ))s"
+python examples/main_job.py --variants tawm-euler --seeds 0 1 2 3 4 --episodes 10 --episode-set dev \
+    --batch-seeds --out "$OUT/batched" --runs "$RUNS/batched" --resume
+echo "batched done $(( $(date +%s) - start ))s"
+python studies/tools/paired_arms.py "$OUT/solo/sweep.csv" "$OUT/batched/sweep.csv" \
+    --names solo batched --margin 0.118 --out "$OUT"
