@@ -20,7 +20,6 @@ generator is in generator ``k``'s state (docs/batched-seeds.md).
 from __future__ import annotations
 
 import copy
-import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -67,13 +66,22 @@ _UNHANDLED_RANDOM = frozenset(
 )
 
 
+# in-place ops the loss calls on per-seed tensors (upstream's two-hot encoding, the running
+# value scale) that have no vmap batching rule, and their out-of-place forms
+_OUT_OF_PLACE: dict[Callable, Callable] = {
+    torch.Tensor.scatter_: torch.scatter,
+    torch.Tensor.lerp_: torch.lerp,
+}
+
+
 class _SeedDraws(TorchFunctionMode):
     """Inside the vmapped update: each random draw from seed ``k``'s generator, as a solo update.
 
     ``seed_index`` is the vmapped seed number (a 0-d tensor inside :func:`torch.vmap`);
     a draw makes one tensor per seed from its generator with the per-seed shape and
     picks seed ``k``'s with it. Fresh ``torch.zeros`` are made batched so that upstream's
-    in-place two-hot encoding (``scatter_`` of per-seed values) can run.
+    in-place two-hot encoding (``scatter_`` of per-seed values) can write into them; the
+    in-place ops without a batching rule (:data:`_OUT_OF_PLACE`) run out of place.
     """
 
     def __init__(self, generators: Sequence[torch.Generator], seed_index: torch.Tensor) -> None:
@@ -101,6 +109,11 @@ class _SeedDraws(TorchFunctionMode):
             if out.is_floating_point():
                 out = out + torch.zeros_like(self.seed_index, dtype=out.dtype)
             return out
+        if func in _OUT_OF_PLACE:
+            # no batching rule for these in-place ops: vmap would loop over the seeds, so
+            # compute out of place (the same kernel, the same bits) and write the result back
+            target = args[0]
+            return target.copy_(_OUT_OF_PLACE[func](*args, **kwargs))
         if func in _UNHANDLED_RANDOM:
             raise RuntimeError(
                 f"StackedTAWM.update met the random function {func.__name__} in the loss, which "
@@ -375,11 +388,7 @@ class StackedTAWM:
                     del ensemble.__dict__[group]
 
         seed_index = torch.arange(self.num_seeds)
-        with warnings.catch_warnings():
-            # upstream's two-hot scatter_ and the value scale's lerp_ have no batching rule:
-            # vmap loops over the seeds there, and says so at every call
-            warnings.filterwarnings("ignore", message="There is a performance drop because")
-            return torch.vmap(call, randomness="same")(self.params, self.buffers, value, seed_index)
+        return torch.vmap(call, randomness="same")(self.params, self.buffers, value, seed_index)
 
     def update(self, batch: TensorDictBase) -> TensorDictBase:
         """One TD-MPC2 update of every seed on its sample ``batch[k]`` (``[K, B, horizon]``).
