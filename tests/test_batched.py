@@ -1,5 +1,6 @@
 """StackedTAWM: K seeds' TD-MPC2 updates in one vmapped pass, each seed exactly its own model."""
 
+import warnings
 from types import SimpleNamespace
 
 import pytest
@@ -146,3 +147,14 @@ def test_refuses_a_non_finite_sample():
     batch["next", "reward"][1, 0, 0] = float("nan")
     with pytest.raises(ValueError, match="non-finite"):
         stack().update(batch)
+
+
+def test_no_op_falls_back_to_a_loop_over_the_seeds():
+    # vmap warns where an op has no batching rule and it runs one seed at a time (upstream's
+    # in-place two-hot encoding and value-scale update did): the stack runs none such
+    stacked = stack()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        stacked.update(batches(1)[0])
+    fallbacks = [str(w.message) for w in caught if "performance drop" in str(w.message)]
+    assert not fallbacks, fallbacks
