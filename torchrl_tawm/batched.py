@@ -29,6 +29,7 @@ import torch.nn.functional as F
 from tensordict import TensorDict, TensorDictBase
 from torch.func import functional_call
 from torch.overrides import TorchFunctionMode
+from torch.profiler import record_function
 
 from torchrl_tawm.builders import TAWMParts, make_tawm
 from torchrl_tawm.layers import STACKED_LAYERS
@@ -299,6 +300,7 @@ class StackedTAWM:
             for name in buffer_names
             if ".target_q_params." in name
         ]
+        self._phase_functions: dict[str, Callable] = {}
         self.update_count = 0
 
     @classmethod
@@ -365,6 +367,15 @@ class StackedTAWM:
         return norm
 
     def _vmapped(self, phase: str, value: Any) -> tuple[torch.Tensor, TensorDictBase]:
+        function = self._phase_functions.get(phase)
+        if function is None:
+            function = self._phase_functions[phase] = torch.vmap(
+                self._seed_call(phase), randomness="same"
+            )
+        return function(self.params, self.buffers, value, torch.arange(self.num_seeds))
+
+    def _seed_call(self, phase: str) -> Callable:
+        """Seed ``k``'s ``phase`` of the loss on its tensors: the function that is vmapped."""
         ensemble = self.loss.q_ensemble
 
         def call(params, buffers, value, seed_index):
@@ -387,8 +398,7 @@ class StackedTAWM:
                 for group in q_tensors:
                     del ensemble.__dict__[group]
 
-        seed_index = torch.arange(self.num_seeds)
-        return torch.vmap(call, randomness="same")(self.params, self.buffers, value, seed_index)
+        return call
 
     def update(self, batch: TensorDictBase) -> TensorDictBase:
         """One TD-MPC2 update of every seed on its sample ``batch[k]`` (``[K, B, horizon]``).
@@ -398,21 +408,26 @@ class StackedTAWM:
         self._check_batch(batch)
         for optimizer in (self.optimizer_model, self.optimizer_actor):
             optimizer.zero_grad(set_to_none=True)
-        model_loss, metadata = self._vmapped("model", batch)
-        self._check_losses("model", model_loss)
-        model_loss.sum().backward()  # seeds are independent: each gets its own gradient
-        model_grad_norm = self._clip(self._model_names)
-        self.optimizer_model.step()
-        self.optimizer_model.zero_grad(set_to_none=True)
+        # the labelled regions are what benchmarks/bench_batched.py --profile breaks the time into
+        with record_function("StackedTAWM.model_phase"):
+            model_loss, metadata = self._vmapped("model", batch)
+            self._check_losses("model", model_loss)
+            model_loss.sum().backward()  # seeds are independent: each gets its own gradient
+            model_grad_norm = self._clip(self._model_names)
+        with record_function("StackedTAWM.optimizer"):
+            self.optimizer_model.step()
+            self.optimizer_model.zero_grad(set_to_none=True)
 
-        actor_loss, actor_metadata = self._vmapped("actor", metadata["actor_latents"])
-        self._check_losses("actor", actor_loss)
-        actor_loss.sum().backward()
-        actor_grad_norm = self._clip(self._actor_names)
-        self.optimizer_actor.step()
-        self.optimizer_actor.zero_grad(set_to_none=True)
+        with record_function("StackedTAWM.actor_phase"):
+            actor_loss, actor_metadata = self._vmapped("actor", metadata["actor_latents"])
+            self._check_losses("actor", actor_loss)
+            actor_loss.sum().backward()
+            actor_grad_norm = self._clip(self._actor_names)
+        with record_function("StackedTAWM.optimizer"):
+            self.optimizer_actor.step()
+            self.optimizer_actor.zero_grad(set_to_none=True)
 
-        with torch.no_grad():
+        with torch.no_grad(), record_function("StackedTAWM.targets"):
             for target, source in self._targets:
                 target.lerp_(source, self.target_tau)
         self.update_count += 1
