@@ -20,7 +20,6 @@ generator is in generator ``k``'s state (docs/batched-seeds.md).
 from __future__ import annotations
 
 import copy
-import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -30,6 +29,7 @@ import torch.nn.functional as F
 from tensordict import TensorDict, TensorDictBase
 from torch.func import functional_call
 from torch.overrides import TorchFunctionMode
+from torch.profiler import record_function
 
 from torchrl_tawm.builders import TAWMParts, make_tawm
 from torchrl_tawm.layers import STACKED_LAYERS
@@ -67,13 +67,22 @@ _UNHANDLED_RANDOM = frozenset(
 )
 
 
+# in-place ops the loss calls on per-seed tensors (upstream's two-hot encoding, the running
+# value scale) that have no vmap batching rule, and their out-of-place forms
+_OUT_OF_PLACE: dict[Callable, Callable] = {
+    torch.Tensor.scatter_: torch.scatter,
+    torch.Tensor.lerp_: torch.lerp,
+}
+
+
 class _SeedDraws(TorchFunctionMode):
     """Inside the vmapped update: each random draw from seed ``k``'s generator, as a solo update.
 
     ``seed_index`` is the vmapped seed number (a 0-d tensor inside :func:`torch.vmap`);
     a draw makes one tensor per seed from its generator with the per-seed shape and
     picks seed ``k``'s with it. Fresh ``torch.zeros`` are made batched so that upstream's
-    in-place two-hot encoding (``scatter_`` of per-seed values) can run.
+    in-place two-hot encoding (``scatter_`` of per-seed values) can write into them; the
+    in-place ops without a batching rule (:data:`_OUT_OF_PLACE`) run out of place.
     """
 
     def __init__(self, generators: Sequence[torch.Generator], seed_index: torch.Tensor) -> None:
@@ -101,6 +110,11 @@ class _SeedDraws(TorchFunctionMode):
             if out.is_floating_point():
                 out = out + torch.zeros_like(self.seed_index, dtype=out.dtype)
             return out
+        if func in _OUT_OF_PLACE:
+            # no batching rule for these in-place ops: vmap would loop over the seeds, so
+            # compute out of place (the same kernel, the same bits) and write the result back
+            target = args[0]
+            return target.copy_(_OUT_OF_PLACE[func](*args, **kwargs))
         if func in _UNHANDLED_RANDOM:
             raise RuntimeError(
                 f"StackedTAWM.update met the random function {func.__name__} in the loss, which "
@@ -286,6 +300,7 @@ class StackedTAWM:
             for name in buffer_names
             if ".target_q_params." in name
         ]
+        self._phase_functions: dict[str, Callable] = {}
         self.update_count = 0
 
     @classmethod
@@ -352,6 +367,15 @@ class StackedTAWM:
         return norm
 
     def _vmapped(self, phase: str, value: Any) -> tuple[torch.Tensor, TensorDictBase]:
+        function = self._phase_functions.get(phase)
+        if function is None:
+            function = self._phase_functions[phase] = torch.vmap(
+                self._seed_call(phase), randomness="same"
+            )
+        return function(self.params, self.buffers, value, torch.arange(self.num_seeds))
+
+    def _seed_call(self, phase: str) -> Callable:
+        """Seed ``k``'s ``phase`` of the loss on its tensors: the function that is vmapped."""
         ensemble = self.loss.q_ensemble
 
         def call(params, buffers, value, seed_index):
@@ -374,12 +398,7 @@ class StackedTAWM:
                 for group in q_tensors:
                     del ensemble.__dict__[group]
 
-        seed_index = torch.arange(self.num_seeds)
-        with warnings.catch_warnings():
-            # upstream's two-hot scatter_ and the value scale's lerp_ have no batching rule:
-            # vmap loops over the seeds there, and says so at every call
-            warnings.filterwarnings("ignore", message="There is a performance drop because")
-            return torch.vmap(call, randomness="same")(self.params, self.buffers, value, seed_index)
+        return call
 
     def update(self, batch: TensorDictBase) -> TensorDictBase:
         """One TD-MPC2 update of every seed on its sample ``batch[k]`` (``[K, B, horizon]``).
@@ -389,21 +408,26 @@ class StackedTAWM:
         self._check_batch(batch)
         for optimizer in (self.optimizer_model, self.optimizer_actor):
             optimizer.zero_grad(set_to_none=True)
-        model_loss, metadata = self._vmapped("model", batch)
-        self._check_losses("model", model_loss)
-        model_loss.sum().backward()  # seeds are independent: each gets its own gradient
-        model_grad_norm = self._clip(self._model_names)
-        self.optimizer_model.step()
-        self.optimizer_model.zero_grad(set_to_none=True)
+        # the labelled regions are what benchmarks/bench_batched.py --profile breaks the time into
+        with record_function("StackedTAWM.model_phase"):
+            model_loss, metadata = self._vmapped("model", batch)
+            self._check_losses("model", model_loss)
+            model_loss.sum().backward()  # seeds are independent: each gets its own gradient
+            model_grad_norm = self._clip(self._model_names)
+        with record_function("StackedTAWM.optimizer"):
+            self.optimizer_model.step()
+            self.optimizer_model.zero_grad(set_to_none=True)
 
-        actor_loss, actor_metadata = self._vmapped("actor", metadata["actor_latents"])
-        self._check_losses("actor", actor_loss)
-        actor_loss.sum().backward()
-        actor_grad_norm = self._clip(self._actor_names)
-        self.optimizer_actor.step()
-        self.optimizer_actor.zero_grad(set_to_none=True)
+        with record_function("StackedTAWM.actor_phase"):
+            actor_loss, actor_metadata = self._vmapped("actor", metadata["actor_latents"])
+            self._check_losses("actor", actor_loss)
+            actor_loss.sum().backward()
+            actor_grad_norm = self._clip(self._actor_names)
+        with record_function("StackedTAWM.optimizer"):
+            self.optimizer_actor.step()
+            self.optimizer_actor.zero_grad(set_to_none=True)
 
-        with torch.no_grad():
+        with torch.no_grad(), record_function("StackedTAWM.targets"):
             for target, source in self._targets:
                 target.lerp_(source, self.target_tau)
         self.update_count += 1
