@@ -52,6 +52,7 @@ from torchrl_tawm.samplers import (
     TransitionBalancedDt,
     UniformDt,
 )
+from torchrl_tawm.stacked_planner import StackedPlanner
 from torchrl_tawm.timing import Latency
 from torchrl_tawm.transforms import VariableDtTransform
 from torchrl_tawm.world_model import (
@@ -98,6 +99,7 @@ __all__ = [
     "TAWMParts",
     "TAWMConfig",
     "StackedTAWM",
+    "StackedPlanner",
     "PRESETS",
     "make_q_ensemble",
     "make_policy_prior",

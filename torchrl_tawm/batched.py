@@ -32,6 +32,7 @@ from torch.func import functional_call
 from torch.overrides import TorchFunctionMode
 
 from torchrl_tawm.builders import TAWMParts, make_tawm
+from torchrl_tawm.dt import is_vmapped
 from torchrl_tawm.layers import STACKED_LAYERS
 from torchrl_tawm.world_model import TAWMQEnsemble
 
@@ -72,8 +73,10 @@ class _SeedDraws(TorchFunctionMode):
 
     ``seed_index`` is the vmapped seed number (a 0-d tensor inside :func:`torch.vmap`);
     a draw makes one tensor per seed from its generator with the per-seed shape and
-    picks seed ``k``'s with it. Fresh ``torch.zeros`` are made batched so that upstream's
-    in-place two-hot encoding (``scatter_`` of per-seed values) can run.
+    picks seed ``k``'s with it. Fresh ``torch.zeros`` (and ``torch.empty``) are made batched
+    so that upstream's in-place two-hot encoding (``scatter_`` of per-seed values) and the
+    planner's in-place Gumbel draw (``exponential_``) can run. Also used by
+    :class:`~torchrl_tawm.StackedPlanner` (its ``torch.randn`` with a shape, its Gumbel noise).
     """
 
     def __init__(self, generators: Sequence[torch.Generator], seed_index: torch.Tensor) -> None:
@@ -91,12 +94,25 @@ class _SeedDraws(TorchFunctionMode):
             return self._per_seed(
                 lambda g: torch.randn(x.shape, dtype=x.dtype, device=x.device, generator=g)
             )
+        if func is torch.randn and kwargs.get("generator") is None:
+            # the planner's draws with a shape: torch.randn(shape, dtype=..., device=...)
+            shape = args[0] if len(args) == 1 else args
+            return self._per_seed(lambda g: func(shape, **{**kwargs, "generator": g}))
+        if func is torch.Tensor.exponential_ and is_vmapped(args[0]):
+            # the planner's Gumbel noise: -torch.empty(shape).exponential_().log()
+            x, lambd = args[0], args[1] if len(args) > 1 else kwargs.get("lambd", 1.0)
+            fresh = {"dtype": x.dtype, "device": x.device}
+            return x.copy_(
+                self._per_seed(
+                    lambda g: torch.empty(x.shape, **fresh).exponential_(lambd, generator=g)
+                )
+            )
         if func is torch.randperm:
             n, device = args[0], kwargs.get("device")
             return self._per_seed(lambda g: torch.randperm(n, device=device, generator=g))
         if func is F.dropout:
             return self._dropout(*args, **kwargs)
-        if func is torch.zeros:
+        if func in (torch.zeros, torch.empty):
             out = func(*args, **kwargs)
             if out.is_floating_point():
                 out = out + torch.zeros_like(self.seed_index, dtype=out.dtype)
@@ -104,7 +120,8 @@ class _SeedDraws(TorchFunctionMode):
         if func in _UNHANDLED_RANDOM:
             raise RuntimeError(
                 f"StackedTAWM.update met the random function {func.__name__} in the loss, which "
-                "it does not draw per seed (randn_like, randperm and dropout are): under vmap it "
+                "it does not draw per seed (randn_like, randn, randperm, exponential_ and dropout "
+                "are): under vmap it "
                 "would draw one stream for all seeds. Draw it with randn_like / randperm, or "
                 "extend _SeedDraws."
             )

@@ -22,7 +22,14 @@ from torchrl_tawm._dispatch import (
     with_dt,
 )
 from torchrl_tawm._upstream import next_key, q_templates
-from torchrl_tawm.dt import DT_RTOL, LOG_TIME_OFFSET, check_dt, check_positive_int, check_seconds
+from torchrl_tawm.dt import (
+    DT_RTOL,
+    LOG_TIME_OFFSET,
+    check_dt,
+    check_positive_int,
+    check_seconds,
+    is_vmapped,
+)
 
 __all__ = ["TAWMPlanner"]
 
@@ -740,7 +747,8 @@ class TAWMPlanner(TdMpc2Planner):
                 f"{sorted(tensordict.keys(True, True), key=str)}. Point the planner at the "
                 "observation with planner.set_keys(observation=...)."
             )
-        if not torch.isfinite(observation).all():
+        # under torch.vmap no value check can run: StackedPlanner checks the stacked inputs first
+        if not is_vmapped(observation) and not torch.isfinite(observation).all():
             raise ValueError(
                 f"{self.observation_key!r} holds non-finite values (NaN or inf): "
                 f"{int((~torch.isfinite(observation)).sum())} of {observation.numel()}. A plan "
@@ -753,7 +761,7 @@ class TAWMPlanner(TdMpc2Planner):
         dt = None
         if self.reads_dt:
             dt = self._read_dt(tensordict, batch_shape).reshape(num_envs, 1).to(observation.dtype)
-            if self.train_dt_range is not None:
+            if self.train_dt_range is not None and not is_vmapped(dt):
                 planned = self.plan_dt is not None and self.mpc
                 self._warn_outside_training(dt.clamp_min(self.plan_dt) if planned else dt)
         previous_mean = tensordict.get(self.prev_mean_key, None)
