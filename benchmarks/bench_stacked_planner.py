@@ -17,23 +17,16 @@ import argparse
 import os
 import statistics
 import time
-from types import SimpleNamespace
 
 import torch
+from bench_batched import OBS_DIM, _load, _specs  # Pendulum's sizes, the load average
 from tensordict import TensorDict
-from torchrl.data import Bounded, Composite, Unbounded
 
 from torchrl_tawm import PRESETS, StackedPlanner, make_tawm
 
-OBS_DIM, ACT_DIM = 3, 1  # Pendulum-v1's sizes
 PREV_MEAN = "_tdmpc2_prev_mean"
-
-
-def _specs() -> SimpleNamespace:
-    return SimpleNamespace(
-        observation_spec=Composite(observation=Unbounded(OBS_DIM), dt=Unbounded(1)),
-        full_action_spec=Composite(action=Bounded(-1.0, 1.0, shape=(ACT_DIM,))),
-    )
+HEADER = f"{'K':>3} {'solo seed-plans/s':>18} {'stacked seed-plans/s':>21} {'stacked/solo':>13}"
+ROW = "{:>3} {:>18.1f} {:>21.1f} {:>12.2f}x"
 
 
 def _inputs(k: int, envs: int, generator: torch.Generator) -> TensorDict:
@@ -67,10 +60,6 @@ def _stacked_plans(stacked: StackedPlanner, inputs: list[TensorDict]) -> None:
         prev_mean = stacked(td)["next", PREV_MEAN]
 
 
-def _load() -> str:
-    return " ".join(f"{value:.2f}" for value in os.getloadavg())
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ks", type=int, nargs="+", default=[1, 2, 4, 8, 16])
@@ -80,12 +69,10 @@ def main() -> None:
     parser.add_argument("--preset", default="cpu", choices=sorted(PRESETS))
     args = parser.parse_args()
     torch.set_num_threads(1)
-    print(
-        f"preset {args.preset!r}, Pendulum sizes, {args.envs} env(s) per seed, 1 thread, "
-        f"{args.plans} plans x {args.reps} reps (median); "
-        f"load average at start {_load()} ({os.cpu_count()} CPUs)"
-    )
-    print(f"{'K':>3} {'solo seed-plans/s':>18} {'stacked seed-plans/s':>21} {'stacked/solo':>13}")
+    setup = f"preset {args.preset!r}, Pendulum sizes, {args.envs} env(s) per seed, 1 thread"
+    sizes = f"{args.plans} plans x {args.reps} reps (median)"
+    print(f"{setup}, {sizes}; load average at start {_load()} ({os.cpu_count()} CPUs)")
+    print(HEADER)
     generator = torch.Generator().manual_seed(0)
     for k in args.ks:
         planners = []
@@ -96,19 +83,15 @@ def main() -> None:
         inputs = [_inputs(k, args.envs, generator) for _ in range(args.plans)]
 
         runs = {"solo": (_solo_plans, planners), "stacked": (_stacked_plans, stacked)}
-        for run, planner in runs.values():  # warm-up of both
-            run(planner, inputs)
-        times = {name: [] for name in runs}
-        for _ in range(args.reps):
+        seconds: dict[str, list[float]] = {name: [] for name in runs}
+        for rep in range(args.reps + 1):  # rep 0 warms both up
             for name, (run, planner) in runs.items():
                 start = time.perf_counter()
                 run(planner, inputs)
-                times[name].append(time.perf_counter() - start)
-        rate = {name: k * args.plans / statistics.median(ts) for name, ts in times.items()}
-        print(
-            f"{k:>3} {rate['solo']:>18.1f} {rate['stacked']:>21.1f} "
-            f"{rate['stacked'] / rate['solo']:>12.2f}x"
-        )
+                if rep:
+                    seconds[name].append(time.perf_counter() - start)
+        solo, mine = (k * args.plans / statistics.median(seconds[name]) for name in runs)
+        print(ROW.format(k, solo, mine, mine / solo))
     print(f"load average at end {_load()}")
 
 

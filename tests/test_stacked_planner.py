@@ -1,12 +1,11 @@
 """StackedPlanner: K seeds' MPPI searches in one vmapped pass, each seed planned by its own model."""
 
 import warnings
-from types import SimpleNamespace
 
 import pytest
 import torch
 from tensordict import TensorDict
-from torchrl.data import Bounded, Composite, Unbounded
+from test_batched import specs  # the Pendulum-sized specs, with "dt" when time-aware
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from torchrl_tawm import StackedPlanner, StackedTAWM, make_tawm
@@ -15,16 +14,6 @@ SEEDS = [0, 1, 2]
 E = 4  # environments per seed
 CALLS = 6
 PREV_MEAN = "_tdmpc2_prev_mean"
-
-
-def specs(time_aware: bool) -> SimpleNamespace:
-    observations = {"observation": Unbounded(3)}
-    if time_aware:
-        observations["dt"] = Unbounded(1)
-    return SimpleNamespace(
-        observation_spec=Composite(**observations),
-        full_action_spec=Composite(action=Bounded(-1.0, 1.0, shape=(1,))),
-    )
 
 
 def perturb(module: torch.nn.Module, seed: int, scale: float = 0.1) -> None:

@@ -141,6 +141,21 @@ class _SeedDraws(TorchFunctionMode):
         return input * self._per_seed(mask)
 
 
+def _seed_generators(
+    generators: Sequence[torch.Generator] | None, num_seeds: int, owner: str, what: str
+) -> list[torch.Generator]:
+    """One generator per seed: those given, or copies of the global generator's state now."""
+    if generators is None:
+        state = torch.get_rng_state()
+        return [torch.Generator().set_state(state) for _ in range(num_seeds)]
+    generators = list(generators)
+    if len(generators) != num_seeds:
+        raise ValueError(
+            f"{owner} got {len(generators)} generators for {num_seeds} {what}: pass one per seed."
+        )
+    return generators
+
+
 def _stacked_q_logits(ensemble: nn.Module) -> Callable:
     """TAWMQEnsemble's Q logits (stacked matmuls, one dropout draw over all Qs) for ``ensemble``.
 
@@ -241,16 +256,7 @@ class StackedTAWM:
             raise ValueError("StackedTAWM needs at least one TAWMParts, got none.")
         _same_settings(parts)
         self.num_seeds = len(parts)
-        if generators is None:
-            state = torch.get_rng_state()
-            generators = [torch.Generator().set_state(state) for _ in parts]
-        generators = list(generators)
-        if len(generators) != self.num_seeds:
-            raise ValueError(
-                f"StackedTAWM got {len(generators)} generators for {self.num_seeds} parts: "
-                "pass one per seed."
-            )
-        self.generators = generators
+        self.generators = _seed_generators(generators, self.num_seeds, "StackedTAWM", "parts")
         self.parts = parts
         self.target_tau = float(target_tau)
         self.clip_norm = None if clip_norm is None else float(clip_norm)

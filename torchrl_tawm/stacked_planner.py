@@ -24,7 +24,7 @@ import torch
 from tensordict import NestedKey, TensorDict, TensorDictBase
 from torch.func import functional_call
 
-from torchrl_tawm.batched import StackedTAWM, _SeedDraws, _stacked_q_logits
+from torchrl_tawm.batched import StackedTAWM, _seed_generators, _SeedDraws, _stacked_q_logits
 from torchrl_tawm.dt import check_dt
 from torchrl_tawm.layers import STACKED_LAYERS
 from torchrl_tawm.planner import TAWMPlanner
@@ -123,16 +123,7 @@ class StackedPlanner:
                 )
         _same_settings(planners)
         self.num_seeds = len(planners)
-        if generators is None:
-            state = torch.get_rng_state()
-            generators = [torch.Generator().set_state(state) for _ in planners]
-        generators = list(generators)
-        if len(generators) != self.num_seeds:
-            raise ValueError(
-                f"StackedPlanner got {len(generators)} generators for {self.num_seeds} "
-                "planners: pass one per seed."
-            )
-        self.generators = generators
+        self.generators = _seed_generators(generators, self.num_seeds, "StackedPlanner", "planners")
         self.planners = planners
         # the skeleton the stacked tensors are swapped into; the planners keep their own tensors
         self.planner = copy.deepcopy(planners[0])
