@@ -32,6 +32,7 @@ from torch.overrides import TorchFunctionMode
 from torch.profiler import record_function
 
 from torchrl_tawm.builders import TAWMParts, make_tawm
+from torchrl_tawm.dt import is_vmapped
 from torchrl_tawm.layers import STACKED_LAYERS
 from torchrl_tawm.world_model import TAWMQEnsemble
 
@@ -80,9 +81,11 @@ class _SeedDraws(TorchFunctionMode):
 
     ``seed_index`` is the vmapped seed number (a 0-d tensor inside :func:`torch.vmap`);
     a draw makes one tensor per seed from its generator with the per-seed shape and
-    picks seed ``k``'s with it. Fresh ``torch.zeros`` are made batched so that upstream's
-    in-place two-hot encoding (``scatter_`` of per-seed values) can write into them; the
-    in-place ops without a batching rule (:data:`_OUT_OF_PLACE`) run out of place.
+    picks seed ``k``'s with it. Fresh ``torch.zeros`` (and ``torch.empty``) are made batched
+    so that upstream's in-place two-hot encoding (``scatter_`` of per-seed values) and the
+    planner's in-place Gumbel draw (``exponential_``) can write into them; the in-place ops
+    without a batching rule (:data:`_OUT_OF_PLACE`) run out of place. Also used by
+    :class:`~torchrl_tawm.StackedPlanner` (its ``torch.randn`` with a shape, its Gumbel noise).
     """
 
     def __init__(self, generators: Sequence[torch.Generator], seed_index: torch.Tensor) -> None:
@@ -100,12 +103,25 @@ class _SeedDraws(TorchFunctionMode):
             return self._per_seed(
                 lambda g: torch.randn(x.shape, dtype=x.dtype, device=x.device, generator=g)
             )
+        if func is torch.randn and kwargs.get("generator") is None:
+            # the planner's draws with a shape: torch.randn(shape, dtype=..., device=...)
+            shape = args[0] if len(args) == 1 else args
+            return self._per_seed(lambda g: func(shape, **{**kwargs, "generator": g}))
+        if func is torch.Tensor.exponential_ and is_vmapped(args[0]):
+            # the planner's Gumbel noise: -torch.empty(shape).exponential_().log()
+            x, lambd = args[0], args[1] if len(args) > 1 else kwargs.get("lambd", 1.0)
+            fresh = {"dtype": x.dtype, "device": x.device}
+            return x.copy_(
+                self._per_seed(
+                    lambda g: torch.empty(x.shape, **fresh).exponential_(lambd, generator=g)
+                )
+            )
         if func is torch.randperm:
             n, device = args[0], kwargs.get("device")
             return self._per_seed(lambda g: torch.randperm(n, device=device, generator=g))
         if func is F.dropout:
             return self._dropout(*args, **kwargs)
-        if func is torch.zeros:
+        if func in (torch.zeros, torch.empty):
             out = func(*args, **kwargs)
             if out.is_floating_point():
                 out = out + torch.zeros_like(self.seed_index, dtype=out.dtype)
@@ -118,7 +134,8 @@ class _SeedDraws(TorchFunctionMode):
         if func in _UNHANDLED_RANDOM:
             raise RuntimeError(
                 f"StackedTAWM.update met the random function {func.__name__} in the loss, which "
-                "it does not draw per seed (randn_like, randperm and dropout are): under vmap it "
+                "it does not draw per seed (randn_like, randn, randperm, exponential_ and dropout "
+                "are): under vmap it "
                 "would draw one stream for all seeds. Draw it with randn_like / randperm, or "
                 "extend _SeedDraws."
             )
@@ -136,6 +153,21 @@ class _SeedDraws(TorchFunctionMode):
             return noise.bernoulli_(1 - p, generator=g).div_(1 - p)
 
         return input * self._per_seed(mask)
+
+
+def _seed_generators(
+    generators: Sequence[torch.Generator] | None, num_seeds: int, owner: str, what: str
+) -> list[torch.Generator]:
+    """One generator per seed: those given, or copies of the global generator's state now."""
+    if generators is None:
+        state = torch.get_rng_state()
+        return [torch.Generator().set_state(state) for _ in range(num_seeds)]
+    generators = list(generators)
+    if len(generators) != num_seeds:
+        raise ValueError(
+            f"{owner} got {len(generators)} generators for {num_seeds} {what}: pass one per seed."
+        )
+    return generators
 
 
 def _stacked_q_logits(ensemble: nn.Module) -> Callable:
@@ -238,16 +270,7 @@ class StackedTAWM:
             raise ValueError("StackedTAWM needs at least one TAWMParts, got none.")
         _same_settings(parts)
         self.num_seeds = len(parts)
-        if generators is None:
-            state = torch.get_rng_state()
-            generators = [torch.Generator().set_state(state) for _ in parts]
-        generators = list(generators)
-        if len(generators) != self.num_seeds:
-            raise ValueError(
-                f"StackedTAWM got {len(generators)} generators for {self.num_seeds} parts: "
-                "pass one per seed."
-            )
-        self.generators = generators
+        self.generators = _seed_generators(generators, self.num_seeds, "StackedTAWM", "parts")
         self.parts = parts
         self.target_tau = float(target_tau)
         self.clip_norm = None if clip_norm is None else float(clip_norm)
