@@ -20,11 +20,16 @@ set -e
 OUT=${OUT:-results/pendulum/batched-vs-solo}
 RUNS=${RUNS:-runs/pendulum_batched_vs_solo}
 start=$(date +%s)
+mkdir -p "$(dirname "$RUNS")"
+# the two arms side by side, one core each: their wall times are the speed of batching under
+# the same load (the solo arm's five runs one after the other against one process of five)
 python examples/main_job.py --variants tawm-euler --seeds 0 1 2 3 4 --episodes 10 --episode-set dev \
-    --jobs 1 --out "$OUT/solo" --runs "$RUNS/solo" --resume
-echo "solo done $(( $(date +%s) - start ))s"
+    --jobs 1 --out "$OUT/solo" --runs "$RUNS/solo" --resume > "$RUNS-solo.log" 2>&1 &
+solo=$!
 python examples/main_job.py --variants tawm-euler --seeds 0 1 2 3 4 --episodes 10 --episode-set dev \
-    --batch-seeds --out "$OUT/batched" --runs "$RUNS/batched" --resume
-echo "batched done $(( $(date +%s) - start ))s"
+    --jobs 1 --batch-seeds --out "$OUT/batched" --runs "$RUNS/batched" --resume > "$RUNS-batched.log" 2>&1 &
+batched=$!
+wait $solo && echo "solo done $(( $(date +%s) - start ))s"
+wait $batched && echo "batched done $(( $(date +%s) - start ))s"
 python studies/tools/paired_arms.py "$OUT/solo/sweep.csv" "$OUT/batched/sweep.csv" \
     --names solo batched --margin 0.118 --out "$OUT"
