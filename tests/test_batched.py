@@ -158,3 +158,15 @@ def test_no_op_falls_back_to_a_loop_over_the_seeds():
         stacked.update(batches(1)[0])
     fallbacks = [str(w.message) for w in caught if "performance drop" in str(w.message)]
     assert not fallbacks, fallbacks
+
+
+def test_shared_weights_follow_the_updates_without_a_copy():
+    stacked = stack()
+    parts = stacked.share_weights()
+    for batch in batches(3):
+        stacked.update(batch)
+    for index, part in enumerate(parts):
+        mine = stacked.state_of(index)
+        for name, tensor in state(part).items():
+            assert torch.equal(tensor, mine[name]), name
+            assert tensor.data_ptr() == mine[name].data_ptr(), name

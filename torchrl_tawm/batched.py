@@ -497,3 +497,31 @@ class StackedTAWM:
                 for name, tensor in [*part.loss.named_parameters(), *part.loss.named_buffers()]:
                     tensor.copy_(state[name])
         return self.parts
+
+    def share_weights(self) -> list[TAWMParts]:
+        """Make each :class:`TAWMParts`' weights views of the stack's seed; returns the parts.
+
+        The updates change the stacked tensors in place (Adam, the targets' Polyak step,
+        the value scale), so after this each seed's planner and loss read its current
+        weights with no :meth:`write_back`: a run that plans with the parts between
+        updates copies nothing. The parts' tensors are the stack's from then on (a
+        ``load_state_dict`` into a part writes into the stack).
+
+        Examples:
+            >>> from types import SimpleNamespace
+            >>> from torchrl.data import Bounded, Composite, Unbounded
+            >>> specs = SimpleNamespace(
+            ...     observation_spec=Composite(observation=Unbounded(3), dt=Unbounded(1)),
+            ...     full_action_spec=Composite(action=Bounded(-1.0, 1.0, shape=(1,))))
+            >>> stack = StackedTAWM.from_seeds(specs, [0, 1], preset="tiny")
+            >>> parts = stack.share_weights()
+            >>> name, weight = next(iter(parts[1].loss.named_parameters()))
+            >>> weight.data_ptr() == stack.params[name][1].data_ptr()
+            True
+        """
+        stacked = {**self.params, **self.buffers}
+        with torch.no_grad():
+            for index, part in enumerate(self.parts):
+                for name, tensor in [*part.loss.named_parameters(), *part.loss.named_buffers()]:
+                    tensor.data = stacked[name].data[index]
+        return self.parts

@@ -173,6 +173,7 @@ class SeedsRun:
             target_tau=float(optim.target_tau),
             clip_norm=float(optim.grad_clip),
         )
+        self.stack.share_weights()  # each seed's planner acts with the stack's weights
         self.stack.update_count = updates.pop()
         self._import_optimizer_states()
         self.interval = int(cfg.checkpoint.interval)
@@ -266,7 +267,6 @@ class SeedsRun:
 
     def save(self, step: int) -> None:
         """Every seed's checkpoint at ``step`` (its weights, optimizers, episodes, stream)."""
-        self.stack.write_back()
         self._export_optimizer_states()
         for index, run in enumerate(self.runs):
             with self.stream(index):  # the checkpoint's rng is the seed's own stream
@@ -309,7 +309,6 @@ class SeedsRun:
             for generator, stream in zip(stack.generators, self.streams, strict=True):
                 stream["torch_cpu"] = generator.get_state()
         if metrics is not None:
-            stack.write_back()  # the planners act with the updated weights
             for index, run in enumerate(self.runs):
                 run.run_state["updates"] += count
                 run.stepper.last_metrics = metrics[index]
