@@ -99,6 +99,33 @@ def test_each_seed_draws_what_its_solo_run_draws_and_learns_its_weights(tmp_path
             torch.testing.assert_close(weights[key], tensor, rtol=1e-5, atol=1e-6, msg=key)
 
 
+def test_the_seeds_plan_in_one_search_as_their_solo_planners_do(tmp_path):
+    # 20 planned steps after the seed phase: each seed's planner draws from its own stream in
+    # the one stacked search, so every draw is its solo run's; the actions (and so the data and
+    # the weights) differ from the solo run's only by the batched kernels' rounding
+    settings = ("total_steps=70", "checkpoint.interval=1000")
+    seeds_run = _seeds_run(tmp_path, *settings)
+    assert seeds_run.stacked_planning
+    seeds_run.run()
+    # each collector's construction runs its policy once to see its outputs (the solo run's
+    # does too); every step after the seed phase was planned by the stacked search
+    assert [policy.planned_alone for policy in seeds_run.policies] == [1, 1]
+    for index, seed in enumerate(SEEDS):
+        solo_run = _solo_run(tmp_path, seed, *settings)
+        solo_run.run()
+        solo, batched = _final(tmp_path / f"solo-s{seed}"), _final(tmp_path / f"batched-s{seed}")
+        for name in ("run_state", "rng"):
+            _assert_equal(batched[name], solo[name], f"seed {seed}'s {name}")
+        mine = _flat(_transitions(seeds_run.runs[index].replay_buffer))
+        theirs = _flat(_transitions(solo_run.replay_buffer))
+        assert mine.keys() == theirs.keys()
+        for key, tensor in theirs.items():
+            torch.testing.assert_close(mine[key], tensor, rtol=1e-4, atol=1e-5, msg=key)
+        weights_solo, weights = _flat(solo["loss_module"]), _flat(batched["loss_module"])
+        for key, tensor in weights_solo.items():
+            torch.testing.assert_close(weights[key], tensor, rtol=1e-4, atol=1e-5, msg=key)
+
+
 def test_a_stopped_and_resumed_seeds_run_ends_where_the_run_straight_through_does(tmp_path):
     # 100 steps straight; and 80 steps (checkpoints at 40 and 80) with seed 1's newest
     # checkpoint lost, as a run stopped between two seeds' writes leaves it, resumed to 100:

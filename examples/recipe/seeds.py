@@ -32,9 +32,12 @@ from pathlib import Path
 import torch
 from omegaconf import DictConfig
 from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
 from torchrl.checkpoint import GlobalRNGState, StopOnSignal
+from torchrl.envs.utils import set_exploration_type
 
-from torchrl_tawm import StackedTAWM
+from torchrl_tawm import StackedPlanner, StackedTAWM
+from torchrl_tawm._upstream import collector_carrier
 
 from .checkpoints import checkpoint_dir, checkpoints_in
 from .config import collector_kind
@@ -124,6 +127,32 @@ def align_checkpoints(configs: list[DictConfig]) -> int | None:
     return step
 
 
+class PlannedAction(TensorDictModuleBase):
+    """A seed's policy in a seeds run: the action the stacked search planned for this step.
+
+    Its collector calls it as it would call the seed's planner (same keys). When
+    :attr:`pending` holds the seed's slice of a :class:`~torchrl_tawm.StackedPlanner`
+    output, that is written into the tensordict (and cleared); otherwise the seed's own
+    planner plans, as in its solo run. :attr:`planned_alone` counts those calls.
+    """
+
+    def __init__(self, planner: TensorDictModuleBase) -> None:
+        super().__init__()
+        self.planner = planner
+        self.in_keys, self.out_keys = list(planner.in_keys), list(planner.out_keys)
+        self.pending: TensorDictBase | None = None
+        self.planned_alone = 0
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        pending, self.pending = self.pending, None
+        if pending is None:
+            self.planned_alone += 1
+            return self.planner(tensordict)
+        for key in self.out_keys:
+            tensordict.set(key, pending.get(key))
+        return tensordict
+
+
 class SeedsRun:
     """The runs of ``cfg.seeds``, trained in lockstep with one stacked update per update.
 
@@ -174,6 +203,11 @@ class SeedsRun:
             clip_norm=float(optim.grad_clip),
         )
         self.stack.share_weights()  # each seed's planner acts with the stack's weights
+        # one search for all seeds where each collector batch is one step (one policy call);
+        # else each seed's collector calls its own planner
+        self.planner = StackedPlanner.from_stack(self.stack)
+        self.stacked_planning = all(run.frames_per_batch == 1 for run in self.runs)
+        self.policies = [PlannedAction(run.planner) for run in self.runs]
         self.stack.update_count = updates.pop()
         self._import_optimizer_states()
         self.interval = int(cfg.checkpoint.interval)
@@ -282,6 +316,25 @@ class SeedsRun:
             file=sys.stderr,
         )
 
+    def _plan(self, collectors: list) -> None:
+        """The next action of every seed, in one stacked search, for its collector to take.
+
+        Each seed's search draws from its own stream, as its planner would in its solo run;
+        nothing is planned in the seed phase, where the collectors act at random.
+        """
+        if int(self.runs[0].run_state["collected_frames"]) < int(self.cfg.seed_steps):
+            return
+        keys = self.planner.in_keys
+        td = torch.stack([collector_carrier(c).select(*keys, strict=False) for c in collectors])
+        for generator, stream in zip(self.planner.generators, self.streams, strict=True):
+            generator.set_state(stream["torch_cpu"])
+        with set_exploration_type(collectors[0].exploration_type):
+            planned = self.planner(td)
+        for generator, stream in zip(self.planner.generators, self.streams, strict=True):
+            stream["torch_cpu"] = generator.get_state()
+        for index, policy in enumerate(self.policies):
+            policy.pending = planned[index]
+
     def _collect(self, iterators: list[Iterator[TensorDictBase]]) -> list[TensorDictBase]:
         """One collector batch of every seed, into its buffer; ends the steps it counts."""
         batches = []
@@ -323,7 +376,7 @@ class SeedsRun:
         collectors = []
         for index, run in enumerate(runs):
             with self.stream(index):
-                collectors.append(run.make_collector())
+                collectors.append(run.make_collector(self.policies[index]))
         iterators = [iter(collector) for collector in collectors]
         if cfg.progress:
             self.progress.open()
@@ -331,6 +384,8 @@ class SeedsRun:
         try:
             with StopOnSignal(on_request=self._on_signal):
                 while step < total and self.stop_signal is None:
+                    if self.stacked_planning:
+                        self._plan(collectors)
                     batches = self._collect(iterators)
                     counts = {
                         run.updates_due(batch) for run, batch in zip(runs, batches, strict=True)

@@ -150,8 +150,10 @@ class TrainingRun:
         self.progress = ProgressBar(cfg.total_steps, self.run_state, str(cfg.model.name))
         self.trainer: TdMpc2Trainer | None = None
 
-    def make_collector(self):
+    def make_collector(self, policy=None):
         """The collector for the steps still to run; on resume, the episodes and random state go on.
+
+        It acts with the run's planner, or with ``policy`` (a module with the planner's keys).
 
         Its construction resets the environments and draws random numbers that the run
         straight through drew before the checkpoint: the saved ones are loaded back into
@@ -162,7 +164,7 @@ class TrainingRun:
         collector = make_collector(
             cfg,
             self.env,
-            self.planner,
+            self.planner if policy is None else policy,
             frames_per_batch=self.frames_per_batch,
             total_frames=total - collected,
             init_random_frames=max(0, int(cfg.seed_steps) - collected),
