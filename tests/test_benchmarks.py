@@ -42,6 +42,14 @@ def test_bench_batched():
     assert "stacked/solo" in out and "load average" in out
 
 
+def test_bench_stacked_planner():
+    out = bench(
+        "bench_stacked_planner.py", "--ks", "1", "2", "--reps", "1", "--plans", "1",
+        "--preset", "tiny",
+    )  # fmt: skip
+    assert "stacked/solo" in out and "seed-plans/s" in out
+
+
 def test_bench_collectors():
     out = bench(
         "bench_collectors.py", "--steps", "4", "--pde-steps", "2", "--rounds", "1",

@@ -34,6 +34,8 @@ ALLOWED = {
 }
 #: batched stacks what builders makes
 ALLOWED["batched"] = ALLOWED["builders"] | {"builders"}
+#: the stacked planner plans on what batched stacks
+ALLOWED["stacked_planner"] = ALLOWED["batched"] | {"batched"}
 #: evaluation sits on top of the core (but runs any environment it is given)
 ALLOWED["evaluation"] = set(ALLOWED) - {"envs"}
 
