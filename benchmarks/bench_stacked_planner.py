@@ -19,11 +19,12 @@ import statistics
 import time
 
 import torch
-from bench_batched import OBS_DIM, _load, _specs  # Pendulum's sizes, the load average
+from bench_batched import TASKS, _load, _specs  # the tasks' sizes, the load average
 from tensordict import TensorDict
 
 from torchrl_tawm import PRESETS, StackedPlanner, make_tawm
 
+OBS_DIM, ACT_DIM = TASKS["pendulum"]
 PREV_MEAN = "_tdmpc2_prev_mean"
 HEADER = f"{'K':>3} {'solo seed-plans/s':>18} {'stacked seed-plans/s':>21} {'stacked/solo':>13}"
 ROW = "{:>3} {:>18.1f} {:>21.1f} {:>12.2f}x"
@@ -78,7 +79,7 @@ def main() -> None:
         planners = []
         for seed in range(k):
             torch.manual_seed(seed)
-            planners.append(make_tawm(_specs(), preset=args.preset).planner)
+            planners.append(make_tawm(_specs(OBS_DIM, ACT_DIM), preset=args.preset).planner)
         stacked = StackedPlanner(planners)
         inputs = [_inputs(k, args.envs, generator) for _ in range(args.plans)]
 
