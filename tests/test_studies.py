@@ -316,3 +316,63 @@ def test_latency_model_error_scores_both_ways_on_late_command_data(tmp_path):
     assert one > 0 and two > 0 and one != two
     table = (tmp_path / "out" / "latency_model_error.md").read_text()
     assert "| tawm-euler | 0.5 | two phases |" in table and "Commit:" in table
+
+
+def _sweep_csv(path, values):
+    """A sweep CSV of model m: ``values[(seed, dt)]`` the time-averaged rewards of its episodes."""
+    import csv
+
+    with path.open("w", newline="") as file:
+        writer = csv.DictWriter(
+            file, fieldnames=["model", "seed", "dt", "episode", "time_avg_reward"]
+        )
+        writer.writeheader()
+        for (seed, dt), rewards in values.items():
+            for episode, reward in enumerate(rewards):
+                writer.writerow(
+                    {
+                        "model": "m",
+                        "seed": seed,
+                        "dt": dt,
+                        "episode": episode,
+                        "time_avg_reward": reward,
+                    }
+                )
+
+
+def test_paired_arms_judges_the_seed_paired_difference_within_the_margin(tmp_path):
+    from paired_arms import compare, main
+
+    solo = {(s, dt): [-1.0 - s, -2.0 - s] for s in range(4) for dt in (0.05, 0.1)}
+    # at 0.05 s each seed moves by 0.01 (within 0.1); at 0.1 s by 0.5 on average (not within)
+    batched = {
+        (s, dt): [r + (0.01 * (-1) ** s if dt == 0.05 else 0.5 + 0.05 * s) for r in rewards]
+        for (s, dt), rewards in solo.items()
+    }
+    _sweep_csv(tmp_path / "a.csv", solo)
+    _sweep_csv(tmp_path / "b.csv", batched)
+    rows = {
+        row["dt"]: row
+        for row in compare(tmp_path / "a.csv", tmp_path / "b.csv", "time_avg_reward", 0.1)
+    }
+    assert rows[0.05]["shown"] and not rows[0.1]["shown"]
+    assert rows[0.1]["difference"] == pytest.approx(0.575)
+    assert rows[0.05]["seeds"] == 4
+    main(
+        [
+            str(tmp_path / "a.csv"),
+            str(tmp_path / "b.csv"),
+            "--margin",
+            "0.1",
+            "--out",
+            str(tmp_path / "out"),
+        ]
+    )
+    report = (tmp_path / "out" / "paired.md").read_text()
+    assert "1 of 2 claims shown" in report and (tmp_path / "out" / "paired.png").stat().st_size > 0
+    # sweeps of other seeds are not paired
+    _sweep_csv(tmp_path / "c.csv", {(s + 1, dt): r for (s, dt), r in solo.items()})
+    with pytest.raises(ValueError, match="other seeds or episodes"):
+        compare(tmp_path / "a.csv", tmp_path / "c.csv", "time_avg_reward", 0.1)
+    with pytest.raises(ValueError, match="margin must be positive"):
+        compare(tmp_path / "a.csv", tmp_path / "b.csv", "time_avg_reward", 0.0)
