@@ -212,6 +212,28 @@ def test_mish_closed_form_over_chunks_matches_torch():
         torch.testing.assert_close(mish(x), y.detach(), rtol=0, atol=0)
 
 
+def test_mish_closed_form_runs_on_the_whole_stack_under_vmap():
+    from torchrl_tawm.layers import mish
+
+    torch.manual_seed(0)
+    # K = 3 seeds' activations, each above the closed form's size (the stacked update's case)
+    x = (torch.randn(3, 64, 256, dtype=torch.float64) * 10).requires_grad_()
+    saved = []
+    with torch.autograd.graph.saved_tensors_hooks(lambda t: saved.append(t) or t, lambda t: t):
+        y = torch.vmap(mish)(x)
+    torch.testing.assert_close(y, torch.nn.functional.mish(x), rtol=1e-12, atol=1e-15)
+    # one closed-form call on the whole stack kept the derivative (torch's kernel keeps x)
+    (slope,) = torch.autograd.grad(torch.nn.functional.mish(x).sum(), x)
+    assert len(saved) == 1 and saved[0].shape == x.shape
+    torch.testing.assert_close(saved[0], slope, rtol=1e-10, atol=1e-12)
+    grad = torch.randn_like(y)
+    (ours,) = torch.autograd.grad(y, x, grad)
+    (theirs,) = torch.autograd.grad(torch.nn.functional.mish(x), x, grad)
+    torch.testing.assert_close(ours, theirs, rtol=1e-10, atol=1e-12)
+    with torch.no_grad():
+        torch.testing.assert_close(torch.vmap(mish)(x), y.detach(), rtol=0, atol=0)
+
+
 def test_simnorm_matches_upstream():
     from torchrl.modules.models.tdmpc2 import SimplicialNormalization
 

@@ -117,6 +117,25 @@ def _mish_into(input: torch.Tensor, out: torch.Tensor, derivative: torch.Tensor 
     torch.mul(t, input, out=out)
 
 
+def _closed_form_mish(
+    input: torch.Tensor, with_derivative: bool
+) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """Closed-form Mish of ``input`` (and its derivative), chunk by chunk (see below)."""
+    input = input.contiguous()
+    out = torch.empty_like(input)
+    derivative = torch.empty_like(input) if with_derivative else None
+    chunks = input.view(-1).split(_MISH_CHUNK_NUMEL)
+    out_chunks = out.view(-1).split(_MISH_CHUNK_NUMEL)
+    derivative_chunks = (
+        [None] * len(chunks) if derivative is None else derivative.view(-1).split(_MISH_CHUNK_NUMEL)
+    )
+    for chunk, out_chunk, derivative_chunk in zip(
+        chunks, out_chunks, derivative_chunks, strict=True
+    ):
+        _mish_into(chunk, out_chunk, derivative_chunk)
+    return out, derivative
+
+
 class _ClosedFormMish(torch.autograd.Function):
     """Mish and its derivative in closed form: ``t = n / (n + 2)``, ``n = e^x (e^x + 2)``.
 
@@ -124,32 +143,28 @@ class _ClosedFormMish(torch.autograd.Function):
     ``x = 20``, ``t`` rounds to 1 and the second term to 0; below ``x = -80`` both are
     below 1e-33. ``x`` is clamped to ``[-80, 20]`` before the exponential: below about
     -87, ``e^x`` is a denormal float, and CPU arithmetic on denormals is 15-30x slower.
+    Returns ``(mish(x), mish'(x))``, the derivative not differentiable.
     """
 
     @staticmethod
-    def forward(ctx, input: torch.Tensor) -> torch.Tensor:
-        input = input.contiguous()
-        out = torch.empty_like(input)
-        derivative = torch.empty_like(input) if ctx.needs_input_grad[0] else None
-        chunks = input.view(-1).split(_MISH_CHUNK_NUMEL)
-        out_chunks = out.view(-1).split(_MISH_CHUNK_NUMEL)
-        derivative_chunks = (
-            [None] * len(chunks)
-            if derivative is None
-            else derivative.view(-1).split(_MISH_CHUNK_NUMEL)
-        )
-        for chunk, out_chunk, derivative_chunk in zip(
-            chunks, out_chunks, derivative_chunks, strict=True
-        ):
-            _mish_into(chunk, out_chunk, derivative_chunk)
-        if derivative is not None:
-            ctx.save_for_backward(derivative)
-        return out
+    def forward(input: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        return _closed_form_mish(input, with_derivative=True)
 
     @staticmethod
-    def backward(ctx, grad_output: torch.Tensor) -> torch.Tensor:
+    def setup_context(ctx, inputs, output) -> None:
+        derivative = output[1]
+        ctx.mark_non_differentiable(derivative)
+        ctx.save_for_backward(derivative)
+
+    @staticmethod
+    def backward(ctx, grad_output: torch.Tensor, grad_derivative: torch.Tensor) -> torch.Tensor:
         (derivative,) = ctx.saved_tensors
         return grad_output * derivative
+
+    @staticmethod
+    def vmap(info, in_dims, input):
+        # elementwise: a stacked input (StackedTAWM's seeds) is one tensor to the kernel
+        return _ClosedFormMish.apply(input), (in_dims[0], in_dims[0])
 
 
 def mish(input: torch.Tensor) -> torch.Tensor:
@@ -160,7 +175,8 @@ def mish(input: torch.Tensor) -> torch.Tensor:
     ``x * tanh(softplus(x))`` within 4e-7 relative (docs/model.md, "Speed").
     Off CPU, or below 8192 elements (where launching the
     closed form's kernels costs more than the one kernel saves), this is
-    :func:`torch.nn.functional.mish`. Gradients are exact for the closed form.
+    :func:`torch.nn.functional.mish`. Gradients are exact for the closed form. Under
+    :func:`torch.vmap` (the stacked seeds) the closed form runs on the whole stack.
 
     Examples:
         >>> import torch
@@ -169,16 +185,11 @@ def mish(input: torch.Tensor) -> torch.Tensor:
         >>> torch.allclose(mish(x), torch.nn.functional.mish(x), rtol=1e-6, atol=1e-7)
         True
     """
-    # under vmap the closed form's in-place kernels cannot run: torch's kernel does
-    if input.device.type != "cpu" or input.numel() < _MISH_MIN_NUMEL or is_vmapped(input):
+    if input.device.type != "cpu" or input.numel() < _MISH_MIN_NUMEL:
         return F.mish(input)
-    if torch.is_grad_enabled() and input.requires_grad:
-        return _ClosedFormMish.apply(input)
-    return _ClosedFormMish.forward(_NoGradContext, input)
-
-
-class _NoGradContext:
-    needs_input_grad = (False,)
+    if is_vmapped(input) or (torch.is_grad_enabled() and input.requires_grad):
+        return _ClosedFormMish.apply(input)[0]
+    return _closed_form_mish(input, with_derivative=False)[0]
 
 
 class Mish(nn.Mish):
