@@ -50,6 +50,13 @@ def test_bench_stacked_planner():
     assert "stacked/solo" in out and "seed-plans/s" in out
 
 
+def test_bench_seeds():
+    out = bench(
+        "bench_seeds.py", "--ks", "2", "--steps", "5", "--seed-steps", "60", "--preset", "tiny",
+    )  # fmt: skip
+    assert "seeds=[...] seed-steps/s" in out and "load average" in out
+
+
 def test_bench_collectors():
     out = bench(
         "bench_collectors.py", "--steps", "4", "--pde-steps", "2", "--rounds", "1",

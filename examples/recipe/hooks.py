@@ -113,6 +113,30 @@ class CheckpointSchedule:
             self.last_saved = step
 
 
+class LearningRate:
+    """Steps per second of the learning phase: from the end of the first batch with updates.
+
+    The seed phase (random actions, no updates) and the burst of seed updates run at
+    other speeds than learning; this is the rate :class:`ProgressBar` shows, kept for the
+    run's summary (``learning_steps_per_second``).
+    """
+
+    def __init__(self) -> None:
+        self.start: tuple[float, int] | None = None
+
+    def observe(self, run_state: dict) -> None:
+        """After a batch: start the clock at the first batch that ran updates."""
+        if self.start is None and int(run_state["updates"]) > 0:
+            self.start = (time.perf_counter(), int(run_state["collected_frames"]))
+
+    def rate(self, run_state: dict) -> float | None:
+        """The learning steps per second so far; ``None`` before two batches of learning."""
+        if self.start is None:
+            return None
+        seconds, steps = time.perf_counter() - self.start[0], int(run_state["collected_frames"])
+        return (steps - self.start[1]) / seconds if steps > self.start[1] and seconds > 0 else None
+
+
 class ProgressBar:
     """A tqdm bar over ``total_steps``: the rate, the remaining time, the last episode's return and Δt.
 

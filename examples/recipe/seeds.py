@@ -41,6 +41,7 @@ from torchrl_tawm._upstream import collector_carrier
 
 from .checkpoints import checkpoint_dir, checkpoints_in
 from .config import collector_kind
+from .hooks import LearningRate
 from .training import TrainingRun
 
 #: the suffix of a seed's checkpoint set aside on resume because another seed never reached it
@@ -381,6 +382,7 @@ class SeedsRun:
         if cfg.progress:
             self.progress.open()
         start, step = time.perf_counter(), collected
+        learning = LearningRate()
         try:
             with StopOnSignal(on_request=self._on_signal):
                 while step < total and self.stop_signal is None:
@@ -399,6 +401,7 @@ class SeedsRun:
                         run._log_metrics(batch)
                     if cfg.progress:
                         self.progress.update(batches[0])
+                    learning.observe(runs[0].run_state)
                     if step - self.last_saved >= self.interval or step >= total:
                         self.save(step)
                 if self.stop_signal is not None and self.last_saved != step:
@@ -415,6 +418,8 @@ class SeedsRun:
             summary["steps_per_second"] = (
                 int(run.run_state["collected_frames"]) - collected
             ) / elapsed
+            # each seed's rate (the steps every seed took per second of the run)
+            summary["learning_steps_per_second"] = learning.rate(run.run_state)
             summary["stopped_by_signal"] = self.stop_signal is not None
             summary["run_dir"] = str(run.run_dir)
             summaries.append(summary)

@@ -37,7 +37,7 @@ from .checkpoints import ExtendableReplayBuffer, make_checkpointer, model_identi
 from .collectors import check_collector, frames_per_batch, make_collector
 from .config import check_settings, collector_kind, num_workers
 from .envs import make_env, make_sampler
-from .hooks import CheckpointSchedule, ProgressBar
+from .hooks import CheckpointSchedule, LearningRate, ProgressBar
 from .models import make_model, make_replay_buffer
 from .resume import CollectorStates, buffer_size, check_model_identity, resolve_resume
 from .runtime import configure_torch, seed_everything
@@ -222,6 +222,8 @@ class TrainingRun:
         trainer.register_op("pre_steps_log", self._record_episodes)
         trainer.register_op("post_optim", self._count_update)
         trainer.register_op("post_steps_log", self._log_metrics)
+        self.learning_rate = LearningRate()
+        trainer.register_op("post_steps", lambda: self.learning_rate.observe(self.run_state))
         self.checkpoints.register(trainer, total)
         if cfg.progress:
             self.progress.register(trainer)
@@ -244,6 +246,7 @@ class TrainingRun:
         summary["steps_per_second"] = (int(self.run_state["collected_frames"]) - collected) / max(
             time.perf_counter() - start, 1e-9
         )
+        summary["learning_steps_per_second"] = self.learning_rate.rate(self.run_state)
         summary["stopped_by_signal"] = stop.requested
         return summary
 
