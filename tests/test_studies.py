@@ -369,7 +369,10 @@ def test_paired_arms_judges_the_seed_paired_difference_within_the_margin(tmp_pat
         ]
     )
     report = (tmp_path / "out" / "paired.md").read_text()
-    assert "1 of 2 claims shown" in report and (tmp_path / "out" / "paired.png").stat().st_size > 0
+    assert (
+        "1 of 2 claims not shown (2 claims; unit: training seed, n=4;" in report
+        and (tmp_path / "out" / "paired.png").stat().st_size > 0
+    )
     # sweeps of other seeds are not paired
     _sweep_csv(tmp_path / "c.csv", {(s + 1, dt): r for (s, dt), r in solo.items()})
     with pytest.raises(ValueError, match="other seeds or episodes"):

@@ -92,6 +92,21 @@ def compare(
     return rows
 
 
+def verdict_line(rows: list[dict], margin: float) -> str:
+    """The verdict in the words of the sweep reports (``results/README.md`` reads it)."""
+    n, missed = len(rows), sum(not r["shown"] for r in rows)
+    seeds = sorted({r["seeds"] for r in rows})
+    detail = (
+        f"({n} claims; unit: training seed, n={'/'.join(map(str, seeds))}; 95% intervals, two "
+        f"one-sided tests, Holm over {n} claims, margin {margin:g})"
+    )
+    return (
+        f"every claim shown {detail}"
+        if missed == 0
+        else f"{missed} of {n} claims not shown {detail}"
+    )
+
+
 def plot(a: Path, b: Path, metric: str, names: list[str], out: Path) -> None:
     import matplotlib
 
@@ -145,7 +160,9 @@ def main(argv: list[str] | None = None) -> None:
         "",
         f"Each claim: at that Δt the paired difference {b_name} − {a_name} of a seed's mean "
         f"`{args.metric}` lies within ±{args.margin:g} (two one-sided t tests over the seeds, "
-        f"95 %, Holm over the {len(rows)} cells). {shown} of {len(rows)} claims shown.",
+        f"95 %, Holm over the {len(rows)} cells).",
+        "",
+        verdict_line(rows, args.margin),
         "",
         f"| model | Δt (s) | seeds | {a_name} | {b_name} | {b_name} − {a_name} (95 % CI) "
         f"| {a_name}'s seeds (95 % CI) | p (Holm) | within ±{args.margin:g} |",
