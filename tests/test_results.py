@@ -52,6 +52,29 @@ def test_each_report_is_its_records_judged_by_todays_verdict(report):
         assert markdown_table(rows, metric) in text and rate.table() in text
 
 
+PAIRED = sorted(p for p in (ROOT / "results").rglob("paired.md"))
+
+
+@pytest.mark.parametrize("report", PAIRED, ids=lambda p: str(p.parent.relative_to(ROOT)))
+def test_each_paired_report_is_its_sweeps_judged_again(report, tmp_path, monkeypatch):
+    from paired_arms import main
+
+    text = report.read_text()
+    command = re.search(r"Command: `python studies/tools/paired_arms.py ([^`]+)`", text)
+    assert command, f"{report} does not say how paired_arms.py made it"
+    args = command.group(1).split()
+    args[args.index("--out") + 1] = str(tmp_path)
+    monkeypatch.chdir(ROOT)  # the sweeps' paths are the repository's
+    main(args)
+    made = (tmp_path / "paired.md").read_text().splitlines()
+    kept = text.splitlines()
+    assert [line for line in kept if line.startswith("|")] == [
+        line for line in made if line.startswith("|")
+    ]
+    verdicts = [[line for line in lines if "claims;" in line] for lines in (kept, made)]
+    assert verdicts[0] == verdicts[1]
+
+
 def test_reports_are_found():
     assert len(REPORTS) >= 10
 
