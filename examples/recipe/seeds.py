@@ -241,16 +241,12 @@ class SeedsRun:
         finally:
             self.streams[index] = rng.state_dict()
 
-    def _optimizer_pairs(self, run: TrainingRun):
-        stack, stepper = self.stack, run.stepper
-        return (
-            (stack.optimizer_model, stepper.optimizer_model),
-            (stack.optimizer_actor, stepper.optimizer_actor),
-        )
-
-    def _named_solo_parameters(self, run: TrainingRun):
+    def _named_solo_parameters(
+        self, run: TrainingRun
+    ) -> Iterator[tuple[torch.optim.Optimizer, torch.nn.Parameter, str]]:
+        """Each parameter of the seed's two optimizers, with its optimizer and its loss's name."""
         names = {id(p): n for n, p in run.parts.loss.named_parameters()}
-        for _, solo in self._optimizer_pairs(run):
+        for solo in (run.stepper.optimizer_model, run.stepper.optimizer_actor):
             for group in solo.param_groups:
                 for parameter in group["params"]:
                     yield solo, parameter, names[id(parameter)]
