@@ -16,6 +16,13 @@
 # (studies/tools/paired_arms.py) gives the intervals beside the between-seed spread of solo.
 # Budget: 10 runs of 8000 steps, each 1/62.5 of TD-MPC2's 500k steps at the cpu preset.
 # Run from the repository root in the README's environment.
+# As run (2026-12-24, one session, the two arms side by side on the 2-core machine): the solo arm
+# at e21dedc (training 765 s for the five runs one after the other); the batched arm at 13176f0
+# (training 593 s for the five in one process), after the seeds run had gained the stacked
+# search (1fcc118) and the closed-form Mish under vmap; its report says 13176f0-dirty because
+# its worktree's results/ folder had been deleted before it ran (no file of code differed). An
+# earlier batched arm at e21dedc, planning seed by seed, was stopped at step 4300 as superseded.
+# paired_arms.py ran at ab1880c; the per-run CSVs were dropped (sweep.csv holds them row for row).
 set -e
 OUT=${OUT:-results/pendulum/batched-vs-solo}
 RUNS=${RUNS:-runs/pendulum_batched_vs_solo}
