@@ -9,7 +9,7 @@ one observation per arm; the claim is that the paired difference B − A lies wi
 ``±margin``: two one-sided t tests over the seeds (TOST), each at 95 %, the larger of
 their p-values the claim's, Holm-adjusted over the sweep's (model, Δt) cells (one family).
 Writes ``<out>/paired.csv`` (a row per cell), ``<out>/paired.md`` (command, commit, wall
-time, the table and the verdict) and ``<out>/paired.png`` (each seed's mean, B against A).
+time, the table, the verdict and each seed's means) and ``<out>/paired.png`` (each seed's mean, B against A).
 """
 
 from __future__ import annotations
@@ -175,6 +175,18 @@ def main(argv: list[str] | None = None) -> None:
             f"| [{r['a_low']:.3f}, {r['a_high']:.3f}] | {r['p_holm']:.3g} "
             f"| {'shown' if r['shown'] else 'not shown'} |"
         )
+    (means_a, _), (means_b, _) = seed_means(args.a, args.metric), seed_means(args.b, args.metric)
+    lines += [
+        "",
+        f"Each seed's mean `{args.metric}`:",
+        "",
+        f"| model | Δt (s) | seed | {a_name} | {b_name} | {b_name} − {a_name} |",
+        "|---|---|---|---|---|---|",
+    ]
+    for model, dt in sorted(means_a):
+        for seed in sorted(means_a[(model, dt)]):
+            a, b = means_a[(model, dt)][seed], means_b[(model, dt)][seed]
+            lines.append(f"| {model} | {dt:g} | {seed} | {a:.3f} | {b:.3f} | {b - a:+.3f} |")
     lines += ["", "![each seed](paired.png)", ""]
     (args.out / "paired.md").write_text("\n".join(lines))
     print(f"wrote {args.out}/paired.csv, paired.md, paired.png: {shown} of {len(rows)} shown")
