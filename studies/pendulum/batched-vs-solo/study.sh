@@ -22,7 +22,7 @@
 # search (1fcc118) and the closed-form Mish under vmap; its report says 13176f0-dirty because
 # its worktree's results/ folder had been deleted before it ran (no file of code differed). An
 # earlier batched arm at e21dedc, planning seed by seed, was stopped at step 4300 as superseded.
-# paired_arms.py ran at 8911301; the per-run CSVs were dropped (sweep.csv holds them row for row).
+# paired_arms.py ran at 6d90381; the per-run CSVs were dropped (sweep.csv holds them row for row).
 set -e
 OUT=${OUT:-results/pendulum/batched-vs-solo}
 RUNS=${RUNS:-runs/pendulum_batched_vs_solo}
