@@ -127,7 +127,7 @@ def test_meta_world_success_margins_follow_the_rule_from_published_and_random_re
 
 
 def _reports_text() -> str:
-    return "\n".join(report.read_text() for report in REPORTS)
+    return "\n".join(report.read_text() for report in [*REPORTS, *PAIRED])
 
 
 #: the pages whose figures are all checked; the decisions page quotes the studies behind each
@@ -139,6 +139,7 @@ CHECKED_PAGES = [
     "docs/scale-out.md",
     "docs/pde.md",
     "docs/metaworld.md",
+    "docs/batched-seeds.md",
 ]
 
 
