@@ -24,6 +24,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from recipe.config import episode_sets  # noqa: E402
 from recipe.runtime import configure_torch  # noqa: E402
 from recipe.study import command_line  # noqa: E402
 from recipe.sweep import EXPLORATION, sweep  # noqa: E402
@@ -61,10 +62,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--num-envs", type=int, default=5, help="episodes run side by side")
     parser.add_argument(
         "--episode-set",
-        choices=["dev", "test"],
+        choices=episode_sets(),
         default="dev",
         help="the initial states (config.yaml's episode_seeds): dev to choose settings on, "
-        "test (held out) for a headline study",
+        "test (held out) for a headline study, final for the final test",
     )
     parser.add_argument("--name", default="sweep")
     parser.add_argument("--threads", type=int, default=None)

@@ -49,6 +49,7 @@ from recipe.config import (  # noqa: E402
     config_dirs,
     env_margin,
     env_rate_margins,
+    episode_sets,
     task_name,
 )
 from recipe.coverage import BUDGETS, budgets_note, write_coverage  # noqa: E402
@@ -91,14 +92,15 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         nargs="+",
         default=None,
         help="training seeds (default: 0 with --episode-set dev, config.yaml's test_seeds "
-        "with test)",
+        "with test, its final_seeds with final)",
     )
     parser.add_argument(
         "--episode-set",
-        choices=["dev", "test"],
+        choices=episode_sets(),
         default="dev",
         help="the sweep's initial states (config.yaml's episode_seeds): dev to choose settings "
-        "on, test (held out) for a headline study",
+        "on, test (held out) for a headline study, final for the final test "
+        "(studies/test-sets.yaml)",
     )
     parser.add_argument(
         "--variants",
@@ -194,7 +196,8 @@ def plan(args: argparse.Namespace) -> Study:
     """Resolve the options; refuse ``--skip-training`` without trained runs before writing."""
     cfg = compose_config(args.overrides)
     if args.seeds is None:
-        args.seeds = [0] if args.episode_set == "dev" else [int(s) for s in cfg.test_seeds]
+        default = {"dev": [0], "test": cfg.test_seeds, "final": cfg.final_seeds}
+        args.seeds = [int(s) for s in default[args.episode_set]]
     name = f"{cfg.hydra.runtime.choices.env}_main"
     runs = Path(args.runs or Path("runs") / name)
     study = Study(

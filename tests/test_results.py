@@ -355,3 +355,69 @@ def test_the_docs_link_every_study():
     for study in sorted(p for p in (ROOT / "results").glob("*/*") if p.is_dir()):
         name = study.relative_to(ROOT / "results").as_posix()
         assert re.search(rf"results/{re.escape(name)}\b", docs), f"no page of docs/ names {name}"
+
+
+def _ledger() -> list[dict]:
+    import yaml
+
+    return yaml.safe_load((ROOT / "studies" / "test-sets.yaml").read_text())["sets"]
+
+
+def _uses_of_held_out_states() -> dict[tuple[str, str], dict[str, set[int]]]:
+    """``{(task, initial states): {study: training seeds}}`` of every trained model's rows."""
+    uses: dict = {}
+    for path in (ROOT / "results").rglob("sweep.csv"):
+        task, study = path.relative_to(ROOT / "results").parts[:2]
+        for row in read_csv(path):
+            if row["episode_set"] == "dev" or row["role"] == "reference":
+                continue
+            seeds = uses.setdefault((task, row["episode_set"]), {}).setdefault(
+                f"{task}/{study}", set()
+            )
+            seeds.add(int(row["seed"]))
+    return uses
+
+
+def test_the_ledger_accounts_for_every_use_of_held_out_initial_states():
+    sets = {(entry["task"], entry["initial_states"]): entry for entry in _ledger()}
+    for (task, states), studies in _uses_of_held_out_states().items():
+        entry = sets.get((task, states))
+        assert entry, (
+            f"{sorted(studies)} used {task}'s {states} initial states: no test set says so"
+        )
+        for study, seeds in studies.items():
+            assert study == entry["test"] or study in (entry["reused_by"] or {}), (
+                f"{study} trained and evaluated on the test set {entry['name']} without the ledger "
+                "saying it spent it (its test) or reused it (development)"
+            )
+            assert seeds <= set(entry["training_seeds"]), f"{study}: seeds {sorted(seeds)}"
+
+
+def test_each_test_set_has_one_test_and_its_reuses_say_they_are_development():
+    names = [entry["name"] for entry in _ledger()]
+    assert len(names) == len(set(names))
+    for entry in _ledger():
+        reused = entry["reused_by"] or {}
+        assert entry["test"] not in reused, entry["name"]
+        for study in [entry["test"], *reused] if entry["test"] else list(reused):
+            assert (ROOT / "results" / study).is_dir(), f"{entry['name']} names no study {study}"
+        for study in reused:
+            script = (ROOT / "studies" / study / "study.sh").read_text()
+            assert "Development by the ledger" in script and entry["name"] in script, study
+
+
+def test_the_final_set_is_fresh_and_the_configs():
+    from recipe.config import compose_config
+
+    cfg = compose_config()
+    (final,) = [entry for entry in _ledger() if entry["initial_states"] == "final"]
+    assert final["test"] is None  # not spent yet: the final study reports on it once
+    assert list(cfg.final_seeds) == final["training_seeds"] and min(cfg.final_seeds) >= 200
+    used = {
+        int(row["seed"]) for path in (ROOT / "results").rglob("sweep.csv") for row in read_csv(path)
+    }
+    assert not used & set(cfg.final_seeds), "a record already used a seed of the final set"
+    assert ("all", "final") not in _uses_of_held_out_states()
+    # episode i of the k-th Δt starts from base + 1000 k + i: the bases lie far apart
+    bases = sorted(int(v) for v in cfg.episode_seeds.values())
+    assert all(b - a > 100_000 for a, b in zip(bases, bases[1:], strict=False)), bases

@@ -60,6 +60,11 @@ def task_name(env_cfg: DictConfig) -> str:
     return str(name) if name else f"{env_cfg.kind} {env_cfg.get('task', '')}".strip()
 
 
+def episode_sets() -> list[str]:
+    """The names of the sweep's sets of initial states (``config.yaml``'s ``episode_seeds``)."""
+    return sorted(compose_config().episode_seeds)
+
+
 def episode_seed(episode_set: str) -> int:
     """The base seed of the sweep's initial states ``episode_set`` (``config.yaml``'s ``episode_seeds``).
 

@@ -30,7 +30,7 @@ from tensordict import TensorDict
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))  # the recipe
 
-from recipe.config import episode_seed  # noqa: E402
+from recipe.config import episode_seed, episode_sets  # noqa: E402
 from recipe.envs import episode_steps, make_env  # noqa: E402
 from recipe.models import load_run  # noqa: E402
 from recipe.runtime import configure_torch  # noqa: E402
@@ -111,7 +111,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--dt", type=float, default=0.05, help="the control Δt, s")
     parser.add_argument("--fractions", type=float, nargs="+", default=[0.25, 0.5, 0.75])
     parser.add_argument("--episodes", type=int, default=4, help="episodes per run and ℓ / Δt")
-    parser.add_argument("--episode-set", default="dev", choices=["dev", "test"])
+    parser.add_argument("--episode-set", default="dev", choices=episode_sets())
     args = parser.parse_args(argv)
     configure_torch(1)
     out = Path(args.out)

@@ -37,7 +37,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))  # the recipe
 
-from recipe.config import episode_seed  # noqa: E402
+from recipe.config import episode_seed, episode_sets  # noqa: E402
 from recipe.coverage import training_data  # noqa: E402
 from recipe.envs import episode_steps, make_env, train_dt  # noqa: E402
 from recipe.models import load_run  # noqa: E402
@@ -265,7 +265,7 @@ def main(argv: list[str] | None = None) -> None:
         help="control Δt for time-aware runs, s (default: the fixed-Δt model's; 0.01 0.1 1 else)",
     )
     parser.add_argument("--episodes", type=int, default=10, help="episodes per run and Δt")
-    parser.add_argument("--episode-set", default="dev", choices=["dev", "test"])
+    parser.add_argument("--episode-set", default="dev", choices=episode_sets())
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error(f"--episodes must be positive, got {args.episodes}.")

@@ -29,7 +29,7 @@ from torchrl.envs.utils import RandomPolicy
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))  # the recipe
 
-from recipe.config import compose_config  # noqa: E402
+from recipe.config import compose_config, episode_sets  # noqa: E402
 from recipe.envs import make_env  # noqa: E402
 from recipe.study import command_line  # noqa: E402
 from recipe.sweep import recording, run_agents  # noqa: E402
@@ -72,7 +72,7 @@ def main(argv: list[str] | None = None) -> None:
         "--policy", choices=sorted(REFERENCES), default="zero", help="no force, or random actions"
     )
     parser.add_argument(
-        "--episode-set", choices=["dev", "test"], default="dev", help="evaluate.py's"
+        "--episode-set", choices=episode_sets(), default="dev", help="evaluate.py's"
     )
     parser.add_argument("--name", default=None, help="the CSV's name (default: the model's)")
     parser.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. env=pde-wave")

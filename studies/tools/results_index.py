@@ -20,6 +20,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 RESULTS, STUDIES = ROOT / "results", ROOT / "studies"
+LEDGER = STUDIES / "test-sets.yaml"
 
 HEADER = """# Records
 
@@ -91,9 +92,59 @@ def asks(study: Path) -> tuple[str, str]:
     raise ValueError(f"{scripts[0]} has no '# Asks: ...' line: say what the study asks")
 
 
+def ledger() -> list[dict]:
+    """The test sets of ``studies/test-sets.yaml``."""
+    import yaml
+
+    return yaml.safe_load(LEDGER.read_text())["sets"]
+
+
+def reused_sets(name: str) -> list[str]:
+    """The test sets the study ``<task>/<study>`` reused after they were spent."""
+    return [entry["name"] for entry in ledger() if name in (entry.get("reused_by") or {})]
+
+
+def _seeds(seeds: list[int]) -> str:
+    """``"100-104"`` for consecutive seeds, else the list."""
+    consecutive = seeds == list(range(seeds[0], seeds[-1] + 1))
+    return (
+        f"{seeds[0]}-{seeds[-1]}" if consecutive and len(seeds) > 2 else ", ".join(map(str, seeds))
+    )
+
+
+def ledger_table() -> str:
+    """The ledger as the index shows it: a row per test set."""
+    lines = [
+        "| test set | task | training seeds | initial states | its test | reused after it was spent "
+        "(development) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for entry in ledger():
+        reused = entry.get("reused_by") or {}
+        lines.append(
+            "| "
+            + " | ".join(
+                [
+                    entry["name"],
+                    entry["task"],
+                    _seeds(entry["training_seeds"]),
+                    f"`episode_seeds.{entry['initial_states']}`",
+                    f"[{entry['test']}]({entry['test']}/)" if entry["test"] else "not run yet",
+                    "; ".join(f"[{name}]({name}/): {why}" for name, why in reused.items())
+                    or "none",
+                ]
+            )
+            + " |"
+        )
+    return "\n".join(lines)
+
+
 def row(study: Path) -> str:
     """The study's line of the index."""
     script, question = asks(study)
+    reused = reused_sets(str(study.relative_to(RESULTS)))
+    if reused:
+        question += f" (development: reuses the test set {', '.join(reused)})"
     commits, walls, verdicts = [], [], []
     found = reports(study)
     for path in found:
@@ -126,7 +177,12 @@ def index() -> str:
         "|---|---|---|---|---|---|",
         *(row(study) for study in study_folders()),
     ]
-    return HEADER + "\n".join(table) + "\n" + FOOTER
+    sets = (
+        "\n## Test sets\n\nEach test set is spent once (`studies/test-sets.yaml`, checked against "
+        "the records by `tests/test_results.py`): its test is the one study that reports on it; a "
+        "study that trained or evaluated on it after that is development.\n\n"
+    )
+    return HEADER + "\n".join(table) + "\n" + sets + ledger_table() + "\n" + FOOTER
 
 
 def main(argv: list[str] | None = None) -> int:

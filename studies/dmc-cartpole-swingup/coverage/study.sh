@@ -1,5 +1,7 @@
 #!/bin/bash
 # Asks: Does shaping the training Δt to the range (balanced episodes, per-decision redraws, segments) help at its top?
+# Development by the ledger (studies/test-sets.yaml): it reuses the test set dmc-cartpole-swingup-100-104,
+# which dmc-cartpole-swingup/test spent first; it is no test (labelled so after it ran, issue 43).
 # Issue 26 on DMC cartpole-swingup: does shaping the Δt of the training data to the range help
 # at its top? Three arms against the paper's per-episode log-uniform draw in [0.01, 0.16] s,
 # each 8000 environment steps and updates, preset cpu (0.20 % of TD-MPC2's 4M on DMC):

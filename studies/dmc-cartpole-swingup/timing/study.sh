@@ -1,5 +1,7 @@
 #!/bin/bash
 # Asks: What loop jitter and late commands do to TD-MPC2 and TAWM-Euler on cartpole-swingup.
+# Development by the ledger (studies/test-sets.yaml): it reuses the test set dmc-cartpole-swingup-100-104,
+# which dmc-cartpole-swingup/test spent first; it is no test (labelled so after it ran, issue 43).
 # Issue 28 on DMC cartpole-swingup: what jitter and late commands do to TD-MPC2 (trained at its
 # 0.02 s), to TAWM-Euler trained as today (the env config's draw: Δt in [0.01, 0.16] s, episodes
 # balanced so that transitions are log-uniform; no timing) and to TAWM-Euler trained with jitter

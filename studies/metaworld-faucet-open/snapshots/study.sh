@@ -1,5 +1,7 @@
 #!/bin/bash
 # Asks: How far one snapshot of weights (the checkpoint before the last) moves faucet-open's figures.
+# Development by the ledger (studies/test-sets.yaml): it reuses the test set metaworld-faucet-open-100-102,
+# which metaworld-faucet-open/sweep spent first; it is no test (labelled so after it ran, issue 43).
 # Issue 27, a secondary analysis beside the study's verdict (which stays on each run's last
 # checkpoint): every run of the study swept again at the checkpoint it keeps before its last
 # (1000 or fewer updates earlier), both models, the same seven Δt, 30 test episodes and initial

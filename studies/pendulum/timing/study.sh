@@ -1,5 +1,7 @@
 #!/bin/bash
 # Asks: What loop jitter and late commands do to TD-MPC2 and TAWM-Euler on Pendulum.
+# Development by the ledger (studies/test-sets.yaml): it reuses the test set pendulum-100-109,
+# which pendulum/test spent first; it is no test (labelled so after it ran, issue 43).
 # Issue 28 on Pendulum: what jitter and late commands do to TD-MPC2 (trained at 0.05 s), to
 # TAWM-Euler trained as today (uniform per-episode Δt in [0.01, 0.2] s, no timing) and to
 # TAWM-Euler trained with jitter σ 0.25 and latency ℓ/Δt ~ U[0.01, 0.75] per episode, planning
