@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
+import logging
 import os
 import sys
 import tempfile
@@ -62,6 +63,9 @@ def main() -> None:
     parser.add_argument("--env", default="pendulum", help="an env config (examples/config/env)")
     parser.add_argument("--preset", default="cpu")
     args = parser.parse_args()
+    logging.getLogger("torchrl").setLevel(
+        logging.WARNING
+    )  # its per-run storage and checkpoint lines
     print(
         f"env {args.env!r}, preset {args.preset!r}, {args.steps} learning steps per run after "
         f"{args.seed_steps} random ones, 1 thread; load average at start {_load()} "
