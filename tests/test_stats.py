@@ -130,3 +130,83 @@ def test_holm_steps_down():
     # capped at 1, and never below an adjusted p-value of a smaller raw p-value
     assert holm([0.4, 0.001, 0.3, 0.2]) == pytest.approx([0.6, 0.004, 0.6, 0.6])
     assert holm([0.9, 0.8]) == [1.0, 1.0]
+
+
+def _cells(seed: int, runs: int = 10, cells: int = 6, shift: float = 0.0):
+    import numpy as np
+
+    generator = np.random.default_rng(seed)
+    return generator.normal(shift, 1.0, size=(runs, cells)) * generator.uniform(0.5, 2.0, cells)
+
+
+def test_the_aggregates_are_rliables():
+    import numpy as np
+    from rliable import library, metrics  # the test extra's
+
+    from torchrl_tawm.stats import (
+        interquartile_mean,
+        probability_of_improvement,
+        stratified_bootstrap_interval,
+    )
+
+    x, y = _cells(0, shift=0.3), _cells(1, runs=7)
+    assert interquartile_mean(x) == pytest.approx(metrics.aggregate_iqm(x), rel=1e-12)
+    assert probability_of_improvement(x, y) == pytest.approx(
+        metrics.probability_of_improvement(x, y), rel=1e-12
+    )
+    # the same resampling scheme, other random draws: the intervals agree to their Monte Carlo
+    # error (5000 replicates each), and both are as wide as the IQM's sampling spread says
+    estimate, low, high = stratified_bootstrap_interval(x, reps=5000, seed=3)
+    points, intervals = library.get_interval_estimates(
+        {"x": x},
+        lambda s: np.array([metrics.aggregate_iqm(s)]),
+        reps=5000,
+        random_state=np.random.RandomState(4),
+    )
+    theirs_low, theirs_high = intervals["x"][:, 0]
+    assert estimate == pytest.approx(points["x"][0], rel=1e-12)
+    width = high - low
+    assert abs(low - theirs_low) < 0.05 * width and abs(high - theirs_high) < 0.05 * width
+
+
+def test_the_probability_of_improvement_counts_ties_as_half():
+    from torchrl_tawm.stats import probability_of_improvement
+
+    assert probability_of_improvement([[1.0]], [[1.0]]) == 0.5
+    assert probability_of_improvement([[2.0, 0.0]], [[1.0, 1.0]]) == 0.5
+    assert probability_of_improvement([[2.0], [3.0]], [[1.0]]) == 1.0
+
+
+def test_the_tolerance_interval_holds_its_coverage_with_its_confidence():
+    import numpy as np
+
+    from torchrl_tawm.stats import tolerance_interval
+
+    # 4000 samples of 10 seeds from N(0, 1): the share of intervals that hold at least 90 % of
+    # the population is the confidence, 95 % (Howe's factor is within 0.1 % of the exact one)
+    generator = np.random.default_rng(0)
+    held = 0
+    for _ in range(4000):
+        low, high = tolerance_interval(list(generator.normal(size=10)), 0.9, 0.95)
+        held += scipy_stats.norm.cdf(high) - scipy_stats.norm.cdf(low) >= 0.9
+    assert abs(held / 4000 - 0.95) < 0.01
+
+
+def test_the_aggregates_refuse_what_they_cannot_summarise():
+    from torchrl_tawm.stats import (
+        interquartile_mean,
+        probability_of_improvement,
+        stratified_bootstrap_interval,
+        tolerance_interval,
+    )
+
+    with pytest.raises(ValueError, match=r"\[runs, cells\]"):
+        interquartile_mean([1.0, 2.0])
+    with pytest.raises(ValueError, match="NaN or infinite"):
+        interquartile_mean([[1.0, math.nan]])
+    with pytest.raises(ValueError, match="compare the same cells"):
+        probability_of_improvement([[1.0, 2.0]], [[1.0]])
+    with pytest.raises(ValueError, match="reps must be a positive integer"):
+        stratified_bootstrap_interval([[1.0]], reps=0)
+    with pytest.raises(ValueError, match="two or more values"):
+        tolerance_interval([1.0])

@@ -14,6 +14,9 @@ numbers only and imports nothing of the package.
   interval over seeds has zero width as soon as the seeds tie: Agresti–Caffo per seed,
   the modified Knapp–Hartung interval over seeds.
 - :func:`~torchrl_tawm.claims.holm` adjusts a family of p-values (Holm's step-down method).
+- across (task, Δt) cells: :func:`interquartile_mean` with its
+  :func:`stratified_bootstrap_interval`, :func:`probability_of_improvement`, and per cell
+  the :func:`tolerance_interval` of what a new seed would score (Agarwal et al. 2021).
 
 The quantiles are scipy's (an extra), imported by the functions that need them:
 importing this module needs the standard library alone.
@@ -22,7 +25,7 @@ importing this module needs the standard library alone.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import NamedTuple
 
 __all__ = [
@@ -33,6 +36,10 @@ __all__ = [
     "t_test",
     "rate_test",
     "holm",
+    "interquartile_mean",
+    "stratified_bootstrap_interval",
+    "probability_of_improvement",
+    "tolerance_interval",
 ]
 
 #: How :func:`seed_observations` pools values measured per (training seed, episode):
@@ -294,3 +301,126 @@ def holm(p_values: Sequence[float]) -> list[float]:
         running = max(running, min(1.0, (m - rank) * p_values[i]))
         adjusted[i] = running
     return adjusted
+
+
+# Aggregates across (task, Δt) cells, as Agarwal et al. (2021, the rliable library) report them:
+# numpy and scipy, checked against rliable in tests/test_stats.py.
+
+
+def _scores(scores: Sequence[Sequence[float]], name: str):
+    import numpy as np
+
+    array = np.asarray(scores, dtype=float)
+    if array.ndim != 2 or array.size == 0:
+        raise ValueError(
+            f"{name} must be a [runs, cells] array of scores (one row per training seed, one "
+            f"column per (task, Δt) cell), got shape {array.shape}."
+        )
+    if not np.isfinite(array).all():
+        raise ValueError(f"{name} holds NaN or infinite scores: drop or fix those cells first.")
+    return array
+
+
+def interquartile_mean(scores: Sequence[Sequence[float]]) -> float:
+    """The interquartile mean of all ``[runs, cells]`` scores: the mean of the middle 50 %.
+
+    Examples:
+        >>> from torchrl_tawm.stats import interquartile_mean
+        >>> interquartile_mean([[0.0, 1.0], [2.0, 3.0], [4.0, 5.0], [6.0, 100.0]])
+        3.5
+    """
+    from scipy import stats
+
+    return float(stats.trim_mean(_scores(scores, "scores"), 0.25, axis=None))
+
+
+def stratified_bootstrap_interval(
+    scores: Sequence[Sequence[float]],
+    statistic: Callable = interquartile_mean,
+    *,
+    reps: int = 2000,
+    level: float = 0.95,
+    seed: int = 0,
+) -> tuple[float, float, float]:
+    """``statistic`` of ``[runs, cells]`` scores and its stratified-bootstrap percentile interval.
+
+    Each replicate draws, for every cell (the stratum) independently, as many runs as it
+    has, with replacement, and evaluates ``statistic`` on the redrawn array; the interval
+    is the replicates' ``(1 ± level) / 2`` quantiles. Returns ``(estimate, low, high)``.
+
+    Examples:
+        >>> from torchrl_tawm.stats import stratified_bootstrap_interval
+        >>> estimate, low, high = stratified_bootstrap_interval([[0.1, 1.0], [0.3, 1.2], [0.2, 0.9]])
+        >>> round(estimate, 3), low <= estimate <= high
+        (0.6, True)
+    """
+    import numpy as np
+
+    _check_level(level)
+    if isinstance(reps, bool) or not isinstance(reps, int) or reps < 1:
+        raise ValueError(f"reps must be a positive integer, got {reps!r}.")
+    array = _scores(scores, "scores")
+    runs, cells = array.shape
+    generator = np.random.default_rng(seed)
+    columns = np.arange(cells)
+    replicates = np.empty(reps)
+    for rep in range(reps):
+        rows = generator.integers(0, runs, size=(runs, cells))
+        replicates[rep] = statistic(array[rows, columns])
+    low, high = np.quantile(replicates, [(1 - level) / 2, (1 + level) / 2])
+    return float(statistic(array)), float(low), float(high)
+
+
+def probability_of_improvement(
+    scores_x: Sequence[Sequence[float]], scores_y: Sequence[Sequence[float]]
+) -> float:
+    """P(X > Y): how often a run of X beats a run of Y in the same cell, averaged over cells.
+
+    Per cell, the Mann–Whitney U statistic over the ``n_x × n_y`` pairs of runs divided by
+    their number (ties count one half), averaged over the cells (Agarwal et al. 2021).
+
+    Examples:
+        >>> from torchrl_tawm.stats import probability_of_improvement
+        >>> probability_of_improvement([[1.0, 0.0], [2.0, 0.0]], [[0.5, 0.0], [1.5, 1.0]])
+        0.5
+    """
+    import numpy as np
+
+    x, y = _scores(scores_x, "scores_x"), _scores(scores_y, "scores_y")
+    if x.shape[1] != y.shape[1]:
+        raise ValueError(
+            f"scores_x has {x.shape[1]} cells and scores_y {y.shape[1]}: compare the same cells."
+        )
+    wins = (x[:, None, :] > y[None, :, :]) + 0.5 * (x[:, None, :] == y[None, :, :])
+    return float(np.mean(wins.mean(axis=(0, 1))))
+
+
+def tolerance_interval(
+    values: Sequence[float], coverage: float = 0.9, level: float = 0.95
+) -> tuple[float, float]:
+    """The two-sided normal tolerance interval that holds ``coverage`` of the population.
+
+    ``mean ± k s`` with Howe's factor ``k = sqrt((n − 1)(1 + 1/n) z² / χ²)``, ``z`` the
+    ``(1 + coverage) / 2`` normal quantile and ``χ²`` the ``1 − level`` quantile with
+    ``n − 1`` degrees of freedom: with confidence ``level``, the interval holds at least
+    ``coverage`` of what another seed would score.
+
+    Examples:
+        >>> from torchrl_tawm.stats import tolerance_interval
+        >>> low, high = tolerance_interval([1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0])
+        >>> round(low, 2), round(high, 2)
+        (-3.09, 14.09)
+    """
+    from scipy import stats
+
+    _check_level(level)
+    _check_level(coverage)
+    n = len(values)
+    if n < 2:
+        raise ValueError(f"tolerance_interval needs two or more values, got {n}.")
+    mean, se = _mean_and_se(values)
+    spread = se * math.sqrt(n)
+    z = float(stats.norm.ppf((1 + coverage) / 2))
+    chi2 = float(stats.chi2.ppf(1 - level, n - 1))
+    k = math.sqrt((n - 1) * (1 + 1 / n) * z * z / chi2)
+    return mean - k * spread, mean + k * spread
