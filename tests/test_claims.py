@@ -312,3 +312,43 @@ def test_a_verdict_is_data():
     assert "| 0.1 (train) | tawm | base | +0.100 |" in table and result.summary in table
     assert result.lines()[-1] == result.summary
     assert result.markdown() == "".join(f"- {line}\n" for line in result.lines())
+
+
+def test_a_stated_family_is_judged_alone_and_what_it_does_not_state_is_named():
+    def base(dt, s, e):
+        return start(s, e) - (0 if dt <= 0.1 else dt)
+
+    rows = rows_of(
+        [
+            (*TAWM, lambda dt, s, e: start(s, e) + 0.2 + wiggle(s, e)),
+            ("base-repeat", "fixed-dt", base),
+            ("base-adjusted", "fixed-dt", lambda dt, s, e: base(dt, s, e) + 0.05 * (dt > 0.1)),
+        ],
+        [0.05, 0.1, 0.2],
+        seeds=(0, 1, 2),
+    )
+    everything = verdict(rows, train_dt=0.1, margin=0.01)
+    # the design states three claims: one the rows make, one of the two identical variants
+    # (which is their one claim), and one at a Δt the sweep never ran
+    family = [
+        ("tawm", "base-adjusted", 0.2),
+        ("tawm", "base-repeat", 0.05),
+        ("tawm", "base-repeat", 0.4),
+    ]
+    stated = verdict(rows, train_dt=0.1, margin=0.01, family=family)
+    assert [(c.dt, c.baseline, c.outcome) for c in stated.claims] == [
+        (0.2, "base-adjusted", "shown"),
+        (0.05, "base-adjusted = base-repeat", "shown"),
+        (0.4, "base-repeat", "not made"),
+    ]
+    assert stated.claims[2].reason.startswith("stated in the design")
+    # Holm over the two made claims only, not over the four the rows allow
+    theirs = {(c.dt, c.baseline): c.p_value for c in everything.claims}
+    assert stated.claims[0].p_adjusted == pytest.approx(2 * theirs[(0.2, "base-adjusted")])
+    assert stated.outside == [
+        "tawm against base-repeat at 0.2 s",
+        "tawm against base-adjusted = base-repeat at 0.1 s",
+    ]
+    assert "2 comparisons outside the stated family not judged" in stated.summary
+    with pytest.raises(ValueError, match=r"\(candidate, baseline, Δt\)"):
+        verdict(rows, train_dt=0.1, family=[("tawm", "base-repeat")])

@@ -41,13 +41,23 @@ def test_each_report_is_its_records_judged_by_todays_verdict(report):
     assert any(script.exists() for script in scripts), f"no studies/.../study.sh for {report}"
     cfg = compose_config(env_of(report))
     rows = read_csv(report.with_suffix(".csv"))
-    claims = verdict(rows, train_dt=float(cfg.env.default_dt), margin=env_margin(cfg.env))
+    # a study judged by its design's family (merge_sweeps.py --design) is judged so again
+    stated = re.search(r"Claims: the \d+ stated in (\S+) \(", text)
+    family = None
+    if stated:
+        from design import family as design_family
+        from design import load_design
+
+        family = design_family(load_design(ROOT / stated.group(1)))
+    claims = verdict(
+        rows, train_dt=float(cfg.env.default_dt), margin=env_margin(cfg.env), family=family
+    )
     assert markdown_table(rows) in text
     assert "## Claims\n\n" + claims.table() in text
     for metric, margin in env_rate_margins(cfg.env).items():
         rate = verdict(
             rows, train_dt=float(cfg.env.default_dt), margin=margin, metric=metric,
-            interval="rate",
+            interval="rate", family=family,
         )  # fmt: skip
         assert markdown_table(rows, metric) in text and rate.table() in text
 

@@ -379,3 +379,102 @@ def test_paired_arms_judges_the_seed_paired_difference_within_the_margin(tmp_pat
         compare(tmp_path / "a.csv", tmp_path / "c.csv", "time_avg_reward", 0.1)
     with pytest.raises(ValueError, match="margin must be positive"):
         compare(tmp_path / "a.csv", tmp_path / "b.csv", "time_avg_reward", 0.0)
+
+
+DESIGN = """\
+asks: Does TAWM-Euler keep TD-MPC2's return?
+development: false
+env: pendulum
+overrides: []
+episode_set: final
+training_seeds: [200, 201, 202]
+arms: {tawm-euler: tawm-euler, baseline: baseline}
+eval_dts: [0.05, 0.1]
+budgets: {steps: 8000}
+margin: 0.118
+claims:
+  - [tawm-euler, baseline-adjusted, 0.1]
+"""
+
+
+def test_merge_sweeps_judges_the_designs_claims_alone(tmp_path):
+    import merge_sweeps
+
+    from torchrl_tawm import write_csv
+
+    rows = [
+        dict(model=m, role=r, integrator="", seed=s, dt=dt, episode=e, return_=0.0,
+             time_avg_reward=-1.0 + off * (1 + 0.1 * s) + 0.01 * e, steps=10)
+        for m, r, off in (("tawm-euler", "time-aware", 0.2), ("baseline-adjusted", "fixed-dt", 0.0))
+        for s in (200, 201, 202) for dt in (0.05, 0.1) for e in range(3)
+    ]  # fmt: skip
+    write_csv(rows, tmp_path / "a.csv")
+    (tmp_path / "design.yaml").write_text(DESIGN)
+    merge_sweeps.main(
+        [
+            str(tmp_path / "a.csv"),
+            "--out",
+            str(tmp_path / "m"),
+            "--design",
+            str(tmp_path / "design.yaml"),
+        ]
+    )
+    report = (tmp_path / "m" / "sweep.md").read_text()
+    # the rows allow two claims (0.05 and 0.1 s); the design states one
+    assert "every claim shown (1 claim;" in report
+    assert "1 comparisons outside the stated family not judged" in report
+    assert (
+        f"Claims: the 1 stated in {tmp_path / 'design.yaml'} (not committed), judged alone."
+        in report
+    )
+    with pytest.raises(SystemExit):  # a design of another task
+        merge_sweeps.main(
+            [str(tmp_path / "a.csv"), "--out", str(tmp_path / "x"), "--env", "pde-wave",
+             "--design", str(tmp_path / "design.yaml")]
+        )  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        (("margin: 0.118", "margin: 0.2"), "not the env config's 0.118"),
+        (("training_seeds: [200, 201, 202]", "training_seeds: [100, 101]"), "in no test set"),
+        (("  - [tawm-euler, baseline-adjusted, 0.1]", "  - [tawm-euler, baseline-adjusted, 0.2]"),
+         "among eval_dts"),
+        (("budgets: {steps: 8000}\n", ""), r"missing \['budgets'\]"),
+        (("episode_set: final", "episode_set: dev"), "is development"),
+        (("episode_set: final", "episode_set: heldout"), "episode_set must be one of"),
+    ],
+)  # fmt: skip
+def test_a_design_that_disagrees_with_the_configs_or_the_ledger_is_refused(tmp_path, change, match):
+    from design import family, load_design
+
+    (tmp_path / "design.yaml").write_text(DESIGN)
+    assert family(load_design(tmp_path / "design.yaml")) == [
+        ("tawm-euler", "baseline-adjusted", 0.1)
+    ]
+    (tmp_path / "bad.yaml").write_text(DESIGN.replace(*change))
+    with pytest.raises(ValueError, match=match):
+        load_design(tmp_path / "bad.yaml")
+
+
+def test_every_design_is_committed_before_the_records_it_judges():
+    from design import committed_before, load_design
+    from helpers import STUDIES
+
+    for path in sorted(STUDIES.rglob("design.yaml")):
+        load_design(path)
+        records = EXAMPLES.parent / "results" / path.parent.relative_to(STUDIES)
+        for sweep in sorted(records.rglob("sweep.csv")):
+            assert committed_before(path, sweep), f"{path} was committed after {sweep}"
+
+
+def test_committed_before_reads_the_order_from_git():
+    from design import committed_before
+
+    # batched-vs-solo's design (its script's header) landed before its records, not after
+    design = "studies/pendulum/batched-vs-solo/study.sh"
+    records = "results/pendulum/batched-vs-solo/paired.md"
+    assert committed_before(design, records)
+    assert not committed_before(records, design)
+    assert not committed_before("studies/no/such/design.yaml", records)

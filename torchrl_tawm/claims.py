@@ -156,6 +156,8 @@ class Verdict:
         unit (str): ``"seed"``, ``"episode"``, or ``"mixed"`` if claims differ.
         references (list of str): the models reported beside the comparison.
         reason (str): why no claim was made at all; empty otherwise.
+        outside (list of str): with a stated ``family``, the comparisons the rows allow
+            that it does not state: not judged, named in the summary.
 
     Examples:
         >>> from torchrl_tawm import verdict
@@ -180,6 +182,7 @@ class Verdict:
     references: list[str] = field(default_factory=list)
     interval: str = "t"
     reason: str = ""
+    outside: list[str] = field(default_factory=list)
 
     @property
     def failed(self) -> list[Claim]:
@@ -220,6 +223,8 @@ class Verdict:
             how += f", Holm over {len(made)} claim{'s' if len(made) != 1 else ''}"
         if self.margin:
             how += f", margin {self.margin:g}"
+        if self.outside:
+            how += f"; {len(self.outside)} comparisons outside the stated family not judged"
         context = f"{n} claim{'s' if n != 1 else ''}; {unit}; {how}"
         failed = self.failed
         if not failed:
@@ -327,6 +332,7 @@ def verdict(
     correction: str = "holm",
     metric: str = "time_avg_reward",
     interval: str = "t",
+    family: Iterable[tuple[str, str, float]] | None = None,
 ) -> Verdict:
     """The paper's claims on a sweep's rows, with the trained model as the unit.
 
@@ -348,6 +354,13 @@ def verdict(
             differences) or ``"rate"`` (for a metric whose values are 0 or 1, such as
             ``"success"``: Agresti–Caffo per seed, the modified Knapp–Hartung interval
             over seeds; the module's docstring says why). Defaults to ``"t"``.
+        family (iterable of (candidate, baseline, Δt), optional): the claims a study's
+            design stated before it ran, its one family. Only those are judged, Holm over
+            them; a stated claim the rows cannot make is *not made* (it counts as not
+            shown), and a comparison the rows allow but the family does not state is not
+            judged (:attr:`Verdict.outside` names it). A baseline named in the family
+            matches a claim of the identical variants it belongs to. Defaults to ``None``:
+            every comparison the rows allow.
 
     Returns:
         A :class:`Verdict`.
@@ -419,6 +432,8 @@ def verdict(
                     pending.append(
                         _claim(candidate, group, dt, regime, data, margin, level, interval)
                     )
+    if family is not None:
+        pending, result.outside = _stated(pending, family, train_dt, margin)
     made = [c for c in pending if c["outcome"] != "not made"]
     if correction == "holm" and made:
         for c, p in zip(made, holm([c["p_value"] for c in made]), strict=True):
@@ -431,6 +446,57 @@ def verdict(
         c["outcome"] = "shown" if c["p_adjusted"] < alpha else "not shown"
     result.claims = [Claim(**c) for c in pending]
     return result
+
+
+def _stated(
+    pending: list[dict], family: Iterable[tuple[str, str, float]], train_dt: float, margin: float
+) -> tuple[list[dict], list[str]]:
+    """The pending claims the family states (in its order), the stated ones without rows as
+    not made, and the comparisons outside it."""
+    stated = []
+    for entry in family:
+        if len(entry) != 3 or not isinstance(entry[2], (int, float)) or isinstance(entry[2], bool):
+            raise ValueError(
+                f"family holds (candidate, baseline, Δt) claims, got {entry!r}: name the "
+                "time-aware model, the fixed-Δt one and the evaluation Δt in seconds."
+            )
+        stated.append((str(entry[0]), str(entry[1]), float(entry[2])))
+    kept: list[dict] = []
+    outside: list[str] = []
+    for claim in pending:
+        names = claim["baseline"].split(" = ")
+        hits = [
+            s
+            for s in stated
+            if s[0] == claim["candidate"] and s[1] in names and _same_dt(s[2], claim["dt"])
+        ]
+        if hits:
+            kept.append((min(stated.index(h) for h in hits), claim, hits))
+        else:
+            outside.append(f"{claim['candidate']} against {claim['baseline']} at {claim['dt']:g} s")
+    matched = {h for _, _, hits in kept for h in hits}
+    for index, (candidate, baseline, dt) in enumerate(stated):
+        if (candidate, baseline, dt) in matched:
+            continue
+        regime = _regime(dt, train_dt)
+        missing = {
+            "candidate": candidate,
+            "baseline": baseline,
+            "dt": dt,
+            "regime": regime,
+            "threshold": 0.0 if regime == "above" else -float(margin),
+            "difference": None,
+            "low": None,
+            "high": None,
+            "n": 0,
+            "unit": "seed",
+            "p_value": None,
+            "p_adjusted": None,
+            "outcome": "not made",
+            "reason": "stated in the design, but the rows hold no such comparison",
+        }
+        kept.append((index, missing, []))
+    return [claim for _, claim, _ in sorted(kept, key=lambda item: item[0])], outside
 
 
 def _baseline_groups(

@@ -294,6 +294,7 @@ def write_report(
     correction: str = "holm",
     metric: str = "time_avg_reward",
     rate_margins: Mapping[str, float] | None = None,
+    family: Sequence[tuple[str, str, float]] | None = None,
     echo: bool = True,
 ) -> Verdict:
     """Write a sweep's report under ``out``: ``<name>.csv``, ``<name>.png`` and ``<name>.md``.
@@ -326,6 +327,9 @@ def write_report(
         rate_margins (mapping of str to float, optional): 0/1 metrics judged beside
             ``metric``, each with its margin δ, in a family of its own
             (``interval="rate"``). Defaults to none.
+        family (sequence of (candidate, baseline, Δt), optional): the claims the study's
+            design stated, judged alone (:func:`~torchrl_tawm.claims.verdict`'s ``family``),
+            on ``metric`` and on each rate. Defaults to every comparison the rows allow.
         echo (bool, optional): print the table and the verdict. Defaults to ``True``.
 
     Returns:
@@ -367,7 +371,12 @@ def write_report(
 
     plot(metric, out / f"{name}.png", title)
     result = _claims.verdict(
-        rows, train_dt=float(train_dt), margin=margin, correction=correction, metric=metric
+        rows,
+        train_dt=float(train_dt),
+        margin=margin,
+        correction=correction,
+        metric=metric,
+        family=family,
     )
     table = markdown_table(rows, metric)
     if reference is not None:
@@ -400,6 +409,7 @@ def write_report(
             correction=correction,
             metric=rate,
             interval="rate",
+            family=family,
         )
         text += (
             f"\n## {rate.capitalize()}\n\n{markdown_table(rows, rate)}\n"

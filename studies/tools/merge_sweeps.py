@@ -66,11 +66,34 @@ def main(argv: list[str] | None = None) -> None:
         "--reference",
         help="a model: also tabulate every other model's per-episode difference from it",
     )
+    parser.add_argument(
+        "--design",
+        default=None,
+        help="the study's design.yaml (studies/tools/design.py): only its claims are judged, "
+        "and the report says they come from it; its env config and margin are the study's",
+    )
     args = parser.parse_args(argv)
     rows = merge_csvs(args.csvs)
     models = sorted({row["model"] for row in rows})
     if args.reference is not None and args.reference not in models:
         parser.error(f"--reference {args.reference!r} not among the models {models}")
+    stated, stated_note = None, ""
+    if args.design is not None:
+        from design import family, first_commit, load_design
+
+        design = load_design(args.design)
+        if (design["env"], list(design["overrides"])) != (args.env, list(args.overrides)):
+            parser.error(
+                f"--design {args.design} is a study of env={design['env']} with "
+                f"{design['overrides']}, not --env {args.env} --overrides {args.overrides}"
+            )
+        stated = family(design)
+        commit = first_commit(args.design)
+        stated_note = (
+            f" Claims: the {len(stated)} stated in {args.design}"
+            + (f" (committed at {commit[:7]})" if commit else " (not committed)")
+            + ", judged alone."
+        )
     cfg = compose_config([f"env={args.env}", *args.overrides])
     out = Path(args.out)
     command = command_line(__file__, argv)
@@ -86,10 +109,12 @@ def main(argv: list[str] | None = None) -> None:
         )
         + (f" {args.notes.strip()}" if args.notes else "")
         + f" From: {', '.join(args.csvs)}."
-        + (budgets_note(args.budgets) if args.budgets else ""),
+        + (budgets_note(args.budgets) if args.budgets else "")
+        + stated_note,
         reference=args.reference,
         margin=env_margin(cfg.env),
         rate_margins=env_rate_margins(cfg.env),
+        family=stated,
     )
 
 

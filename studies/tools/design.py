@@ -1,0 +1,172 @@
+"""A study's design, stated before it runs: ``studies/<task>/<study>/design.yaml``.
+
+    python studies/tools/design.py studies/<task>/<study>/design.yaml   # check it
+
+The design names what the study is (``asks``), whether it is development, the env config
+and its overrides, the initial states (``episode_set``) and training seeds, the arms (model
+configs), the evaluation Δt, the budgets, the margin, and the one family of claims the whole
+study is judged by (``claims``: candidate, baseline, Δt). ``merge_sweeps.py --design`` judges
+those claims alone and says where they come from; tests/test_studies.py checks every design
+committed under studies/ against the ledger (studies/test-sets.yaml), the env config's margin,
+and git: a design is committed before the records it judges.
+
+A design file::
+
+    asks: Does TAWM-Euler keep TD-MPC2's return at its Δt and beat it above?
+    development: false
+    env: pendulum
+    overrides: []
+    episode_set: final
+    training_seeds: [200, 201, 202]
+    arms: {tawm-euler: tawm-euler, baseline: baseline}
+    eval_dts: [0.01, 0.05, 0.2]
+    budgets: {steps: 8000}
+    margin: 0.118
+    claims:
+      - [tawm-euler, baseline-repeat, 0.2]
+      - [tawm-euler, baseline-repeat, 0.05]
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))  # the recipe
+
+from recipe.config import compose_config, env_margin, episode_sets  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+LEDGER = ROOT / "studies" / "test-sets.yaml"
+KEYS = (
+    "asks",
+    "development",
+    "env",
+    "overrides",
+    "episode_set",
+    "training_seeds",
+    "arms",
+    "eval_dts",
+    "budgets",
+    "margin",
+    "claims",
+)
+
+
+def load_design(path: str | Path) -> dict[str, Any]:
+    """The design at ``path``, checked: every key, the margin, the seeds, the claims.
+
+    Raises:
+        ValueError: naming the key and what it needs, for a design that is incomplete or
+            disagrees with the env config (its margin), the ledger (its seeds on held-out
+            initial states) or itself (a claim's Δt outside ``eval_dts``).
+    """
+    import yaml
+
+    path = Path(path)
+    design = yaml.safe_load(path.read_text())
+    if not isinstance(design, dict):
+        raise ValueError(f"{path} is no design: expected a mapping with {list(KEYS)}.")
+    missing = [key for key in KEYS if key not in design]
+    unknown = sorted(set(design) - set(KEYS))
+    if missing or unknown:
+        raise ValueError(
+            f"{path}: a design states exactly {list(KEYS)}; missing {missing}, unknown {unknown}."
+        )
+    if design["episode_set"] not in episode_sets():
+        raise ValueError(
+            f"{path}: episode_set must be one of {episode_sets()}, got {design['episode_set']!r}."
+        )
+    if design["episode_set"] == "dev" and design["development"] is False:
+        raise ValueError(
+            f"{path}: a study on the dev initial states is development: say why in development."
+        )
+    cfg = compose_config([f"env={design['env']}", *design["overrides"]])
+    if abs(float(design["margin"]) - env_margin(cfg.env)) > 1e-12:
+        raise ValueError(
+            f"{path}: margin {design['margin']} is not the env config's {env_margin(cfg.env)}: "
+            "the margin is stated in the env config before a study runs (docs/results.md)."
+        )
+    seeds = design["training_seeds"]
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ValueError(f"{path}: training_seeds must be distinct seeds, got {seeds!r}.")
+    if design["episode_set"] != "dev":
+        held_out = _ledger_seeds(design["episode_set"])
+        outside = sorted(set(seeds) - held_out)
+        if outside:
+            raise ValueError(
+                f"{path}: seeds {outside} are in no test set of the ledger for the "
+                f"{design['episode_set']} initial states (studies/test-sets.yaml)."
+            )
+    if not design["claims"]:
+        raise ValueError(f"{path}: state the family of claims (claims: [candidate, baseline, Δt]).")
+    dts = [float(dt) for dt in design["eval_dts"]]
+    for claim in design["claims"]:
+        if len(claim) != 3 or not any(abs(float(claim[2]) - dt) < 1e-9 for dt in dts):
+            raise ValueError(
+                f"{path}: each claim is [candidate, baseline, Δt] with Δt among eval_dts {dts}, "
+                f"got {claim!r}."
+            )
+    return design
+
+
+def family(design: dict[str, Any]) -> list[tuple[str, str, float]]:
+    """The design's claims as :func:`torchrl_tawm.verdict`'s ``family``."""
+    return [(str(c), str(b), float(dt)) for c, b, dt in design["claims"]]
+
+
+def _ledger_seeds(episode_set: str) -> set[int]:
+    import yaml
+
+    sets = yaml.safe_load(LEDGER.read_text())["sets"]
+    return {
+        s
+        for entry in sets
+        if entry["initial_states"] == episode_set
+        for s in entry["training_seeds"]
+    }
+
+
+def first_commit(path: str | Path) -> str | None:
+    """The commit that first added ``path`` (``None`` if git has not seen it, or it lies
+    outside the repository)."""
+    found = subprocess.run(
+        ["git", "log", "--diff-filter=A", "--format=%H", "--", str(path)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    out = found.stdout.split() if found.returncode == 0 else []
+    return out[-1] if out else None
+
+
+def committed_before(design: str | Path, records: str | Path) -> bool:
+    """Whether the design's first commit is an ancestor of (or is) the records' first commit."""
+    stated, recorded = first_commit(design), first_commit(records)
+    if stated is None or recorded is None:
+        return False
+    return (
+        subprocess.run(
+            ["git", "merge-base", "--is-ancestor", stated, recorded], cwd=ROOT, check=False
+        ).returncode
+        == 0
+    )
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("design", type=Path)
+    args = parser.parse_args(argv)
+    design = load_design(args.design)
+    print(
+        f"{args.design}: {len(design['claims'])} claims, {len(design['training_seeds'])} seeds "
+        f"on the {design['episode_set']} initial states, arms {sorted(design['arms'])}"
+    )
+
+
+if __name__ == "__main__":
+    main()
