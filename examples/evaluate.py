@@ -24,7 +24,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from recipe.config import episode_sets  # noqa: E402
+from recipe.config import STATES, episode_sets  # noqa: E402
 from recipe.runtime import configure_torch  # noqa: E402
 from recipe.study import command_line  # noqa: E402
 from recipe.sweep import EXPLORATION, sweep  # noqa: E402
@@ -66,6 +66,13 @@ def main(argv: list[str] | None = None) -> None:
         default="dev",
         help="the initial states (config.yaml's episode_seeds): dev to choose settings on, "
         "test (held out) for a headline study, final for the final test",
+    )
+    parser.add_argument(
+        "--states",
+        choices=list(STATES),
+        default="shared",
+        help="shared: every training seed from the same initial states; per-seed: each from its "
+        "own (a claim over seeds then speaks for new states too)",
     )
     parser.add_argument("--name", default="sweep")
     parser.add_argument("--threads", type=int, default=None)
@@ -143,6 +150,7 @@ def main(argv: list[str] | None = None) -> None:
         latency=args.latency,
         planner_latency=args.planner_latency,
         exploration=args.exploration,
+        states=args.states,
         command=command_line(__file__, argv),
     )
 

@@ -44,6 +44,7 @@ RECORDS = HERE.parent / "results"
 
 from omegaconf import DictConfig  # noqa: E402
 from recipe.config import (  # noqa: E402
+    STATES,
     compose_config,
     config_dir_override,
     config_dirs,
@@ -101,6 +102,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="the sweep's initial states (config.yaml's episode_seeds): dev to choose settings "
         "on, test (held out) for a headline study, final for the final test "
         "(studies/test-sets.yaml)",
+    )
+    parser.add_argument(
+        "--states",
+        choices=list(STATES),
+        default="shared",
+        help="the sweep's initial states: shared by every training seed, or per-seed (each "
+        "seed's own; TAWM's and the baseline's of one seed stay paired)",
     )
     parser.add_argument(
         "--variants",
@@ -373,6 +381,8 @@ def sweep(study: Study) -> list[dict]:
             "1",
             "--episode-set",
             args.episode_set,
+            "--states",
+            args.states,
             *(["--baseline-variants", *BASELINE_VARIANTS] if fixed_dt else []),
         ]  # fmt: skip
         for name, run_dir, fixed_dt in sweeps
@@ -399,7 +409,8 @@ def report(study: Study, rows: list[dict], budgets: str, elapsed: float) -> None
         )
         + f" preset `{study.preset}`, seeds "
         f"{args.seeds}, {study.episodes} episodes per seed and Δt from the {args.episode_set} "
-        f"initial states; time-averaged reward, mean ± "
+        f"initial states{', each training seed its own' if args.states == 'per-seed' else ''}; "
+        f"time-averaged reward, mean ± "
         f"95% CI (n episodes). "
         + describe_training(study.models, float(cfg.env.default_dt), train_range(cfg))
         + ("" if args.simulated_time is not None else describe_budget(cfg.env, study.steps))

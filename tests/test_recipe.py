@@ -924,3 +924,29 @@ def test_the_main_job_compares_its_default_run_with_its_record(tmp_path, monkeyp
     )
     other = SimpleNamespace(cfg=compose_config(["env=pde-wave"]), out=out)
     assert main_job.compare_with_record(other) is None  # no record of that task's main job
+
+
+def test_per_seed_states_give_each_training_seed_its_own_episodes(monkeypatch):
+    from recipe import sweep as sweep_module
+    from recipe.config import episode_seed
+
+    seen = []
+    monkeypatch.setattr(
+        sweep_module, "dt_sweep", lambda *args, env_seed, **kwargs: seen.append(env_seed) or []
+    )
+
+    def base_of(seed, states, model="model=tawm-euler"):
+        seen.clear()
+        sweep_module.run_agents(
+            compose_cfg(model, f"seed={seed}"), [], [0.05], episodes=1, num_envs=1,
+            episode_set="test", states=states,
+        )  # fmt: skip
+        return seen[0]
+
+    assert base_of(0, "shared") == base_of(1, "shared") == episode_seed("test")
+    own = {seed: base_of(seed, "per-seed") for seed in (0, 1, 2)}
+    assert len(set(own.values())) == 3 and episode_seed("test") not in own.values()
+    # TAWM and TD-MPC2 of one training seed start from the same states: still paired
+    assert base_of(1, "per-seed", "model=baseline") == own[1] == episode_seed("test", 1)
+    with pytest.raises(ValueError, match="states must be one of"):
+        base_of(0, "crossed")

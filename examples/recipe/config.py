@@ -65,11 +65,27 @@ def episode_sets() -> list[str]:
     return sorted(compose_config().episode_seeds)
 
 
-def episode_seed(episode_set: str) -> int:
+#: how a sweep's initial states relate to the training seeds: ``shared`` (every training seed
+#: evaluated from the same states) or ``per-seed`` (each training seed from its own)
+STATES = ("shared", "per-seed")
+
+
+def episode_seed(episode_set: str, training_seed: int | None = None) -> int:
     """The base seed of the sweep's initial states ``episode_set`` (``config.yaml``'s ``episode_seeds``).
+
+    With ``training_seed`` the states are that training seed's own: the base is drawn by
+    :class:`numpy.random.SeedSequence` from the set's base and the seed, so that each
+    training seed (TAWM's and the baseline's of that seed alike: their episodes stay
+    paired) starts from other states, and a claim over seeds speaks for new states too.
 
     Raises:
         ValueError: naming the sets there, if ``episode_set`` is not one of them.
+
+    Examples:
+        >>> episode_seed("dev")
+        12345
+        >>> episode_seed("dev", training_seed=0) != episode_seed("dev", training_seed=1)
+        True
     """
     seeds = compose_config().episode_seeds
     if episode_set not in seeds:
@@ -77,7 +93,14 @@ def episode_seed(episode_set: str) -> int:
             f"episode_set must be one of {sorted(seeds)} (config.yaml's episode_seeds), "
             f"got {episode_set!r}."
         )
-    return int(seeds[episode_set])
+    base = int(seeds[episode_set])
+    if training_seed is None:
+        return base
+    import numpy as np
+
+    # 2**31 - 2**20: room for the sweep's base + 1000 k + i above it within int32 seeds
+    drawn = np.random.SeedSequence([base, int(training_seed)]).generate_state(1)[0]
+    return int(drawn) % (2**31 - 2**20)
 
 
 def env_margin(env_cfg: DictConfig) -> float:

@@ -29,7 +29,7 @@ from torchrl_tawm.evaluation import (
 )
 from torchrl_tawm.report import write_report
 
-from .config import env_margin, env_rate_margins, episode_seed, task_name
+from .config import STATES, env_margin, env_rate_margins, episode_seed, task_name
 from .envs import episode_steps, make_env, train_dt, train_range
 from .models import load_run
 
@@ -136,16 +136,20 @@ def run_agents(
     on_record: Callable[[EpisodeRecord], None] | None = None,
     make_transform: Callable[[], Transform] | None = None,
     exploration_type: ExplorationType = ExplorationType.DETERMINISTIC,
+    states: str = "shared",
 ) -> list[EpisodeRecord]:
     """:func:`~torchrl_tawm.dt_sweep` of ``agents`` on ``cfg``'s task and episode lengths.
 
-    The episodes start from the initial states ``episode_set`` (``"dev"`` or ``"test"``,
-    :func:`~recipe.config.episode_seed`), recorded in each row. ``min(num_envs,
+    The episodes start from the initial states ``episode_set`` (``"dev"``, ``"test"`` or
+    ``"final"``, :func:`~recipe.config.episode_seed`), recorded in each row; with
+    ``states="per-seed"`` from the run's training seed's own (``cfg.seed``). ``min(num_envs,
     episodes)`` episodes run side by side; ``make_transform()``, if given, is appended
     to each evaluation environment (a planner's primer). The agents act in
     ``exploration_type`` (:func:`~torchrl_tawm.dt_sweep`).
     """
-    env_seed = episode_seed(episode_set)
+    if states not in STATES:
+        raise ValueError(f"states must be one of {list(STATES)}, got {states!r}.")
+    env_seed = episode_seed(episode_set, int(cfg.seed) if states == "per-seed" else None)
 
     def make_eval_env(dt: float, seed: int) -> EnvBase:
         env = make_env(cfg, FixedDt(dt), seed, num_envs=min(num_envs, episodes))
@@ -187,6 +191,7 @@ def sweep(
     latency: float | None = None,
     planner_latency: str = "auto",
     exploration: str = "deterministic",
+    states: str = "shared",
 ) -> list[dict]:
     """Evaluate ``runs`` over ``eval_dts`` (default: the first run's ``env.eval_dts``).
 
@@ -207,7 +212,9 @@ def sweep(
     ``"off"`` say, recorded as ``<model>-planner-latency-on`` / ``-off``. ``exploration``
     is how the agents act: ``"deterministic"`` (a planner adds no exploration noise, as
     every headline sweep) or ``"random"`` (with the noise training collects with, recorded
-    as ``<model>-exploring``). Returns the rows.
+    as ``<model>-exploring``). ``states="per-seed"`` starts each run's episodes from its
+    training seed's own initial states (:func:`~recipe.config.episode_seed`) instead of the
+    states every seed shares. Returns the rows.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -215,6 +222,8 @@ def sweep(
         raise ValueError(f"planner_latency must be 'auto', 'on' or 'off', got {planner_latency!r}.")
     if exploration not in EXPLORATION:
         raise ValueError(f"exploration must be one of {sorted(EXPLORATION)}, got {exploration!r}.")
+    if states not in STATES:
+        raise ValueError(f"states must be one of {list(STATES)}, got {states!r}.")
     loaded = [load_run(run) for run in runs]
     timing_cfg = {
         "jitter": jitter, "jitter_bound": jitter_bound, "latency": latency,
@@ -250,6 +259,7 @@ def sweep(
                     on_record=save,
                     make_transform=parts.planner.make_tensordict_primer,
                     exploration_type=EXPLORATION[exploration],
+                    states=states,
                 )
     rows = read_csv(csv_path)
     write_report(
@@ -261,7 +271,9 @@ def sweep(
         train_range=train_range(cfg0),
         command=command,
         notes=f"Runs: {', '.join(str(run) for run in runs)}; {episodes} episodes per model and Δt; "
-        f"{episode_set} initial states; time-averaged reward, mean ± 95% CI (n episodes).",
+        f"{episode_set} initial states"
+        + (", each training seed's own" if states == "per-seed" else "")
+        + "; time-averaged reward, mean ± 95% CI (n episodes).",
         echo=echo,
         margin=env_margin(cfg0.env),
         rate_margins=env_rate_margins(cfg0.env),
