@@ -276,3 +276,38 @@ def test_timing_without_a_latency_to_draw_per_step_is_refused(tmp_path):
 
     with pytest.raises(ValueError, match="timing.latency_per_step draws ℓ at every decision"):
         TrainingRun(compose_cfg("timing.latency_per_step=true", f"run_dir={tmp_path}")).run()
+
+
+def test_a_fractional_update_ratio_spreads_its_updates_by_the_step_alone(tmp_path):
+    from recipe.training import TrainingRun
+    from tensordict import TensorDict
+
+    def schedule(run, sizes):
+        counts = []
+        for size in sizes:
+            counts.append(run.updates_due(TensorDict({}, batch_size=[size])))
+        return counts
+
+    def fresh(name):
+        run = TrainingRun(compose_cfg("updates_per_step=2.5", f"run_dir={tmp_path / name}"))
+        run.min_buffer = 0  # the buffer's fill is not what this checks
+        return run
+
+    # seed_steps=50, seed_updates=10 (TINY): no update before step 50, the burst with step 50's
+    # own 2 updates, then floor(2.5 L) in all by the L-th step from 50 on
+    counts = schedule(fresh("straight"), [1] * 60)
+    assert counts[:49] == [0] * 49 and counts[49] == 10 + 2
+    assert sum(counts) == 10 + int(2.5 * 11) and counts[50:52] == [3, 2]
+    # batches of 3 steps, and a run resumed at step 54: the same updates by every step
+    assert sum(schedule(fresh("chunked"), [3] * 20)) == sum(counts)
+    resumed = fresh("resumed")
+    resumed.run_state.update(collected_frames=54, seed_burst_done=True)
+    assert schedule(resumed, [1] * 6) == counts[54:]
+
+
+def test_a_negative_or_infinite_update_ratio_is_refused(tmp_path):
+    from recipe.training import TrainingRun
+
+    for ratio in ("-0.5", "inf"):
+        with pytest.raises(ValueError, match="updates_per_step .* must be a number >= 0"):
+            TrainingRun(compose_cfg(f"updates_per_step={ratio}", f"run_dir={tmp_path / 'r'}"))

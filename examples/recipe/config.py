@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -148,7 +149,6 @@ _COUNT_SETTINGS = (
     ("checkpoint.interval", 1, "steps between checkpoints"),
     ("seed_steps", 0, "random-action steps before learning"),
     ("seed_updates", 0, "updates in the burst after the seed phase"),
-    ("updates_per_step", 0, "updates per environment step"),
 )
 
 
@@ -167,6 +167,13 @@ def check_settings(cfg: DictConfig) -> None:
                 f"{key} ({meaning}) must be {at_least}, got {value!r}. "
                 f"Pass e.g. {key}={max(bound, 1) * 1000}; the run wrote nothing."
             )
+    ratio = OmegaConf.select(cfg, "updates_per_step")
+    if isinstance(ratio, bool) or not isinstance(ratio, (int, float)) or not 0 <= ratio < math.inf:
+        raise ValueError(
+            f"updates_per_step (updates per environment step) must be a number >= 0, got "
+            f"{ratio!r} (a fraction spreads the updates evenly: 2.5 is five every two steps); "
+            "the run wrote nothing."
+        )
     scale = cfg.get("seed_action_scale")
     if scale not in SEED_ACTION_SCALES:
         raise ValueError(

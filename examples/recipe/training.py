@@ -20,6 +20,7 @@ remaining time measured on the learning steps.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from pathlib import Path
@@ -262,13 +263,25 @@ class TrainingRun:
 
         No updates before ``seed_steps`` or while the buffer (already extended with
         ``batch``) cannot serve a full batch; then ``updates_per_step`` per collected step,
-        plus ``seed_updates`` once.
+        plus ``seed_updates`` once. A fractional ``updates_per_step`` ``u`` gives, by the
+        ``L``-th step from ``seed_steps`` on, ``floor(u L)`` updates in all: the same count
+        at every step of a resumed run (it depends on the step alone).
         """
         cfg, run_state = self.cfg, self.run_state
-        collected = int(run_state["collected_frames"]) + batch.numel()
+        before = int(run_state["collected_frames"])
+        collected = before + batch.numel()
         updates = 0
         if collected >= int(cfg.seed_steps) and len(self.replay_buffer) >= self.min_buffer:
-            updates = int(cfg.updates_per_step) * batch.numel()
+            ratio = float(cfg.updates_per_step)
+            if ratio.is_integer():
+                updates = int(ratio) * batch.numel()
+            else:
+                first = int(cfg.seed_steps) - 1  # the step whose batch brings the first updates
+
+                def due(step: int) -> int:
+                    return math.floor(ratio * max(0, step - first) + 1e-9)
+
+                updates = due(collected) - due(before)
             if not run_state["seed_burst_done"]:
                 updates += int(cfg.seed_updates)
                 run_state["seed_burst_done"] = True
