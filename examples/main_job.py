@@ -131,6 +131,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     parser.add_argument("--jobs", type=int, default=2, help="processes at a time, one core each")
     parser.add_argument(
+        "--equal-updates",
+        action="store_true",
+        help="with --simulated-time: each run also makes the updates of a run of config.yaml's "
+        "total_steps (updates_per_step raised or lowered to spread them over its own steps): "
+        "equal simulated time with equal updates",
+    )
+    parser.add_argument(
         "--batch-seeds",
         action="store_true",
         help="train each variant's seeds in one process (train.py seeds=[...]: one stacked "
@@ -169,6 +176,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         parser.error("--steps and --simulated-time are two budgets: give one")
     if args.simulated_time is not None and not args.simulated_time > 0:
         parser.error(f"--simulated-time must be positive seconds, got {args.simulated_time}")
+    if args.equal_updates and args.simulated_time is None:
+        parser.error("--equal-updates spreads a step budget's updates over a --simulated-time one")
     if args.batch_seeds and args.simulated_time is not None:
         parser.error(
             "--batch-seeds trains a variant's seeds in lockstep, and --simulated-time gives each "
@@ -260,6 +269,7 @@ def train(study: Study) -> None:
     run_steps: dict[str, list[str]] = {}
     if args.simulated_time is not None:
         from recipe.coverage import steps_for_simulated_time
+        from recipe.training import ratio_for_updates, scheduled_updates
 
         for name, (variant, _) in study.run_dirs.items():
             run_cfg = compose_config(
@@ -267,7 +277,13 @@ def train(study: Study) -> None:
             )
             n = steps_for_simulated_time(run_cfg, args.simulated_time)
             run_steps[name] = [f"total_steps={n}"]
-            print(f"[{name}] {n} steps span {args.simulated_time:g} s of simulated time")
+            said = f"[{name}] {n} steps span {args.simulated_time:g} s of simulated time"
+            if args.equal_updates:
+                updates = scheduled_updates(run_cfg, int(run_cfg.total_steps))
+                ratio = ratio_for_updates(run_cfg, n, updates)
+                run_steps[name].append(f"updates_per_step={ratio!r}")
+                said += f", with {updates} updates ({ratio:.4f} per step)"
+            print(said)
     elif args.steps is not None:
         run_steps = {name: [f"total_steps={args.steps}"] for name in study.run_dirs}
 
@@ -279,11 +295,12 @@ def train(study: Study) -> None:
             f"model.name={variant}",
             seeds,
             f"run_dir={run_dir}",
-            *steps,
             "threads=1",
             *([] if args.preset is None else [f"model.preset={args.preset}"]),
             *(["resume=true"] if resume else []),
             *args.overrides,
+            # the budget last: an override's total_steps is the reference --equal-updates matches
+            *steps,
         ]
 
     to_train = {n: r for n, r in study.run_dirs.items() if n not in study.committed}
@@ -402,8 +419,14 @@ def report(study: Study, rows: list[dict], budgets: str, elapsed: float) -> None
         provenance(cfg.hydra.runtime.choices.env, wall_time=elapsed, overrides=args.overrides)
         + f" {describe_environment()}"
         + (
-            f" Each run trained for the environment steps (and updates) whose data span "
-            f"{args.simulated_time:g} s of simulated time (coverage/budgets.csv has each run's),"
+            f" Each run trained for the environment steps whose data span "
+            f"{args.simulated_time:g} s of simulated time, with "
+            + (
+                "the updates of a run of config.yaml's total_steps spread over them"
+                if args.equal_updates
+                else "one update per step"
+            )
+            + " (coverage/budgets.csv has each run's),"
             if args.simulated_time is not None
             else f" {study.steps} environment steps and updates per model,"
         )

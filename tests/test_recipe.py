@@ -950,3 +950,28 @@ def test_per_seed_states_give_each_training_seed_its_own_episodes(monkeypatch):
     assert base_of(1, "per-seed", "model=baseline") == own[1] == episode_seed("test", 1)
     with pytest.raises(ValueError, match="states must be one of"):
         base_of(0, "crossed")
+
+
+def test_main_job_equal_updates_gives_a_simulated_time_budget_the_steps_budgets_updates(tmp_path):
+    import csv
+
+    result = run_main_job(
+        "--simulated-time", "9", "--equal-updates", "--preset", "tiny", "--episodes", "1",
+        "--out", str(tmp_path / "out"), "--runs", str(tmp_path / "runs"),
+        "total_steps=120", "seed_steps=50", "seed_updates=10", "batch_size=16",
+        "env.episode_time=1.0", "progress=false",
+        cwd=tmp_path,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-3000:]
+    with (tmp_path / "out" / "coverage" / "budgets.csv").open() as file:
+        budgets = {r["model"]: r for r in csv.DictReader(file)}
+    # both span 9 s of simulated time, in their own steps, with the updates of 120 steps
+    assert {r["updates"] for r in budgets.values()} == {str(10 + 71)}
+    assert budgets["baseline"]["steps"] == "180"  # 9 s at its 0.05 s
+    assert int(budgets["tawm-euler"]["steps"]) < 180
+    assert (
+        "with the updates of a run of config.yaml's total_steps"
+        in (tmp_path / "out" / "sweep.md").read_text()
+    )
+    refused = run_main_job("--equal-updates", cwd=tmp_path)
+    assert refused.returncode == 2 and "over a --simulated-time one" in refused.stderr

@@ -324,6 +324,31 @@ class TrainingRun:
                 self.logger.log_scalar(f"train/{key}", float(value), step=collected)
 
 
+def scheduled_updates(cfg: DictConfig, steps: int) -> int:
+    """The updates a run of ``cfg`` makes in ``steps`` steps (:meth:`TrainingRun.updates_due`,
+    its buffer full enough from ``seed_steps`` on, one step per batch)."""
+    learning = max(0, int(steps) - int(cfg.seed_steps) + 1)
+    if learning == 0:
+        return 0
+    return int(cfg.seed_updates) + math.floor(float(cfg.updates_per_step) * learning + 1e-9)
+
+
+def ratio_for_updates(cfg: DictConfig, steps: int, updates: int) -> float:
+    """The ``updates_per_step`` that gives a run of ``cfg`` ``updates`` updates in ``steps`` steps.
+
+    Raises:
+        ValueError: if ``steps`` end before learning starts, or ``updates`` are fewer than
+            the seed burst.
+    """
+    learning = int(steps) - int(cfg.seed_steps) + 1
+    if learning < 1 or updates < int(cfg.seed_updates):
+        raise ValueError(
+            f"{updates} updates in {steps} steps cannot be scheduled after {cfg.seed_steps} "
+            f"seed steps and a burst of {cfg.seed_updates} updates."
+        )
+    return (int(updates) - int(cfg.seed_updates)) / learning
+
+
 def train(cfg: DictConfig) -> dict:
     """Build the run described by ``cfg`` and train it; returns a summary."""
     return TrainingRun(cfg).run()
