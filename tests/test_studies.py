@@ -478,3 +478,44 @@ def test_committed_before_reads_the_order_from_git():
     assert committed_before(design, records)
     assert not committed_before(records, design)
     assert not committed_before("studies/no/such/design.yaml", records)
+
+
+def test_budgets_report_sets_each_budgets_verdict_side_by_side(tmp_path):
+    import budgets_report
+
+    from torchrl_tawm import write_csv
+
+    def sweep(path, gain):
+        rows = [
+            dict(model=m, role=r, integrator="", seed=s, dt=dt, episode=e, return_=0.0,
+                 time_avg_reward=-1.0 + (gain if m == "tawm-euler" else 0.0) * (1 + 0.1 * s)
+                 + 0.01 * e, steps=10)
+            for m, r in (("tawm-euler", "time-aware"), ("baseline-adjusted", "fixed-dt"))
+            for s in (0, 1, 2) for dt in (0.05, 0.1) for e in range(3)
+        ]  # fmt: skip
+        write_csv(rows, path)
+        return str(path)
+
+    # TAWM ahead at equal steps, behind at equal time with one update per step
+    steps, time_1 = sweep(tmp_path / "steps.csv", 0.2), sweep(tmp_path / "time.csv", -0.5)
+    budgets_report.main(
+        [
+            f"equal steps={steps}",
+            f"equal time, one update per step={time_1}",
+            "--out",
+            str(tmp_path / "o"),
+        ]
+    )
+    report = (tmp_path / "o" / "budgets.md").read_text()
+    assert (
+        "| Δt (s) | candidate | baseline | equal steps | equal time, one update per step |"
+        in report
+    )
+    (row,) = [line for line in report.splitlines() if line.startswith("| 0.1 |")]
+    assert "| +0.220 [+0.170, +0.270] shown | -0.550 [-0.674, -0.426] not shown |" in row
+    assert "- equal steps: every claim shown" in report
+    assert "- equal time, one update per step: 2 of 2 claims not shown" in report
+    with pytest.raises(SystemExit):
+        budgets_report.main([f"no-path={''}", "--out", str(tmp_path / "x")])
+    with pytest.raises(ValueError, match="its own label"):
+        budgets_report.judge([("a", tmp_path / "steps.csv")] * 2, 0.05, 0.118)

@@ -1,0 +1,140 @@
+"""The verdicts of one study under its budgets, side by side: ``budgets.md`` and ``budgets.csv``.
+
+    python studies/tools/budgets_report.py \\
+        "equal steps=results/<study>/steps/sweep.csv" \\
+        "equal time, equal updates=results/<study>/time-updates/sweep.csv" \\
+        "equal time, one update per step=results/<study>/time/sweep.csv" \\
+        --out results/<study> [--env pendulum] [--design studies/<study>/design.yaml]
+
+Each budget's sweep is judged on its own (its claims one family, Holm over them; with
+``--design``, the design's claims alone), and the table puts each claim's outcome under the
+budgets next to each other: at equal steps TAWM and TD-MPC2 make the same updates but TAWM
+sees more simulated time; at equal simulated time with equal updates they see the same
+time and make the same updates (TAWM more per step); at equal simulated time with one
+update per step TAWM also makes fewer updates. A claim that holds under one budget and not
+another says which of "more experience" and "more updates" it rests on.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))  # the recipe
+
+from recipe.config import compose_config, env_margin  # noqa: E402
+from recipe.study import command_line, current_commit  # noqa: E402
+
+from torchrl_tawm import read_csv, verdict  # noqa: E402
+
+
+def parse_budget(text: str) -> tuple[str, Path]:
+    """``"label=path/to/sweep.csv"`` as ``(label, path)``."""
+    label, sep, path = text.partition("=")
+    if not sep or not label.strip() or not path.strip():
+        raise argparse.ArgumentTypeError(f"a budget is LABEL=SWEEP.csv, got {text!r}")
+    return label.strip(), Path(path.strip())
+
+
+def judge(budgets: list[tuple[str, Path]], train_dt: float, margin: float, family=None):
+    """Each budget's :class:`~torchrl_tawm.claims.Verdict`, in the given order."""
+    labels = [label for label, _ in budgets]
+    if len(set(labels)) != len(labels):
+        raise ValueError(f"each budget needs its own label, got {labels}.")
+    return [
+        (label, verdict(read_csv(path), train_dt=train_dt, margin=margin, family=family))
+        for label, path in budgets
+    ]
+
+
+def side_by_side(judged) -> tuple[list[str], list[dict]]:
+    """The markdown table and the CSV rows: one per claim, a column per budget."""
+    keys: list[tuple[str, str, float]] = []
+    cells: dict[tuple[str, tuple[str, str, float]], object] = {}
+    for label, result in judged:
+        for claim in result.claims:
+            key = (claim.candidate, claim.baseline, claim.dt)
+            if key not in keys:
+                keys.append(key)
+            cells[(label, key)] = claim
+    labels = [label for label, _ in judged]
+    lines = [
+        "| Δt (s) | candidate | baseline | " + " | ".join(labels) + " |",
+        "|---|---|---|" + "---|" * len(labels),
+    ]
+    rows = []
+    for key in keys:
+        candidate, baseline, dt = key
+        shown = []
+        for label in labels:
+            claim = cells.get((label, key))
+            if claim is None:
+                shown.append("not in this budget's claims")
+                rows.append(dict(budget=label, candidate=candidate, baseline=baseline, dt=dt))
+                continue
+            if claim.difference is None or claim.low is None:
+                shown.append(claim.outcome)
+            else:
+                shown.append(
+                    f"{claim.difference:+.3f} [{claim.low:+.3f}, {claim.high:+.3f}] {claim.outcome}"
+                )
+            rows.append(
+                dict(
+                    budget=label, candidate=candidate, baseline=baseline, dt=dt,
+                    difference=claim.difference, low=claim.low, high=claim.high,
+                    p_adjusted=claim.p_adjusted, outcome=claim.outcome,
+                )
+            )  # fmt: skip
+        lines.append(f"| {dt:g} | {candidate} | {baseline} | " + " | ".join(shown) + " |")
+    return lines, rows
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("budgets", nargs="+", type=parse_budget, metavar="LABEL=SWEEP.csv")
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--env", default="pendulum", help="the env config of the task")
+    parser.add_argument("--overrides", nargs="*", default=[], metavar="KEY=VALUE")
+    parser.add_argument("--design", default=None, help="the study's design.yaml: its claims alone")
+    args = parser.parse_args(argv)
+    started = time.perf_counter()
+    cfg = compose_config([f"env={args.env}", *args.overrides])
+    family = None
+    if args.design is not None:
+        from design import family as design_family
+        from design import load_design
+
+        family = design_family(load_design(args.design))
+    judged = judge(args.budgets, float(cfg.env.default_dt), env_margin(cfg.env), family)
+    lines, rows = side_by_side(judged)
+    args.out.mkdir(parents=True, exist_ok=True)
+    with (args.out / "budgets.csv").open("w", newline="") as file:
+        fields = ["budget", "candidate", "baseline", "dt", "difference", "low", "high"]
+        writer = csv.DictWriter(file, fieldnames=[*fields, "p_adjusted", "outcome"])
+        writer.writeheader()
+        writer.writerows(rows)
+    text = [
+        "# The claims under each budget",
+        "",
+        f"Command: `{command_line(__file__, argv)}`. Commit: `{current_commit()}`. "
+        f"Wall time: {time.perf_counter() - started:.0f} s.",
+        "",
+        "Each budget judged on its own (difference of TAWM minus the baseline, its 95 % interval "
+        "and the outcome, Holm within the budget"
+        + (f"; the claims of {args.design}" if args.design else "")
+        + "):",
+        "",
+        *lines,
+        "",
+        *(f"- {label}: {result.summary}" for label, result in judged),
+        "",
+    ]
+    (args.out / "budgets.md").write_text("\n".join(text))
+    print(f"wrote {args.out}/budgets.md and budgets.csv")
+
+
+if __name__ == "__main__":
+    main()
