@@ -352,3 +352,35 @@ def test_a_stated_family_is_judged_alone_and_what_it_does_not_state_is_named():
     assert "2 comparisons outside the stated family not judged" in stated.summary
     with pytest.raises(ValueError, match=r"\(candidate, baseline, Δt\)"):
         verdict(rows, train_dt=0.1, family=[("tawm", "base-repeat")])
+
+
+def test_one_time_aware_model_is_judged_against_each_specialist_at_its_own_dt():
+    def base(dt, s, e):
+        return start(s, e) - (0 if dt <= 0.1 else dt)
+
+    rows = rows_of(
+        [
+            (*TAWM, lambda dt, s, e: start(s, e) + 0.2 + wiggle(s, e)),
+            (*BASE, base),
+            # TD-MPC2 trained at 0.2 s: better there than TAWM, a reference of the sweep
+            ("spec-0.2", "reference", lambda dt, s, e: start(s, e) + (0.5 if dt == 0.2 else -1)),
+            ("spec-0.05", "reference", lambda dt, s, e: start(s, e) + 0.21 + wiggle(s, e)),
+        ],
+        [0.05, 0.1, 0.2],
+        seeds=(0, 1, 2),
+    )
+    result = verdict(
+        rows, train_dt=0.1, margin=0.05, specialists={"spec-0.2": 0.2, "spec-0.05": 0.05}
+    )
+    specialist = [c for c in result.claims if c.regime == "specialist"]
+    assert [(c.dt, c.baseline, c.word) for c in specialist] == [
+        (0.2, "spec-0.2", "BELOW"),
+        (0.05, "spec-0.05", "not below"),
+    ]
+    assert specialist[0].threshold == -0.05 and "(specialist)" in result.table()
+    # one family: Holm over the paper's claims and the specialists' together
+    assert "Holm over 5 claims" in result.summary
+    with pytest.raises(ValueError, match="role 'reference'"):
+        verdict(rows, train_dt=0.1, specialists={"base": 0.1})
+    with pytest.raises(ValueError, match="training Δt in seconds"):
+        verdict(rows, train_dt=0.1, specialists={"spec-0.2": -1})

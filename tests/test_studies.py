@@ -519,3 +519,29 @@ def test_budgets_report_sets_each_budgets_verdict_side_by_side(tmp_path):
         budgets_report.main([f"no-path={''}", "--out", str(tmp_path / "x")])
     with pytest.raises(ValueError, match="its own label"):
         budgets_report.judge([("a", tmp_path / "steps.csv")] * 2, 0.05, 0.118)
+
+
+def test_merge_sweeps_judges_the_time_aware_model_against_each_specialist(tmp_path):
+    import merge_sweeps
+
+    from torchrl_tawm import write_csv
+
+    rows = [
+        dict(model=m, role=r, integrator="", seed=s, dt=dt, episode=e, return_=0.0,
+             time_avg_reward=-1.0 + off + 0.01 * e + 0.01 * s, steps=10)
+        for m, r, off in (("tawm-euler", "time-aware", 0.2), ("baseline-adjusted", "fixed-dt", 0.0),
+                          ("oracle-dt0.1", "reference", 0.19))
+        for s in (0, 1, 2) for dt in (0.05, 0.1) for e in range(3)
+    ]  # fmt: skip
+    write_csv(rows, tmp_path / "a.csv")
+    merge_sweeps.main(
+        [str(tmp_path / "a.csv"), "--out", str(tmp_path / "m"), "--specialist", "oracle-dt0.1=0.1"]
+    )
+    report = (tmp_path / "m" / "sweep.md").read_text()
+    assert "| 0.1 (specialist) | tawm-euler | oracle-dt0.1 | +0.010 |" in report
+    assert "Best single fixed-Δt model over the sweep: oracle-dt0.1 (mean time_avg_reward" in report
+    assert "every claim shown (3 claims;" in report
+    with pytest.raises(SystemExit):
+        merge_sweeps.main(
+            [str(tmp_path / "a.csv"), "--out", str(tmp_path / "x"), "--specialist", "oracle"]
+        )

@@ -38,7 +38,7 @@ The statistics themselves (the pooling over seeds, the t and rate intervals, Hol
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -51,6 +51,8 @@ __all__ = ["Claim", "Verdict", "verdict", "seed_means", "roles_of"]
 
 #: the regimes of a claim: above the training Δt, at it, below it
 REGIMES = ("above", "train", "below")
+#: how the claims table marks the Δt of a claim at the baseline's training Δt or a specialist's
+_TABLE_LABEL = {"train": " (train)", "specialist": " (specialist)"}
 #: the outcomes of a claim
 OUTCOMES = ("shown", "not shown", "not made")
 #: the family-wise corrections :func:`verdict` knows
@@ -129,7 +131,8 @@ class Claim:
 
     def line(self) -> str:
         """The claim in one line, e.g. for a report's bullet list."""
-        where = f"Δt={self.dt:g}{' (training)' if self.regime == 'train' else ''}"
+        label = {"train": " (training)", "specialist": " (the specialist's)"}.get(self.regime, "")
+        where = f"Δt={self.dt:g}{label}"
         if self.outcome == "not made":
             return f"{where}: {self.candidate} vs {self.baseline}: not made ({self.reason})"
         test = "> 0" if self.regime == "above" else f"> −{-self.threshold:g}"
@@ -260,7 +263,7 @@ class Verdict:
             p = "" if c.p_adjusted is None else f"{c.p_adjusted:.3g}"
             seeds = " ".join(f"{d:+.3f}" for _, d in c.per_seed) if c.unit == "seed" else ""
             lines.append(
-                f"| {c.dt:g}{' (train)' if c.regime == 'train' else ''} | {c.candidate} | "
+                f"| {c.dt:g}{_TABLE_LABEL.get(c.regime, '')} | {c.candidate} | "
                 f"{c.baseline} | {c.difference:+.3f} | {interval} | {c.n} {c.unit}s | {p} | "
                 f"{c.word} | {seeds} |"
             )
@@ -333,6 +336,7 @@ def verdict(
     metric: str = "time_avg_reward",
     interval: str = "t",
     family: Iterable[tuple[str, str, float]] | None = None,
+    specialists: Mapping[str, float] | None = None,
 ) -> Verdict:
     """The paper's claims on a sweep's rows, with the trained model as the unit.
 
@@ -361,6 +365,11 @@ def verdict(
             judged (:attr:`Verdict.outside` names it). A baseline named in the family
             matches a claim of the identical variants it belongs to. Defaults to ``None``:
             every comparison the rows allow.
+        specialists (mapping of str to float, optional): reference models (role
+            ``reference``) each trained at one Δt, by name: TD-MPC2 trained at an evaluation
+            Δt. Each adds, per candidate, the claim that the one time-aware model is *not
+            below* the specialist at the specialist's own Δt (within ``margin``; regime
+            ``"specialist"``), in the same family. Defaults to none.
 
     Returns:
         A :class:`Verdict`.
@@ -432,6 +441,10 @@ def verdict(
                     pending.append(
                         _claim(candidate, group, dt, regime, data, margin, level, interval)
                     )
+    if specialists:
+        pending += _specialist_claims(
+            rows, roles, candidates, dict(specialists), margin, level, interval, metric
+        )
     if family is not None:
         pending, result.outside = _stated(pending, family, train_dt, margin)
     made = [c for c in pending if c["outcome"] != "not made"]
@@ -446,6 +459,38 @@ def verdict(
         c["outcome"] = "shown" if c["p_adjusted"] < alpha else "not shown"
     result.claims = [Claim(**c) for c in pending]
     return result
+
+
+def _specialist_claims(
+    rows: list[dict],
+    roles: Mapping[str, str],
+    candidates: list[str],
+    specialists: dict[str, float],
+    margin: float,
+    level: float,
+    interval: str,
+    metric: str,
+) -> list[dict]:
+    """Each candidate against each specialist at the specialist's own Δt (not below)."""
+    claims = []
+    for name, own_dt in specialists.items():
+        if roles.get(name, "reference") != "reference":
+            raise ValueError(
+                f"specialists name reference models (TD-MPC2 trained at another Δt), but "
+                f"{name!r} has the role {roles[name]!r}: give its rows the role 'reference'."
+            )
+        if isinstance(own_dt, bool) or not isinstance(own_dt, (int, float)) or not own_dt > 0:
+            raise ValueError(
+                f"specialist {name!r} needs its training Δt in seconds, got {own_dt!r}."
+            )
+        dts = sorted({float(r["dt"]) for r in rows if r["model"] == name})
+        dt = next((d for d in dts if _same_dt(d, float(own_dt))), float(own_dt))
+        for candidate in candidates:
+            data = {(m, dt): seed_means(rows, m, dt, metric) for m in (candidate, name)}
+            claims.append(
+                _claim(candidate, (name,), dt, "specialist", data, margin, level, interval)
+            )
+    return claims
 
 
 def _stated(

@@ -279,6 +279,35 @@ def plot_sweep(
     return path
 
 
+def best_fixed_dt(rows: Iterable[Any], specialists: Mapping[str, float], metric: str) -> str:
+    """The sentence naming the best single fixed-Δt model over the sweep's Δt.
+
+    Among the fixed-Δt models and the ``specialists``, the one whose mean ``metric`` over
+    every evaluation Δt (each Δt weighted alike) is highest: what one fixed-rate model
+    reaches across the sweep, beside one time-aware model.
+    """
+    means: dict[str, dict[float, list[float]]] = {}
+    for row in _rows(rows):
+        if row["role"] == "fixed-dt" or row["model"] in specialists:
+            means.setdefault(row["model"], {}).setdefault(float(row["dt"]), []).append(
+                float(row[metric])
+            )
+    dts = sorted({dt for by_dt in means.values() for dt in by_dt})
+    whole = {m: by_dt for m, by_dt in means.items() if sorted(by_dt) == dts}
+    if not whole:
+        return "Best single fixed-Δt model over the sweep: none evaluated at every Δt."
+    score = {
+        m: sum(sum(v) / len(v) for v in by_dt.values()) / len(dts) for m, by_dt in whole.items()
+    }
+    best = max(sorted(score), key=score.get)
+    return (
+        f"Best single fixed-Δt model over the sweep: {best} (mean {metric} {score[best]:.3f} "
+        f"over the {len(dts)} Δt; the others: "
+        + ", ".join(f"{m} {score[m]:.3f}" for m in sorted(score) if m != best)
+        + ")."
+    )
+
+
 def write_report(
     records: Iterable[Any],
     out: str | Path,
@@ -295,6 +324,7 @@ def write_report(
     metric: str = "time_avg_reward",
     rate_margins: Mapping[str, float] | None = None,
     family: Sequence[tuple[str, str, float]] | None = None,
+    specialists: Mapping[str, float] | None = None,
     echo: bool = True,
 ) -> Verdict:
     """Write a sweep's report under ``out``: ``<name>.csv``, ``<name>.png`` and ``<name>.md``.
@@ -330,6 +360,9 @@ def write_report(
         family (sequence of (candidate, baseline, Δt), optional): the claims the study's
             design stated, judged alone (:func:`~torchrl_tawm.claims.verdict`'s ``family``),
             on ``metric`` and on each rate. Defaults to every comparison the rows allow.
+        specialists (mapping of str to float, optional): reference models each trained at
+            one Δt (:func:`~torchrl_tawm.claims.verdict`'s ``specialists``): their claims join
+            the family, and the report names the best single fixed-Δt model over the sweep.
         echo (bool, optional): print the table and the verdict. Defaults to ``True``.
 
     Returns:
@@ -377,6 +410,7 @@ def write_report(
         correction=correction,
         metric=metric,
         family=family,
+        specialists=specialists,
     )
     table = markdown_table(rows, metric)
     if reference is not None:
@@ -398,6 +432,8 @@ def write_report(
         head += (
             f"References (beside the comparison, not in it): {', '.join(result.references)}.\n\n"
         )
+    if specialists:
+        head += best_fixed_dt(rows, specialists, metric) + "\n\n"
     text = head + table + "\n## Claims\n\n" + result.table()
     said = [*result.lines()]
     for rate, rate_margin in (rate_margins or {}).items():
@@ -410,6 +446,7 @@ def write_report(
             metric=rate,
             interval="rate",
             family=family,
+            specialists=specialists,
         )
         text += (
             f"\n## {rate.capitalize()}\n\n{markdown_table(rows, rate)}\n"

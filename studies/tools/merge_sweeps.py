@@ -72,7 +72,24 @@ def main(argv: list[str] | None = None) -> None:
         help="the study's design.yaml (studies/tools/design.py): only its claims are judged, "
         "and the report says they come from it; its env config and margin are the study's",
     )
+    parser.add_argument(
+        "--specialist",
+        action="append",
+        default=[],
+        metavar="MODEL=DT",
+        help="a reference model trained at one Δt (TD-MPC2 at an evaluation Δt): the claim that "
+        "the time-aware model is not below it there joins the family (repeat for each)",
+    )
     args = parser.parse_args(argv)
+    specialists = {}
+    for entry in args.specialist:
+        model, sep, dt = entry.partition("=")
+        try:
+            specialists[model] = float(dt)
+        except ValueError:
+            sep = ""
+        if not sep or not model:
+            parser.error(f"--specialist is MODEL=DT (e.g. oracle-dt0.1=0.1), got {entry!r}")
     rows = merge_csvs(args.csvs)
     models = sorted({row["model"] for row in rows})
     if args.reference is not None and args.reference not in models:
@@ -115,6 +132,7 @@ def main(argv: list[str] | None = None) -> None:
         margin=env_margin(cfg.env),
         rate_margins=env_rate_margins(cfg.env),
         family=stated,
+        specialists=specialists or None,
     )
 
 
