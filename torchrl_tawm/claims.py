@@ -523,25 +523,29 @@ def _stated(
     for index, (candidate, baseline, dt) in enumerate(stated):
         if (candidate, baseline, dt) in matched:
             continue
-        regime = _regime(dt, train_dt)
-        missing = {
-            "candidate": candidate,
-            "baseline": baseline,
-            "dt": dt,
-            "regime": regime,
-            "threshold": 0.0 if regime == "above" else -float(margin),
-            "difference": None,
-            "low": None,
-            "high": None,
-            "n": 0,
-            "unit": "seed",
-            "p_value": None,
-            "p_adjusted": None,
-            "outcome": "not made",
-            "reason": "stated in the design, but the rows hold no such comparison",
-        }
+        missing = _unmade(candidate, baseline, dt, _regime(dt, train_dt), margin)
+        missing["reason"] = "stated in the design, but the rows hold no such comparison"
         kept.append((index, missing, []))
     return [claim for _, claim, _ in sorted(kept, key=lambda item: item[0])], outside
+
+
+def _unmade(candidate: str, baseline: str, dt: float, regime: str, margin: float) -> dict:
+    """A claim's fields before it is judged: not made, its threshold by its regime."""
+    return {
+        "candidate": candidate,
+        "baseline": baseline,
+        "dt": dt,
+        "regime": regime,
+        "threshold": 0.0 if regime == "above" else -float(margin),
+        "difference": None,
+        "low": None,
+        "high": None,
+        "n": 0,
+        "unit": "seed",
+        "p_value": None,
+        "p_adjusted": None,
+        "outcome": "not made",
+    }
 
 
 def _baseline_groups(
@@ -569,24 +573,10 @@ def _claim(
     level: float,
     interval: str = "t",
 ) -> dict:
-    threshold = 0.0 if regime == "above" else -float(margin)
     name = " = ".join(group)
     a, b = data[(candidate, dt)], data[(group[0], dt)]
-    claim = {
-        "candidate": candidate,
-        "baseline": name,
-        "dt": dt,
-        "regime": regime,
-        "threshold": threshold,
-        "difference": None,
-        "low": None,
-        "high": None,
-        "n": 0,
-        "unit": "seed",
-        "p_value": None,
-        "p_adjusted": None,
-        "outcome": "not made",
-    }
+    claim = _unmade(candidate, name, dt, regime, margin)
+    threshold = claim["threshold"]
     missing = [m for m, d in ((candidate, a), (name, b)) if not d]
     if missing:
         claim["reason"] = f"no rows of {' or '.join(missing)} at this Δt"
