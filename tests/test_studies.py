@@ -381,24 +381,9 @@ def test_paired_arms_judges_the_seed_paired_difference_within_the_margin(tmp_pat
         compare(tmp_path / "a.csv", tmp_path / "b.csv", "time_avg_reward", 0.0)
 
 
-DESIGN = """\
-asks: Does TAWM-Euler keep TD-MPC2's return?
-development: false
-env: pendulum
-overrides: []
-episode_set: final
-training_seeds: [200, 201, 202]
-arms: {tawm-euler: tawm-euler, baseline: baseline}
-eval_dts: [0.05, 0.1]
-budgets: {steps: 8000}
-margin: 0.118
-claims:
-  - [tawm-euler, baseline-adjusted, 0.1]
-"""
-
-
 def test_merge_sweeps_judges_the_designs_claims_alone(tmp_path):
     import merge_sweeps
+    from design import EXAMPLE
 
     from torchrl_tawm import write_csv
 
@@ -409,7 +394,7 @@ def test_merge_sweeps_judges_the_designs_claims_alone(tmp_path):
         for s in (200, 201, 202) for dt in (0.05, 0.1) for e in range(3)
     ]  # fmt: skip
     write_csv(rows, tmp_path / "a.csv")
-    (tmp_path / "design.yaml").write_text(DESIGN)
+    (tmp_path / "design.yaml").write_text(EXAMPLE)
     merge_sweeps.main(
         [
             str(tmp_path / "a.csv"),
@@ -447,13 +432,13 @@ def test_merge_sweeps_judges_the_designs_claims_alone(tmp_path):
     ],
 )  # fmt: skip
 def test_a_design_that_disagrees_with_the_configs_or_the_ledger_is_refused(tmp_path, change, match):
-    from design import family, load_design
+    from design import EXAMPLE, family, load_design
 
-    (tmp_path / "design.yaml").write_text(DESIGN)
+    (tmp_path / "design.yaml").write_text(EXAMPLE)
     assert family(load_design(tmp_path / "design.yaml")) == [
         ("tawm-euler", "baseline-adjusted", 0.1)
     ]
-    (tmp_path / "bad.yaml").write_text(DESIGN.replace(*change))
+    (tmp_path / "bad.yaml").write_text(EXAMPLE.replace(*change))
     with pytest.raises(ValueError, match=match):
         load_design(tmp_path / "bad.yaml")
 

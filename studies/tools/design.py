@@ -10,21 +10,7 @@ those claims alone and says where they come from; tests/test_studies.py checks e
 committed under studies/ against the ledger (studies/test-sets.yaml), the env config's margin,
 and git: a design is committed before the records it judges.
 
-A design file::
-
-    asks: Does TAWM-Euler keep TD-MPC2's return at its Δt and beat it above?
-    development: false
-    env: pendulum
-    overrides: []
-    episode_set: final
-    training_seeds: [200, 201, 202]
-    arms: {tawm-euler: tawm-euler, baseline: baseline}
-    eval_dts: [0.01, 0.05, 0.2]
-    budgets: {steps: 8000}
-    margin: 0.118
-    claims:
-      - [tawm-euler, baseline-repeat, 0.2]
-      - [tawm-euler, baseline-repeat, 0.05]
+``EXAMPLE`` is a design file.
 """
 
 from __future__ import annotations
@@ -41,6 +27,21 @@ from recipe.config import compose_config, env_margin, episode_sets  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 LEDGER = ROOT / "studies" / "test-sets.yaml"
+#: a design file: three seeds of the final set, two arms, one claim
+EXAMPLE = """\
+asks: Does TAWM-Euler keep TD-MPC2's return?
+development: false
+env: pendulum
+overrides: []
+episode_set: final
+training_seeds: [200, 201, 202]
+arms: {tawm-euler: tawm-euler, baseline: baseline}
+eval_dts: [0.05, 0.1]
+budgets: {steps: 8000}
+margin: 0.118
+claims:
+  - [tawm-euler, baseline-adjusted, 0.1]
+"""
 KEYS = (
     "asks",
     "development",
