@@ -49,15 +49,25 @@ def test_each_report_is_its_records_judged_by_todays_verdict(report):
         from design import load_design
 
         family = design_family(load_design(ROOT / stated.group(1)))
+    named = re.search(r"Specialists \(each trained at one Δt, judged there\): (.*?)\. Best ", text)
+    specialists = None
+    if named:
+        specialists = {
+            name: float(dt) for name, dt in re.findall(r"(\S+) at ([\d.]+) s", named.group(1))
+        }
     claims = verdict(
-        rows, train_dt=float(cfg.env.default_dt), margin=env_margin(cfg.env), family=family
+        rows,
+        train_dt=float(cfg.env.default_dt),
+        margin=env_margin(cfg.env),
+        family=family,
+        specialists=specialists,
     )
     assert markdown_table(rows) in text
     assert "## Claims\n\n" + claims.table() in text
     for metric, margin in env_rate_margins(cfg.env).items():
         rate = verdict(
             rows, train_dt=float(cfg.env.default_dt), margin=margin, metric=metric,
-            interval="rate", family=family,
+            interval="rate", family=family, specialists=specialists,
         )  # fmt: skip
         assert markdown_table(rows, metric) in text and rate.table() in text
 

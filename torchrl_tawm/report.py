@@ -433,7 +433,13 @@ def write_report(
             f"References (beside the comparison, not in it): {', '.join(result.references)}.\n\n"
         )
     if specialists:
-        head += best_fixed_dt(rows, specialists, metric) + "\n\n"
+        head += (
+            "Specialists (each trained at one Δt, judged there): "
+            + ", ".join(f"{name} at {dt:g} s" for name, dt in specialists.items())
+            + ". "
+            + best_fixed_dt(rows, specialists, metric)
+            + "\n\n"
+        )
     text = head + table + "\n## Claims\n\n" + result.table()
     said = [*result.lines()]
     for rate, rate_margin in (rate_margins or {}).items():

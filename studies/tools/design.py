@@ -3,9 +3,10 @@
     python studies/tools/design.py studies/<task>/<study>/design.yaml   # check it
 
 The design names what the study is (``asks``), whether it is development, the env config
-and its overrides, the initial states (``episode_set``) and training seeds, the arms (model
-configs), the evaluation Δt, the budgets, the margin, and the one family of claims the whole
-study is judged by (``claims``: candidate, baseline, Δt). ``merge_sweeps.py --design`` judges
+and its overrides, the initial states (``episode_set``, ``states``: shared by the seeds or
+each seed's own) and training seeds, the arms (model configs), the evaluation Δt, the
+budgets, the margin, the specialists (reference models trained at one Δt, by row name), and
+the one family of claims the whole study is judged by (``claims``: candidate, baseline, Δt). ``merge_sweeps.py --design`` judges
 those claims alone and says where they come from; tests/test_studies.py checks every design
 committed under studies/ against the ledger (studies/test-sets.yaml), the env config's margin,
 and git: a design is committed before the records it judges.
@@ -23,7 +24,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))  # the recipe
 
-from recipe.config import compose_config, env_margin, episode_sets  # noqa: E402
+from recipe.config import STATES, compose_config, env_margin, episode_sets  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 LEDGER = ROOT / "studies" / "test-sets.yaml"
@@ -34,11 +35,13 @@ development: false
 env: pendulum
 overrides: []
 episode_set: final
+states: per-seed
 training_seeds: [200, 201, 202]
 arms: {tawm-euler: tawm-euler, baseline: baseline}
 eval_dts: [0.05, 0.1]
 budgets: {steps: 8000}
 margin: 0.118
+specialists: {}
 claims:
   - [tawm-euler, baseline-adjusted, 0.1]
 """
@@ -48,11 +51,13 @@ KEYS = (
     "env",
     "overrides",
     "episode_set",
+    "states",
     "training_seeds",
     "arms",
     "eval_dts",
     "budgets",
     "margin",
+    "specialists",
     "claims",
 )
 
@@ -102,9 +107,19 @@ def load_design(path: str | Path) -> dict[str, Any]:
                 f"{path}: seeds {outside} are in no test set of the ledger for the "
                 f"{design['episode_set']} initial states (studies/test-sets.yaml)."
             )
+    if design["states"] not in STATES:
+        raise ValueError(f"{path}: states must be one of {list(STATES)}, got {design['states']!r}.")
+    dts = [float(dt) for dt in design["eval_dts"]]
+    for name, own_dt in (design["specialists"] or {}).items():
+        if not any(str(name).startswith(arm) for arm in design["arms"]) or not any(
+            abs(float(own_dt) - dt) < 1e-9 for dt in dts
+        ):
+            raise ValueError(
+                f"{path}: specialist {name!r} at {own_dt!r} s must be a variant of an arm "
+                f"({sorted(design['arms'])}) trained at one of eval_dts {dts}."
+            )
     if not design["claims"]:
         raise ValueError(f"{path}: state the family of claims (claims: [candidate, baseline, Δt]).")
-    dts = [float(dt) for dt in design["eval_dts"]]
     for claim in design["claims"]:
         if len(claim) != 3 or not any(abs(float(claim[2]) - dt) < 1e-9 for dt in dts):
             raise ValueError(
@@ -117,6 +132,11 @@ def load_design(path: str | Path) -> dict[str, Any]:
 def family(design: dict[str, Any]) -> list[tuple[str, str, float]]:
     """The design's claims as :func:`torchrl_tawm.verdict`'s ``family``."""
     return [(str(c), str(b), float(dt)) for c, b, dt in design["claims"]]
+
+
+def specialists(design: dict[str, Any]) -> dict[str, float]:
+    """The design's specialists as :func:`torchrl_tawm.verdict`'s ``specialists``."""
+    return {str(name): float(dt) for name, dt in (design["specialists"] or {}).items()}
 
 
 def _ledger_seeds(episode_set: str) -> set[int]:

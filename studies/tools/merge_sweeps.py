@@ -97,6 +97,7 @@ def main(argv: list[str] | None = None) -> None:
     stated, stated_note = None, ""
     if args.design is not None:
         from design import family, first_commit, load_design
+        from design import specialists as design_specialists
 
         design = load_design(args.design)
         if (design["env"], list(design["overrides"])) != (args.env, list(args.overrides)):
@@ -105,6 +106,13 @@ def main(argv: list[str] | None = None) -> None:
                 f"{design['overrides']}, not --env {args.env} --overrides {args.overrides}"
             )
         stated = family(design)
+        stated_specialists = design_specialists(design)
+        if specialists and specialists != stated_specialists:
+            parser.error(
+                f"--specialist {specialists} differs from the design's {stated_specialists}: "
+                "the design states them"
+            )
+        specialists = stated_specialists
         commit = first_commit(args.design)
         stated_note = (
             f" Claims: the {len(stated)} stated in {args.design}"
