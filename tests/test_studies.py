@@ -493,8 +493,8 @@ def test_budgets_report_sets_each_budgets_verdict_side_by_side(tmp_path):
     )
     report = (tmp_path / "o" / "budgets.md").read_text()
     assert (
-        "| Δt (s) | candidate | baseline | equal steps | equal time, one update per step |"
-        in report
+        "| Δt (s) | candidate | baseline | equal steps (tawm-euler) | "
+        "equal time, one update per step (tawm-euler) |" in report
     )
     (row,) = [line for line in report.splitlines() if line.startswith("| 0.1 |")]
     assert "| +0.220 [+0.170, +0.270] shown | -0.550 [-0.674, -0.426] not shown |" in row
@@ -530,3 +530,39 @@ def test_merge_sweeps_judges_the_time_aware_model_against_each_specialist(tmp_pa
         merge_sweeps.main(
             [str(tmp_path / "a.csv"), "--out", str(tmp_path / "x"), "--specialist", "oracle"]
         )
+
+
+def test_budgets_report_aligns_one_arm_per_budget_by_baseline_and_dt(tmp_path):
+    import budgets_report
+
+    from torchrl_tawm import write_csv
+
+    for name, gain in (("tawm-euler", 0.2), ("tawm-euler-time-matched", -0.5)):
+        write_csv(
+            [
+                dict(
+                    model=m,
+                    role=r,
+                    integrator="",
+                    seed=s,
+                    dt=0.1,
+                    episode=e,
+                    return_=0.0,
+                    time_avg_reward=-1.0 + (gain if r == "time-aware" else 0.0) + 0.01 * e * s,
+                    steps=10,
+                )
+                for m, r in ((name, "time-aware"), ("baseline-adjusted", "fixed-dt"))
+                for s in (0, 1, 2)
+                for e in range(3)
+            ],  # fmt: skip
+            tmp_path / f"{name}.csv",
+        )
+    budgets_report.main(
+        [f"equal steps={tmp_path / 'tawm-euler.csv'}",
+         f"equal time={tmp_path / 'tawm-euler-time-matched.csv'}", "--out", str(tmp_path / "o")]
+    )  # fmt: skip
+    report = (tmp_path / "o" / "budgets.md").read_text()
+    assert "| equal steps (tawm-euler) | equal time (tawm-euler-time-matched) |" in report
+    (row,) = [line for line in report.splitlines() if line.startswith("| 0.1 |")]
+    assert row.startswith("| 0.1 | each budget's | baseline-adjusted | +0.200")
+    assert row.endswith("not shown |")

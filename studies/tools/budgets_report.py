@@ -52,22 +52,30 @@ def judge(budgets: list[tuple[str, Path]], train_dt: float, margin: float, famil
 
 def side_by_side(judged) -> tuple[list[str], list[dict]]:
     """The markdown table and the CSV rows: one per claim, a column per budget."""
+    # each budget its own candidate (one arm per budget): its claims align by baseline and Δt
+    one_each = all(len({c.candidate for c in result.claims}) == 1 for _, result in judged)
     keys: list[tuple[str, str, float]] = []
     cells: dict[tuple[str, tuple[str, str, float]], object] = {}
     for label, result in judged:
         for claim in result.claims:
-            key = (claim.candidate, claim.baseline, claim.dt)
+            key = ("" if one_each else claim.candidate, claim.baseline, claim.dt)
             if key not in keys:
                 keys.append(key)
             cells[(label, key)] = claim
     labels = [label for label, _ in judged]
+    if one_each:
+        names = {label: result.claims[0].candidate for label, result in judged if result.claims}
+        labels_shown = [f"{label} ({names.get(label, 'no claim')})" for label in labels]
+    else:
+        labels_shown = labels
     lines = [
-        "| Δt (s) | candidate | baseline | " + " | ".join(labels) + " |",
+        "| Δt (s) | candidate | baseline | " + " | ".join(labels_shown) + " |",
         "|---|---|---|" + "---|" * len(labels),
     ]
     rows = []
     for key in keys:
         candidate, baseline, dt = key
+        candidate = candidate or "each budget's"
         shown = []
         for label in labels:
             claim = cells.get((label, key))
@@ -83,7 +91,7 @@ def side_by_side(judged) -> tuple[list[str], list[dict]]:
                 )
             rows.append(
                 dict(
-                    budget=label, candidate=candidate, baseline=baseline, dt=dt,
+                    budget=label, candidate=claim.candidate, baseline=baseline, dt=dt,
                     difference=claim.difference, low=claim.low, high=claim.high,
                     p_adjusted=claim.p_adjusted, outcome=claim.outcome,
                 )

@@ -1,0 +1,11 @@
+# A specialist of the final test (issue 43): TD-MPC2 trained at 0.01 s, the evaluation Δt it is
+# judged at, as if the task ran at that rate: its discount is TD-MPC2's heuristic for an episode
+# of 1000 decisions (0.995), not the default Δt's. A reference (reference: true): beside the claims
+# against the baseline, the claim that one TAWM model is not below it at 0.01 s.
+defaults:
+  - baseline
+  - _self_
+name: specialist-dt0.01
+fixed_dt: 0.01
+discount: 0.995
+reference: true
