@@ -566,3 +566,29 @@ def test_budgets_report_aligns_one_arm_per_budget_by_baseline_and_dt(tmp_path):
     (row,) = [line for line in report.splitlines() if line.startswith("| 0.1 |")]
     assert row.startswith("| 0.1 | each budget's | baseline-adjusted | +0.200")
     assert row.endswith("not shown |")
+
+
+def test_budgets_report_reads_each_budgets_arm_from_one_merged_sweep(tmp_path):
+    import budgets_report
+
+    from torchrl_tawm import read_csv, write_csv
+
+    rows = [
+        dict(model=m, role=r, integrator="", seed=s, dt=0.1, episode=e, return_=0.0,
+             time_avg_reward=-1.0 + gain + 0.01 * e * s, steps=10)
+        for m, r, gain in (("tawm-euler", "time-aware", 0.2), ("tawm-euler-time-matched", "time-aware", -0.5),
+                           ("baseline-adjusted", "fixed-dt", 0.0))
+        for s in (0, 1, 2) for e in range(3)
+    ]  # fmt: skip
+    write_csv(rows, tmp_path / "all.csv")
+    merged = tmp_path / "all.csv"
+    judged = budgets_report.judge(
+        [("steps", merged, "tawm-euler"), ("time", merged, "tawm-euler-time-matched")], 0.05, 0.118
+    )
+    assert [[c.candidate for c in v.claims] for _, v in judged] == [
+        ["tawm-euler"],
+        ["tawm-euler-time-matched"],
+    ]
+    assert len(read_csv(merged)) == len(rows)
+    with pytest.raises(ValueError, match="holds no time-aware 'tawm-rk4'"):
+        budgets_report.judge([("x", merged, "tawm-rk4")], 0.05, 0.118)

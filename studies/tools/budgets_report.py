@@ -1,9 +1,9 @@
 """The verdicts of one study under its budgets, side by side: ``budgets.md`` and ``budgets.csv``.
 
     python studies/tools/budgets_report.py \\
-        "equal steps=results/<study>/steps/sweep.csv" \\
-        "equal time, equal updates=results/<study>/time-updates/sweep.csv" \\
-        "equal time, one update per step=results/<study>/time/sweep.csv" \\
+        "equal steps=results/<study>/sweep.csv:tawm-euler" \\
+        "equal time, equal updates=results/<study>/sweep.csv:tawm-euler-time-updates" \\
+        "equal time, one update per step=results/<study>/sweep.csv:tawm-euler-time-matched" \\
         --out results/<study> [--env pendulum] [--design studies/<study>/design.yaml]
 
 Each budget's sweep is judged on its own (its claims one family, Holm over them; with
@@ -31,23 +31,40 @@ from recipe.study import command_line, current_commit  # noqa: E402
 from torchrl_tawm import read_csv, verdict  # noqa: E402
 
 
-def parse_budget(text: str) -> tuple[str, Path]:
-    """``"label=path/to/sweep.csv"`` as ``(label, path)``."""
-    label, sep, path = text.partition("=")
-    if not sep or not label.strip() or not path.strip():
-        raise argparse.ArgumentTypeError(f"a budget is LABEL=SWEEP.csv, got {text!r}")
-    return label.strip(), Path(path.strip())
+def parse_budget(text: str) -> tuple[str, Path, str | None]:
+    """``"label=path/to/sweep.csv[:model]"`` as ``(label, path, model)``.
+
+    With ``:model`` the budget's candidate is that time-aware model of the sweep, judged
+    against the sweep's fixed-Δt models (one merged sweep can hold every budget's arm).
+    """
+    label, sep, where = text.partition("=")
+    path, colon, model = where.partition(":")
+    if not sep or not label.strip() or not path.strip() or (colon and not model.strip()):
+        raise argparse.ArgumentTypeError(f"a budget is LABEL=SWEEP.csv[:MODEL], got {text!r}")
+    return label.strip(), Path(path.strip()), model.strip() or None
 
 
-def judge(budgets: list[tuple[str, Path]], train_dt: float, margin: float, family=None):
+def judge(budgets, train_dt: float, margin: float, family=None):
     """Each budget's :class:`~torchrl_tawm.claims.Verdict`, in the given order."""
-    labels = [label for label, _ in budgets]
+    labels = [budget[0] for budget in budgets]
     if len(set(labels)) != len(labels):
         raise ValueError(f"each budget needs its own label, got {labels}.")
-    return [
-        (label, verdict(read_csv(path), train_dt=train_dt, margin=margin, family=family))
-        for label, path in budgets
-    ]
+    judged = []
+    for label, path, *model in budgets:
+        rows = read_csv(path)
+        candidate = model[0] if model else None
+        if candidate is not None:
+            found = {r["model"] for r in rows if r["role"] == "time-aware"}
+            if candidate not in found:
+                raise ValueError(
+                    f"{path} holds no time-aware {candidate!r}: it has {sorted(found)}."
+                )
+            rows = [r for r in rows if r["role"] != "time-aware" or r["model"] == candidate]
+        stated = family
+        if family is not None and candidate is not None:
+            stated = [claim for claim in family if claim[0] == candidate]
+        judged.append((label, verdict(rows, train_dt=train_dt, margin=margin, family=stated)))
+    return judged
 
 
 def side_by_side(judged) -> tuple[list[str], list[dict]]:
@@ -102,7 +119,7 @@ def side_by_side(judged) -> tuple[list[str], list[dict]]:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("budgets", nargs="+", type=parse_budget, metavar="LABEL=SWEEP.csv")
+    parser.add_argument("budgets", nargs="+", type=parse_budget, metavar="LABEL=SWEEP.csv[:MODEL]")
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--env", default="pendulum", help="the env config of the task")
     parser.add_argument("--overrides", nargs="*", default=[], metavar="KEY=VALUE")
