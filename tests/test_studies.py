@@ -498,8 +498,10 @@ def test_budgets_report_sets_each_budgets_verdict_side_by_side(tmp_path):
     )
     (row,) = [line for line in report.splitlines() if line.startswith("| 0.1 |")]
     assert "| +0.220 [+0.170, +0.270] shown | -0.550 [-0.674, -0.426] not shown |" in row
-    assert "- equal steps: every claim shown" in report
-    assert "- equal time, one update per step: 2 of 2 claims not shown" in report
+    assert "- equal steps (a family of its own): every claim shown" in report
+    assert (
+        "- equal time, one update per step (a family of its own): 2 of 2 claims not shown" in report
+    )
     with pytest.raises(SystemExit):
         budgets_report.main([f"no-path={''}", "--out", str(tmp_path / "x")])
     with pytest.raises(ValueError, match="its own label"):
@@ -582,13 +584,16 @@ def test_budgets_report_reads_each_budgets_arm_from_one_merged_sweep(tmp_path):
     ]  # fmt: skip
     write_csv(rows, tmp_path / "all.csv")
     merged = tmp_path / "all.csv"
-    judged = budgets_report.judge(
+    judged, said = budgets_report.judge(
         [("steps", merged, "tawm-euler"), ("time", merged, "tawm-euler-time-matched")], 0.05, 0.118
     )
-    assert [[c.candidate for c in v.claims] for _, v in judged] == [
+    assert [[c.candidate for c in claims] for _, claims in judged] == [
         ["tawm-euler"],
         ["tawm-euler-time-matched"],
     ]
+    # one sweep: one family, Holm over both budgets' claims
+    assert said == [s for s in said if s.startswith("one family over the budgets: ")]
+    assert "Holm over 2 claims" in said[0]
     assert len(read_csv(merged)) == len(rows)
     with pytest.raises(ValueError, match="holds no time-aware 'tawm-rk4'"):
         budgets_report.judge([("x", merged, "tawm-rk4")], 0.05, 0.118)

@@ -6,9 +6,10 @@
         "equal time, one update per step=results/<study>/sweep.csv:tawm-euler-time-matched" \\
         --out results/<study> [--env pendulum] [--design studies/<study>/design.yaml]
 
-Each budget's sweep is judged on its own (its claims one family, Holm over them; with
-``--design``, the design's claims alone), and the table puts each claim's outcome under the
-budgets next to each other: at equal steps TAWM and TD-MPC2 make the same updates but TAWM
+Budgets read from one merged sweep (``:MODEL`` each) are one family, judged once (with
+``--design``, the design's claims alone, Holm over all of them); budgets from separate sweeps
+are each a family of their own. The table puts each claim's outcome under the budgets next
+to each other: at equal steps TAWM and TD-MPC2 make the same updates but TAWM
 sees more simulated time; at equal simulated time with equal updates they see the same
 time and make the same updates (TAWM more per step); at equal simulated time with one
 update per step TAWM also makes fewer updates. A claim that holds under one budget and not
@@ -44,44 +45,67 @@ def parse_budget(text: str) -> tuple[str, Path, str | None]:
     return label.strip(), Path(path.strip()), model.strip() or None
 
 
-def judge(budgets, train_dt: float, margin: float, family=None):
-    """Each budget's :class:`~torchrl_tawm.claims.Verdict`, in the given order."""
+def judge(budgets, train_dt: float, margin: float, family=None, specialists=None):
+    """Each budget's claims, in the given order, and the family's summary.
+
+    Budgets from one sweep, each its time-aware model (``:MODEL``), are one family: the
+    sweep is judged once (with ``family``, the design's claims alone; Holm over all of
+    them), and each budget shows its model's claims. Budgets from separate sweeps are each
+    judged on their own. Returns ``[(label, claims)]`` and the summary line(s).
+    """
     labels = [budget[0] for budget in budgets]
     if len(set(labels)) != len(labels):
         raise ValueError(f"each budget needs its own label, got {labels}.")
-    judged = []
-    for label, path, *model in budgets:
-        rows = read_csv(path)
-        candidate = model[0] if model else None
-        if candidate is not None:
-            found = {r["model"] for r in rows if r["role"] == "time-aware"}
-            if candidate not in found:
-                raise ValueError(
-                    f"{path} holds no time-aware {candidate!r}: it has {sorted(found)}."
-                )
-            rows = [r for r in rows if r["role"] != "time-aware" or r["model"] == candidate]
+    models = [budget[2] if len(budget) > 2 else None for budget in budgets]
+    paths = {Path(budget[1]) for budget in budgets}
+    cache: dict[Path, list[dict]] = {}
+    for budget, model in zip(budgets, models, strict=True):
+        path = Path(budget[1])
+        rows = cache.setdefault(path, read_csv(path))
+        found = {r["model"] for r in rows if r["role"] == "time-aware"}
+        if model is not None and model not in found:
+            raise ValueError(f"{path} holds no time-aware {model!r}: it has {sorted(found)}.")
+    options = dict(train_dt=train_dt, margin=margin, specialists=specialists)
+    if len(paths) == 1 and all(models):
+        (path,) = paths
+        keep = set(models)
+        rows = [r for r in cache[path] if r["role"] != "time-aware" or r["model"] in keep]
+        stated = None if family is None else [c for c in family if c[0] in keep]
+        result = verdict(rows, family=stated, **options)
+        judged = [
+            (label, [c for c in result.claims if c.candidate == model])
+            for label, model in zip(labels, models, strict=True)
+        ]
+        return judged, [f"one family over the budgets: {result.summary}"]
+    judged, said = [], []
+    for (label, path, *_), model in zip(budgets, models, strict=True):
+        rows = cache[Path(path)]
+        if model is not None:
+            rows = [r for r in rows if r["role"] != "time-aware" or r["model"] == model]
         stated = family
-        if family is not None and candidate is not None:
-            stated = [claim for claim in family if claim[0] == candidate]
-        judged.append((label, verdict(rows, train_dt=train_dt, margin=margin, family=stated)))
-    return judged
+        if family is not None and model is not None:
+            stated = [claim for claim in family if claim[0] == model]
+        result = verdict(rows, family=stated, **options)
+        judged.append((label, result.claims))
+        said.append(f"{label} (a family of its own): {result.summary}")
+    return judged, said
 
 
 def side_by_side(judged) -> tuple[list[str], list[dict]]:
     """The markdown table and the CSV rows: one per claim, a column per budget."""
     # each budget its own candidate (one arm per budget): its claims align by baseline and Δt
-    one_each = all(len({c.candidate for c in result.claims}) == 1 for _, result in judged)
+    one_each = all(len({c.candidate for c in claims}) == 1 for _, claims in judged)
     keys: list[tuple[str, str, float]] = []
     cells: dict[tuple[str, tuple[str, str, float]], object] = {}
-    for label, result in judged:
-        for claim in result.claims:
+    for label, claims in judged:
+        for claim in claims:
             key = ("" if one_each else claim.candidate, claim.baseline, claim.dt)
             if key not in keys:
                 keys.append(key)
             cells[(label, key)] = claim
     labels = [label for label, _ in judged]
     if one_each:
-        names = {label: result.claims[0].candidate for label, result in judged if result.claims}
+        names = {label: claims[0].candidate for label, claims in judged if claims}
         labels_shown = [f"{label} ({names.get(label, 'no claim')})" for label in labels]
     else:
         labels_shown = labels
@@ -127,13 +151,17 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     started = time.perf_counter()
     cfg = compose_config([f"env={args.env}", *args.overrides])
-    family = None
+    family = specialists = None
     if args.design is not None:
         from design import family as design_family
         from design import load_design
+        from design import specialists as design_specialists
 
-        family = design_family(load_design(args.design))
-    judged = judge(args.budgets, float(cfg.env.default_dt), env_margin(cfg.env), family)
+        design = load_design(args.design)
+        family, specialists = design_family(design), design_specialists(design) or None
+    judged, said = judge(
+        args.budgets, float(cfg.env.default_dt), env_margin(cfg.env), family, specialists
+    )
     lines, rows = side_by_side(judged)
     args.out.mkdir(parents=True, exist_ok=True)
     with (args.out / "budgets.csv").open("w", newline="") as file:
@@ -147,14 +175,13 @@ def main(argv: list[str] | None = None) -> None:
         f"Command: `{command_line(__file__, argv)}`. Commit: `{current_commit()}`. "
         f"Wall time: {time.perf_counter() - started:.0f} s.",
         "",
-        "Each budget judged on its own (difference of TAWM minus the baseline, its 95 % interval "
-        "and the outcome, Holm within the budget"
-        + (f"; the claims of {args.design}" if args.design else "")
-        + "):",
+        "Each claim's difference (TAWM minus the baseline), its 95 % interval and its outcome "
+        "(budgets of one sweep: one family, Holm over all of them; of separate sweeps: each its "
+        "own family" + (f"; the claims of {args.design}" if args.design else "") + "):",
         "",
         *lines,
         "",
-        *(f"- {label}: {result.summary}" for label, result in judged),
+        *(f"- {line}" for line in said),
         "",
     ]
     (args.out / "budgets.md").write_text("\n".join(text))
