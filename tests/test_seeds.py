@@ -221,3 +221,16 @@ def test_a_killed_seeds_run_resumed_ends_bit_for_bit_where_the_run_straight_thro
         a, b = _final(tmp_path / f"straight-s{seed}"), _final(tmp_path / f"killed-s{seed}")
         for name, state in a.items():
             _assert_equal(b[name], state, f"seed {seed}'s {name}")
+
+
+def test_one_seed_of_a_seeds_run_resumes_alone_as_a_solo_run(tmp_path):
+    # its checkpoints are the solo run's: train.py seed=s resume=true continues it
+    _seeds_run(tmp_path, "total_steps=60", name="batched").run()
+    result = run_train(
+        "seed=1", "total_steps=80", f"run_dir={tmp_path / 'batched-s1'}", "resume=true",
+        cwd=tmp_path,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-3000:]
+    final = _final(tmp_path / "batched-s1")
+    assert final["run_state"]["collected_frames"] == 80
+    assert final["run_state"]["updates"] == 11 + 30
