@@ -597,3 +597,42 @@ def test_budgets_report_reads_each_budgets_arm_from_one_merged_sweep(tmp_path):
     assert len(read_csv(merged)) == len(rows)
     with pytest.raises(ValueError, match="holds no time-aware 'tawm-rk4'"):
         budgets_report.judge([("x", merged, "tawm-rk4")], 0.05, 0.118)
+
+
+def test_aggregate_report_scores_every_cell_in_margins_across_tasks(tmp_path):
+    import aggregate_report
+
+    from torchrl_tawm import write_csv
+
+    def sweep(path, gain, dts):
+        rows = [
+            dict(model=m, role=r, integrator="", seed=s, dt=dt, episode=e, return_=0.0,
+                 time_avg_reward=-1.0 + (gain * (1 + 0.1 * s) if r == "time-aware" else 0.0)
+                 + 0.01 * e, steps=10)
+            for m, r in (("tawm-euler", "time-aware"), ("baseline-repeat", "fixed-dt"))
+            for s in (0, 1, 2, 3) for dt in dts for e in range(3)
+        ]  # fmt: skip
+        write_csv(rows, path)
+        return path
+
+    # Pendulum's margin 0.118: a gain of 0.118 scores about one margin; Wave's (18.9417) is huge
+    pendulum = sweep(tmp_path / "p.csv", 0.118, (0.05, 0.1))
+    wave = sweep(tmp_path / "w.csv", 18.9417, (0.1,))
+    found = aggregate_report.cells(
+        [("pendulum", pendulum), ("pde-wave", wave)], "tawm-euler", "baseline-repeat"
+    )
+    assert sorted(found) == [("pde-wave", 0.1), ("pendulum", 0.05), ("pendulum", 0.1)]
+    assert found[("pendulum", 0.1)]["scores"] == pytest.approx([1.0, 1.1, 1.2, 1.3])
+    aggregate_report.main(
+        [f"pendulum={pendulum}", f"pde-wave={wave}", "--candidate", "tawm-euler",
+         "--baseline", "baseline-repeat", "--reps", "500", "--out", str(tmp_path / "o")]
+    )  # fmt: skip
+    report = (tmp_path / "o" / "aggregate.md").read_text()
+    assert "interquartile mean of the scores: +1.150" in report
+    assert (
+        "probability of improvement (a seed of tawm-euler above a seed of baseline-repeat in the same cell): 1.000"
+        in report
+    )
+    assert "| pendulum | 0.1 | 4 | +1.150 |" in report
+    with pytest.raises(ValueError, match="no paired rows"):
+        aggregate_report.cells([("pendulum", pendulum)], "tawm-rk4", "baseline-repeat")
