@@ -183,6 +183,57 @@ def _stacked_q_logits(ensemble: nn.Module) -> Callable:
     return q_logits
 
 
+class _PerSeedCall:
+    """``module`` called for one seed under :func:`torch.vmap`: that seed's tensors, its draws.
+
+    ``tensors`` (by the names ``keys``, the module's own with ``prefix`` dropped) are swapped
+    in through :func:`torch.func.functional_call`, except the Q ensemble's stacked
+    parameters: they are ``TensorDictParams``, which ``functional_call`` does not swap, so
+    they are shadowed by TensorDicts of the seed's tensors. Every random draw comes from
+    seed ``k``'s generator (:class:`_SeedDraws`). Where the ensemble is upstream's, its Qs
+    run as stacked matmuls (:func:`_stacked_q_logits`). The name split is made once here.
+    """
+
+    def __init__(
+        self,
+        module: nn.Module,
+        ensemble: nn.Module,
+        keys: Sequence[str],
+        generators: Sequence[torch.Generator],
+        prefix: str = "",
+    ) -> None:
+        self.module, self.ensemble, self.generators = module, ensemble, generators
+        if not isinstance(ensemble, TAWMQEnsemble):
+            template = ensemble._source("online")[1]
+            if all(isinstance(layer, STACKED_LAYERS) for layer in template.children()):
+                ensemble.__dict__["_q_logits"] = _stacked_q_logits(ensemble)
+        where = next(name for name, m in module.named_modules() if m is ensemble) + "."
+        self.q_groups: dict[str, dict[tuple[str, ...], str]] = {}
+        self.swapped: dict[str, str] = {}
+        for key in keys:
+            name = prefix + key
+            group, dot, leaf = name.removeprefix(where).partition(".")
+            if name.startswith(where) and dot and group in ("q_params", "target_q_params"):
+                self.q_groups.setdefault(group, {})[tuple(leaf.split("."))] = key
+            else:
+                self.swapped[name] = key
+
+    def __call__(
+        self, tensors: dict[str, torch.Tensor], args: tuple, seed_index: torch.Tensor
+    ) -> Any:
+        ensemble = self.ensemble
+        for group, leaves in self.q_groups.items():
+            values = {leaf: tensors[key] for leaf, key in leaves.items()}
+            ensemble.__dict__[group] = TensorDict(values, batch_size=[ensemble.num_q])
+        try:
+            with _SeedDraws(self.generators, seed_index):
+                swapped = {name: tensors[key] for name, key in self.swapped.items()}
+                return functional_call(self.module, swapped, args, strict=False)
+        finally:
+            for group in self.q_groups:
+                del ensemble.__dict__[group]
+
+
 class _Phases(nn.Module):
     """The loss's two phases as one module, for :func:`torch.func.functional_call`."""
 
@@ -278,14 +329,11 @@ class StackedTAWM:
         # the skeleton the stacked tensors are swapped into; the parts keep their own tensors
         self.loss = copy.deepcopy(parts[0].loss)
         self.loss.train()
-        ensemble = self.loss.q_ensemble
-        if not isinstance(ensemble, TAWMQEnsemble):
-            template = ensemble._source("online")[1]
-            if all(isinstance(layer, STACKED_LAYERS) for layer in template.children()):
-                ensemble.__dict__["_q_logits"] = _stacked_q_logits(ensemble)
-        self._phases = _Phases(self.loss)
         names = [name for name, _ in self.loss.named_parameters()]
         buffer_names = [name for name, _ in self.loss.named_buffers()]
+        self._per_seed = _PerSeedCall(
+            _Phases(self.loss), self.loss.q_ensemble, names + buffer_names, self.generators, "loss."
+        )
         per_seed = [dict(part.loss.named_parameters()) for part in parts]
         per_seed_buffers = [dict(part.loss.named_buffers()) for part in parts]
         with torch.no_grad():
@@ -399,27 +447,9 @@ class StackedTAWM:
 
     def _seed_call(self, phase: str) -> Callable:
         """Seed ``k``'s ``phase`` of the loss on its tensors: the function that is vmapped."""
-        ensemble = self.loss.q_ensemble
 
         def call(params, buffers, value, seed_index):
-            tensors, q_tensors = {}, {"q_params": {}, "target_q_params": {}}
-            for name, tensor in {**params, **buffers}.items():
-                owner, _, key = name.partition(".")
-                group, _, leaf = key.partition(".")
-                if owner == "q_ensemble" and group in q_tensors:
-                    q_tensors[group][tuple(leaf.split("."))] = tensor
-                else:
-                    tensors[f"loss.{name}"] = tensor
-            # the ensemble's stacked Q parameters are TensorDictParams, which functional_call
-            # does not swap: shadow them with TensorDicts of this seed's tensors
-            for group, values in q_tensors.items():
-                ensemble.__dict__[group] = TensorDict(values, batch_size=[ensemble.num_q])
-            try:
-                with _SeedDraws(self.generators, seed_index):
-                    return functional_call(self._phases, tensors, (phase, value), strict=False)
-            finally:
-                for group in q_tensors:
-                    del ensemble.__dict__[group]
+            return self._per_seed({**params, **buffers}, (phase, value), seed_index)
 
         return call
 

@@ -21,14 +21,11 @@ from collections.abc import Sequence
 from typing import Any
 
 import torch
-from tensordict import NestedKey, TensorDict, TensorDictBase
-from torch.func import functional_call
+from tensordict import NestedKey, TensorDictBase
 
-from torchrl_tawm.batched import StackedTAWM, _seed_generators, _SeedDraws, _stacked_q_logits
+from torchrl_tawm.batched import StackedTAWM, _PerSeedCall, _seed_generators
 from torchrl_tawm.dt import check_dt
-from torchrl_tawm.layers import STACKED_LAYERS
 from torchrl_tawm.planner import TAWMPlanner
-from torchrl_tawm.world_model import TAWMQEnsemble
 
 __all__ = ["StackedPlanner"]
 
@@ -127,23 +124,10 @@ class StackedPlanner:
         self.planners = planners
         # the skeleton the stacked tensors are swapped into; the planners keep their own tensors
         self.planner = copy.deepcopy(planners[0])
-        ensemble = self.planner.q_ensemble
-        if not isinstance(ensemble, TAWMQEnsemble):
-            # as StackedTAWM: upstream's nested vmap over the Qs becomes stacked matmuls
-            template = ensemble._source("online")[1]
-            if all(isinstance(layer, STACKED_LAYERS) for layer in template.children()):
-                ensemble.__dict__["_q_logits"] = _stacked_q_logits(ensemble)
-        prefix = next(name for name, module in self.planner.named_modules() if module is ensemble)
-        # the ensemble's stacked Q parameters are TensorDictParams, which functional_call does
-        # not swap: they are shadowed by TensorDicts of the seed's tensors (group -> leaf -> name)
-        self._q_groups: dict[str, dict[tuple[str, ...], str]] = {}
-        self._swapped: list[str] = []
-        for name, _ in [*self.planner.named_parameters(), *self.planner.named_buffers()]:
-            group, dot, leaf = name.removeprefix(f"{prefix}.").partition(".")
-            if name.startswith(f"{prefix}.") and dot and group in ("q_params", "target_q_params"):
-                self._q_groups.setdefault(group, {})[tuple(leaf.split("."))] = name
-            else:
-                self._swapped.append(name)
+        keys = [
+            name for name, _ in [*self.planner.named_parameters(), *self.planner.named_buffers()]
+        ]
+        self._per_seed = _PerSeedCall(self.planner, self.planner.q_ensemble, keys, self.generators)
         self.tensors: dict[str, torch.Tensor] = {}
         self.refresh()
 
@@ -262,18 +246,7 @@ class StackedPlanner:
     def _seed_forward(
         self, tensors: dict[str, torch.Tensor], tensordict: TensorDictBase, seed_index: torch.Tensor
     ) -> TensorDictBase:
-        planner = self.planner
-        ensemble = planner.q_ensemble
-        for group, leaves in self._q_groups.items():
-            values = {leaf: tensors[name] for leaf, name in leaves.items()}
-            ensemble.__dict__[group] = TensorDict(values, batch_size=[ensemble.num_q])
-        try:
-            with _SeedDraws(self.generators, seed_index):
-                swapped = {name: tensors[name] for name in self._swapped}
-                return functional_call(planner, swapped, (tensordict,), strict=False)
-        finally:
-            for group in self._q_groups:
-                del ensemble.__dict__[group]
+        return self._per_seed(tensors, (tensordict,), seed_index)
 
     @torch.no_grad()
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
