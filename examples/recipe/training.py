@@ -272,16 +272,10 @@ class TrainingRun:
         collected = before + batch.numel()
         updates = 0
         if collected >= int(cfg.seed_steps) and len(self.replay_buffer) >= self.min_buffer:
-            ratio = float(cfg.updates_per_step)
-            if ratio.is_integer():
-                updates = int(ratio) * batch.numel()
+            if float(cfg.updates_per_step).is_integer():
+                updates = int(cfg.updates_per_step) * batch.numel()
             else:
-                first = int(cfg.seed_steps) - 1  # the step whose batch brings the first updates
-
-                def due(step: int) -> int:
-                    return math.floor(ratio * max(0, step - first) + 1e-9)
-
-                updates = due(collected) - due(before)
+                updates = _learning_updates(cfg, collected) - _learning_updates(cfg, before)
             if not run_state["seed_burst_done"]:
                 updates += int(cfg.seed_updates)
                 run_state["seed_burst_done"] = True
@@ -324,13 +318,22 @@ class TrainingRun:
                 self.logger.log_scalar(f"train/{key}", float(value), step=collected)
 
 
+def _learning_steps(cfg: DictConfig, step: int) -> int:
+    """How many of the first ``step`` steps bring updates: from ``seed_steps`` on."""
+    return max(0, int(step) - int(cfg.seed_steps) + 1)
+
+
+def _learning_updates(cfg: DictConfig, step: int) -> int:
+    """``floor(u L)``: the updates ``updates_per_step`` ``u`` calls for by the ``L``-th learning step."""
+    return math.floor(float(cfg.updates_per_step) * _learning_steps(cfg, step) + 1e-9)
+
+
 def scheduled_updates(cfg: DictConfig, steps: int) -> int:
     """The updates a run of ``cfg`` makes in ``steps`` steps (:meth:`TrainingRun.updates_due`,
     its buffer full enough from ``seed_steps`` on, one step per batch)."""
-    learning = max(0, int(steps) - int(cfg.seed_steps) + 1)
-    if learning == 0:
+    if _learning_steps(cfg, steps) == 0:
         return 0
-    return int(cfg.seed_updates) + math.floor(float(cfg.updates_per_step) * learning + 1e-9)
+    return int(cfg.seed_updates) + _learning_updates(cfg, steps)
 
 
 def ratio_for_updates(cfg: DictConfig, steps: int, updates: int) -> float:
@@ -340,7 +343,7 @@ def ratio_for_updates(cfg: DictConfig, steps: int, updates: int) -> float:
         ValueError: if ``steps`` end before learning starts, or ``updates`` are fewer than
             the seed burst.
     """
-    learning = int(steps) - int(cfg.seed_steps) + 1
+    learning = _learning_steps(cfg, steps)
     if learning < 1 or updates < int(cfg.seed_updates):
         raise ValueError(
             f"{updates} updates in {steps} steps cannot be scheduled after {cfg.seed_steps} "
