@@ -241,37 +241,47 @@ class SeedsRun:
         finally:
             self.streams[index] = rng.state_dict()
 
+    @contextlib.contextmanager
+    def _continued(self, generators: list[torch.Generator]) -> Iterator[None]:
+        """``generators[k]`` continues seed ``k``'s stream inside; the stream goes on from it."""
+        for generator, stream in zip(generators, self.streams, strict=True):
+            generator.set_state(stream["torch_cpu"])
+        try:
+            yield
+        finally:
+            for generator, stream in zip(generators, self.streams, strict=True):
+                stream["torch_cpu"] = generator.get_state()
+
     def _named_solo_parameters(
         self, run: TrainingRun
-    ) -> Iterator[tuple[torch.optim.Optimizer, torch.nn.Parameter, str]]:
-        """Each parameter of the seed's two optimizers, with its optimizer and its loss's name."""
+    ) -> Iterator[tuple[torch.optim.Optimizer, torch.optim.Optimizer, torch.nn.Parameter, str]]:
+        """Each parameter of the seed's two optimizers: its optimizer, the stack's one of the
+        same phase, the parameter and its loss's name."""
         names = {id(p): n for n, p in run.parts.loss.named_parameters()}
-        for solo in (run.stepper.optimizer_model, run.stepper.optimizer_actor):
+        pairs = (
+            (run.stepper.optimizer_model, self.stack.optimizer_model),
+            (run.stepper.optimizer_actor, self.stack.optimizer_actor),
+        )
+        for solo, stacked in pairs:
             for group in solo.param_groups:
                 for parameter in group["params"]:
-                    yield solo, parameter, names[id(parameter)]
+                    yield solo, stacked, parameter, names[id(parameter)]
 
     def _import_optimizer_states(self) -> None:
         """The stack's Adam moments from each seed's stepper (after a resume restored them)."""
-        moments: dict[str, list[dict]] = {}
+        moments: dict[str, tuple[torch.optim.Optimizer, list[dict]]] = {}
         for run in self.runs:
-            for solo, parameter, name in self._named_solo_parameters(run):
+            for solo, optimizer, parameter, name in self._named_solo_parameters(run):
                 state = solo.state.get(parameter)
                 if state:
-                    moments.setdefault(name, []).append(state)
-        for name, states in moments.items():
+                    moments.setdefault(name, (optimizer, []))[1].append(state)
+        for name, (optimizer, states) in moments.items():
             if len(states) != len(self.runs):
                 raise RuntimeError(
                     f"Only {len(states)} of {len(self.runs)} seeds have an optimizer state for "
                     f"{name}: their checkpoints were not written by one seeds=[...] run."
                 )
-            stacked = self.stack.params[name]
-            optimizer = next(
-                opt
-                for opt in (self.stack.optimizer_model, self.stack.optimizer_actor)
-                if any(p is stacked for g in opt.param_groups for p in g["params"])
-            )
-            optimizer.state[stacked] = {
+            optimizer.state[self.stack.params[name]] = {
                 key: value.clone() if value.ndim == 0 else torch.stack([s[key] for s in states])
                 for key, value in states[0].items()
             }
@@ -279,14 +289,8 @@ class SeedsRun:
     def _export_optimizer_states(self) -> None:
         """Each seed's Adam moments and update count into its stepper (for its checkpoint)."""
         for index, run in enumerate(self.runs):
-            for solo, parameter, name in self._named_solo_parameters(run):
-                stacked = self.stack.params[name]
-                optimizer = (
-                    self.stack.optimizer_model
-                    if solo is run.stepper.optimizer_model
-                    else self.stack.optimizer_actor
-                )
-                state = optimizer.state.get(stacked)
+            for solo, optimizer, parameter, name in self._named_solo_parameters(run):
+                state = optimizer.state.get(self.stack.params[name])
                 if state:
                     solo.state[parameter] = {
                         key: value.clone() if value.ndim == 0 else value[index].clone()
@@ -323,12 +327,9 @@ class SeedsRun:
             return
         keys = self.planner.in_keys
         td = torch.stack([collector_carrier(c).select(*keys, strict=False) for c in collectors])
-        for generator, stream in zip(self.planner.generators, self.streams, strict=True):
-            generator.set_state(stream["torch_cpu"])
-        with set_exploration_type(collectors[0].exploration_type):
-            planned = self.planner(td)
-        for generator, stream in zip(self.planner.generators, self.streams, strict=True):
-            stream["torch_cpu"] = generator.get_state()
+        with self._continued(self.planner.generators):
+            with set_exploration_type(collectors[0].exploration_type):
+                planned = self.planner(td)
         for index, policy in enumerate(self.policies):
             policy.pending = planned[index]
 
@@ -353,11 +354,8 @@ class SeedsRun:
             for index, run in enumerate(self.runs):
                 with self.stream(index):
                     samples.append(run.replay_buffer.sample())
-            for generator, stream in zip(stack.generators, self.streams, strict=True):
-                generator.set_state(stream["torch_cpu"])
-            metrics = stack.update(torch.stack(samples))
-            for generator, stream in zip(stack.generators, self.streams, strict=True):
-                stream["torch_cpu"] = generator.get_state()
+            with self._continued(stack.generators):
+                metrics = stack.update(torch.stack(samples))
         if metrics is not None:
             for index, run in enumerate(self.runs):
                 run.run_state["updates"] += count
