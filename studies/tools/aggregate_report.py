@@ -22,7 +22,6 @@ import argparse
 import csv
 import sys
 import time
-from collections import defaultdict
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))  # the recipe
@@ -31,6 +30,7 @@ from recipe.config import compose_config, env_margin  # noqa: E402
 from recipe.study import command_line, current_commit  # noqa: E402
 
 from torchrl_tawm import read_csv  # noqa: E402
+from torchrl_tawm.claims import seed_means  # noqa: E402
 from torchrl_tawm.stats import (  # noqa: E402
     interquartile_mean,
     probability_of_improvement,
@@ -55,22 +55,22 @@ def cells(tasks, candidate: str, baseline: str, metric: str = "time_avg_reward")
         margin = env_margin(compose_config([f"env={task}"]).env)
         if not margin > 0:
             raise ValueError(f"{task}'s env config states no margin: its cells have no unit.")
-        values: dict = defaultdict(dict)
-        for row in read_csv(path):
-            if row["model"] in (candidate, baseline):
-                key = (float(row["dt"]), int(row["seed"]))
-                values[key].setdefault(row["model"], {})[int(row["episode"])] = float(row[metric])
-        by_dt: dict = defaultdict(lambda: {"scores": [], "candidate": [], "baseline": []})
-        for (dt, _seed), models in sorted(values.items()):  # seeds in order in every cell
-            if candidate not in models or baseline not in models:
-                continue
-            episodes = sorted(models[candidate].keys() & models[baseline].keys())
-            a = [models[candidate][e] for e in episodes]
-            b = [models[baseline][e] for e in episodes]
-            cell = by_dt[dt]
-            cell["scores"].append(sum(x - y for x, y in zip(a, b, strict=True)) / len(a) / margin)
-            cell["candidate"].append(sum(a) / len(a))
-            cell["baseline"].append(sum(b) / len(b))
+        rows = read_csv(path)
+        by_dt: dict = {}
+        for dt in sorted({float(r["dt"]) for r in rows if r["model"] in (candidate, baseline)}):
+            ours, theirs = (seed_means(rows, model, dt, metric) for model in (candidate, baseline))
+            cell = {"scores": [], "candidate": [], "baseline": []}
+            for seed in sorted(ours.keys() & theirs.keys()):  # seeds in order in every cell
+                episodes = sorted(ours[seed].keys() & theirs[seed].keys())
+                a = [ours[seed][e] for e in episodes]
+                b = [theirs[seed][e] for e in episodes]
+                cell["scores"].append(
+                    sum(x - y for x, y in zip(a, b, strict=True)) / len(a) / margin
+                )
+                cell["candidate"].append(sum(a) / len(a))
+                cell["baseline"].append(sum(b) / len(b))
+            if cell["scores"]:
+                by_dt[dt] = cell
         if not by_dt:
             raise ValueError(f"{path} holds no paired rows of {candidate!r} and {baseline!r}.")
         found.update({(task, dt): cell for dt, cell in by_dt.items()})

@@ -18,29 +18,26 @@ import argparse
 import csv
 import sys
 import time
-from collections import defaultdict
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))  # the recipe
 
 from recipe.study import command_line, current_commit  # noqa: E402
 
+from torchrl_tawm import claims, read_csv  # noqa: E402
 from torchrl_tawm.stats import holm, t_test  # noqa: E402
 
 
 def seed_means(path: Path, metric: str) -> tuple[dict, dict]:
     """``{(model, Δt): {seed: mean of metric over its episodes}}`` of one sweep CSV, and
     ``{(model, Δt, seed): [episode numbers]}``."""
-    values: dict[tuple[str, float, int], list[float]] = defaultdict(list)
-    episodes: dict[tuple[str, float, int], list[int]] = defaultdict(list)
-    with path.open() as file:
-        for row in csv.DictReader(file):
-            key = (row["model"], float(row["dt"]), int(row["seed"]))
-            values[key].append(float(row[metric]))
-            episodes[key].append(int(row["episode"]))
-    means: dict[tuple[str, float], dict[int, float]] = defaultdict(dict)
-    for (model, dt, seed), found in values.items():
-        means[(model, dt)][seed] = sum(found) / len(found)
+    rows = read_csv(path)
+    means: dict[tuple[str, float], dict[int, float]] = {}
+    episodes: dict[tuple[str, float, int], list[int]] = {}
+    for model, dt in sorted({(row["model"], float(row["dt"])) for row in rows}):
+        by_seed = claims.seed_means(rows, model, dt, metric)
+        means[(model, dt)] = {seed: sum(v.values()) / len(v) for seed, v in by_seed.items()}
+        episodes.update({(model, dt, seed): sorted(v) for seed, v in by_seed.items()})
     return means, episodes
 
 
