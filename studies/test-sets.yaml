@@ -47,12 +47,18 @@ sets:
       metaworld-box-close/snapshots: >-
         the test's runs swept again at their checkpoint before the last, a secondary analysis
         its design stated before the sweep ran
-  # The final set (issue 43): training seeds from 200 on and initial states no record has used,
-  # for every task (each task draws its own states from them); on each task its one test is that
-  # task's final study, designed before it runs (studies/<task>/final/design.yaml:
-  # studies/pendulum/final/ is designed, not yet run).
-  - name: final-200-219
-    task: all
+  # The final set (issue 43): training seeds from 200 on (config.yaml's final_seeds) and initial
+  # states no record had used (episode_seeds.final), one entry per task: each task draws its own
+  # states from those seeds, and its one test is that task's final study, designed before it runs
+  # (studies/<task>/final/design.yaml). `test: null`: not run yet, and no record may use it.
+  - name: pendulum-final-200-219
+    task: pendulum
+    training_seeds: [200, 201, 202, 203, 204, 205, 206, 207, 208, 209, 210, 211, 212, 213, 214, 215, 216, 217, 218, 219]
+    initial_states: final
+    test: null
+    reused_by: {}
+  - name: dmc-cartpole-swingup-final-200-219
+    task: dmc-cartpole-swingup
     training_seeds: [200, 201, 202, 203, 204, 205, 206, 207, 208, 209, 210, 211, 212, 213, 214, 215, 216, 217, 218, 219]
     initial_states: final
     test: null

@@ -383,6 +383,10 @@ def _ledger() -> list[dict]:
     return yaml.safe_load((ROOT / "studies" / "test-sets.yaml").read_text())["sets"]
 
 
+def _span(seeds: list[int]) -> str:
+    return f"{min(seeds)}-{max(seeds)}"
+
+
 def _uses_of_held_out_states() -> dict[tuple[str, str], dict[str, set[int]]]:
     """``{(task, initial states): {study: training seeds}}`` of every trained model's rows."""
     uses: dict = {}
@@ -430,14 +434,25 @@ def test_the_final_set_is_fresh_and_the_configs():
     from recipe.config import compose_config
 
     cfg = compose_config()
-    (final,) = [entry for entry in _ledger() if entry["initial_states"] == "final"]
-    assert final["test"] is None  # not spent yet: the final study reports on it once
-    assert list(cfg.final_seeds) == final["training_seeds"] and min(cfg.final_seeds) >= 200
+    assert min(cfg.final_seeds) >= 200
+    finals = [entry for entry in _ledger() if entry["initial_states"] == "final"]
+    assert finals and len({entry["task"] for entry in finals}) == len(finals)  # one per task
+    uses = _uses_of_held_out_states()
+    for entry in finals:
+        assert set(entry["training_seeds"]) <= set(cfg.final_seeds), entry["name"]
+        assert entry["name"] == f"{entry['task']}-final-{_span(entry['training_seeds'])}"
+        if entry["test"] is None:  # not spent yet: the task's final study reports on it once
+            assert (entry["task"], "final") not in uses, f"{entry['name']} is used, test: null"
+        else:
+            assert entry["test"] == f"{entry['task']}/final" and not entry["reused_by"]
+    # the final seeds trained nothing before the final studies: no other record holds them
     used = {
-        int(row["seed"]) for path in (ROOT / "results").rglob("sweep.csv") for row in read_csv(path)
+        int(row["seed"])
+        for path in (ROOT / "results").rglob("sweep.csv")
+        if path.relative_to(ROOT / "results").parts[1] != "final"
+        for row in read_csv(path)
     }
-    assert not used & set(cfg.final_seeds), "a record already used a seed of the final set"
-    assert ("all", "final") not in _uses_of_held_out_states()
+    assert not used & set(cfg.final_seeds), "a record outside a final study used a final seed"
     # episode i of the k-th Δt starts from base + 1000 k + i: the bases lie far apart
     bases = sorted(int(v) for v in cfg.episode_seeds.values())
     assert all(b - a > 100_000 for a, b in zip(bases, bases[1:], strict=False)), bases
