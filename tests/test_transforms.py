@@ -441,3 +441,140 @@ def test_jitter_outside_the_adapters_range_is_refused():
     )
     with pytest.raises(ValueError, match="with jitter=0.2 can draw Δt=.* outside the range"):
         env.reset()  # ...but not jittered above it
+
+
+class _ChoosingPolicy:
+    """Zero actions, each decision's Δt from ``choices`` in turn (per batch element)."""
+
+    def __init__(self, env, choices):
+        self.env, self.choices, self.calls = env, torch.as_tensor(choices), 0
+
+    def __call__(self, td):
+        td.set("action", torch.zeros(self.env.action_spec.shape))
+        choice = self.choices[self.calls % len(self.choices)]
+        td.set("dt", choice.expand(td["dt"].shape).clone())
+        self.calls += 1
+        return td
+
+
+def test_policy_dt_runs_each_decision_for_the_policys_choice():
+    env = pendulum(LogUniformDt(0.01, 0.2), policy_dt=True, max_time=1.0)
+    assert "dt" in env.full_state_spec.keys() and "dt" in env.observation_spec.keys()
+    check_env_specs(env)
+    sim = env.base_env._env.unwrapped
+    choices = [0.2, 0.01, 0.05, 0.13]
+    policy = _ChoosingPolicy(env, choices)
+    td = env.reset()
+    seen = []
+    for _ in range(20):
+        td = policy(td)
+        td = env.step(td)
+        seen.append(sim.dt)  # what the simulator integrated this decision with
+        assert td["next", "dt"].item() == td["dt"].item()  # the span run, in force until changed
+        if td["next", "done"].item():
+            break
+        td = step_mdp(td)
+    spans = [choices[i % 4] for i in range(len(seen))]
+    assert seen == pytest.approx(spans, rel=1e-6)
+    # the episode ends at the first decision whose chosen spans reach max_time
+    assert sum(spans) >= 1.0 * (1 - 1e-6) and sum(spans[:-1]) < 1.0 and len(seen) == 11
+    # a policy that leaves dt as it found it keeps the Δt in force: the reset's draw
+    td = env.reset()
+    drawn = td["dt"].clone()
+    rollout = env.rollout(3, auto_reset=False, tensordict=td)
+    assert (rollout["dt"] == drawn).all() and sim.dt == pytest.approx(drawn.item(), rel=1e-6)
+
+
+def test_policy_dt_data_holds_each_transitions_span_for_the_loss():
+    from torchrl.collectors import Collector
+
+    env = pendulum(LogUniformDt(0.01, 0.2), policy_dt=True, max_time=0.5)
+    env.set_seed(0)
+    policy = _ChoosingPolicy(env, [0.1, 0.02, 0.2])
+    collector = Collector(env, policy, frames_per_batch=12, total_frames=12)
+    data = next(iter(collector))
+    collector.shutdown()
+    # the loss's "dt" is each transition's span: the policy's choice, in turn
+    dt = data["dt"].flatten()
+    cycle = torch.tensor([0.1, 0.02, 0.2])
+    start = int((cycle == dt[0]).nonzero())
+    torch.testing.assert_close(dt, cycle.roll(-start).repeat(4))
+    torch.testing.assert_close(data["next", "dt"], data["dt"])
+    # episodes end on the clock of the chosen spans (0.5 s)
+    ends = data["next", "truncated"].flatten().nonzero().flatten().tolist()
+    assert ends and all(dt[: ends[0] + 1].sum() >= 0.5 * (1 - 1e-6) for _ in ends)
+    assert dt[: ends[0]].sum() < 0.5
+
+
+def test_policy_dt_batched_elements_choose_their_own_and_resume_exactly():
+    from torchrl_tawm.envs.pde import make_pde_env
+
+    def make():
+        return TransformedEnv(
+            make_pde_env("burgers", num_envs=2, seed=0),
+            VariableDtTransform(LogUniformDt(0.01, 0.2, seed=0), policy_dt=True, max_time=0.6),
+        )
+
+    def run(env, td, steps):
+        """Step ``steps`` decisions: element 0 chooses 0.2 s, element 1 keeps its Δt."""
+        ends = []
+        for _ in range(steps):
+            td.set("action", env.action_spec.zero())
+            td.set("dt", torch.stack([torch.tensor([0.2]), td["dt"][1]]))
+            stepped, td = env.step_and_maybe_reset(td)  # a truncated element restarts
+            torch.testing.assert_close(
+                stepped["next", "dt"][:, 0], stepped["dt"][:, 0]
+            )  # the span each element ran
+            ends.append(stepped["next", "truncated"][:, 0].clone())
+        return td, torch.stack(ends)
+
+    env = make()
+    env.set_seed(0)
+    td, _ = run(env, env.reset(), 1)
+    assert td["dt"][0].item() == pytest.approx(0.2) and td["dt"][1].item() != td["dt"][0].item()
+    state = env.transform.state_dict()  # mid-episode: the chosen Δt and the clocks
+    copy = make()
+    copy.set_seed(0)
+    copy.reset()
+    copy.transform.load_state_dict(state)
+    torch.testing.assert_close(copy.base_env.sample_time, env.base_env.sample_time)
+    td, ends = run(env, td.clone(), 5)
+    _, copied = run(copy, td.clone(), 5)
+    assert torch.equal(ends, copied)
+    # element 0 spans 0.6 s in three decisions of 0.2 s: truncated at its third, on its own clock
+    assert ends[:, 0].tolist() == [False, True, False, False, True]
+    # the restarted element runs its reset's draw until its policy chooses again
+    torch.testing.assert_close(env.base_env.sample_time, td["dt"][:, 0].double())
+
+
+@pytest.mark.parametrize(
+    "dt, error, match",
+    [
+        (0.3, ValueError, r"outside \[0\.01.*0\.2.*widen the sampler"),
+        (0.005, ValueError, "outside"),
+        (float("nan"), ValueError, "must be finite and positive"),
+        (None, KeyError, "lacks it"),
+    ],
+)
+def test_policy_dt_refuses_a_choice_outside_the_range_or_missing(dt, error, match):
+    env = pendulum(LogUniformDt(0.01, 0.2), policy_dt=True)
+    td = env.reset().set("action", torch.zeros(1))
+    if dt is None:
+        del td["dt"]
+    else:
+        td["dt"] = torch.tensor([dt])
+    with pytest.raises(error, match=match):
+        env.step(td)
+    td = env.reset().set("action", torch.zeros(1)).set("dt", torch.full((2, 1), 0.05))
+    with pytest.raises(ValueError, match="shape"):
+        env.step(td)
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [dict(jitter=0.1), dict(latency=0.005), dict(per_step=True), dict(segment_steps=3),
+     dict(segment_time=0.5)],
+)  # fmt: skip
+def test_policy_dt_refuses_what_decides_the_interval_itself(kwargs):
+    with pytest.raises(ValueError, match="policy_dt=True lets the policy decide"):
+        VariableDtTransform(LogUniformDt(0.01, 0.2), policy_dt=True, **kwargs)

@@ -32,6 +32,7 @@ from torchrl_tawm.builders import (
 )
 from torchrl_tawm.claims import Claim, Verdict, verdict
 from torchrl_tawm.dt import check_dt, log_time
+from torchrl_tawm.durations import DurationSearch
 from torchrl_tawm.episodes import run_episodes
 from torchrl_tawm.evaluation import (
     SweepAgent,
@@ -92,6 +93,7 @@ __all__ = [
     "TAWMPolicyPrior",
     # planning and training
     "TAWMPlanner",
+    "DurationSearch",
     "TAWMLoss",
     "tdmpc2_discount",
     # building

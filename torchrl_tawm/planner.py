@@ -10,6 +10,8 @@ from dataclasses import dataclass, fields
 import torch
 from tensordict import NestedKey, TensorDictBase, unravel_key
 from tensordict.nn import TensorDictModuleBase
+from torchrl.data import Unbounded
+from torchrl.envs import TensorDictPrimer
 from torchrl.envs.utils import ExplorationType, exploration_type
 from torchrl.modules import TdMpc2Planner
 from torchrl.modules.models.tdmpc2 import TdMpc2QEnsemble, symlog_two_hot_decode
@@ -30,6 +32,7 @@ from torchrl_tawm.dt import (
     check_seconds,
     is_vmapped,
 )
+from torchrl_tawm.durations import DurationSearch
 
 __all__ = ["TAWMPlanner"]
 
@@ -110,7 +113,13 @@ class TAWMPlanner(TdMpc2Planner):
       control step of Δt and the plan is made again; the warm start then moves
       on by ``Δt / max(Δt, plan_dt)`` of a plan step (linear interpolation of
       the previous mean) instead of one. A fixed-rate model cannot do this: it
-      knows one model step only.
+      knows one model step only;
+    - ``durations`` (a :class:`~torchrl_tawm.DurationSearch`) searches over how
+      long each step lasts as well as its action, and writes the first step's
+      duration under ``dt_key`` next to the action: run it on an environment
+      with :class:`~torchrl_tawm.VariableDtTransform` ``policy_dt=True``, which
+      runs the decision for it. Train the model on irregular Δt (``per_step``
+      draws over the search's range): it must predict any sequence of steps.
 
     Actions are expected in ``[-1, 1]``.
 
@@ -157,6 +166,12 @@ class TAWMPlanner(TdMpc2Planner):
             model does not move over. Needs dynamics that read Δt. Defaults to ``False``.
         latency_key, prev_action_key (NestedKey, optional): where ``ℓ`` and the
             action in force are read. Default to ``"latency"`` and ``"prev_action"``.
+        durations (DurationSearch, optional): choose each decision's duration too
+            (its range or grid, the Δt of one decision's discount, the cost of a
+            decision). Needs dynamics and a reward that read Δt, one model step per
+            action, and neither ``plan_dt`` nor ``latency``; its ``ref`` must be
+            ``discount_dt_ref`` when that is set. Defaults to ``None`` (the control
+            Δt, read from the input).
         **kwargs: the keyword arguments of :class:`~torchrl.modules.TdMpc2Planner`
             (``horizon``, ``discount``, ``num_samples``, ``num_elites``,
             ``num_pi_trajs``, ``iterations``, ``min_std``, ``max_std``,
@@ -220,6 +235,7 @@ class TAWMPlanner(TdMpc2Planner):
         latency: bool = False,
         latency_key: NestedKey = "latency",
         prev_action_key: NestedKey = "prev_action",
+        durations: DurationSearch | None = None,
         **kwargs,
     ) -> None:
         # upstream refuses an observation key other than the encoder's; this planner reads the
@@ -252,6 +268,7 @@ class TAWMPlanner(TdMpc2Planner):
         self.latency = latency  # sets in_keys
         self.plan_dt = plan_dt
         self.train_dt_range = train_dt_range
+        self.durations = durations
 
     # -- keys -------------------------------------------------------------------------
     @property
@@ -361,6 +378,11 @@ class TAWMPlanner(TdMpc2Planner):
                 "latency=True steps the model for ℓ under the action in force, then for Δt - ℓ: "
                 "it needs dynamics that read Δt (a fixed-Δt model knows one step only)."
             )
+        if latency and self.durations is not None:
+            raise ValueError(
+                "latency=True with a duration search: the search chooses how long each step "
+                "lasts, latency splits it; plan one or the other."
+            )
         if latency and self.model_steps_per_action != 1:
             raise ValueError(
                 f"latency=True with model_steps_per_action={self.model_steps_per_action}: the "
@@ -382,6 +404,8 @@ class TAWMPlanner(TdMpc2Planner):
             in_keys += [keys.latency, keys.prev_action]
         self.in_keys = in_keys
         self.out_keys = [keys.action, self.next_prev_mean_key]
+        if self.durations is not None:
+            self.out_keys.append(keys.dt)
 
     @property
     def plan_dt(self) -> float | None:
@@ -398,7 +422,61 @@ class TAWMPlanner(TdMpc2Planner):
                     "which needs a model that reads Δt; this one reads none (a fixed-Δt "
                     "TD-MPC2 takes model_steps_per_action instead)."
                 )
+            if self.durations is not None:
+                raise ValueError(
+                    f"plan_dt={plan_dt} with a duration search: the search chooses each model "
+                    "step's duration; set the shortest with the search's low instead."
+                )
         self.__dict__["_plan_dt"] = plan_dt
+
+    @property
+    def durations(self) -> DurationSearch | None:
+        """The search over each step's duration (``None``: every step spans the control Δt)."""
+        return self.__dict__.get("_durations")
+
+    @durations.setter
+    def durations(self, durations: DurationSearch | None) -> None:
+        if durations is not None:
+            if not isinstance(durations, DurationSearch):
+                raise TypeError(
+                    f"durations must be a DurationSearch, got {type(durations).__name__}."
+                )
+            needs = {
+                "dynamics that read Δt": self._dynamics_dt,
+                "a reward that reads Δt": self._reward_dt,
+                "one model step per action": self.model_steps_per_action == 1,
+                "no plan_dt": self.plan_dt is None,
+                "no latency": not self.latency,
+                "mpc=True": self.mpc,
+            }
+            lacking = [need for need, met in needs.items() if not met]
+            if lacking:
+                raise ValueError(
+                    f"A duration search predicts steps of any length: it needs "
+                    f"{', '.join(needs)}; this planner lacks {', '.join(lacking)}."
+                )
+            ref = self.discount_dt_ref
+            if ref is not None and abs(ref - durations.ref) > DT_RTOL * ref:
+                raise ValueError(
+                    f"The duration search's ref={durations.ref!r} s must be the planner's "
+                    f"discount_dt_ref={ref!r} s: both say at which Δt the discount is one "
+                    "decision's."
+                )
+        self.__dict__["_durations"] = durations
+        self._set_in_keys()
+
+    def make_tensordict_primer(self) -> TensorDictPrimer:
+        """The primer that carries the warm-start mean (upstream's, one step as wide as the search)."""
+        # a duration search's warm start carries each step's duration coordinate too
+        return TensorDictPrimer(
+            {self.prev_mean_key: Unbounded(shape=(self.horizon, self._search_dim))},
+            expand_specs=True,
+        )
+
+    @property
+    def _search_dim(self) -> int:
+        """The width of one step of the search: the action, and its duration when searched."""
+        return self.action_dim + (self.durations is not None)
 
     @property
     def train_dt_range(self) -> tuple[float, float] | None:
@@ -554,6 +632,29 @@ class TAWMPlanner(TdMpc2Planner):
         """The Q of the policy prior's action at the horizon's last latent."""
         return self._q_value(latent, self._policy_action(latent, dt), dt)
 
+    def _value_in_time(self, latent: torch.Tensor, samples: torch.Tensor) -> torch.Tensor:
+        """A duration search's objective: the return in time, less the decisions' cost.
+
+        ``samples`` ``[E, horizon, N, action_dim + 1]`` hold each step's action and the
+        coordinate of its duration; see :class:`~torchrl_tawm.DurationSearch`.
+        """
+        search, action_dim = self.durations, self.action_dim
+        spans = search.dt(samples[..., action_dim:])  # [E, horizon, N, 1]
+        gamma = torch.as_tensor(self.discount, dtype=latent.dtype)
+        value = latent.new_zeros((*latent.shape[:-1], 1))
+        discount = latent.new_ones(())
+        for index in range(self.horizon):
+            span = spans[:, index]
+            latent, reward_logits = self._step(latent, samples[:, index, :, :action_dim], span)
+            reward = symlog_two_hot_decode(
+                reward_logits, self.q_ensemble.vmin, self.q_ensemble.vmax, self.q_ensemble.num_bins
+            )
+            value = value + discount * (reward * (span / search.ref) - search.decision_cost)
+            discount = discount * gamma ** (span / search.ref)
+        ref = latent.new_full((*latent.shape[:-1], 1), search.ref)
+        after = self._terminal_value(latent, ref) - search.decision_cost / (1 - gamma)
+        return value + discount * after
+
     def _estimate_value(
         self,
         latent: torch.Tensor,
@@ -590,10 +691,11 @@ class TAWMPlanner(TdMpc2Planner):
             first_dt: ``[E, 1]``, the first step's span when it is not ``dt`` (latency).
 
         Returns:
-            The actions ``[E, action_dim]`` and fitted means ``[E, horizon, action_dim]``.
+            The actions ``[E, action_dim]`` and fitted means ``[E, horizon, action_dim]``
+            (with a duration search, each holds the duration's coordinate ``u`` last).
         """
         num_envs = latent.shape[0]
-        horizon, action_dim = self.horizon, self.action_dim
+        horizon, action_dim, width = self.horizon, self.action_dim, self._search_dim
         num_pi, num_samples, num_elites = self.num_pi_trajs, self.num_samples, self.num_elites
         dt = None if dt is None else dt.reshape(num_envs, 1, 1)
         advance = None  # the fraction of a plan step that one decision spans, when not 1
@@ -603,30 +705,37 @@ class TAWMPlanner(TdMpc2Planner):
         if first_dt is not None:
             first_dt = first_dt.reshape(num_envs, 1, 1)
         mean = self._warm_start(latent, previous_mean, is_init, advance)
-        std = latent.new_full((num_envs, horizon, action_dim), self.max_std)
+        std = latent.new_full((num_envs, horizon, width), self.max_std)
 
-        actions = latent.new_empty(num_envs, horizon, num_samples, action_dim)
+        actions = latent.new_empty(num_envs, horizon, num_samples, width)
         if num_pi:
+            if self.durations is not None:  # the prior's plans keep the Δt in force
+                u = self.durations.u(dt)
+                dt = self.durations.dt(u)
+                actions[:, :, :num_pi, action_dim:] = u.unsqueeze(-1)
             policy_latent = latent.unsqueeze(1).expand(num_envs, num_pi, latent.shape[-1])
             for index in range(horizon - 1):
                 step_dt = first_dt if index == 0 and first_dt is not None else dt
-                actions[:, index, :num_pi] = self._policy_action(policy_latent, dt)
+                step = self._policy_action(policy_latent, dt)
+                actions[:, index, :num_pi, :action_dim] = step
                 for _ in range(self.model_steps_per_action):
-                    policy_latent = self._next_latent(
-                        policy_latent, actions[:, index, :num_pi], step_dt
-                    )
-            actions[:, -1, :num_pi] = self._policy_action(policy_latent, dt)
+                    policy_latent = self._next_latent(policy_latent, step, step_dt)
+            actions[:, -1, :num_pi, :action_dim] = self._policy_action(policy_latent, dt)
         candidate_latent = latent.unsqueeze(1).expand(num_envs, num_samples, latent.shape[-1])
 
         for _ in range(self.iterations):
-            noise = self._randn((num_envs, horizon, num_samples - num_pi, action_dim), latent)
+            noise = self._randn((num_envs, horizon, num_samples - num_pi, width), latent)
             actions[:, :, num_pi:] = (mean.unsqueeze(2) + std.unsqueeze(2) * noise).clamp(-1, 1)
 
-            value = self._estimate_value(candidate_latent, actions, dt, first_dt).nan_to_num(0)
+            if self.durations is None:
+                value = self._estimate_value(candidate_latent, actions, dt, first_dt)
+            else:
+                value = self._value_in_time(candidate_latent, actions)
+            value = value.nan_to_num(0)
             elite_indices = torch.topk(value.squeeze(-1), num_elites, dim=1).indices
             elite_value = value.gather(1, elite_indices.unsqueeze(-1))
             elite_actions = actions.gather(
-                2, elite_indices[:, None, :, None].expand(num_envs, horizon, num_elites, action_dim)
+                2, elite_indices[:, None, :, None].expand(num_envs, horizon, num_elites, width)
             )
             max_value = elite_value.max(1, keepdim=True).values
             score = torch.exp(self.temperature * (elite_value - max_value))
@@ -642,7 +751,7 @@ class TAWMPlanner(TdMpc2Planner):
         selected = elite_actions[torch.arange(num_envs, device=latent.device), :, elite_index]
         action = selected[:, 0]
         if self._use_exploration_noise():
-            action = action + std[:, 0] * self._randn((num_envs, action_dim), latent)
+            action = action + std[:, 0] * self._randn((num_envs, width), latent)
         return action.clamp(-1, 1), mean
 
     def _warm_start(
@@ -659,7 +768,7 @@ class TAWMPlanner(TdMpc2Planner):
         that fraction of a step: ``(1 - f) · m[t] + f · m[t + 1]`` with ``m[horizon] = 0``.
         """
         num_envs = latent.shape[0]
-        mean = latent.new_zeros(num_envs, self.horizon, self.action_dim)
+        mean = latent.new_zeros(num_envs, self.horizon, self._search_dim)
         if previous_mean is None:
             return mean
         keep = (~is_init).reshape(num_envs, 1, 1)
@@ -737,7 +846,8 @@ class TAWMPlanner(TdMpc2Planner):
             UserWarning: once per distinct Δt outside ``train_dt_range``.
 
         Returns:
-            The input TensorDict with the action and ``("next", prev_mean_key)``.
+            The input TensorDict with the action and ``("next", prev_mean_key)``, and with a
+            duration search the chosen Δt under ``dt_key``.
         """
         observation = tensordict.get(self.observation_key, None)
         if observation is None:
@@ -766,7 +876,14 @@ class TAWMPlanner(TdMpc2Planner):
                 self._warn_outside_training(dt.clamp_min(self.plan_dt) if planned else dt)
         previous_mean = tensordict.get(self.prev_mean_key, None)
         if previous_mean is not None:
-            previous_mean = previous_mean.reshape(num_envs, self.horizon, self.action_dim)
+            if previous_mean.shape[-1] != self._search_dim:
+                raise ValueError(
+                    f"{self.prev_mean_key!r} holds steps of {previous_mean.shape[-1]} values; this "
+                    f"planner's search has {self._search_dim} (the action"
+                    + (" and its duration" if self.durations is not None else "")
+                    + "): carry it with this planner's make_tensordict_primer()."
+                )
+            previous_mean = previous_mean.reshape(num_envs, self.horizon, self._search_dim)
         is_init = tensordict.get(self.is_init_key, None)
         if is_init is None:
             is_init = torch.zeros(num_envs, dtype=torch.bool, device=observation.device)
@@ -792,9 +909,13 @@ class TAWMPlanner(TdMpc2Planner):
                 action = self._act_from_prior(latent, dt)
                 fitted_mean = latent.new_zeros(num_envs, self.horizon, self.action_dim)
 
+        if self.durations is not None:  # the first step's duration: the decision's Δt
+            action, u = action[:, : self.action_dim], action[:, self.action_dim :]
+            chosen = self.durations.dt(u).to(torch.float32)
+            tensordict.set(self.tensor_keys.dt, chosen.reshape(*batch_shape, 1))
         tensordict.set(self.action_key, action.reshape(*batch_shape, self.action_dim))
         tensordict.set(
             self.next_prev_mean_key,
-            fitted_mean.reshape(*batch_shape, self.horizon, self.action_dim),
+            fitted_mean.reshape(*batch_shape, self.horizon, self._search_dim),
         )
         return tensordict

@@ -83,6 +83,17 @@ class VariableDtTransform(EpisodeClocks, JitterDraws, LatencyPhases, Transform):
     it, so that they are the policy's). Step-count limits of the base environment
     count both phases: end episodes with ``max_time`` / ``max_steps`` instead.
 
+    With ``policy_dt=True`` the policy chooses how long each decision lasts. ``dt_key``
+    keeps its meaning, the span of the interval about to run from an observation, and
+    becomes an input too (it joins the state spec, so batched environments carry it): the
+    transform writes the Δt in force there, a policy may overwrite it next to the action,
+    and the step runs the decision for the Δt it finds. The sampler draws the Δt of an
+    episode's first decision at each reset; after a step ``("next", dt_key)`` holds the
+    span just run, the Δt in force until the policy changes it. So the data a collector
+    stores are what the loss reads unchanged: each transition's ``dt_key`` is its span.
+    A Δt outside the sampler's range or the adapter's is refused with a ``ValueError``,
+    never clamped: the sampler's range is what the policy may choose from.
+
     Args:
         sampler (DtSampler): where Δt comes from, e.g. ``LogUniformDt(0.01, 0.2)``.
 
@@ -133,6 +144,10 @@ class VariableDtTransform(EpisodeClocks, JitterDraws, LatencyPhases, Transform):
             steps this transform has run (for a ``schedule`` that widens Δt with
             training). In a batched environment each worker counts its own
             steps. Defaults to ``True``.
+        policy_dt (bool, optional): run each decision for the Δt the policy leaves
+            under ``dt_key`` (the sampler gives each episode's first). Not with
+            ``jitter``, ``latency`` or redraws within episodes, which decide the
+            interval themselves. Defaults to ``False``.
 
     Examples:
         >>> from torchrl.envs import GymEnv, TransformedEnv
@@ -163,6 +178,14 @@ class VariableDtTransform(EpisodeClocks, JitterDraws, LatencyPhases, Transform):
         [0.019999999552965164, 0.019999999552965164, 0.019999999552965164]
         >>> bool((td["prev_action"][1:] == td["action"][:-1]).all() and (td["prev_action"][0] == 0).all())
         True
+        >>> env = TransformedEnv(
+        ...     GymEnv("Pendulum-v1"), VariableDtTransform(LogUniformDt(0.01, 0.2), policy_dt=True)
+        ... )
+        >>> td = env.reset()
+        >>> td["dt"] = torch.tensor([0.15])  # the policy's choice, next to its action
+        >>> td = env.step(env.rand_action(td))
+        >>> td["next", "dt"].item(), env.transform.dt.item()  # the span run, in force until changed
+        (0.15000000596046448, 0.15000000596046448)
     """
 
     def __init__(
@@ -186,6 +209,7 @@ class VariableDtTransform(EpisodeClocks, JitterDraws, LatencyPhases, Transform):
         prev_action_key: str = "prev_action",
         truncated_key: str = "truncated",
         track_progress: bool = True,
+        policy_dt: bool = False,
     ) -> None:
         if not isinstance(sampler, DtSampler):
             raise TypeError(
@@ -213,6 +237,21 @@ class VariableDtTransform(EpisodeClocks, JitterDraws, LatencyPhases, Transform):
         if segment_time is not None:
             segment_time = check_real("segment_time", segment_time, "a segment's length in seconds")
             segment_time = float(check_dt(segment_time, "segment_time"))
+        if policy_dt:
+            deciders = {
+                "jitter": jitter,
+                "latency": latency,
+                "per_step": per_step or None,
+                "segment_steps": segment_steps,
+                "segment_time": segment_time,
+            }
+            given = [f"{name}={value!r}" for name, value in deciders.items() if value is not None]
+            if given:
+                raise ValueError(
+                    f"policy_dt=True lets the policy decide how long each decision lasts; "
+                    f"{', '.join(given)} would decide it too. Pass one or the other (a policy "
+                    "that wants irregular intervals chooses them itself)."
+                )
         jitter, jitter_bound = check_jitter(jitter, jitter_bound, dt_key, nominal_dt_key)
         latency = check_latency(
             latency, initial_action, dt_key, nominal_dt_key, latency_key, prev_action_key
@@ -239,6 +278,7 @@ class VariableDtTransform(EpisodeClocks, JitterDraws, LatencyPhases, Transform):
         self._nominal: torch.Tensor | None = None
         self.truncated_key = truncated_key
         self.track_progress = bool(track_progress)
+        self.policy_dt = bool(policy_dt)
         self.num_steps = 0
         self._dt: torch.Tensor | None = None
         self._elapsed: torch.Tensor | None = None
@@ -515,6 +555,44 @@ class VariableDtTransform(EpisodeClocks, JitterDraws, LatencyPhases, Transform):
             tensordict_reset.set(self.prev_action_key, self._prev_action.clone())
         return tensordict_reset
 
+    # The inverse pass runs before the base environment steps: the policy's Δt reaches the
+    # simulator there, so the decision runs for it.
+    def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
+        if self.policy_dt and self._dt is not None:
+            self._apply_policy_dt(tensordict.get(self.dt_key, None))
+        return super()._inv_call(tensordict)
+
+    def _apply_policy_dt(self, dt: torch.Tensor | None) -> None:
+        """Make the Δt the policy chose the one in force: checked, never clamped."""
+        if dt is None:
+            raise KeyError(
+                f"VariableDtTransform(policy_dt=True) runs each decision for the Δt under "
+                f"{self.dt_key!r} in the step's input, which lacks it: the policy writes it next "
+                "to the action, or keeps the one the environment wrote."
+            )
+        if tuple(dt.shape) != tuple(self._dt.shape):
+            raise ValueError(
+                f"The policy's {self.dt_key!r} must have the shape of the environment's, "
+                f"{list(self._dt.shape)}, got {list(dt.shape)}."
+            )
+        dt = check_dt(dt, name=f"the policy's {self.dt_key!r}").to(self._dt)
+        bounds = self._dt_bounds()
+        low, high = (torch.tensor(bound, dtype=dt.dtype) for bound in bounds)
+        outside = (dt < low) | (dt > high)
+        if outside.any():
+            raise ValueError(
+                f"The policy chose Δt={[round(v, 9) for v in dt[outside].tolist()]} s, outside "
+                f"[{bounds[0]!r}, {bounds[1]!r}] s, the range of the sampler {self.sampler!r}, which bounds "
+                "what a policy may choose under policy_dt=True: widen the sampler (Δt is not "
+                "clamped)."
+            )
+        self.adapter.check_range(dt)
+        changed = dt != self._dt
+        if changed.any():
+            self._dt = torch.where(changed, dt, self._dt)
+            self._nominal = self._dt
+            self.adapter.apply(self._dt, None if bool(changed.all()) else changed)
+
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         if self._dt is None:
             self._base_env()  # without a parent env: the error that says where the transform goes
@@ -562,6 +640,17 @@ class VariableDtTransform(EpisodeClocks, JitterDraws, LatencyPhases, Transform):
             )
         return observation_spec
 
+    def transform_state_spec(self, state_spec: Composite) -> Composite:
+        if self.policy_dt:  # an input too: the step reads the policy's Δt there
+            parent = self.parent
+            batch_size = parent.batch_size if parent is not None else torch.Size([])
+            low, high = self._dt_bounds()
+            state_spec[self.dt_key] = Bounded(
+                low=low, high=high, shape=(*batch_size, 1), dtype=torch.float32,
+                device=state_spec.device,
+            )  # fmt: skip
+        return state_spec
+
     def transform_output_spec(self, output_spec: Composite) -> Composite:
         # Specs are computed once the transform sits in its final env: hook set_seed there.
         self._install_seed_hook()
@@ -595,4 +684,5 @@ class VariableDtTransform(EpisodeClocks, JitterDraws, LatencyPhases, Transform):
         extra += f", jitter={self.jitter}" if self.jitter is not None else ""
         extra += f", latency={self.latency!r}" if self.latency is not None else ""
         extra += f", max_time={self.max_time}" if self.max_time is not None else ""
+        extra += ", policy_dt=True" if self.policy_dt else ""
         return f"{type(self).__name__}(sampler={self.sampler!r}, adapter={self.adapter!r}{extra})"
