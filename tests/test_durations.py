@@ -174,3 +174,31 @@ def test_stacked_seeds_choose_what_each_seed_alone_chooses():
             solo = planner(td[k].clone())
             torch.testing.assert_close(out["dt"][k], solo["dt"], rtol=1e-5, atol=1e-6)
             torch.testing.assert_close(out["action"][k], solo["action"], rtol=1e-5, atol=1e-5)
+
+
+def test_episodes_of_chosen_spans_are_averaged_over_simulated_time():
+    from torchrl_tawm import run_episodes
+
+    env = TransformedEnv(
+        GymEnv("Pendulum-v1"),
+        VariableDtTransform(LogUniformDt(0.01, 0.2), policy_dt=True, max_time=1.0),
+    )
+    env.set_seed(0)
+    spans = [0.2, 0.02, 0.05]
+
+    def policy(td):
+        policy.calls = getattr(policy, "calls", -1) + 1
+        td.set("action", torch.zeros(1))
+        return td.set("dt", torch.tensor([spans[policy.calls % 3]]))
+
+    (result,) = run_episodes(env, policy, max_steps=100, dt_key="dt")
+    env.set_seed(0)
+    policy.calls = -1
+    rollout = env.rollout(100, policy, break_when_any_done=True)
+    reward, dt = rollout["next", "reward"].flatten().double(), rollout["dt"].flatten().double()
+    assert result["steps"] == len(dt) and result["time"] == pytest.approx(float(dt.sum()))
+    assert result["time_avg_reward"] == pytest.approx(float((reward * dt).sum() / dt.sum()))
+    assert result["time_avg_reward"] != pytest.approx(float(reward.mean()), rel=1e-3)
+    assert result["decisions_per_second"] == pytest.approx(len(dt) / float(dt.sum()))
+    with pytest.raises(KeyError, match="holds no 'tau'"):
+        run_episodes(env, policy, max_steps=5, dt_key="tau")

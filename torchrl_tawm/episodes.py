@@ -15,7 +15,7 @@ from contextlib import contextmanager
 from typing import Any
 
 import torch
-from tensordict import TensorDictBase
+from tensordict import NestedKey, TensorDictBase
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
@@ -29,6 +29,7 @@ def run_episodes(
     max_steps: int,
     exploration_type: ExplorationType = ExplorationType.DETERMINISTIC,
     callback: Callable[[EnvBase, TensorDictBase], Any] | None = None,
+    dt_key: NestedKey | None = None,
 ) -> list[dict]:
     """Run one episode in each element of ``env``'s batch and measure it.
 
@@ -50,6 +51,11 @@ def run_episodes(
             to ``ExplorationType.DETERMINISTIC``.
         callback (callable, optional): passed to :meth:`~torchrl.envs.EnvBase.rollout`,
             which calls ``callback(env, tensordict)`` after each step but the last.
+        dt_key (NestedKey, optional): where each step's span is, for episodes whose steps
+            last differently (a policy that chooses them: ``VariableDtTransform``
+            ``policy_dt=True``): the time-averaged reward is then ``Σ r Δt / Σ Δt``, and
+            the result holds ``time`` (the episode's simulated seconds) and
+            ``decisions_per_second``. Defaults to ``None`` (the mean over steps).
 
     Returns:
         A list with one dict (``return``, ``time_avg_reward``, ``action_rms``,
@@ -87,6 +93,12 @@ def run_episodes(
     reward = td.get(("next", "reward")).reshape(td.shape[0], td.shape[1])
     success = td.get(("next", "success"), None)
     action = td.get("action").reshape(td.shape[0], td.shape[1], -1).to(torch.float64)
+    span = None
+    if dt_key is not None:
+        span = td.get(dt_key, None)
+        if span is None:
+            raise KeyError(f"run_episodes(dt_key={dt_key!r}): the rollout holds no {dt_key!r}.")
+        span = span.reshape(td.shape[0], td.shape[1]).to(torch.float64)
     results = []
     for i in range(td.shape[0]):
         ends = torch.nonzero(done[i]).flatten()
@@ -98,6 +110,12 @@ def run_episodes(
             "action_rms": float(action[i, :length].square().mean().sqrt()),
             "steps": length,
         }
+        if span is not None:
+            time = float(span[i, :length].sum())
+            weighted = (reward[i, :length].to(torch.float64) * span[i, :length]).sum()
+            result["time_avg_reward"] = float(weighted) / time
+            result["time"] = time
+            result["decisions_per_second"] = length / time
         if success is not None:
             result["success"] = float(success.reshape(td.shape[0], td.shape[1])[i, length - 1])
         results.append(result)
