@@ -202,3 +202,38 @@ def test_episodes_of_chosen_spans_are_averaged_over_simulated_time():
     assert result["decisions_per_second"] == pytest.approx(len(dt) / float(dt.sum()))
     with pytest.raises(KeyError, match="holds no 'tau'"):
         run_episodes(env, policy, max_steps=5, dt_key="tau")
+
+
+def test_dt_max_proposes_the_largest_dt_within_the_tolerance(tmp_path):
+    import dt_max
+    from helpers import compose_cfg  # puts examples/ on the path
+    from recipe.training import TrainingRun
+
+    from torchrl_tawm import read_csv
+
+    TrainingRun(
+        compose_cfg("total_steps=60", "progress=false", f"run_dir={tmp_path / 'run'}")
+    ).run()
+    proposal = dt_max.main(
+        [str(tmp_path / "run"), "--out", str(tmp_path / "out"), "--dts", "0.1", "0.2", "0.4",
+         "--episodes", "1", "--tolerance", "1e9"]
+    )  # fmt: skip
+    rows = read_csv(tmp_path / "out" / "dt_max.csv")
+    # the run's default Δt (Pendulum's 0.05 s) is the reference, probed too
+    assert [float(r["dt"]) for r in rows] == [0.05, 0.1, 0.2, 0.4]
+    assert float(rows[0]["consistency_ratio"]) == 1.0 and all(int(r["slices"]) > 0 for r in rows)
+    assert proposal == 0.4  # a tolerance nothing exceeds: the largest Δt probed
+    report = (tmp_path / "out" / "dt_max.md").read_text()
+    assert "Proposed Δt_max: 0.4 s" in report and "Commit:" in report
+    assert (tmp_path / "out" / "dt_max.png").stat().st_size > 0
+    # the first Δt whose error exceeds the tolerance ends the range, later ones do not count
+    made = [dict(dt=0.05, within=True), dict(dt=0.1, within=True), dict(dt=0.2, within=False),
+            dict(dt=0.4, within=True), dict(dt=0.02, within=False)]  # fmt: skip
+    assert dt_max.propose(made, 0.05, 0.5) == 0.1
+    assert (
+        dt_max.propose([dict(dt=0.05, within=True), dict(dt=0.1, within=False)], 0.05, 0.5) == 0.05
+    )
+    with pytest.raises(SystemExit):
+        dt_max.parse_args([str(tmp_path / "run"), "--out", "x", "--dts", "0.1", "--tolerance", "0"])
+    with pytest.raises(SystemExit):
+        dt_max.parse_args([str(tmp_path / "run"), "--out", "x", "--dts", "-0.1"])

@@ -25,19 +25,14 @@ import sys
 import time
 from pathlib import Path
 
-import torch
-from tensordict import TensorDict
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))  # the recipe
 
 from recipe.config import episode_seed, episode_sets  # noqa: E402
-from recipe.envs import episode_steps, make_env  # noqa: E402
+from recipe.model_error import collect, model_error  # noqa: E402
 from recipe.models import load_run  # noqa: E402
 from recipe.runtime import configure_torch  # noqa: E402
 from recipe.study import command_line, current_commit  # noqa: E402
 from recipe.sweep import deploy_timing  # noqa: E402
-
-from torchrl_tawm import FixedDt  # noqa: E402
 
 FIELDS = (
     "run",
@@ -54,20 +49,6 @@ FIELDS = (
 WAYS = {"one step of Δt": False, "two phases": True}
 
 
-def slices(rollout: TensorDict, horizon: int) -> TensorDict:
-    """Every sub-trajectory of ``horizon`` transitions inside one episode of ``rollout`` ``[E, T]``."""
-    if rollout.ndim == 1:  # one environment: [T]
-        rollout = rollout.unsqueeze(0)
-    done = rollout.get(("next", "done")).squeeze(-1)
-    pieces = []
-    for episode in range(rollout.shape[0]):
-        ends = torch.nonzero(done[episode]).flatten()
-        length = int(ends[0]) + 1 if len(ends) else rollout.shape[1]
-        for start in range(length - horizon + 1):
-            pieces.append(rollout[episode, start : start + horizon])
-    return torch.stack(pieces)
-
-
 def measure(run: str, dt: float, fraction: float, episodes: int, seed: int) -> list[dict]:
     cfg, parts, _ = load_run(run)
     deploy_timing(
@@ -75,19 +56,11 @@ def measure(run: str, dt: float, fraction: float, episodes: int, seed: int) -> l
         parts,
         {"jitter": None, "jitter_bound": 2.0, "latency": fraction, "latency_per_step": False},
     )
-    env = make_env(cfg, FixedDt(dt), seed, num_envs=episodes)
-    env.append_transform(parts.planner.make_tensordict_primer())
-    env.set_seed(seed)
-    torch.manual_seed(seed)
-    with torch.no_grad():
-        rollout = env.rollout(episode_steps(cfg, dt), parts.planner, break_when_any_done=False)
-    env.close()
-    sample = slices(rollout, parts.loss.horizon)
+    rollout = collect(cfg, parts, dt, episodes, seed)
     rows = []
     for way, latency in WAYS.items():
         parts.loss.latency = latency
-        with torch.no_grad():
-            _, out = parts.loss.model_loss(sample)
+        error = model_error(parts, rollout)
         rows.append(
             {
                 "run": Path(run).name,
@@ -96,9 +69,7 @@ def measure(run: str, dt: float, fraction: float, episodes: int, seed: int) -> l
                 "dt": dt,
                 "latency_fraction": fraction,
                 "way": way,
-                "slices": sample.shape[0],
-                "consistency": float(out.get("loss_consistency")),
-                "reward": float(out.get("loss_reward")),
+                **error,
             }
         )
     return rows
