@@ -63,3 +63,15 @@ sets:
     initial_states: final
     test: null
     reused_by: {}
+  - name: metaworld-faucet-open-final-200-209
+    task: metaworld-faucet-open
+    training_seeds: [200, 201, 202, 203, 204, 205, 206, 207, 208, 209]
+    initial_states: final
+    test: null
+    reused_by: {}
+  - name: metaworld-box-close-final-200-209
+    task: metaworld-box-close
+    training_seeds: [200, 201, 202, 203, 204, 205, 206, 207, 208, 209]
+    initial_states: final
+    test: null
+    reused_by: {}
