@@ -237,3 +237,19 @@ def test_dt_max_proposes_the_largest_dt_within_the_tolerance(tmp_path):
         dt_max.parse_args([str(tmp_path / "run"), "--out", "x", "--dts", "0.1", "--tolerance", "0"])
     with pytest.raises(SystemExit):
         dt_max.parse_args([str(tmp_path / "run"), "--out", "x", "--dts", "-0.1"])
+
+
+def test_make_tawm_builds_a_planner_that_chooses_durations():
+    from torchrl_tawm import make_tawm
+
+    env = TransformedEnv(
+        GymEnv("Pendulum-v1"), VariableDtTransform(LogUniformDt(0.01, 0.2), policy_dt=True)
+    )
+    from torchrl.envs import ActionScaling
+
+    env.append_transform(ActionScaling())
+    search = DurationSearch(0.01, 0.2, ref=0.05)
+    parts = make_tawm(env, preset="tiny", integrator="euler", durations=search)
+    assert parts.planner.durations is search and "dt" in parts.planner.out_keys
+    with pytest.raises(ValueError, match="lacks dynamics that read Δt"):
+        make_tawm(env, preset="tiny", time_aware=False, durations=search)

@@ -26,7 +26,16 @@ ALLOWED = {
     "durations": {"dt"},
     "planner": {"dt", "durations", "_dispatch", "_upstream"},
     "loss": {"dt", "_dispatch", "_upstream"},
-    "builders": {"dt", "integrators", "layers", "world_model", "planner", "loss", "_upstream"},
+    "builders": {
+        "dt",
+        "integrators",
+        "layers",
+        "world_model",
+        "durations",
+        "planner",
+        "loss",
+        "_upstream",
+    },  # fmt: skip
     "records": set(),
     "stats": set(),  # numbers only: the statistics under both claims and report
     "claims": {"dt", "records", "stats"},

@@ -30,6 +30,7 @@ from torchrl.modules.models.tdmpc2 import TdMpc2QEnsemble
 from torchrl.objectives import TdMpc2Loss
 
 from torchrl_tawm._upstream import TdMpc2PolicyPrior
+from torchrl_tawm.durations import DurationSearch
 from torchrl_tawm.layers import Mish, tdmpc2_mlp
 from torchrl_tawm.loss import TAWMLoss, resolve_discount
 from torchrl_tawm.planner import TAWMPlanner
@@ -229,9 +230,9 @@ class TAWMConfig:
         log_std_min, log_std_max: the policy prior's (:func:`make_policy_prior`).
         horizon, min_std, max_std, temperature: TD-MPC2's planning (``horizon`` is the
             loss's too).
-        control_dt_key, model_steps_per_action, mpc, discount_dt_ref, plan_dt, latency:
-            the planner's (:class:`~torchrl_tawm.TAWMPlanner`); ``discount_dt_ref`` and
-            ``latency`` are the loss's too.
+        control_dt_key, model_steps_per_action, mpc, discount_dt_ref, plan_dt, latency,
+            durations: the planner's (:class:`~torchrl_tawm.TAWMPlanner`);
+            ``discount_dt_ref`` and ``latency`` are the loss's too.
         discount, episode_length: the discount, or the episode length its TD-MPC2
             heuristic reads (:func:`~torchrl_tawm.tdmpc2_discount`); neither: 0.99.
         rho, consistency_coef, reward_coef, value_coef, entropy_coef: the loss's
@@ -275,6 +276,7 @@ class TAWMConfig:
     discount_dt_ref: float | None = _default(TAWMPlanner, "discount_dt_ref")
     plan_dt: float | None = _default(TAWMPlanner, "plan_dt")
     latency: bool = _default(TAWMPlanner, "latency")
+    durations: DurationSearch | None = _default(TAWMPlanner, "durations")
     discount: float | None = _default(TAWMLoss, "discount")
     episode_length: int | None = _default(TAWMLoss, "episode_length")
     rho: float = _default(TdMpc2Loss, "rho")
@@ -387,7 +389,7 @@ _DESTINATIONS: dict[str, tuple[str, ...]] = {
     "planner": (
         "horizon", "discount", "num_samples", "num_elites", "num_pi_trajs", "iterations",
         "min_std", "max_std", "temperature", "dt_key", "control_dt_key",
-        "model_steps_per_action", "mpc", "discount_dt_ref", "plan_dt", "latency",
+        "model_steps_per_action", "mpc", "discount_dt_ref", "plan_dt", "latency", "durations",
     ),
 }  # fmt: skip
 
