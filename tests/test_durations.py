@@ -253,3 +253,12 @@ def test_make_tawm_builds_a_planner_that_chooses_durations():
     assert parts.planner.durations is search and "dt" in parts.planner.out_keys
     with pytest.raises(ValueError, match="lacks dynamics that read Δt"):
         make_tawm(env, preset="tiny", time_aware=False, durations=search)
+
+
+def test_a_chosen_duration_outside_the_training_range_is_warned_about():
+    planner = chooser(DurationSearch(0.01, 0.4, ref=0.05, decision_cost=100.0))
+    planner.train_dt_range = (0.01, 0.2)
+    td = obs_td(4, [0.05] * 4).exclude("_tdmpc2_prev_mean")
+    with pytest.warns(UserWarning, match="outside the model's training range"):
+        out = plan(planner, td)
+    assert (out["dt"] > 0.2).any()

@@ -912,6 +912,8 @@ class TAWMPlanner(TdMpc2Planner):
         if self.durations is not None:  # the first step's duration: the decision's Δt
             action, u = action[:, : self.action_dim], action[:, self.action_dim :]
             chosen = self.durations.dt(u).to(torch.float32)
+            if self.train_dt_range is not None and not is_vmapped(chosen):
+                self._warn_outside_training(chosen)
             tensordict.set(self.tensor_keys.dt, chosen.reshape(*batch_shape, 1))
         tensordict.set(self.action_key, action.reshape(*batch_shape, self.action_dim))
         tensordict.set(
