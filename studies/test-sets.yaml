@@ -55,7 +55,7 @@ sets:
     task: pendulum
     training_seeds: [200, 201, 202, 203, 204, 205, 206, 207, 208, 209, 210, 211, 212, 213, 214, 215, 216, 217, 218, 219]
     initial_states: final
-    test: null
+    test: pendulum/final
     reused_by: {}
   - name: dmc-cartpole-swingup-final-200-219
     task: dmc-cartpole-swingup

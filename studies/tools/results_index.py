@@ -159,6 +159,16 @@ def row(study: Path) -> str:
             where = path.relative_to(study).as_posix().removesuffix("/sweep.md")
             verdicts.append(f"{where}: {lines[-1]}" if len(found) > 1 else lines[-1])
     name = str(study.relative_to(RESULTS))
+    design = STUDIES / name / "design.yaml"
+    if design.is_file() and not (study / "sweep.md").is_file():
+        # a designed study in progress: its parts' reports judge their own claims, not the design's
+        stated = len(re.findall(r"^  - \[", design.read_text(), flags=re.MULTILINE))
+        done = ", ".join(path.relative_to(study).parent.as_posix() for path in found)
+        verdicts = [
+            f"in progress: the design's {stated} claims are judged when every part is in; on "
+            f"record: {done or 'nothing yet'}, each part judging its own claims: "
+            + ("; ".join(verdicts) or "none")
+        ]
     cells = [
         f"[{name}]({name}/)",
         question,
