@@ -230,9 +230,9 @@ class TAWMConfig:
         log_std_min, log_std_max: the policy prior's (:func:`make_policy_prior`).
         horizon, min_std, max_std, temperature: TD-MPC2's planning (``horizon`` is the
             loss's too).
-        control_dt_key, model_steps_per_action, mpc, discount_dt_ref, plan_dt, latency,
-            durations: the planner's (:class:`~torchrl_tawm.TAWMPlanner`);
-            ``discount_dt_ref`` and ``latency`` are the loss's too.
+        control_dt_key, model_steps_per_action, mpc, discount_dt_ref, plan_dt, latency, durations:
+            the planner's (:class:`~torchrl_tawm.TAWMPlanner`); ``discount_dt_ref`` and
+            ``latency`` are the loss's too.
         discount, episode_length: the discount, or the episode length its TD-MPC2
             heuristic reads (:func:`~torchrl_tawm.tdmpc2_discount`); neither: 0.99.
         rho, consistency_coef, reward_coef, value_coef, entropy_coef: the loss's
