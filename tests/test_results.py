@@ -249,6 +249,7 @@ def test_the_pde_pages_plan_probe_table_is_its_record():
         "recipe.coverage",
         "recipe.envs",
         "recipe.sweep",
+        "recipe.bandit",
         "pde_action_scale",
         "margins",
         "coverage_summary",

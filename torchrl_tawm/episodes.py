@@ -159,6 +159,7 @@ def seeded_episodes(
     dt_index: int,
     bar: Any = None,
     exploration_type: ExplorationType = ExplorationType.DETERMINISTIC,
+    dt_key: NestedKey | None = None,
 ) -> Iterator[dict]:
     """``episodes`` episodes of ``policy`` at ``dt``, yielded as each batch of ``make_env`` ends.
 
@@ -169,7 +170,8 @@ def seeded_episodes(
     ``env_seed + 1000 * dt_index + i`` however the episodes are batched, and no two
     batches share an initial state. ``bar`` (tqdm's ``update``) advances by the batch's
     recorded episodes at each step, and by the rest of their ``steps`` decisions when the
-    batch ends. ``exploration_type`` is the policy's mode (:func:`run_episodes`).
+    batch ends. ``exploration_type`` is the policy's mode and ``dt_key`` where each step's
+    span is, for a policy that chooses it (both :func:`run_episodes`').
 
     Examples:
         >>> from torchrl.envs import GymEnv, TransformedEnv
@@ -207,6 +209,7 @@ def seeded_episodes(
                 max_steps=steps,
                 exploration_type=exploration_type,
                 callback=None if bar is None else tick,
+                dt_key=dt_key,
             )
         if bar is not None:
             bar.update(counted * (steps - advanced[0]))

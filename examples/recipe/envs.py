@@ -227,7 +227,11 @@ def _task_env(cfg: DictConfig, sampler: DtSampler, seed: int) -> EnvBase:
         num_envs=int(cfg.num_envs) if family.batched else 1,
     )
     transform = VariableDtTransform(
-        sampler, **redraws(cfg.dt), **episode_limits(env_cfg), **timing(cfg)
+        sampler,
+        **redraws(cfg.dt),
+        **episode_limits(env_cfg),
+        **timing(cfg),
+        policy_dt=bool(cfg.dt.get("policy_dt", False)),
     )
     return TransformedEnv(base, transform)
 

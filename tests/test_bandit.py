@@ -1,0 +1,158 @@
+"""Δt_max chosen by a bandit over candidates, one model each: the bandit, the pulls, the resume."""
+
+import math
+
+import pytest
+from helpers import TINY, compose_cfg
+
+from torchrl_tawm import DurationSearch, read_csv
+
+
+def test_discounted_ucb_pulls_each_arm_first_then_follows_the_discounted_index():
+    from recipe.bandit import DiscountedUCB
+
+    bandit = DiscountedUCB(3, discount=0.5, exploration=0.6)
+    assert bandit.indices() == [math.inf] * 3
+    chosen = []
+    for reward in (1.0, 3.0, 2.0):
+        chosen.append(bandit.choose())
+        bandit.update(chosen[-1], reward)
+    assert chosen == [0, 1, 2]  # every arm once, in order
+    # after the three pulls the weights are 0.25, 0.5 and 1: N = [0.25, 0.5, 1], sums alike
+    assert bandit.counts == [0.25, 0.5, 1.0] and bandit.means() == [1.0, 3.0, 2.0]
+    total, span = 1.75, 2.0
+    expected = [
+        mean + 2 * span * math.sqrt(0.6 * math.log(total) / n)
+        for mean, n in zip([1.0, 3.0, 2.0], [0.25, 0.5, 1.0], strict=True)
+    ]
+    assert bandit.indices() == pytest.approx(expected)
+    assert bandit.choose() == max(range(3), key=lambda i: expected[i]) and bandit.best() == 1
+    again = DiscountedUCB.replay(3, [(0, 1.0), (1, 3.0), (2, 2.0)], discount=0.5, exploration=0.6)
+    assert again.indices() == bandit.indices() and again.pulls == [1, 1, 1]
+
+
+def test_discounted_ucb_follows_an_arm_that_gets_better_where_plain_means_do_not():
+    """Arm 1 scores 0 for its first ten pulls and 1 after (a model that learns); arm 0 always 0.5."""
+    from recipe.bandit import DiscountedUCB
+
+    def run(discount):
+        bandit, chosen = DiscountedUCB(2, discount=discount, exploration=0.6), []
+        for _ in range(200):
+            arm = bandit.choose()
+            bandit.update(arm, 0.5 if arm == 0 else float(bandit.pulls[1] >= 10))
+            chosen.append(arm)
+        return bandit, chosen
+
+    discounted, chosen = run(0.9)
+    assert discounted.best() == 1 and discounted.pulls[1] > 100 and sum(chosen[-50:]) > 25
+    # plain means (UCB1) keep arm 1's early zeros: it never gets its ten pulls
+    plain, _ = run(1.0)
+    assert plain.best() == 0 and plain.pulls[1] < 10
+
+
+def test_discounted_ucb_refuses_bad_settings_and_rewards():
+    from recipe.bandit import DiscountedUCB
+
+    for kwargs, match in (
+        ({"arms": 0}, "arms must be a positive integer"),
+        ({"arms": 2, "discount": 0.0}, r"discount must be in \(0, 1\]"),
+        ({"arms": 2, "discount": 1.5}, r"discount must be in \(0, 1\]"),
+        ({"arms": 2, "exploration": -1.0}, "exploration must be a positive number"),
+        ({"arms": 2, "exploration": math.nan}, "exploration must be a positive number"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            DiscountedUCB(**kwargs)
+    bandit = DiscountedUCB(2)
+    with pytest.raises(ValueError, match="No arm has been pulled yet"):
+        bandit.best()
+    with pytest.raises(ValueError, match="arm must be one of 0..1, got 2"):
+        bandit.update(2, 0.0)
+    with pytest.raises(ValueError, match="A reward must be a finite number, got nan"):
+        bandit.update(0, math.nan)
+
+
+BANDIT = ["--arms", "0.1", "0.2", "--pull-steps", "50", "--score-episodes", "1"]
+
+
+def test_the_bandit_spends_one_budget_on_its_arms_and_resumes_exactly(tmp_path):
+    import dt_max_bandit
+
+    overrides = [*TINY, "env.episode_time=2.0"]
+    straight = tmp_path / "straight"
+    proposal = dt_max_bandit.main(
+        [*BANDIT, "--total-steps", "150", "--out", str(straight), *overrides]
+    )
+    pulls = read_csv(straight / "bandit.csv")
+    assert [p["dt_max"] for p in pulls[:2]] == ["0.1", "0.2"]  # each arm once, in order
+    assert sum(int(p["pull_steps"]) for p in pulls) == 150 and len(pulls) == 3
+    for p in pulls:  # a score is a reward over simulated time; durations in [dt_min, arm]
+        assert (
+            float(p["score"]) < 0
+            and 1 / float(p["dt_max"]) <= float(p["decisions_per_second"]) <= 1 / 0.01 + 1e-6
+        )
+    report = (straight / "bandit.md").read_text()
+    assert f"Proposed Δt_max: {proposal:g} s" in report and "Commit:" in report
+    assert "| 0.1 |" in report and (straight / "bandit.png").stat().st_size > 0
+    for arm in ("0.1", "0.2"):  # one model per arm, trained on Δt in [dt_min, arm]
+        from recipe.coverage import run_episodes
+
+        dts = {float(e["dt"]) for e in run_episodes(straight / "runs" / f"dt_max{arm}")}
+        assert len(dts) > 1 and 0.01 <= min(dts) and max(dts) <= float(arm)
+
+    # the same bandit in two runs: the second continues the first with a larger budget
+    split = tmp_path / "split"
+    dt_max_bandit.main([*BANDIT, "--total-steps", "100", "--out", str(split), *overrides])
+    assert len(read_csv(split / "bandit.csv")) == 2
+    with pytest.raises(FileExistsError, match="Pass --resume to continue it"):
+        dt_max_bandit.main([*BANDIT, "--total-steps", "150", "--out", str(split), *overrides])
+    with pytest.raises(ValueError, match="seed: 0 there, 1 here"):
+        dt_max_bandit.main(
+            [*BANDIT, "--total-steps", "150", "--out", str(split), "--resume", "--seed", "1",
+             *overrides]
+        )  # fmt: skip
+    dt_max_bandit.main(
+        [*BANDIT, "--total-steps", "150", "--out", str(split), "--resume", *overrides]
+    )
+    assert read_csv(split / "bandit.csv") == pulls
+
+
+def test_the_bandit_refuses_what_it_cannot_compare(tmp_path):
+    import dt_max_bandit
+
+    out = ["--out", str(tmp_path / "out"), *TINY]
+    with pytest.raises(ValueError, match="needs a time-aware model"):
+        dt_max_bandit.main([*BANDIT, "--total-steps", "100", *out, "model=baseline"])
+    with pytest.raises(ValueError, match="shorter than seed_steps=50"):
+        dt_max_bandit.main(
+            ["--arms", "0.1", "0.2", "--pull-steps", "40", "--total-steps", "100", *out]
+        )
+    with pytest.raises(ValueError, match=r"above env.dt_min=0.01 s .* got 0.005 s"):
+        dt_max_bandit.main(
+            ["--arms", "0.005", "0.2", "--pull-steps", "50", "--total-steps", "100", *out]
+        )
+    for argv in (
+        ["--arms", "0.1", "--pull-steps", "50", "--total-steps", "100"],
+        ["--arms", "0.1", "0.2", "--pull-steps", "50", "--total-steps", "60"],
+        ["--arms", "0.1", "-0.2", "--pull-steps", "50", "--total-steps", "100"],
+        [*BANDIT, "--total-steps", "100", "--discount", "0"],
+    ):
+        with pytest.raises(SystemExit):
+            dt_max_bandit.parse_args([*argv, "--out", "x"])
+
+
+def test_chosen_duration_episodes_run_the_planners_durations_for_the_episodes_time(tmp_path):
+    from recipe.durations import chosen_duration_episodes
+    from recipe.models import load_run
+    from recipe.training import TrainingRun
+
+    TrainingRun(compose_cfg("total_steps=60", f"run_dir={tmp_path / 'run'}")).run()
+    cfg, parts, _ = load_run(tmp_path / "run")
+    search = DurationSearch(0.02, 0.2, ref=parts.planner.discount_dt_ref or 0.05)
+    episodes = chosen_duration_episodes(cfg, parts, search, episodes=2, env_seed=5)
+    assert parts.planner.durations is search and parts.planner.plan_dt is None
+    for episode in episodes:  # 2-s episodes: the decision that reaches 2 s is the last
+        assert 2.0 - 1e-5 <= episode["time"] < 2.0 + 0.2
+        assert 1 / 0.2 - 1e-6 <= episode["decisions_per_second"] <= 1 / 0.02 + 1e-6
+        assert episode["steps"] == pytest.approx(episode["decisions_per_second"] * episode["time"])
+    again = chosen_duration_episodes(cfg, parts, search, episodes=2, env_seed=5)
+    assert again == episodes  # seeded: the same initial states and the same search
