@@ -156,3 +156,68 @@ def test_chosen_duration_episodes_run_the_planners_durations_for_the_episodes_ti
         assert episode["steps"] == pytest.approx(episode["decisions_per_second"] * episode["time"])
     again = chosen_duration_episodes(cfg, parts, search, episodes=2, env_seed=5)
     assert again == episodes  # seeded: the same initial states and the same search
+
+
+def test_the_durations_sweep_traces_reward_against_decisions_per_second(tmp_path):
+    import durations_sweep
+    from recipe.training import TrainingRun
+
+    runs = []
+    for seed in (0, 1):
+        runs.append(tmp_path / f"tawm-seed{seed}")
+        TrainingRun(compose_cfg("total_steps=60", f"seed={seed}", f"run_dir={runs[-1]}")).run()
+    sweep = tmp_path / "sweep.csv"
+    sweep.write_text(
+        "model,seed,dt,episode,time_avg_reward\n"
+        + "".join(f"baseline-repeat,{s},{dt},0,{-dt - s}\n" for s in (0, 1) for dt in (0.05, 0.1))
+    )
+    argv = [*map(str, runs), "--low", "0.02", "--high", "0.2", "--costs", "0", "5",
+            "--episodes", "2", "--sweep", str(sweep), "--out", str(tmp_path / "out")]  # fmt: skip
+    summary = durations_sweep.main(argv)
+    rows = read_csv(tmp_path / "out" / "durations.csv")
+    assert len(rows) == 2 * 2 * 2 and {r["paired_dt"] for r in rows} == {"0.05"}
+    for row in rows:  # every decision lasts 0.02 to 0.2 s
+        assert 1 / 0.2 - 1e-6 <= float(row["decisions_per_second"]) <= 1 / 0.02 + 1e-6
+    by = {(p["model"], p["value"]): p for p in summary}
+    free, costly = by["tawm-euler-chosen-c0", 0.0], by["tawm-euler-chosen-c5", 5.0]
+    assert free["seeds"] == costly["seeds"] == 2
+    assert costly["rate"] < free["rate"]  # a cost per decision buys fewer decisions
+    fixed = by["baseline-repeat", 0.1]
+    assert fixed["kind"] == "fixed" and fixed["rate"] == pytest.approx(10.0)
+    assert fixed["reward"] == pytest.approx(-0.6)
+    report = (tmp_path / "out" / "durations.md").read_text()
+    assert "| tawm-euler-chosen-c5 | c = 5 | 2 |" in report and "Commit:" in report
+    assert (tmp_path / "out" / "durations.png").stat().st_size > 0
+    # run again: each run's whole record is kept, the same rows come back
+    assert durations_sweep.main(argv) == summary
+    # the states of another Δt of the sweep: other episodes
+    other = durations_sweep.main(
+        [str(runs[0]), "--low", "0.02", "--high", "0.2", "--episodes", "2", "--paired-dt", "0.1",
+         "--out", str(tmp_path / "other")]
+    )  # fmt: skip
+    assert other[0]["reward"] != pytest.approx(by["tawm-euler-chosen-c0", 0.0]["reward"], rel=1e-9)
+
+
+def test_the_durations_sweep_refuses_what_cannot_choose(tmp_path):
+    import durations_sweep
+    from recipe.training import TrainingRun
+
+    TrainingRun(
+        compose_cfg("total_steps=60", "model=baseline", f"run_dir={tmp_path / 'base'}")
+    ).run()
+    out = ["--out", str(tmp_path / "out"), "--low", "0.02", "--high", "0.2", "--episodes", "1"]
+    with pytest.raises(ValueError, match="cannot choose one"):
+        durations_sweep.main([str(tmp_path / "base"), *out])
+    TrainingRun(compose_cfg("total_steps=60", f"run_dir={tmp_path / 'tawm'}")).run()
+    with pytest.raises(ValueError, match=r"--paired-dt 0.07 s is none of the task's eval_dts"):
+        durations_sweep.main([str(tmp_path / "tawm"), *out, "--paired-dt", "0.07"])
+    TrainingRun(compose_cfg("total_steps=60", f"run_dir={tmp_path / 'again'}")).run()
+    with pytest.raises(ValueError, match="Two runs are both tawm-euler seed 0"):
+        durations_sweep.main([str(tmp_path / "tawm"), str(tmp_path / "again"), *out])
+    for argv in (
+        ["run", "--out", "x", "--low", "0.2", "--high", "0.02"],
+        ["run", "--out", "x", "--low", "0.02", "--high", "0.2", "--costs", "-1"],
+        ["a/run", "b/run", "--out", "x", "--low", "0.02", "--high", "0.2"],
+    ):
+        with pytest.raises(SystemExit):
+            durations_sweep.parse_args(argv)
