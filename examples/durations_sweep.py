@@ -12,6 +12,10 @@ episodes at ``--paired-dt`` start from (the task's default Δt unless given; ``-
 and ``--states`` as ``evaluate.py``'s), so each is paired with the sweep's episode there.
 A higher cost buys fewer decisions; a higher ``--low`` caps the decisions per second.
 
+A row is a Δt sweep's row (``torchrl_tawm.records.FIELDS``, the model named
+``<model>-chosen<low>-<high>-c<cost>``, ``dt`` the paired Δt: the verdict compares it there with
+the sweep's models, ``merge_sweeps.py`` reads it as a sweep's) with the cost, the range, the
+simulated time and the decisions per second after it.
 Each run's rows go to ``OUT/runs/<run>.csv`` once its costs are done (a run whose file is
 there is kept when the command runs again: an interrupted sweep loses the run in progress only). Then ``OUT/durations.csv`` (every row: the
 reward over simulated time, the simulated time, the decisions, the decisions per second),
@@ -43,11 +47,12 @@ from recipe.study import command_line, current_commit  # noqa: E402
 from torchrl.checkpoint import Checkpoint  # noqa: E402
 
 from torchrl_tawm import DurationSearch, check_dt, read_csv  # noqa: E402
+from torchrl_tawm.records import FIELDS as SWEEP_FIELDS  # noqa: E402
 from torchrl_tawm.stats import confidence_interval  # noqa: E402
 
-FIELDS = ("model", "run", "seed", "decision_cost", "low", "high", "paired_dt", "episode", "return",
-          "time_avg_reward", "time", "steps", "decisions_per_second", "success",
-          "episode_set")  # fmt: skip
+#: a Δt sweep's columns (``dt``: the sweep Δt whose initial states the episode starts from, at
+#: which the verdict compares it), then what a chosen duration adds
+FIELDS = (*SWEEP_FIELDS, "decision_cost", "low", "high", "time", "decisions_per_second", "run")
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -83,9 +88,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return args
 
 
-def chosen_name(model: str, cost: float) -> str:
-    """The label of a model's planner choosing durations at a cost: ``tawm-euler-chosen-c0.02``."""
-    return f"{model}-chosen-c{cost:g}"
+def chosen_name(model: str, search: DurationSearch) -> str:
+    """A model's planner choosing durations: ``tawm-euler-chosen0.01-0.2-c0.02`` (range, cost)."""
+    return f"{model}-chosen{search.low:g}-{search.high:g}-c{search.decision_cost:g}"
 
 
 def run_rows(run: Path, args: argparse.Namespace) -> list[dict]:
@@ -121,13 +126,15 @@ def run_rows(run: Path, args: argparse.Namespace) -> list[dict]:
         for number, episode in enumerate(episodes):
             rows.append(
                 {
-                    "model": chosen_name(str(cfg.model.name), cost),
+                    "model": chosen_name(str(cfg.model.name), search),
+                    "role": "time-aware",
+                    "integrator": str(cfg.model.integrator),
                     "run": run.name,
                     "seed": seed,
                     "decision_cost": cost,
                     "low": args.low,
                     "high": args.high,
-                    "paired_dt": paired,
+                    "dt": paired,
                     "episode": number,
                     "episode_set": args.episode_set,
                     **{key: episode.get(key) for key in FIELDS if key in episode},

@@ -175,18 +175,28 @@ def test_the_durations_sweep_traces_reward_against_decisions_per_second(tmp_path
             "--episodes", "2", "--sweep", str(sweep), "--out", str(tmp_path / "out")]  # fmt: skip
     summary = durations_sweep.main(argv)
     rows = read_csv(tmp_path / "out" / "durations.csv")
-    assert len(rows) == 2 * 2 * 2 and {r["paired_dt"] for r in rows} == {"0.05"}
+    assert len(rows) == 2 * 2 * 2 and {r["dt"] for r in rows} == {"0.05"}
+    # a Δt sweep's rows: the merge and the verdict read them as a time-aware model's at 0.05 s
+    from torchrl_tawm.claims import roles_of, seed_means
+    from torchrl_tawm.records import merge_csvs
+
+    merged = merge_csvs([tmp_path / "out" / "durations.csv"])
+    assert set(roles_of(merged).values()) == {"time-aware"}
+    assert sorted(seed_means(merged, "tawm-euler-chosen0.02-0.2-c0", 0.05)) == [0, 1]
     for row in rows:  # every decision lasts 0.02 to 0.2 s
         assert 1 / 0.2 - 1e-6 <= float(row["decisions_per_second"]) <= 1 / 0.02 + 1e-6
     by = {(p["model"], p["value"]): p for p in summary}
-    free, costly = by["tawm-euler-chosen-c0", 0.0], by["tawm-euler-chosen-c5", 5.0]
+    free, costly = (
+        by["tawm-euler-chosen0.02-0.2-c0", 0.0],
+        by["tawm-euler-chosen0.02-0.2-c5", 5.0],
+    )
     assert free["seeds"] == costly["seeds"] == 2
     assert costly["rate"] < free["rate"]  # a cost per decision buys fewer decisions
     fixed = by["baseline-repeat", 0.1]
     assert fixed["kind"] == "fixed" and fixed["rate"] == pytest.approx(10.0)
     assert fixed["reward"] == pytest.approx(-0.6)
     report = (tmp_path / "out" / "durations.md").read_text()
-    assert "| tawm-euler-chosen-c5 | c = 5 | 2 |" in report and "Commit:" in report
+    assert "| tawm-euler-chosen0.02-0.2-c5 | c = 5 | 2 |" in report and "Commit:" in report
     assert (tmp_path / "out" / "durations.png").stat().st_size > 0
     # run again: each run's whole record is kept, the same rows come back
     assert durations_sweep.main(argv) == summary
@@ -195,7 +205,7 @@ def test_the_durations_sweep_traces_reward_against_decisions_per_second(tmp_path
         [str(runs[0]), "--low", "0.02", "--high", "0.2", "--episodes", "2", "--paired-dt", "0.1",
          "--out", str(tmp_path / "other")]
     )  # fmt: skip
-    assert other[0]["reward"] != pytest.approx(by["tawm-euler-chosen-c0", 0.0]["reward"], rel=1e-9)
+    assert other[0]["reward"] != pytest.approx(free["reward"], rel=1e-9)
 
 
 def test_the_durations_sweep_refuses_what_cannot_choose(tmp_path):
