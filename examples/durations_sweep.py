@@ -29,6 +29,7 @@ per second.
 from __future__ import annotations
 
 import argparse
+import csv
 import math
 import sys
 import time
@@ -155,8 +156,6 @@ def mean(values) -> float:
 
 
 def write_rows(rows: list[dict], path: Path) -> None:
-    import csv
-
     path.parent.mkdir(parents=True, exist_ok=True)
     staged = path.with_name(path.name + ".partial")
     with staged.open("w", newline="") as file:
