@@ -43,11 +43,13 @@ from recipe.bandit import DiscountedUCB  # noqa: E402
 from recipe.checkpoints import has_checkpoints  # noqa: E402
 from recipe.config import compose_config, episode_seed, episode_sets  # noqa: E402
 from recipe.durations import chosen_duration_episodes  # noqa: E402
+from recipe.envs import make_env, make_sampler  # noqa: E402
 from recipe.models import load_run  # noqa: E402
 from recipe.study import command_line, current_commit  # noqa: E402
 from recipe.training import train  # noqa: E402
 
 from torchrl_tawm import DurationSearch, check_dt  # noqa: E402
+from torchrl_tawm.episodes import closing  # noqa: E402
 
 #: what a resumed bandit must share with the one it continues
 SETTINGS = ("arms", "pull_steps", "seed", "score_episodes", "episode_set", "decision_cost",
@@ -122,6 +124,10 @@ def arm_config(args: argparse.Namespace, arm: float, runs: Path) -> DictConfig:
             f"Each arm must lie above env.dt_min={float(cfg.env.dt_min):g} s (the range "
             f"[dt_min, arm] it trains on), got {arm:g} s."
         )
+    # the environment refuses (at its first reset) a range its simulator cannot run: here,
+    # before any arm trains
+    with closing(make_env(cfg, make_sampler(cfg, args.seed), args.seed, num_envs=1)) as env:
+        env.reset()
     if args.pull_steps < int(cfg.seed_steps):
         raise ValueError(
             f"--pull-steps {args.pull_steps} is shorter than seed_steps={int(cfg.seed_steps)}: an "

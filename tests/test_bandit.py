@@ -126,6 +126,11 @@ def test_the_bandit_refuses_what_it_cannot_compare(tmp_path):
         dt_max_bandit.main(
             ["--arms", "0.1", "0.2", "--pull-steps", "40", "--total-steps", "100", *out]
         )
+    with pytest.raises(ValueError, match=r"can draw Δt=5.0 s \(dt_max\), outside the range"):
+        dt_max_bandit.main(  # before the first arm trains
+            ["--arms", "0.1", "5.0", "--pull-steps", "50", "--total-steps", "100", *out]
+        )
+    assert not (tmp_path / "out" / "runs").exists()
     with pytest.raises(ValueError, match=r"above env.dt_min=0.01 s .* got 0.005 s"):
         dt_max_bandit.main(
             ["--arms", "0.005", "0.2", "--pull-steps", "50", "--total-steps", "100", *out]
