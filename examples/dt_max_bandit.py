@@ -42,13 +42,13 @@ from omegaconf import DictConfig, OmegaConf  # noqa: E402
 from recipe.bandit import DiscountedUCB  # noqa: E402
 from recipe.checkpoints import has_checkpoints  # noqa: E402
 from recipe.config import compose_config, episode_seed, episode_sets  # noqa: E402
-from recipe.durations import chosen_duration_episodes  # noqa: E402
+from recipe.durations import chosen_duration_episodes, run_search  # noqa: E402
 from recipe.envs import make_env, make_sampler  # noqa: E402
 from recipe.models import load_run  # noqa: E402
 from recipe.study import command_line, current_commit  # noqa: E402
 from recipe.training import train  # noqa: E402
 
-from torchrl_tawm import DurationSearch, check_dt  # noqa: E402
+from torchrl_tawm import check_dt  # noqa: E402
 from torchrl_tawm.episodes import closing  # noqa: E402
 
 #: what a resumed bandit must share with the one it continues
@@ -140,13 +140,7 @@ def arm_config(args: argparse.Namespace, arm: float, runs: Path) -> DictConfig:
 def score(cfg: DictConfig, args: argparse.Namespace, arm: float) -> dict:
     """The arm's model, choosing durations in ``[dt_min, arm]``: its mean reward over time."""
     run_cfg, parts, _ = load_run(cfg.run_dir)
-    ref = parts.planner.discount_dt_ref
-    search = DurationSearch(
-        float(run_cfg.env.dt_min),
-        arm,
-        ref=float(run_cfg.env.default_dt if ref is None else ref),
-        decision_cost=args.decision_cost,
-    )
+    search = run_search(run_cfg, parts, float(run_cfg.env.dt_min), arm, args.decision_cost)
     episodes = chosen_duration_episodes(
         run_cfg,
         parts,

@@ -41,7 +41,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from omegaconf import OmegaConf  # noqa: E402
 from recipe.checkpoints import intact_checkpoint  # noqa: E402
 from recipe.config import STATES, episode_seed, episode_sets  # noqa: E402
-from recipe.durations import chosen_duration_episodes  # noqa: E402
+from recipe.durations import chosen_duration_episodes, run_search  # noqa: E402
 from recipe.models import load_run  # noqa: E402
 from recipe.runtime import configure_torch  # noqa: E402
 from recipe.study import command_line, current_commit  # noqa: E402
@@ -112,15 +112,9 @@ def run_rows(run: Path, args: argparse.Namespace) -> list[dict]:
         )
     seed = int(cfg.seed)
     base = episode_seed(args.episode_set, seed if args.states == "per-seed" else None)
-    ref = parts.planner.discount_dt_ref
     rows = []
     for cost in args.costs:
-        search = DurationSearch(
-            args.low,
-            args.high,
-            ref=float(cfg.env.default_dt if ref is None else ref),
-            decision_cost=cost,
-        )
+        search = run_search(cfg, parts, args.low, args.high, cost)
         episodes = chosen_duration_episodes(
             cfg, parts, search, episodes=args.episodes, env_seed=base + 1000 * index[0]
         )

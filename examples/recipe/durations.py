@@ -20,6 +20,20 @@ from torchrl_tawm.episodes import seeded_episodes
 from .envs import episode_steps, make_env
 
 
+def run_search(
+    cfg: DictConfig, parts: TAWMParts, low: float, high: float, decision_cost: float = 0.0
+) -> DurationSearch:
+    """A search over ``[low, high]`` for a loaded run: its ``ref`` the planner's discount Δt
+    (``discount_dt_ref``, else the task's default Δt), as the planner requires."""
+    ref = parts.planner.discount_dt_ref
+    return DurationSearch(
+        low,
+        high,
+        ref=float(cfg.env.default_dt if ref is None else ref),
+        decision_cost=decision_cost,
+    )
+
+
 def chosen_durations_env(
     cfg: DictConfig, search: DurationSearch, seed: int, num_envs: int
 ) -> EnvBase:
