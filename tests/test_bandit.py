@@ -190,6 +190,20 @@ def test_the_durations_sweep_traces_reward_against_decisions_per_second(tmp_path
     assert sorted(seed_means(merged, "tawm-euler-chosen0.02-0.2-c0", 0.05)) == [0, 1]
     for row in rows:  # every decision lasts 0.02 to 0.2 s
         assert 1 / 0.2 - 1e-6 <= float(row["decisions_per_second"]) <= 1 / 0.02 + 1e-6
+    # the verdict's fewer-decisions claim reads each episode's rate from these rows, and a
+    # fixed-Δt baseline's from its Δt
+    from torchrl_tawm import verdict
+
+    fixed = [dict(model="baseline-repeat", role="fixed-dt", seed=s, dt=0.05, episode=e,
+                  time_avg_reward=-1.0) for s in (0, 1) for e in (0, 1)]  # fmt: skip
+    chosen = "tawm-euler-chosen0.02-0.2-c5"
+    claim = verdict(
+        merged + fixed, train_dt=0.05, family=[(chosen, "baseline-repeat", 0.05, "fewer-decisions")]
+    ).claims[0]
+    assert claim.baseline_mean == pytest.approx(20.0) and claim.n == 2
+    assert claim.candidate_mean == pytest.approx(
+        sum(float(r["decisions_per_second"]) for r in rows if r["model"] == chosen) / 4
+    )
     by = {(p["model"], p["value"]): p for p in summary}
     free, costly = (
         by["tawm-euler-chosen0.02-0.2-c0", 0.0],

@@ -384,3 +384,46 @@ def test_one_time_aware_model_is_judged_against_each_specialist_at_its_own_dt():
         verdict(rows, train_dt=0.1, specialists={"base": 0.1})
     with pytest.raises(ValueError, match="training Δt in seconds"):
         verdict(rows, train_dt=0.1, specialists={"spec-0.2": -1})
+
+
+def test_fewer_decisions_is_judged_on_the_rate_each_episode_saves_in_the_one_family():
+    def base(dt, s, e):
+        return start(s, e)
+
+    # the chosen-duration candidate, recorded at the paired 0.05 s: its episode's rate is
+    # its own column; the baseline at 0.05 s decides 20 times a second (no column: 1 / dt)
+    rows = rows_of(
+        [("chosen", "time-aware", lambda dt, s, e: start(s, e) + wiggle(s, e)), (*BASE, base)],
+        [0.05],
+        seeds=(0, 1, 2),
+    )
+    saved = {0: 6.0, 1: 4.0, 2: 8.0}  # decisions per second fewer than 20, per training seed
+    for row in rows:
+        if row["model"] == "chosen":
+            row["decisions_per_second"] = 20.0 - saved[row["seed"]] + 0.1 * (row["episode"] % 3)
+    family = [("chosen", "base", 0.05), ("chosen", "base", 0.05, "fewer-decisions")]
+    result = verdict(rows, train_dt=0.1, margin=0.05, family=family)
+    reward, decisions = result.claims
+    assert (reward.regime, decisions.regime) == ("below", "decisions")
+    per_seed = dict(decisions.per_seed)
+    for seed, value in saved.items():
+        assert per_seed[seed] == pytest.approx(value - 0.1 * sum(e % 3 for e in range(10)) / 10)
+    assert decisions.baseline_mean == pytest.approx(20.0)
+    assert decisions.candidate_mean == pytest.approx(20.0 - decisions.difference)
+    # the t test over three seeds, Holm over both claims of the family
+    t = stats.ttest_1samp([per_seed[s] for s in range(3)], 0.0, alternative="greater")
+    assert decisions.p_value == pytest.approx(t.pvalue)
+    assert decisions.p_adjusted == pytest.approx(holm([reward.p_value, decisions.p_value])[1])
+    assert decisions.word == "fewer decisions" and decisions.threshold == 0
+    assert "(decisions/s)" in result.table() and "decisions/s saved" in decisions.line()
+    # a candidate deciding more often than the baseline: not shown, in words
+    for row in rows:
+        if row["model"] == "chosen":
+            row["decisions_per_second"] = 25.0 + wiggle(row["seed"], row["episode"])
+    more = verdict(rows, train_dt=0.1, margin=0.05, family=family).claims[1]
+    assert more.word == "NOT fewer decisions" and more.difference == pytest.approx(-5.0, abs=0.03)
+    # a stated baseline without rows is a claim not made; a kind it does not know is refused
+    missing = verdict(rows, train_dt=0.1, family=[("chosen", "other", 0.05, "fewer-decisions")])
+    assert [c.outcome for c in missing.claims] == ["not made"]
+    with pytest.raises(ValueError, match="'fewer-decisions'"):
+        verdict(rows, train_dt=0.1, family=[("chosen", "base", 0.05, "fewer")])

@@ -429,6 +429,8 @@ def test_merge_sweeps_judges_the_designs_claims_alone(tmp_path):
         (("budgets: {steps: 8000}\n", ""), r"missing \['budgets'\]"),
         (("episode_set: final", "episode_set: dev"), "is development"),
         (("episode_set: final", "episode_set: heldout"), "episode_set must be one of"),
+        (("  - [tawm-euler, baseline-adjusted, 0.1]", "  - [tawm-euler, baseline-adjusted, 0.1, fewer]"),
+         "fewer-decisions"),
     ],
 )  # fmt: skip
 def test_a_design_that_disagrees_with_the_configs_or_the_ledger_is_refused(tmp_path, change, match):
@@ -438,6 +440,14 @@ def test_a_design_that_disagrees_with_the_configs_or_the_ledger_is_refused(tmp_p
     assert family(load_design(tmp_path / "design.yaml")) == [
         ("tawm-euler", "baseline-adjusted", 0.1)
     ]
+    decisions = EXAMPLE + "  - [tawm-euler, baseline-adjusted, 0.1, fewer-decisions]\n"
+    (tmp_path / "decisions.yaml").write_text(decisions)
+    assert family(load_design(tmp_path / "decisions.yaml"))[1] == (
+        "tawm-euler",
+        "baseline-adjusted",
+        0.1,
+        "fewer-decisions",
+    )
     (tmp_path / "bad.yaml").write_text(EXAMPLE.replace(*change))
     with pytest.raises(ValueError, match=match):
         load_design(tmp_path / "bad.yaml")

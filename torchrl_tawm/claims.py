@@ -27,6 +27,15 @@ are reported beside the comparison, never one of its sides. :func:`verdict` make
   over every claim the verdict makes (``correction="holm"``), and a claim is shown when
   its adjusted p-value is below ``(1 − level) / 2``; without correction that is the
   lower end of its ``level`` interval lying above the threshold.
+- **Fewer decisions.** A family may state, beside a reward claim, that a candidate which
+  chooses how long each decision lasts makes *fewer decisions* than the baseline at a Δt
+  (the entry ``(candidate, baseline, Δt, "fewer-decisions")``, regime ``"decisions"``):
+  the test of ``difference > 0`` on the decisions per second of simulated time the
+  candidate saves, per paired episode. A row's rate is its ``decisions_per_second``
+  column where it has one (:func:`~torchrl_tawm.episodes.seeded_episodes` records it)
+  and ``1 / dt`` otherwise: a model stepping at a fixed Δt decides once per Δt. With the
+  reward claim at the same Δt it is the issue's claim "at TD-MPC2's return, fewer
+  decisions"; both are judged in the one family.
 - **Nothing vanishes.** A candidate, baseline and Δt where one of the two has no rows is
   a claim *not made*, which counts as not shown; baselines whose rows are identical at a
   Δt (TD-MPC2's ``repeat`` and ``adjusted`` at and below its training Δt, the same policy
@@ -47,12 +56,14 @@ from torchrl_tawm.records import ROLES
 from torchrl_tawm.records import rows_of as _rows
 from torchrl_tawm.stats import holm, rate_test, seed_observations, t_test
 
-__all__ = ["Claim", "Verdict", "verdict", "seed_means", "roles_of"]
+__all__ = ["Claim", "Verdict", "verdict", "seed_means", "roles_of", "decisions_per_second"]
 
 #: the regimes of a claim: above the training Δt, at it, below it
 REGIMES = ("above", "train", "below")
+#: the kind a family entry names to claim fewer decisions per second than the baseline
+FEWER_DECISIONS = "fewer-decisions"
 #: how the claims table marks the Δt of a claim at the baseline's training Δt or a specialist's
-_TABLE_LABEL = {"train": " (train)", "specialist": " (specialist)"}
+_TABLE_LABEL = {"train": " (train)", "specialist": " (specialist)", "decisions": " (decisions/s)"}
 #: the outcomes of a claim
 OUTCOMES = ("shown", "not shown", "not made")
 #: the family-wise corrections :func:`verdict` knows
@@ -70,11 +81,17 @@ class Claim:
         baseline (str): the fixed-Δt model, or ``"a = b"`` for baselines whose rows are
             identical at this Δt.
         dt (float): the evaluation Δt, in seconds.
-        regime (str): ``"above"``, ``"train"`` or ``"below"`` the training Δt.
+        regime (str): ``"above"``, ``"train"`` or ``"below"`` the training Δt;
+            ``"specialist"`` against a specialist at its own Δt; ``"decisions"`` for a
+            claim of fewer decisions.
         threshold (float): what the difference must exceed: ``0`` above the training
-            Δt, ``−margin`` at and below it.
+            Δt and for fewer decisions, ``−margin`` at and below it.
         difference (float or None): the mean paired difference, candidate minus
-            baseline (the mean of the seeds' means with ``unit="seed"``).
+            baseline (the mean of the seeds' means with ``unit="seed"``); for fewer
+            decisions, the decisions per second the candidate saves (baseline minus
+            candidate).
+        candidate_mean, baseline_mean (float or None): each model's mean at ``dt``
+            (over the same observations): of the metric, or of the decisions per second.
         low, high (float or None): the interval of ``difference`` at the verdict's level.
         n (int): the observations: training seeds, or episodes with ``unit="episode"``.
         unit (str): ``"seed"`` or ``"episode"``.
@@ -82,8 +99,6 @@ class Claim:
         p_adjusted (float or None): ``p_value`` after the family's correction.
         outcome (str): ``"shown"``, ``"not shown"`` or ``"not made"``.
         per_seed (tuple of (int, float)): each training seed's mean paired difference.
-        candidate_mean, baseline_mean (float or None): each model's mean at ``dt``
-            (over the same observations).
         reason (str): why a claim was not made; empty otherwise.
     """
 
@@ -117,10 +132,13 @@ class Claim:
         ``clearly above`` / ``NOT clearly above`` above the training Δt; ``not below``
         (``not below, above`` when the interval lies above zero), ``BELOW`` (the whole
         interval lies below the threshold) or ``NOT shown not below`` at and below it;
-        ``not made`` for a claim that could not be made.
+        ``fewer decisions`` / ``NOT fewer decisions``; ``not made`` for a claim that
+        could not be made.
         """
         if self.outcome == "not made":
             return "not made"
+        if self.regime == "decisions":
+            return "fewer decisions" if self.shown else "NOT fewer decisions"
         if self.regime == "above":
             return "clearly above" if self.shown else "NOT clearly above"
         if self.shown:
@@ -131,11 +149,15 @@ class Claim:
 
     def line(self) -> str:
         """The claim in one line, e.g. for a report's bullet list."""
-        label = {"train": " (training)", "specialist": " (the specialist's)"}.get(self.regime, "")
+        label = {
+            "train": " (training)",
+            "specialist": " (the specialist's)",
+            "decisions": ", decisions/s saved",
+        }.get(self.regime, "")
         where = f"Δt={self.dt:g}{label}"
         if self.outcome == "not made":
             return f"{where}: {self.candidate} vs {self.baseline}: not made ({self.reason})"
-        test = "> 0" if self.regime == "above" else f"> −{-self.threshold:g}"
+        test = "> 0" if self.regime in ("above", "decisions") else f"> −{-self.threshold:g}"
         p = "" if self.p_adjusted is None else f", p={self.p_adjusted:.3g}"
         interval = "" if self.low is None else f" [{self.low:+.3f}, {self.high:+.3f}]"
         return (
@@ -335,7 +357,7 @@ def verdict(
     correction: str = "holm",
     metric: str = "time_avg_reward",
     interval: str = "t",
-    family: Iterable[tuple[str, str, float]] | None = None,
+    family: Iterable[tuple[str, str, float] | tuple[str, str, float, str]] | None = None,
     specialists: Mapping[str, float] | None = None,
 ) -> Verdict:
     """The paper's claims on a sweep's rows, with the trained model as the unit.
@@ -363,7 +385,10 @@ def verdict(
             them; a stated claim the rows cannot make is *not made* (it counts as not
             shown), and a comparison the rows allow but the family does not state is not
             judged (:attr:`Verdict.outside` names it). A baseline named in the family
-            matches a claim of the identical variants it belongs to. Defaults to ``None``:
+            matches a claim of the identical variants it belongs to. An entry
+            ``(candidate, baseline, Δt, "fewer-decisions")`` states that the candidate makes
+            fewer decisions per second than the baseline there (the module's docstring),
+            judged with the t interval whatever ``interval`` is. Defaults to ``None``:
             every comparison the rows allow.
         specialists (mapping of str to float, optional): reference models (role
             ``reference``) each trained at one Δt, by name: TD-MPC2 trained at an evaluation
@@ -446,6 +471,8 @@ def verdict(
             rows, roles, candidates, dict(specialists), margin, level, interval, metric
         )
     if family is not None:
+        family = _entries(family)
+        pending += _decision_claims(rows, family, level)
         pending, result.outside = _stated(pending, family, train_dt, margin)
     made = [c for c in pending if c["outcome"] != "not made"]
     if correction == "holm" and made:
@@ -493,37 +520,102 @@ def _specialist_claims(
     return claims
 
 
+def _entries(family: Iterable[tuple]) -> list[tuple[str, str, float, str]]:
+    """The family's entries as (candidate, baseline, Δt, kind), kind ``""`` for the metric's
+    claim and :data:`FEWER_DECISIONS` for fewer decisions."""
+    entries = []
+    for entry in family:
+        if (
+            len(entry) not in (3, 4)
+            or not isinstance(entry[2], (int, float))
+            or isinstance(entry[2], bool)
+            or (len(entry) == 4 and entry[3] != FEWER_DECISIONS)
+        ):
+            raise ValueError(
+                f"family holds (candidate, baseline, Δt) claims, or (candidate, baseline, Δt, "
+                f"{FEWER_DECISIONS!r}) ones, got {entry!r}: name the time-aware model, the "
+                "fixed-Δt one and the evaluation Δt in seconds."
+            )
+        kind = str(entry[3]) if len(entry) == 4 else ""
+        entries.append((str(entry[0]), str(entry[1]), float(entry[2]), kind))
+    return entries
+
+
+def decisions_per_second(row: Mapping[str, Any]) -> float:
+    """A row's decisions per second of simulated time: its ``decisions_per_second`` column
+    where it has one, else ``1 / dt`` (a model stepping at a fixed Δt decides once per Δt).
+
+    Examples:
+        >>> decisions_per_second({"dt": 0.05}), decisions_per_second(
+        ...     {"dt": 0.05, "decisions_per_second": "12.5"})
+        (20.0, 12.5)
+    """
+    value = row.get("decisions_per_second")
+    if value is None or value == "":
+        return 1.0 / float(row["dt"])
+    return float(value)
+
+
+def _decision_claims(
+    rows: list[dict], family: list[tuple[str, str, float, str]], level: float
+) -> list[dict]:
+    """The family's fewer-decisions claims, each on the decisions per second the candidate
+    saves against the one baseline it names, paired per episode."""
+    claims = []
+    for candidate, baseline, dt, kind in family:
+        if kind != FEWER_DECISIONS:
+            continue
+        data: dict[tuple[str, float], dict[int, dict[int, float]]] = {}
+        for model in (candidate, baseline):
+            # negated, so that _claim's candidate-minus-baseline is the rate saved
+            data[(model, dt)] = {
+                seed: {episode: -value for episode, value in episodes.items()}
+                for seed, episodes in seed_means(
+                    [{**r, "rate": decisions_per_second(r)} for r in rows if r["model"] == model],
+                    model,
+                    dt,
+                    "rate",
+                ).items()
+            }
+        claim = _claim(candidate, (baseline,), dt, "decisions", data, 0.0, level)
+        for side in ("candidate_mean", "baseline_mean"):
+            if claim.get(side) is not None:
+                claim[side] = -claim[side]
+        claims.append(claim)
+    return claims
+
+
 def _stated(
-    pending: list[dict], family: Iterable[tuple[str, str, float]], train_dt: float, margin: float
+    pending: list[dict],
+    stated: list[tuple[str, str, float, str]],
+    train_dt: float,
+    margin: float,
 ) -> tuple[list[dict], list[str]]:
     """The pending claims the family states (in its order), the stated ones without rows as
     not made, and the comparisons outside it."""
-    stated = []
-    for entry in family:
-        if len(entry) != 3 or not isinstance(entry[2], (int, float)) or isinstance(entry[2], bool):
-            raise ValueError(
-                f"family holds (candidate, baseline, Δt) claims, got {entry!r}: name the "
-                "time-aware model, the fixed-Δt one and the evaluation Δt in seconds."
-            )
-        stated.append((str(entry[0]), str(entry[1]), float(entry[2])))
     kept: list[dict] = []
     outside: list[str] = []
     for claim in pending:
         names = claim["baseline"].split(" = ")
+        kind = FEWER_DECISIONS if claim["regime"] == "decisions" else ""
         hits = [
             s
             for s in stated
-            if s[0] == claim["candidate"] and s[1] in names and _same_dt(s[2], claim["dt"])
+            if s[0] == claim["candidate"]
+            and s[1] in names
+            and _same_dt(s[2], claim["dt"])
+            and s[3] == kind
         ]
         if hits:
             kept.append((min(stated.index(h) for h in hits), claim, hits))
         else:
             outside.append(f"{claim['candidate']} against {claim['baseline']} at {claim['dt']:g} s")
     matched = {h for _, _, hits in kept for h in hits}
-    for index, (candidate, baseline, dt) in enumerate(stated):
-        if (candidate, baseline, dt) in matched:
+    for index, (candidate, baseline, dt, kind) in enumerate(stated):
+        if (candidate, baseline, dt, kind) in matched:
             continue
-        missing = _unmade(candidate, baseline, dt, _regime(dt, train_dt), margin)
+        regime = "decisions" if kind == FEWER_DECISIONS else _regime(dt, train_dt)
+        missing = _unmade(candidate, baseline, dt, regime, margin)
         missing["reason"] = "stated in the design, but the rows hold no such comparison"
         kept.append((index, missing, []))
     return [claim for _, claim, _ in sorted(kept, key=lambda item: item[0])], outside
@@ -536,7 +628,7 @@ def _unmade(candidate: str, baseline: str, dt: float, regime: str, margin: float
         "baseline": baseline,
         "dt": dt,
         "regime": regime,
-        "threshold": 0.0 if regime == "above" else -float(margin),
+        "threshold": 0.0 if regime in ("above", "decisions") else -float(margin),
         "difference": None,
         "low": None,
         "high": None,

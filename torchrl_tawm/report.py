@@ -323,7 +323,7 @@ def write_report(
     correction: str = "holm",
     metric: str = "time_avg_reward",
     rate_margins: Mapping[str, float] | None = None,
-    family: Sequence[tuple[str, str, float]] | None = None,
+    family: Sequence[tuple[str, str, float] | tuple[str, str, float, str]] | None = None,
     specialists: Mapping[str, float] | None = None,
     echo: bool = True,
 ) -> Verdict:
@@ -359,7 +359,8 @@ def write_report(
             (``interval="rate"``). Defaults to none.
         family (sequence of (candidate, baseline, Δt), optional): the claims the study's
             design stated, judged alone (:func:`~torchrl_tawm.claims.verdict`'s ``family``),
-            on ``metric`` and on each rate. Defaults to every comparison the rows allow.
+            on ``metric`` and on each rate (its fewer-decisions claims on ``metric``'s
+            family alone). Defaults to every comparison the rows allow.
         specialists (mapping of str to float, optional): reference models each trained at
             one Δt (:func:`~torchrl_tawm.claims.verdict`'s ``specialists``): their claims join
             the family, and the report names the best single fixed-Δt model over the sweep.
@@ -451,7 +452,8 @@ def write_report(
             correction=correction,
             metric=rate,
             interval="rate",
-            family=family,
+            # fewer decisions is a claim of the main family, not of each rate's
+            family=None if family is None else [c for c in family if len(c) == 3],
             specialists=specialists,
         )
         text += (

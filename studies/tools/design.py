@@ -6,8 +6,10 @@ The design names what the study is (``asks``), whether it is development, the en
 and its overrides, the initial states (``episode_set``, ``states``: shared by the seeds or
 each seed's own) and training seeds, the arms (model configs), the evaluation Δt, the
 budgets, the margin, the specialists (reference models trained at one Δt, by row name), and
-the one family of claims the whole study is judged by (``claims``: candidate, baseline, Δt). ``merge_sweeps.py --design`` judges
-those claims alone and says where they come from; tests/test_studies.py checks every design
+the one family of claims the whole study is judged by (``claims``: candidate, baseline, Δt;
+with ``fewer-decisions`` as a fourth item, a claim of fewer decisions per second,
+:mod:`torchrl_tawm.claims`). ``merge_sweeps.py --design`` judges those claims alone and
+says where they come from; tests/test_studies.py checks every design
 committed under studies/ against the ledger (studies/test-sets.yaml), the env config's margin,
 and git: a design is committed before the records it judges.
 
@@ -25,6 +27,8 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))  # the recipe
 
 from recipe.config import STATES, compose_config, env_margin, episode_sets  # noqa: E402
+
+from torchrl_tawm.claims import FEWER_DECISIONS  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 LEDGER = ROOT / "studies" / "test-sets.yaml"
@@ -121,17 +125,21 @@ def load_design(path: str | Path) -> dict[str, Any]:
     if not design["claims"]:
         raise ValueError(f"{path}: state the family of claims (claims: [candidate, baseline, Δt]).")
     for claim in design["claims"]:
-        if len(claim) != 3 or not any(abs(float(claim[2]) - dt) < 1e-9 for dt in dts):
+        if (
+            len(claim) not in (3, 4)
+            or (len(claim) == 4 and claim[3] != FEWER_DECISIONS)
+            or not any(abs(float(claim[2]) - dt) < 1e-9 for dt in dts)
+        ):
             raise ValueError(
-                f"{path}: each claim is [candidate, baseline, Δt] with Δt among eval_dts {dts}, "
-                f"got {claim!r}."
+                f"{path}: each claim is [candidate, baseline, Δt] or [candidate, baseline, Δt, "
+                f"{FEWER_DECISIONS}] with Δt among eval_dts {dts}, got {claim!r}."
             )
     return design
 
 
-def family(design: dict[str, Any]) -> list[tuple[str, str, float]]:
+def family(design: dict[str, Any]) -> list[tuple]:
     """The design's claims as :func:`torchrl_tawm.verdict`'s ``family``."""
-    return [(str(c), str(b), float(dt)) for c, b, dt in design["claims"]]
+    return [(str(c[0]), str(c[1]), float(c[2]), *map(str, c[3:])) for c in design["claims"]]
 
 
 def specialists(design: dict[str, Any]) -> dict[str, float]:
