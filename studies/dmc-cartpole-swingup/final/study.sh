@@ -30,14 +30,7 @@ COMMON="--config-dir studies/config env=dmc-cartpole-swingup --seeds $SEEDS --ep
 --episode-set final --states per-seed --jobs 2 --resume"
 part=${1:-all}
 start=$(date +%s)
-run() {  # run <part> <out folder> <main_job.py options...>
-    if [ "$part" = all ] || [ "$part" = "$1" ]; then
-        local folder=$2
-        shift 2
-        python examples/main_job.py "$@" $COMMON --out "$OUT/$folder" --runs "$RUNS/$folder"
-        echo "part $part ($folder, seeds $SEEDS) done $(( $(date +%s) - start ))s"
-    fi
-}
+source studies/tools/parts.sh  # run <part> <out folder> <main_job.py options...>
 run 1 equal-steps --variants tawm-euler baseline --batch-seeds
 run 2 specialists --variants specialist-dt0.01 specialist-dt0.04 --batch-seeds
 run 3 specialists --variants specialist-dt0.08 specialist-dt0.16 --batch-seeds

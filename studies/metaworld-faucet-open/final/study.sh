@@ -31,14 +31,7 @@ COMMON="--config-dir studies/config $ENV --seeds $SEEDS --episodes 10 --episode-
 --states per-seed --jobs 2 --resume"
 part=${1:-all}
 start=$(date +%s)
-run() {  # run <part> <out folder> <main_job.py options...>
-    if [ "$part" = all ] || [ "$part" = "$1" ]; then
-        local folder=$2
-        shift 2
-        python examples/main_job.py "$@" $COMMON --out "$OUT/$folder" --runs "$RUNS/$folder"
-        echo "part $part ($folder, seeds $SEEDS) done $(( $(date +%s) - start ))s"
-    fi
-}
+source studies/tools/parts.sh  # run <part> <out folder> <main_job.py options...>
 run 1 equal-steps --variants tawm-euler baseline
 run 2 equal-time-equal-updates --variants tawm-euler-time-updates \
     --simulated-time 2500 --equal-updates
