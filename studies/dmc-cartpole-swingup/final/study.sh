@@ -7,7 +7,8 @@
 # steps at 0.02 s span 160 s of simulated time):
 #   1. equal-steps: TAWM-Euler and TD-MPC2, 8000 steps and 8001 updates, each variant's seeds in
 #      one process (--batch-seeds), the two processes side by side;
-#   2. specialists at 0.01 and 0.04 s, 3. specialists at 0.08 and 0.16 s: 8000 steps, batched;
+#   2. specialists at 0.01 and 0.04 s, 3. specialists at 0.08 and 0.16 s: 8000 steps, batched,
+#      each part in a folder of its own (a part's report is of what it ran);
 #   4. equal-time-equal-updates: TAWM-Euler for the steps its draws need to span 160 s, with
 #      TD-MPC2's 8001 updates (--equal-updates); each seed its own step count, so solo runs;
 #   5. equal-time: the same steps with one update per step.
@@ -32,12 +33,12 @@ part=${1:-all}
 start=$(date +%s)
 source studies/tools/parts.sh  # run <part> <out folder> <main_job.py options...>
 run 1 equal-steps --variants tawm-euler baseline --batch-seeds
-run 2 specialists --variants specialist-dt0.01 specialist-dt0.04 --batch-seeds
-run 3 specialists --variants specialist-dt0.08 specialist-dt0.16 --batch-seeds
+run 2 specialists-0.01-0.04 --variants specialist-dt0.01 specialist-dt0.04 --batch-seeds
+run 3 specialists-0.08-0.16 --variants specialist-dt0.08 specialist-dt0.16 --batch-seeds
 run 4 equal-time-equal-updates --variants tawm-euler-time-updates --simulated-time 160 --equal-updates
 run 5 equal-time --variants tawm-euler-time-matched --simulated-time 160
 if [ "$part" = all ] || [ "$part" = verdict ]; then
-    python studies/tools/merge_sweeps.py "$OUT"/equal-steps/runs/*.csv "$OUT"/specialists/runs/*.csv \
+    python studies/tools/merge_sweeps.py "$OUT"/equal-steps/runs/*.csv "$OUT"/specialists-*/runs/*.csv \
         "$OUT"/equal-time-equal-updates/runs/*.csv "$OUT"/equal-time/runs/*.csv --out "$OUT" \
         --env dmc-cartpole-swingup --design "$DESIGN" \
         --title "dmc-cartpole-swingup: the final test (20 seeds, final initial states)"
