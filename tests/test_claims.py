@@ -427,3 +427,30 @@ def test_fewer_decisions_is_judged_on_the_rate_each_episode_saves_in_the_one_fam
     assert [c.outcome for c in missing.claims] == ["not made"]
     with pytest.raises(ValueError, match="'fewer-decisions'"):
         verdict(rows, train_dt=0.1, family=[("chosen", "base", 0.05, "fewer")])
+
+
+def test_a_report_judges_fewer_decisions_in_the_main_family_alone(tmp_path):
+    from torchrl_tawm.report import write_report
+
+    rows = rows_of(
+        [
+            ("chosen", "time-aware", lambda dt, s, e: start(s, e) + wiggle(s, e)),
+            (*BASE, lambda dt, s, e: start(s, e)),
+        ],
+        [0.05],
+        seeds=(0, 1, 2),
+    )
+    for row in rows:
+        row["success"] = float(row["episode"] % 2)
+        if row["model"] == "chosen":
+            row["decisions_per_second"] = 12.0 + wiggle(row["seed"], row["episode"])
+    family = [("chosen", "base", 0.05), ("chosen", "base", 0.05, "fewer-decisions")]
+    result = write_report(
+        rows, tmp_path, title="t", train_dt=0.1, margin=0.05, rate_margins={"success": 0.1},
+        family=family, echo=False,
+    )  # fmt: skip
+    assert [c.regime for c in result.claims] == ["below", "decisions"] and result.shown
+    report = (tmp_path / "sweep.md").read_text()
+    main, success = report.split("## Success")
+    assert "| 0.05 (decisions/s) | chosen | base | +8.000 |" in main
+    assert "(decisions/s)" not in success and "Holm over 1 claim" in success
