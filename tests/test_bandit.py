@@ -92,6 +92,9 @@ def test_the_bandit_spends_one_budget_on_its_arms_and_resumes_exactly(tmp_path):
         )
     report = (straight / "bandit.md").read_text()
     assert f"Proposed Δt_max: {proposal:g} s" in report and "Commit:" in report
+    from dt_max_compare import read_proposal  # the lab's comparison reads it back
+
+    assert read_proposal(straight, "bandit") == proposal
     assert "| 0.1 |" in report and (straight / "bandit.png").stat().st_size > 0
     for arm in ("0.1", "0.2"):  # one model per arm, trained on Δt in [dt_min, arm]
         from recipe.coverage import run_episodes

@@ -225,6 +225,9 @@ def test_dt_max_proposes_the_largest_dt_within_the_tolerance(tmp_path):
     assert proposal == 0.4  # a tolerance nothing exceeds: the largest Δt probed
     report = (tmp_path / "out" / "dt_max.md").read_text()
     assert "Proposed Δt_max: 0.4 s" in report and "Commit:" in report
+    from dt_max_compare import read_proposal  # the lab's comparison reads it back
+
+    assert read_proposal(tmp_path / "out", "probe") == 0.4
     assert (tmp_path / "out" / "dt_max.png").stat().st_size > 0
     # the first Δt whose error exceeds the tolerance ends the range, later ones do not count
     made = [dict(dt=0.05, within=True), dict(dt=0.1, within=True), dict(dt=0.2, within=False),

@@ -646,3 +646,71 @@ def test_aggregate_report_scores_every_cell_in_margins_across_tasks(tmp_path):
     assert "| pendulum | 0.1 | 4 | +1.150 |" in report
     with pytest.raises(ValueError, match="no paired rows"):
         aggregate_report.cells([("pendulum", pendulum)], "tawm-rk4", "baseline-repeat")
+
+
+def test_dt_max_compare_judges_each_proposer_against_the_candidates_sweeps(tmp_path):
+    import dt_max_compare
+    from design import EXAMPLE
+
+    from torchrl_tawm import write_csv
+
+    design = (
+        EXAMPLE.replace(
+            "arms: {tawm-euler: tawm-euler, baseline: baseline}",
+            "arms: {tawm-euler: tawm-euler, tawm-euler-dt-max0.4: tawm-euler-dt-max0.4, "
+            "baseline: baseline}",
+        )
+        + "  - [tawm-euler-dt-max0.4, baseline-adjusted, 0.1]\n"
+    )
+    (tmp_path / "design.yaml").write_text(design)
+    # both candidates clearly above at 0.1 s (one claim each): the tie goes to the higher mean
+    rows = [
+        dict(model=m, role=r, seed=s, dt=dt, episode=e,
+             time_avg_reward=-1.0 + off * (1 + 0.1 * s) + 0.01 * e)
+        for m, r, off in (("tawm-euler", "time-aware", 0.2), ("tawm-euler-dt-max0.4", "time-aware", 0.3),
+                          ("baseline-adjusted", "fixed-dt", 0.0))
+        for s in (200, 201, 202) for dt in (0.05, 0.1) for e in range(3)
+    ]  # fmt: skip
+    write_csv(rows, tmp_path / "sweep.csv")
+
+    def reports(proposer, values):
+        folders = []
+        for i, value in enumerate(values):
+            folder = tmp_path / f"{proposer}{i}"
+            folder.mkdir()
+            (folder / dt_max_compare.REPORTS[proposer]).write_text(
+                f"# report\n\n| table |\n\nProposed Δt_max: {value:g} s (why).\n"
+            )
+            folders.append(str(folder))
+        return folders
+
+    argv = ["--design", str(tmp_path / "design.yaml"), "--sweep", str(tmp_path / "sweep.csv"),
+            "--probes", *reports("probe", [0.2, 0.4, 0.4]),
+            "--bandits", *reports("bandit", [0.2, 0.2, 0.8]), "--out", str(tmp_path / "c.md")]  # fmt: skip
+    assert dt_max_compare.main(argv) == "probe"
+    report = (tmp_path / "c.md").read_text()
+    assert "| tawm-euler-dt-max0.4 | 0.4 | 1 of 1 |" in report.split("| tawm-euler | 0.2 |")[0]
+    assert "Best candidate: tawm-euler-dt-max0.4." in report
+    assert "| probe | 0.2, 0.4, 0.4 | 0.4 | 0.00 |" in report
+    assert "| bandit | 0.2, 0.2, 0.8 | 0.2 | 1.00 |" in report
+    # a tie in octaves goes to the probe; a bandit nearer the best is chosen
+    table, summary, best, chosen = dt_max_compare.compare(
+        dt_max_compare.load_design(tmp_path / "design.yaml"),
+        rows,
+        {"probe": [0.1], "bandit": [0.4]},
+    )
+    assert (best, chosen, summary["probe"]["octaves"]) == ("tawm-euler-dt-max0.4", "bandit", 2.0)
+    assert (
+        dt_max_compare.compare(
+            dt_max_compare.load_design(tmp_path / "design.yaml"),
+            rows,
+            {"probe": [0.8], "bandit": [0.2]},
+        )[3]
+        == "probe"
+    )
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "bandit.md").write_text("# a bandit still pulling\n")
+    with pytest.raises(ValueError, match="states no 'Proposed"):
+        dt_max_compare.read_proposal(tmp_path / "bad", "bandit")
+    with pytest.raises(FileNotFoundError, match="examples/dt_max.py"):
+        dt_max_compare.read_proposal(tmp_path / "bad", "probe")
