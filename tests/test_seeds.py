@@ -158,6 +158,13 @@ def test_train_py_trains_the_seeds_into_their_own_run_dirs(tmp_path):
         config = OmegaConf.create(Checkpoint.read_component(final, "config"))
         assert (config.seed, config.seeds) == (seed, None)  # the solo run's configuration
         assert Checkpoint.read_component(final, "run_state")["collected_frames"] == 60
+    # resumed when every seed is done: nothing trains, and each seed says where it is
+    again = run_train(
+        "seeds=[3,4]", "total_steps=60", "run_dir=runs/s${seed}", "resume=true", cwd=tmp_path
+    )
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert "already reached 60 >= total_steps=60" in again.stdout
+    assert all(f"runs/s{seed}" in again.stdout for seed in (3, 4))
 
 
 @pytest.mark.parametrize(

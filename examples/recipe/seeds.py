@@ -367,7 +367,7 @@ class SeedsRun:
         collected, total = int(runs[0].run_state["collected_frames"]), int(cfg.total_steps)
         if collected >= total:
             print(f"Seeds {self.seeds} already reached {collected} >= total_steps={total} steps.")
-            return [dict(run.run_state) for run in runs]
+            return [{**run.run_state, "run_dir": str(run.run_dir)} for run in runs]
         collectors = []
         for index, run in enumerate(runs):
             with self.stream(index):
