@@ -79,8 +79,9 @@ def start_training(run_dir, *overrides):
     return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
 
 
-def kill_after_a_new_checkpoint(proc, checkpoints, seen):
-    deadline = time.time() + 300
+def kill_after_a_new_checkpoint(proc, checkpoints, seen, timeout=300):
+    deadline = time.time() + timeout
+    new = set()
     while time.time() < deadline and proc.poll() is None:
         names = {p.name for p in checkpoints.iterdir()} if checkpoints.is_dir() else set()
         new = {n for n in names if n.startswith("checkpoint-")} - seen
@@ -91,6 +92,11 @@ def kill_after_a_new_checkpoint(proc, checkpoints, seen):
     assert proc.poll() is None, proc.stderr.read().decode()[-3000:]
     proc.send_signal(signal.SIGKILL)
     proc.wait()
+    # a run that wrote nothing new in time says why, not the listing of a missing folder
+    assert new, (
+        f"no new checkpoint in {checkpoints} within {timeout} s; the run's stderr:\n"
+        + proc.stderr.read().decode()[-3000:]
+    )
     return {p.name for p in checkpoints.iterdir() if p.name.startswith("checkpoint-")}
 
 
