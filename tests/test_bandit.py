@@ -185,8 +185,7 @@ def test_the_durations_sweep_traces_reward_against_decisions_per_second(tmp_path
     rows = read_csv(tmp_path / "out" / "durations.csv")
     assert len(rows) == 2 * 2 * 2 and {r["dt"] for r in rows} == {"0.05"}
     # a Δt sweep's rows: the merge and the verdict read them as a time-aware model's at 0.05 s
-    from torchrl_tawm.claims import roles_of, seed_means
-    from torchrl_tawm.records import merge_csvs
+    from torchrl_tawm.records import merge_csvs, roles_of, seed_means
 
     merged = merge_csvs([tmp_path / "out" / "durations.csv"])
     assert set(roles_of(merged).values()) == {"time-aware"}

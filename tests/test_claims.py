@@ -7,7 +7,7 @@ import pytest
 from scipy import stats
 
 from torchrl_tawm import Claim, Verdict, verdict
-from torchrl_tawm.claims import roles_of
+from torchrl_tawm.records import roles_of
 from torchrl_tawm.report import paired_difference
 from torchrl_tawm.stats import holm
 
@@ -454,3 +454,23 @@ def test_a_report_judges_fewer_decisions_in_the_main_family_alone(tmp_path):
     main, success = report.split("## Success")
     assert "| 0.05 (decisions/s) | chosen | base | +8.000 |" in main
     assert "(decisions/s)" not in success and "Holm over 1 claim" in success
+
+
+def test_a_family_reads_back_as_itself_and_matches_claims_by_entry():
+    from torchrl_tawm.family import parse_family, select_stated
+
+    entries = parse_family([("t", "b", 0.1), ["t", "a", 0.05, "fewer-decisions"], ("t", "b", 0.4)])
+    assert parse_family(entries) == entries
+    for bad in [("t", "b", True), ("t", "b", 0.1, "fewer"), ("t", "b")]:
+        with pytest.raises(ValueError, match="family holds"):
+            parse_family([bad])
+    pending = [
+        {"candidate": "t", "baseline": "a = b", "dt": 0.1 * (1 + 1e-9), "regime": "train"},
+        {"candidate": "t", "baseline": "a", "dt": 0.05, "regime": "decisions"},
+        {"candidate": "t", "baseline": "a", "dt": 0.05, "regime": "below"},
+    ]
+    kept, outside, unmatched = select_stated(pending, entries)
+    # the group a = b answers the entry naming b; the reward claim at 0.05 s is not stated
+    assert [(index, claim["regime"]) for index, claim in kept] == [(0, "train"), (1, "decisions")]
+    assert outside == ["t against a at 0.05 s"]
+    assert unmatched == [(2, ("t", "b", 0.4, ""))]

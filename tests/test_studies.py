@@ -438,7 +438,7 @@ def test_a_design_that_disagrees_with_the_configs_or_the_ledger_is_refused(tmp_p
 
     (tmp_path / "design.yaml").write_text(EXAMPLE)
     assert family(load_design(tmp_path / "design.yaml")) == [
-        ("tawm-euler", "baseline-adjusted", 0.1)
+        ("tawm-euler", "baseline-adjusted", 0.1, "")
     ]
     decisions = EXAMPLE + "  - [tawm-euler, baseline-adjusted, 0.1, fewer-decisions]\n"
     (tmp_path / "decisions.yaml").write_text(decisions)

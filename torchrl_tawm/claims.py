@@ -27,15 +27,9 @@ are reported beside the comparison, never one of its sides. :func:`verdict` make
   over every claim the verdict makes (``correction="holm"``), and a claim is shown when
   its adjusted p-value is below ``(1 − level) / 2``; without correction that is the
   lower end of its ``level`` interval lying above the threshold.
-- **Fewer decisions.** A family may state, beside a reward claim, that a candidate which
-  chooses how long each decision lasts makes *fewer decisions* than the baseline at a Δt
-  (the entry ``(candidate, baseline, Δt, "fewer-decisions")``, regime ``"decisions"``):
-  the test of ``difference > 0`` on the decisions per second of simulated time the
-  candidate saves, per paired episode. A row's rate is its ``decisions_per_second``
-  column where it has one (:func:`~torchrl_tawm.episodes.seeded_episodes` records it)
-  and ``1 / dt`` otherwise: a model stepping at a fixed Δt decides once per Δt. With the
-  reward claim at the same Δt it is the issue's claim "at TD-MPC2's return, fewer
-  decisions"; both are judged in the one family.
+- **Fewer decisions.** A family may also state that a candidate choosing how long each
+  decision lasts makes *fewer decisions* than the baseline at a Δt (regime
+  ``"decisions"``, :mod:`torchrl_tawm.family`), judged in the same family.
 - **Nothing vanishes.** A candidate, baseline and Δt where one of the two has no rows is
   a claim *not made*, which counts as not shown; baselines whose rows are identical at a
   Δt (TD-MPC2's ``repeat`` and ``adjusted`` at and below its training Δt, the same policy
@@ -52,16 +46,21 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from torchrl_tawm.dt import DT_RTOL
-from torchrl_tawm.records import ROLES
+from torchrl_tawm.family import (
+    FEWER_DECISIONS,
+    Entry,
+    decisions_per_second,
+    parse_family,
+    select_stated,
+)
+from torchrl_tawm.records import roles_of, seed_means
 from torchrl_tawm.records import rows_of as _rows
 from torchrl_tawm.stats import holm, rate_test, seed_observations, t_test
 
-__all__ = ["Claim", "Verdict", "verdict", "seed_means", "roles_of", "decisions_per_second"]
+__all__ = ["Claim", "Verdict", "verdict"]
 
 #: the regimes of a claim: above the training Δt, at it, below it
 REGIMES = ("above", "train", "below")
-#: the kind a family entry names to claim fewer decisions per second than the baseline
-FEWER_DECISIONS = "fewer-decisions"
 #: how the claims table marks the Δt of a claim at the baseline's training Δt or a specialist's
 _TABLE_LABEL = {"train": " (train)", "specialist": " (specialist)", "decisions": " (decisions/s)"}
 #: the outcomes of a claim
@@ -292,52 +291,6 @@ class Verdict:
         return "\n".join(lines) + f"\n\n{self.summary}\n"
 
 
-def roles_of(records: Iterable[Any]) -> dict[str, str]:
-    """Each model's role, read from the rows' ``role`` column.
-
-    Raises:
-        ValueError: if a row has no role, a role is not one of
-            :data:`~torchrl_tawm.records.ROLES`, or a model's rows disagree.
-
-    Examples:
-        >>> roles_of([{"model": "a", "role": "time-aware"}, {"model": "b", "role": "reference"}])
-        {'a': 'time-aware', 'b': 'reference'}
-    """
-    roles: dict[str, str] = {}
-    for row in _rows(records):
-        model, role = str(row["model"]), row.get("role")
-        if role not in ROLES:
-            raise ValueError(
-                f"The rows of {model!r} have role {role!r}; every row needs one of "
-                f"{list(ROLES)} in its 'role' column (SweepAgent(role=...) records it)."
-            )
-        if roles.setdefault(model, role) != role:
-            raise ValueError(
-                f"The rows of {model!r} disagree on its role: {roles[model]!r}, {role!r}."
-            )
-    return roles
-
-
-def seed_means(
-    records: Iterable[Any], model: str, dt: float, metric: str = "time_avg_reward"
-) -> dict[int, dict[int, float]]:
-    """``{training seed: {episode: value}}`` of ``model`` at ``dt``.
-
-    Examples:
-        >>> rows = [{"model": "a", "seed": s, "dt": 0.1, "episode": e, "time_avg_reward": s + e}
-        ...         for s in (0, 1) for e in (0, 1)]
-        >>> seed_means(rows, "a", 0.1)
-        {0: {0: 0.0, 1: 1.0}, 1: {0: 1.0, 1: 2.0}}
-    """
-    found: dict[int, dict[int, float]] = {}
-    for row in _rows(records):
-        if str(row["model"]) == model and _same_dt(float(row["dt"]), dt):
-            value = row.get(metric)
-            if value is not None and value != "":
-                found.setdefault(int(row.get("seed", 0)), {})[int(row["episode"])] = float(value)
-    return found
-
-
 def _same_dt(a: float, b: float) -> bool:
     return abs(a - b) <= DT_RTOL * max(abs(a), abs(b))
 
@@ -471,7 +424,7 @@ def verdict(
             rows, roles, candidates, dict(specialists), margin, level, interval, metric
         )
     if family is not None:
-        family = _entries(family)
+        family = parse_family(family)
         pending += _decision_claims(rows, family, level)
         pending, result.outside = _stated(pending, family, train_dt, margin)
     made = [c for c in pending if c["outcome"] != "not made"]
@@ -520,63 +473,16 @@ def _specialist_claims(
     return claims
 
 
-def _entries(family: Iterable[tuple]) -> list[tuple[str, str, float, str]]:
-    """The family's entries as (candidate, baseline, Δt, kind), kind ``""`` for the metric's
-    claim and :data:`FEWER_DECISIONS` for fewer decisions."""
-    entries = []
-    for entry in family:
-        if (
-            len(entry) not in (3, 4)
-            or not isinstance(entry[2], (int, float))
-            or isinstance(entry[2], bool)
-            or (len(entry) == 4 and entry[3] != FEWER_DECISIONS)
-        ):
-            raise ValueError(
-                f"family holds (candidate, baseline, Δt) claims, or (candidate, baseline, Δt, "
-                f"{FEWER_DECISIONS!r}) ones, got {entry!r}: name the time-aware model, the "
-                "fixed-Δt one and the evaluation Δt in seconds."
-            )
-        kind = str(entry[3]) if len(entry) == 4 else ""
-        entries.append((str(entry[0]), str(entry[1]), float(entry[2]), kind))
-    return entries
-
-
-def decisions_per_second(row: Mapping[str, Any]) -> float:
-    """A row's decisions per second of simulated time: its ``decisions_per_second`` column
-    where it has one, else ``1 / dt`` (a model stepping at a fixed Δt decides once per Δt).
-
-    Examples:
-        >>> decisions_per_second({"dt": 0.05}), decisions_per_second(
-        ...     {"dt": 0.05, "decisions_per_second": "12.5"})
-        (20.0, 12.5)
-    """
-    value = row.get("decisions_per_second")
-    if value is None or value == "":
-        return 1.0 / float(row["dt"])
-    return float(value)
-
-
-def _decision_claims(
-    rows: list[dict], family: list[tuple[str, str, float, str]], level: float
-) -> list[dict]:
+def _decision_claims(rows: list[dict], family: list[Entry], level: float) -> list[dict]:
     """The family's fewer-decisions claims, each on the decisions per second the candidate
     saves against the one baseline it names, paired per episode."""
+    # negated, so that _claim's candidate-minus-baseline is the rate saved
+    rated = [{**r, "rate": -decisions_per_second(r)} for r in rows]
     claims = []
     for candidate, baseline, dt, kind in family:
         if kind != FEWER_DECISIONS:
             continue
-        data: dict[tuple[str, float], dict[int, dict[int, float]]] = {}
-        for model in (candidate, baseline):
-            # negated, so that _claim's candidate-minus-baseline is the rate saved
-            data[(model, dt)] = {
-                seed: {episode: -value for episode, value in episodes.items()}
-                for seed, episodes in seed_means(
-                    [{**r, "rate": decisions_per_second(r)} for r in rows if r["model"] == model],
-                    model,
-                    dt,
-                    "rate",
-                ).items()
-            }
+        data = {(m, dt): seed_means(rated, m, dt, "rate") for m in (candidate, baseline)}
         claim = _claim(candidate, (baseline,), dt, "decisions", data, 0.0, level)
         for side in ("candidate_mean", "baseline_mean"):
             if claim.get(side) is not None:
@@ -586,39 +492,17 @@ def _decision_claims(
 
 
 def _stated(
-    pending: list[dict],
-    stated: list[tuple[str, str, float, str]],
-    train_dt: float,
-    margin: float,
+    pending: list[dict], family: list[Entry], train_dt: float, margin: float
 ) -> tuple[list[dict], list[str]]:
     """The pending claims the family states (in its order), the stated ones without rows as
     not made, and the comparisons outside it."""
-    kept: list[dict] = []
-    outside: list[str] = []
-    for claim in pending:
-        names = claim["baseline"].split(" = ")
-        kind = FEWER_DECISIONS if claim["regime"] == "decisions" else ""
-        hits = [
-            s
-            for s in stated
-            if s[0] == claim["candidate"]
-            and s[1] in names
-            and _same_dt(s[2], claim["dt"])
-            and s[3] == kind
-        ]
-        if hits:
-            kept.append((min(stated.index(h) for h in hits), claim, hits))
-        else:
-            outside.append(f"{claim['candidate']} against {claim['baseline']} at {claim['dt']:g} s")
-    matched = {h for _, _, hits in kept for h in hits}
-    for index, (candidate, baseline, dt, kind) in enumerate(stated):
-        if (candidate, baseline, dt, kind) in matched:
-            continue
+    kept, outside, unmatched = select_stated(pending, family)
+    for index, (candidate, baseline, dt, kind) in unmatched:
         regime = "decisions" if kind == FEWER_DECISIONS else _regime(dt, train_dt)
         missing = _unmade(candidate, baseline, dt, regime, margin)
         missing["reason"] = "stated in the design, but the rows hold no such comparison"
-        kept.append((index, missing, []))
-    return [claim for _, claim, _ in sorted(kept, key=lambda item: item[0])], outside
+        kept.append((index, missing))
+    return [claim for _, claim in sorted(kept, key=lambda item: item[0])], outside
 
 
 def _unmade(candidate: str, baseline: str, dt: float, regime: str, margin: float) -> dict:

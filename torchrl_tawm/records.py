@@ -9,11 +9,23 @@ and re-exports these names.
 from __future__ import annotations
 
 import csv
+import math
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-__all__ = ["FIELDS", "ROLES", "rows_of", "write_csv", "read_csv", "merge_csvs"]
+from torchrl_tawm.dt import DT_RTOL
+
+__all__ = [
+    "FIELDS",
+    "ROLES",
+    "rows_of",
+    "roles_of",
+    "seed_means",
+    "write_csv",
+    "read_csv",
+    "merge_csvs",
+]
 
 #: What a model is to the verdict, recorded in the ``role`` column: a ``time-aware``
 #: model (a candidate), a ``fixed-dt`` model (a baseline it is compared with), or a
@@ -43,6 +55,52 @@ FIELDS = (
 def rows_of(records: Iterable[Any]) -> list[dict]:
     """The records as rows (dicts): each record's ``row()``, or a copy of the mapping."""
     return [r.row() if hasattr(r, "row") else dict(r) for r in records]
+
+
+def roles_of(records: Iterable[Any]) -> dict[str, str]:
+    """Each model's role, read from the rows' ``role`` column.
+
+    Raises:
+        ValueError: if a row has no role, a role is not one of
+            :data:`~torchrl_tawm.records.ROLES`, or a model's rows disagree.
+
+    Examples:
+        >>> roles_of([{"model": "a", "role": "time-aware"}, {"model": "b", "role": "reference"}])
+        {'a': 'time-aware', 'b': 'reference'}
+    """
+    roles: dict[str, str] = {}
+    for row in rows_of(records):
+        model, role = str(row["model"]), row.get("role")
+        if role not in ROLES:
+            raise ValueError(
+                f"The rows of {model!r} have role {role!r}; every row needs one of "
+                f"{list(ROLES)} in its 'role' column (SweepAgent(role=...) records it)."
+            )
+        if roles.setdefault(model, role) != role:
+            raise ValueError(
+                f"The rows of {model!r} disagree on its role: {roles[model]!r}, {role!r}."
+            )
+    return roles
+
+
+def seed_means(
+    records: Iterable[Any], model: str, dt: float, metric: str = "time_avg_reward"
+) -> dict[int, dict[int, float]]:
+    """``{training seed: {episode: value}}`` of ``model`` at ``dt``.
+
+    Examples:
+        >>> rows = [{"model": "a", "seed": s, "dt": 0.1, "episode": e, "time_avg_reward": s + e}
+        ...         for s in (0, 1) for e in (0, 1)]
+        >>> seed_means(rows, "a", 0.1)
+        {0: {0: 0.0, 1: 1.0}, 1: {0: 1.0, 1: 2.0}}
+    """
+    found: dict[int, dict[int, float]] = {}
+    for row in rows_of(records):
+        if str(row["model"]) == model and math.isclose(float(row["dt"]), dt, rel_tol=DT_RTOL):
+            value = row.get(metric)
+            if value is not None and value != "":
+                found.setdefault(int(row.get("seed", 0)), {})[int(row["episode"])] = float(value)
+    return found
 
 
 def write_csv(records: Iterable[Any], path: str | Path) -> Path:

@@ -30,7 +30,7 @@ from recipe.config import compose_config, env_margin  # noqa: E402
 from recipe.study import command_line, current_commit  # noqa: E402
 
 from torchrl_tawm import read_csv  # noqa: E402
-from torchrl_tawm.claims import seed_means  # noqa: E402
+from torchrl_tawm.records import seed_means  # noqa: E402
 from torchrl_tawm.stats import (  # noqa: E402
     interquartile_mean,
     probability_of_improvement,

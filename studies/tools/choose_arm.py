@@ -26,8 +26,7 @@ import argparse
 import statistics
 from pathlib import Path
 
-from torchrl_tawm.claims import roles_of, seed_means
-from torchrl_tawm.records import read_csv
+from torchrl_tawm.records import read_csv, roles_of, seed_means
 
 
 def read_tagged(argument: str) -> list[dict]:

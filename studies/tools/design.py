@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))  # the
 
 from recipe.config import STATES, compose_config, env_margin, episode_sets  # noqa: E402
 
-from torchrl_tawm.claims import FEWER_DECISIONS  # noqa: E402
+from torchrl_tawm.family import parse_family  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 LEDGER = ROOT / "studies" / "test-sets.yaml"
@@ -124,22 +124,19 @@ def load_design(path: str | Path) -> dict[str, Any]:
             )
     if not design["claims"]:
         raise ValueError(f"{path}: state the family of claims (claims: [candidate, baseline, Δt]).")
-    for claim in design["claims"]:
-        if (
-            len(claim) not in (3, 4)
-            or (len(claim) == 4 and claim[3] != FEWER_DECISIONS)
-            or not any(abs(float(claim[2]) - dt) < 1e-9 for dt in dts)
-        ):
-            raise ValueError(
-                f"{path}: each claim is [candidate, baseline, Δt] or [candidate, baseline, Δt, "
-                f"{FEWER_DECISIONS}] with Δt among eval_dts {dts}, got {claim!r}."
-            )
+    try:
+        entries = parse_family(design["claims"])
+    except ValueError as error:
+        raise ValueError(f"{path}: {error}") from None
+    for claim, (_, _, dt_claimed, _) in zip(design["claims"], entries, strict=True):
+        if not any(abs(dt_claimed - dt) < 1e-9 for dt in dts):
+            raise ValueError(f"{path}: claim {claim!r} names no Δt among eval_dts {dts}.")
     return design
 
 
 def family(design: dict[str, Any]) -> list[tuple]:
     """The design's claims as :func:`torchrl_tawm.verdict`'s ``family``."""
-    return [(str(c[0]), str(c[1]), float(c[2]), *map(str, c[3:])) for c in design["claims"]]
+    return parse_family(design["claims"])
 
 
 def specialists(design: dict[str, Any]) -> dict[str, float]:

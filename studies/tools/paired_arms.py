@@ -24,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))  # the
 
 from recipe.study import command_line, current_commit  # noqa: E402
 
-from torchrl_tawm import claims, read_csv  # noqa: E402
+from torchrl_tawm import read_csv, records  # noqa: E402
 from torchrl_tawm.stats import holm, t_test  # noqa: E402
 
 
@@ -35,7 +35,7 @@ def seed_means(path: Path, metric: str) -> tuple[dict, dict]:
     means: dict[tuple[str, float], dict[int, float]] = {}
     episodes: dict[tuple[str, float, int], list[int]] = {}
     for model, dt in sorted({(row["model"], float(row["dt"])) for row in rows}):
-        by_seed = claims.seed_means(rows, model, dt, metric)
+        by_seed = records.seed_means(rows, model, dt, metric)
         means[(model, dt)] = {seed: sum(v.values()) / len(v) for seed, v in by_seed.items()}
         episodes.update({(model, dt, seed): sorted(v) for seed, v in by_seed.items()})
     return means, episodes
