@@ -92,8 +92,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         type=int,
         nargs="+",
         default=None,
-        help="training seeds (default: 0 with --episode-set dev, config.yaml's test_seeds "
-        "with test, its final_seeds with final)",
+        help="training seeds (default: 0 with --episode-set dev, else config.yaml's "
+        "<set>_seeds: test_seeds with test, final_seeds with final, ...)",
     )
     parser.add_argument(
         "--episode-set",
@@ -213,8 +213,14 @@ def plan(args: argparse.Namespace) -> Study:
     """Resolve the options; refuse ``--skip-training`` without trained runs before writing."""
     cfg = compose_config(args.overrides)
     if args.seeds is None:
-        default = {"dev": [0], "test": cfg.test_seeds, "final": cfg.final_seeds}
-        args.seeds = [int(s) for s in default[args.episode_set]]
+        # a held-out set's training seeds are config.yaml's <set>_seeds
+        default = [0] if args.episode_set == "dev" else cfg.get(f"{args.episode_set}_seeds")
+        if default is None:
+            raise SystemExit(
+                f"--episode-set {args.episode_set} names no training seeds (config.yaml has no "
+                f"{args.episode_set}_seeds): give --seeds."
+            )
+        args.seeds = [int(s) for s in default]
     name = f"{cfg.hydra.runtime.choices.env}_main"
     runs = Path(args.runs or Path("runs") / name)
     study = Study(

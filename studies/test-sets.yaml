@@ -75,3 +75,19 @@ sets:
     initial_states: final
     test: null
     reused_by: {}
+  # The set of the planner choosing its step (issue 44): training seeds from 300 on (config.yaml's
+  # durations_seeds) and initial states no record had used (episode_seeds.durations), one entry per
+  # task; its one test is the task's study of the chosen durations (studies/<task>/durations-final/
+  # design.yaml), designed from the development studies before it runs.
+  - name: pendulum-durations-300-319
+    task: pendulum
+    training_seeds: [300, 301, 302, 303, 304, 305, 306, 307, 308, 309, 310, 311, 312, 313, 314, 315, 316, 317, 318, 319]
+    initial_states: durations
+    test: null
+    reused_by: {}
+  - name: dmc-cartpole-swingup-durations-300-319
+    task: dmc-cartpole-swingup
+    training_seeds: [300, 301, 302, 303, 304, 305, 306, 307, 308, 309, 310, 311, 312, 313, 314, 315, 316, 317, 318, 319]
+    initial_states: durations
+    test: null
+    reused_by: {}

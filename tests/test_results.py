@@ -431,29 +431,43 @@ def test_each_test_set_has_one_test_and_its_reuses_say_they_are_development():
             assert "Development by the ledger" in script and entry["name"] in script, study
 
 
-def test_the_final_set_is_fresh_and_the_configs():
+#: the fresh sets: (initial states, config.yaml's seed list, its lowest seed, the test's folder)
+FRESH_SETS = [("final", "final_seeds", 200, "final"), ("durations", "durations_seeds", 300, "durations-final")]  # fmt: skip
+
+
+@pytest.mark.parametrize("states, seeds_key, lowest, folder", FRESH_SETS)
+def test_a_fresh_set_is_unused_until_its_test_and_the_configs(states, seeds_key, lowest, folder):
     from recipe.config import compose_config
 
     cfg = compose_config()
-    assert min(cfg.final_seeds) >= 200
-    finals = [entry for entry in _ledger() if entry["initial_states"] == "final"]
-    assert finals and len({entry["task"] for entry in finals}) == len(finals)  # one per task
+    seeds = set(cfg[seeds_key])
+    assert min(seeds) >= lowest
+    others = [set(cfg[key]) for _, key, _, _ in FRESH_SETS if key != seeds_key]
+    assert not any(seeds & other for other in [*others, set(cfg.test_seeds), set(cfg.dev_seeds)])
+    sets = [entry for entry in _ledger() if entry["initial_states"] == states]
+    assert sets and len({entry["task"] for entry in sets}) == len(sets)  # one per task
     uses = _uses_of_held_out_states()
-    for entry in finals:
-        assert set(entry["training_seeds"]) <= set(cfg.final_seeds), entry["name"]
-        assert entry["name"] == f"{entry['task']}-final-{_span(entry['training_seeds'])}"
-        if entry["test"] is None:  # not spent yet: the task's final study reports on it once
-            assert (entry["task"], "final") not in uses, f"{entry['name']} is used, test: null"
+    for entry in sets:
+        assert set(entry["training_seeds"]) <= seeds, entry["name"]
+        assert entry["name"] == f"{entry['task']}-{states}-{_span(entry['training_seeds'])}"
+        if entry["test"] is None:  # not spent yet: the task's study reports on it once
+            assert (entry["task"], states) not in uses, f"{entry['name']} is used, test: null"
         else:
-            assert entry["test"] == f"{entry['task']}/final" and not entry["reused_by"]
-    # the final seeds trained nothing before the final studies: no other record holds them
+            assert entry["test"] == f"{entry['task']}/{folder}" and not entry["reused_by"]
+    # the set's seeds trained nothing before its studies: no other record holds them
     used = {
         int(row["seed"])
         for path in (ROOT / "results").rglob("sweep.csv")
-        if path.relative_to(ROOT / "results").parts[1] != "final"
+        if path.relative_to(ROOT / "results").parts[1] != folder
         for row in read_csv(path)
     }
-    assert not used & set(cfg.final_seeds), "a record outside a final study used a final seed"
+    assert not used & seeds, f"a record outside a {folder} study used a seed of {seeds_key}"
+
+
+def test_the_initial_state_sets_lie_apart():
+    from recipe.config import compose_config
+
+    cfg = compose_config()
     # episode i of the k-th Δt starts from base + 1000 k + i: the bases lie far apart
     bases = sorted(int(v) for v in cfg.episode_seeds.values())
     assert all(b - a > 100_000 for a, b in zip(bases, bases[1:], strict=False)), bases

@@ -23,10 +23,13 @@ dev_seeds: [0, 1, 2]
 test_seeds: [100, 101, 102, 103, 104, 105, 106, 107, 108, 109]
 # the final set (issue 43): seeds and initial states no study has used (studies/test-sets.yaml)
 final_seeds: [200, 201, 202, 203, 204, 205, 206, 207, 208, 209, 210, 211, 212, 213, 214, 215, 216, 217, 218, 219]
+# the set of the planner choosing its step (issue 44), as fresh as the final set and apart from it
+durations_seeds: [300, 301, 302, 303, 304, 305, 306, 307, 308, 309, 310, 311, 312, 313, 314, 315, 316, 317, 318, 319]
 episode_seeds:
   dev: 12345
   test: 7100000
   final: 9300000
+  durations: 11500000
 device: cpu
 threads: null            # torch threads; null: 1 for the tiny and cpu presets (faster), else torch's default
 total_steps: 8000        # environment steps (decisions); docs/decisions.md, "8000 steps and 30 episodes"
