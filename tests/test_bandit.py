@@ -165,6 +165,15 @@ def test_chosen_duration_episodes_run_the_planners_durations_for_the_episodes_ti
     again = chosen_duration_episodes(cfg, parts, search, episodes=2, env_seed=5)
     assert again == episodes  # seeded: the same initial states and the same search
 
+    # a run trained on Δt redrawn at every decision: the policy's choice replaces its redraws
+    TrainingRun(
+        compose_cfg("total_steps=60", "dt=loguniform-segments", f"run_dir={tmp_path / 'step'}")
+    ).run()
+    cfg, parts, _ = load_run(tmp_path / "step")
+    assert cfg.dt.segment_steps == 1
+    (episode,) = chosen_duration_episodes(cfg, parts, search, episodes=1, env_seed=5)
+    assert 1 / 0.2 - 1e-6 <= episode["decisions_per_second"] <= 1 / 0.02 + 1e-6
+
 
 def test_the_durations_sweep_traces_reward_against_decisions_per_second(tmp_path):
     import durations_sweep

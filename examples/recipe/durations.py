@@ -40,10 +40,14 @@ def chosen_durations_env(
     """The task's environment, ``num_envs`` side by side, running the Δt each decision writes.
 
     Its sampler (which gives each episode's first ``"dt"`` entry and bounds what a policy
-    may choose) is log-uniform over the search's range.
+    may choose) is log-uniform over the search's range. The run's own redraws within an
+    episode (``per_step``, ``segment_steps``, ``segment_time``: how its training data was
+    drawn) are dropped: here the policy chooses every step's Δt.
     """
     cfg = copy.deepcopy(cfg)
     OmegaConf.update(cfg, "dt.policy_dt", True, force_add=True)
+    for key in ("per_step", "segment_steps", "segment_time"):
+        OmegaConf.update(cfg, f"dt.{key}", None, force_add=True)
     sampler = LogUniformDt(search.low, search.high, seed=seed)
     return make_env(cfg, sampler, seed, num_envs=num_envs)
 
