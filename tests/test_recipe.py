@@ -476,6 +476,17 @@ def test_main_job_skip_training_without_runs_writes_nothing(tmp_path):
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["sweep.md"]
 
 
+def test_main_job_trains_a_held_out_sets_own_seeds_by_default(tmp_path):
+    # --episode-set durations: config.yaml's durations_seeds, not the final set's or the test's
+    result = run_main_job(
+        "--skip-training", "--episode-set", "durations", "--runs", str(tmp_path / "no"),
+        "--out", str(tmp_path / "out"), cwd=tmp_path,
+    )  # fmt: skip
+    assert result.returncode != 0
+    assert re.search(r"hold no checkpoints: .*baseline-seed300\b", result.stderr)
+    assert "seed200" not in result.stderr and "seed100" not in result.stderr
+
+
 def test_main_job_takes_the_task_from_an_env_config(tmp_path):
     # the runs' and results' default folders are named after the env config; Hydra
     # overrides may come before and after the options
