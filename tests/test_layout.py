@@ -36,9 +36,10 @@ ALLOWED = {
         "loss",
         "_upstream",
     },  # fmt: skip
-    "records": set(),
+    "records": {"dt"},
     "stats": set(),  # numbers only: the statistics under both claims and report
-    "claims": {"dt", "records", "stats"},
+    "family": {"dt"},
+    "claims": {"dt", "records", "stats", "family"},
     "report": {"dt", "records", "claims", "stats"},
     "episodes": set(),
 }
