@@ -45,7 +45,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from torchrl_tawm.dt import DT_RTOL
+from torchrl_tawm.dt import same_dt
 from torchrl_tawm.family import (
     FEWER_DECISIONS,
     Entry,
@@ -291,12 +291,8 @@ class Verdict:
         return "\n".join(lines) + f"\n\n{self.summary}\n"
 
 
-def _same_dt(a: float, b: float) -> bool:
-    return abs(a - b) <= DT_RTOL * max(abs(a), abs(b))
-
-
 def _regime(dt: float, train_dt: float) -> str:
-    if _same_dt(dt, train_dt):
+    if same_dt(dt, train_dt):
         return "train"
     return "above" if dt > train_dt else "below"
 
@@ -399,7 +395,7 @@ def verdict(
         return result
     compared = set(candidates) | set(baselines)
     dts = sorted({float(r["dt"]) for r in rows if r["model"] in compared})
-    dts = [dt for i, dt in enumerate(dts) if i == 0 or not _same_dt(dt, dts[i - 1])]
+    dts = [dt for i, dt in enumerate(dts) if i == 0 or not same_dt(dt, dts[i - 1])]
     data = {(m, dt): seed_means(rows, m, dt, metric) for m in compared for dt in dts}
     if interval == "rate":
         odd = {v for d in data.values() for eps in d.values() for v in eps.values()} - {0.0, 1.0}
@@ -464,7 +460,7 @@ def _specialist_claims(
                 f"specialist {name!r} needs its training Δt in seconds, got {own_dt!r}."
             )
         dts = sorted({float(r["dt"]) for r in rows if r["model"] == name})
-        dt = next((d for d in dts if _same_dt(d, float(own_dt))), float(own_dt))
+        dt = next((d for d in dts if same_dt(d, float(own_dt))), float(own_dt))
         for candidate in candidates:
             data = {(m, dt): seed_means(rows, m, dt, metric) for m in (candidate, name)}
             claims.append(

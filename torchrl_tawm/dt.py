@@ -17,6 +17,7 @@ __all__ = [
     "check_seconds",
     "check_positive_int",
     "DT_RTOL",
+    "same_dt",
     "episode_steps",
 ]
 
@@ -24,6 +25,17 @@ __all__ = [
 #: float32 rounds to 6e-8 relative, and an episode's sum of Δt drifts further, so
 #: 1e-6 tells a rounded value from a genuinely different one.
 DT_RTOL = 1e-6
+
+
+def same_dt(a: float, b: float) -> bool:
+    """Whether two Δt in seconds are the same within :data:`DT_RTOL` (relative to the larger).
+
+    Examples:
+        >>> same_dt(0.05, float(torch.tensor(0.05))), same_dt(0.05, 0.1)
+        (True, False)
+    """
+    return math.isclose(a, b, rel_tol=DT_RTOL)
+
 
 #: The offset of the log-time map: ``log_time(dt) = max(0, log10(dt) + LOG_TIME_OFFSET)``.
 LOG_TIME_OFFSET = 5.0

@@ -18,11 +18,10 @@ below it) or ``(candidate, baseline, Δt, "fewer-decisions")``:
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Mapping
 from typing import Any
 
-from torchrl_tawm.dt import DT_RTOL
+from torchrl_tawm.dt import same_dt
 
 __all__ = ["FEWER_DECISIONS", "decisions_per_second", "parse_family", "select_stated"]
 
@@ -101,7 +100,7 @@ def select_stated(
             for i, e in enumerate(entries)
             if e[0] == claim["candidate"]
             and e[1] in names
-            and math.isclose(e[2], claim["dt"], rel_tol=DT_RTOL)
+            and same_dt(e[2], claim["dt"])
             and e[3] == kind
         ]
         if hits:

@@ -9,12 +9,11 @@ and re-exports these names.
 from __future__ import annotations
 
 import csv
-import math
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from torchrl_tawm.dt import DT_RTOL
+from torchrl_tawm.dt import same_dt
 
 __all__ = [
     "FIELDS",
@@ -96,7 +95,7 @@ def seed_means(
     """
     found: dict[int, dict[int, float]] = {}
     for row in rows_of(records):
-        if str(row["model"]) == model and math.isclose(float(row["dt"]), dt, rel_tol=DT_RTOL):
+        if str(row["model"]) == model and same_dt(float(row["dt"]), dt):
             value = row.get(metric)
             if value is not None and value != "":
                 found.setdefault(int(row.get("seed", 0)), {})[int(row["episode"])] = float(value)
