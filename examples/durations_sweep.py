@@ -48,6 +48,7 @@ from recipe.study import command_line, current_commit  # noqa: E402
 from torchrl.checkpoint import Checkpoint  # noqa: E402
 
 from torchrl_tawm import DurationSearch, check_dt, read_csv  # noqa: E402
+from torchrl_tawm.dt import same_dt  # noqa: E402
 from torchrl_tawm.records import FIELDS as SWEEP_FIELDS  # noqa: E402
 from torchrl_tawm.stats import confidence_interval  # noqa: E402
 
@@ -104,7 +105,7 @@ def run_rows(run: Path, args: argparse.Namespace) -> list[dict]:
         )
     eval_dts = [float(dt) for dt in cfg.env.eval_dts]
     paired = float(cfg.env.default_dt if args.paired_dt is None else args.paired_dt)
-    index = [i for i, dt in enumerate(eval_dts) if math.isclose(dt, paired, rel_tol=1e-6)]
+    index = [i for i, dt in enumerate(eval_dts) if same_dt(dt, paired)]
     if not index:
         raise ValueError(
             f"--paired-dt {paired:g} s is none of the task's eval_dts {eval_dts}: the episodes "

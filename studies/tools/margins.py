@@ -8,10 +8,9 @@ checks every env config against them.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
-from torchrl_tawm.dt import DT_RTOL
+from torchrl_tawm.dt import same_dt
 
 #: the share of what a fixed-Δt baseline gains over random actions that a margin δ is
 MARGIN_FRACTION = 0.02
@@ -45,7 +44,7 @@ def margin_by_rule(
         values = [
             float(r[metric])
             for r in rows
-            if r["role"] == role and math.isclose(float(r["dt"]), train_dt, rel_tol=DT_RTOL)
+            if r["role"] == role and same_dt(float(r["dt"]), train_dt)
         ]
         if not values:
             raise ValueError(f"No {role} rows at the training Δt {train_dt:g} s.")
