@@ -14,8 +14,8 @@ A higher cost buys fewer decisions; a higher ``--low`` caps the decisions per se
 
 A row is a Δt sweep's row (``torchrl_tawm.records.FIELDS``, the model named
 ``<model>-chosen<low>-<high>-c<cost>``, ``dt`` the paired Δt: the verdict compares it there with
-the sweep's models, ``merge_sweeps.py`` reads it as a sweep's) with the cost, the range, the
-simulated time and the decisions per second after it.
+the sweep's models, ``merge_sweeps.py`` reads it as a sweep's; its ``decisions_per_second``
+filled) with the cost, the range and the simulated time after it.
 Each run's rows go to ``OUT/runs/<run>.csv`` once its costs are done (a run whose file is
 there is kept when the command runs again: an interrupted sweep loses the run in progress only). Then ``OUT/durations.csv`` (every row: the
 reward over simulated time, the simulated time, the decisions, the decisions per second),
@@ -54,7 +54,7 @@ from torchrl_tawm.stats import confidence_interval  # noqa: E402
 
 #: a Δt sweep's columns (``dt``: the sweep Δt whose initial states the episode starts from, at
 #: which the verdict compares it), then what a chosen duration adds
-FIELDS = (*SWEEP_FIELDS, "decision_cost", "low", "high", "time", "decisions_per_second", "run")
+FIELDS = (*SWEEP_FIELDS, "decision_cost", "low", "high", "time", "run")
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:

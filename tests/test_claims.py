@@ -454,6 +454,12 @@ def test_a_report_judges_fewer_decisions_in_the_main_family_alone(tmp_path):
     main, success = report.split("## Success")
     assert "| 0.05 (decisions/s) | chosen | base | +8.000 |" in main
     assert "(decisions/s)" not in success and "Holm over 1 claim" in success
+    # the report's CSV keeps each episode's rate: judged again from it, the claims are the same
+    from torchrl_tawm import read_csv
+
+    again = verdict(read_csv(tmp_path / "sweep.csv"), train_dt=0.1, margin=0.05, family=family)
+    assert again.table() == verdict(rows, train_dt=0.1, margin=0.05, family=family).table()
+    assert again.claims[1].difference == pytest.approx(8.0, abs=0.05)
 
 
 def test_a_family_reads_back_as_itself_and_matches_claims_by_entry():

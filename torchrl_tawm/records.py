@@ -34,7 +34,10 @@ ROLES = ("time-aware", "fixed-dt", "reference")
 #: The columns of a sweep's CSV, in order. ``episode_set`` names the initial states the
 #: episodes were drawn from (``"dev"``: settings are chosen on them; ``"test"``: held out);
 #: ``action_rms`` how hard the policy acted (:func:`~torchrl_tawm.episodes.run_episodes`),
-#: empty in the CSVs written before it was recorded.
+#: empty in the CSVs written before it was recorded; ``decisions_per_second`` the decisions
+#: per second of simulated time of a policy that chose its durations, empty for one that
+#: decided once per ``dt`` (:func:`~torchrl_tawm.family.decisions_per_second` reads both),
+#: kept so that a merged sweep judges a fewer-decisions claim as its inputs did.
 FIELDS = (
     "model",
     "role",
@@ -47,6 +50,7 @@ FIELDS = (
     "success",
     "steps",
     "action_rms",
+    "decisions_per_second",
     "episode_set",
 )
 
