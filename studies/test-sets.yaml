@@ -83,7 +83,7 @@ sets:
     task: pendulum
     training_seeds: [300, 301, 302, 303, 304, 305, 306, 307, 308, 309, 310, 311, 312, 313, 314, 315, 316, 317, 318, 319]
     initial_states: durations
-    test: null
+    test: pendulum/durations-final
     reused_by: {}
   - name: dmc-cartpole-swingup-durations-300-319
     task: dmc-cartpole-swingup

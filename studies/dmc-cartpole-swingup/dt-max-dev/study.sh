@@ -41,7 +41,7 @@ bandit 1
 wait $first
 bandit 2
 echo "bandits $(( $(date +%s) - start ))s"
-python studies/tools/merge_sweeps.py "$OUT/sweep/sweep.csv" --overrides "$EVAL" --out "$OUT" \
+python studies/tools/merge_sweeps.py "$OUT/sweep/sweep.csv" --overrides "$EVAL" --out "$OUT" --wall-time $(( $(date +%s) - start )) \
     --env dmc-cartpole-swingup --design "$DESIGN" \
     --title "dmc-cartpole-swingup: Δt_max candidates (development, 3 seeds)"
 python studies/tools/dt_max_compare.py --design "$DESIGN" --sweep "$OUT/sweep.csv" \

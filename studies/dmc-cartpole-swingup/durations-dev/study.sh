@@ -33,5 +33,5 @@ durations tawm-euler-loguniform-per-step
 wait $first
 echo "durations $(( $(date +%s) - start ))s"
 python studies/tools/merge_sweeps.py "$OUT/sweep/sweep.csv" "$OUT"/durations/*/durations.csv \
-    "$OUT"/budget/*/durations.csv --out "$OUT" --env dmc-cartpole-swingup --design "$DESIGN" \
+    "$OUT"/budget/*/durations.csv --out "$OUT" --wall-time $(( $(date +%s) - start )) --env dmc-cartpole-swingup --design "$DESIGN" \
     --title "dmc-cartpole-swingup: the planner choosing its step (development, 3 seeds)"

@@ -20,7 +20,7 @@ python examples/main_job.py --config-dir studies/config env=dmc-walker-walk \
 echo "trained and swept $(( $(date +%s) - start ))s"
 python studies/tools/reference_sweep.py env=dmc-walker-walk --policy random --dts 0.05 \
     --episodes 10 --out results/all-tasks/margins --name dmc-walker-walk-random-action
-python studies/tools/merge_sweeps.py "$OUT/sweep/sweep.csv" --out "$OUT" --env dmc-walker-walk \
+python studies/tools/merge_sweeps.py "$OUT/sweep/sweep.csv" --out "$OUT" --wall-time $(( $(date +%s) - start )) --env dmc-walker-walk \
     --design "$DESIGN" --title "dmc-walker-walk: TAWM-Euler against TD-MPC2 (development, 3 seeds)"
 python - "$OUT/sweep.csv" results/all-tasks/margins/dmc-walker-walk-random-action.csv <<'PY'
 import sys
