@@ -61,7 +61,7 @@ sets:
     task: dmc-cartpole-swingup
     training_seeds: [200, 201, 202, 203, 204, 205, 206, 207, 208, 209, 210, 211, 212, 213, 214, 215, 216, 217, 218, 219]
     initial_states: final
-    test: null
+    test: dmc-cartpole-swingup/final
     reused_by: {}
   - name: metaworld-faucet-open-final-200-209
     task: metaworld-faucet-open
