@@ -14,7 +14,9 @@
    first) under ``--out`` (default ``runs/<env config>_main/report``, scratch that git ignores)
    and prints the table and the verdict (:func:`torchrl_tawm.verdict`); ``coverage/``
    beside them holds each run's budgets (steps, updates, episodes, simulated time) and
-   its transitions by octave of Δt, which the report lists;
+   its transitions by octave of Δt, which the report lists; ``history.csv`` gains a row for
+   each invocation that swept a run (its commit, wall time, runs and command), and
+   a report that kept records of earlier invocations (``--resume``) says which made which;
 4. run with every option at its default, compares its ``sweep.csv`` with the committed record
    ``results/<env config>/main/sweep.csv`` where there is one, and says whether it made the
    same bytes (two runs of one commit do; a change of behaviour shows here first).
@@ -60,11 +62,13 @@ from recipe.study import (  # noqa: E402
     committed_run,
     describe_budget,
     describe_environment,
+    describe_history,
     describe_training,
     finished_sweep,
     has_checkpoints,
     model_variants,
     provenance,
+    record_history,
     run_pool,
 )
 
@@ -202,6 +206,8 @@ class Study:
     run_dirs: dict[str, tuple[str, Path]] = field(default_factory=dict)
     #: runs kept as on record under ``out`` (``--resume``): neither trained nor swept
     committed: set[str] = field(default_factory=set)
+    #: runs this invocation swept (each after its training): the records it made
+    swept: set[str] = field(default_factory=set)
     command: str = ""
 
     def sweep_models(self, variant: str) -> int:
@@ -412,6 +418,7 @@ def sweep(study: Study) -> list[dict]:
         if name not in kept | study.committed
     }
     run_pool(commands, study.runs / "logs", args.jobs)
+    study.swept = {name.removeprefix("sweep-") for name in commands}
     rows = []
     for name, _, _ in sweeps:
         rows += read_csv(study.out / "runs" / f"{name}.csv")
@@ -446,6 +453,7 @@ def report(study: Study, rows: list[dict], budgets: str, elapsed: float) -> None
         + f" Margin of the claims at and below the training Δt: {env_margin(cfg.env):g}"
         + "".join(f", on {k} {v:g}" for k, v in env_rate_margins(cfg.env).items())
         + "."
+        + describe_history(study.out, sorted(study.run_dirs), sorted(study.swept))
         + budgets
     )
     write_report(
@@ -474,6 +482,8 @@ def main(argv: list[str] | None = None) -> None:
     budgets = record_budgets(study)
     rows = sweep(study)
     elapsed = time.perf_counter() - started
+    if study.swept:
+        record_history(study.out, study.command, sorted(study.swept), elapsed)
     report(study, rows, budgets, elapsed)
     print(f"wrote {study.out}/sweep.csv, sweep.png, sweep.md in {elapsed:.0f} s")
     if defaults:

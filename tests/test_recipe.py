@@ -328,6 +328,8 @@ def test_configure_torch_threads_by_preset():
 def test_main_job_trains_sweeps_and_writes_the_verdict(tmp_path):
     import csv
 
+    from torchrl_tawm import read_csv
+
     result = run_main_job(
         "--steps", "120",
         "--preset", "tiny",
@@ -370,6 +372,12 @@ def test_main_job_trains_sweeps_and_writes_the_verdict(tmp_path):
     assert episodes == ["baseline-seed0.csv", "tawm-euler-seed0.csv"]
     assert (coverage / "learning.png").stat().st_size > 0
     assert "The training runs' budgets" in report and "| tawm-euler | 1 | 120 |" in report
+    # the run that made the records, in the history a report over later sessions reads
+    (made,) = read_csv(tmp_path / "out" / "history.csv")
+    assert made["runs"] == "baseline-seed0 tawm-euler-seed0"
+    assert made["command"].startswith("python examples/main_job.py --steps 120 ")
+    assert f"Commit: `{made['commit']}`. Wall time: {made['wall_time_s']} s." in report
+    assert "Its records were made by" not in report  # this run made them all
 
     # run again with --resume: the runs are finished and their sweeps whole, so both are kept
     sweeps = sorted((tmp_path / "out" / "runs").glob("*.csv"))
@@ -403,7 +411,14 @@ def test_main_job_trains_sweeps_and_writes_the_verdict(tmp_path):
     assert {p.name: (p.read_bytes(), p.stat().st_mtime_ns) for p in sweeps} == before
     with (tmp_path / "out" / "sweep.csv").open() as file:
         assert list(csv.DictReader(file)) == rows
-    assert "| tawm-euler | 1 | 120 |" in (tmp_path / "out" / "sweep.md").read_text()
+    report = (tmp_path / "out" / "sweep.md").read_text()
+    assert "| tawm-euler | 1 | 120 |" in report
+    # neither later run made a record: the history keeps one row, the report names it
+    assert read_csv(tmp_path / "out" / "history.csv") == [made]
+    assert (
+        f"Its records were made by 1 run (history.csv: their commands): baseline and "
+        f"tawm-euler, seed 0 at `{made['commit']}` in {made['wall_time_s']} s." in report
+    )
 
 
 def _sweep_rows(models, dts, episodes):
@@ -460,6 +475,29 @@ def test_committed_run_needs_a_whole_sweep_its_coverage_and_no_run_to_resume(tmp
     # a run that left a checkpoint resumes from it instead
     (run / "checkpoints" / "checkpoint-000000000100").mkdir(parents=True)
     assert not committed_run(out, "tawm-euler-seed3", run, dts, episodes=2, models=1)
+
+
+def test_a_report_over_several_sessions_names_the_run_that_made_each_record(tmp_path):
+    from recipe.study import describe_history, record_history
+
+    runs = [f"{v}-seed{s}" for v in ("tawm-euler", "baseline") for s in (200, 201, 202, 204)]
+    # records kept from runs before any history: said, not invented
+    assert describe_history(tmp_path, runs) == (
+        " history.csv names no run that made those of baseline and tawm-euler, seeds 200–202, 204."
+    )
+    record_history(tmp_path, "python a.py", runs[:2] + runs[4:6], 1516, "b201153", note="by hand")
+    record_history(tmp_path, "python b.py", ["tawm-euler-seed202", "other-seed9"], 830, "5584c24")
+    said = describe_history(tmp_path, runs, made=["tawm-euler-seed202"])
+    assert said == (
+        " Its records were made by 2 runs (history.csv: their commands): baseline and "
+        "tawm-euler, seeds 200–201 at `b201153` in 1516 s (by hand); tawm-euler, seed 202 at "
+        "`5584c24` in 830 s. history.csv names no run that made those of baseline, seeds "
+        "202, 204; tawm-euler, seed 204."
+    )
+    # a report whose every run this invocation made says so in its own commit and wall time
+    assert describe_history(tmp_path, runs, made=runs) == ""
+    with pytest.raises(ValueError, match="runs is empty"):
+        record_history(tmp_path, "python c.py", [], 1.0)
 
 
 def test_main_job_skip_training_without_runs_writes_nothing(tmp_path):

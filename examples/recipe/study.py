@@ -299,6 +299,123 @@ def provenance(
     )
 
 
+#: each invocation of a study that made records under its ``--out``: its commit, wall time,
+#: the runs it swept (each after its training) and its command, one row a run, so that a report assembled over several
+#: sessions (``--resume`` keeping what earlier ones committed) says where each record came from
+HISTORY = "history.csv"
+HISTORY_FIELDS = ("commit", "wall_time_s", "runs", "command", "note")
+
+
+def record_history(
+    out: Path,
+    command: str,
+    runs: Sequence[str],
+    wall_time: float,
+    commit: str | None = None,
+    note: str = "",
+) -> Path:
+    """Append one row to ``<out>/history.csv``: the runs (``<variant>-seed<seed>``) one
+    invocation made, at ``commit`` (default: :func:`current_commit`) in ``wall_time`` seconds.
+
+    Examples:
+        >>> import tempfile
+        >>> out = Path(tempfile.mkdtemp())
+        >>> path = record_history(out, "python examples/main_job.py", ["a-seed1"], 12.3, "abc1234")
+        >>> path.read_text().splitlines()[1]
+        'abc1234,12,a-seed1,python examples/main_job.py,'
+    """
+    import csv
+
+    if not runs:
+        raise ValueError("record_history records a run that made something: runs is empty.")
+    path = Path(out) / HISTORY
+    new = not path.is_file()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("a", newline="") as file:
+        writer = csv.DictWriter(file, fieldnames=HISTORY_FIELDS, lineterminator="\n")
+        if new:
+            writer.writeheader()
+        writer.writerow(
+            {
+                "commit": commit or current_commit(),
+                "wall_time_s": f"{wall_time:.0f}",
+                "runs": " ".join(sorted(runs)),
+                "command": command,
+                "note": note,
+            }
+        )
+    return path
+
+
+def _seed_ranges(seeds: Sequence[int]) -> str:
+    """``[200, 201, 202, 205]`` -> ``'200–202, 205'``."""
+    spans: list[list[int]] = []
+    for seed in sorted(set(seeds)):
+        if spans and seed == spans[-1][1] + 1:
+            spans[-1][1] = seed
+        else:
+            spans.append([seed, seed])
+    return ", ".join(f"{a}" if a == b else f"{a}–{b}" for a, b in spans)
+
+
+def _describe_runs(names: Sequence[str]) -> str:
+    """``['a-seed1', 'b-seed1', 'a-seed2', 'b-seed2']`` -> ``'a and b, seeds 1–2'``."""
+    seeds: dict[str, list[int]] = {}
+    for name in names:
+        variant, seed = name.rsplit("-seed", 1)
+        seeds.setdefault(variant, []).append(int(seed))
+    by_seeds: dict[str, list[str]] = {}
+    for variant, its in seeds.items():
+        by_seeds.setdefault(_seed_ranges(its), []).append(variant)
+    return "; ".join(
+        f"{' and '.join(variants)}, seed{'s' if any(c in s for c in ',–') else ''} {s}"
+        for s, variants in by_seeds.items()
+    )
+
+
+def describe_history(out: Path, runs: Sequence[str], made: Sequence[str] = ()) -> str:
+    """The sentence a report keeps on the earlier runs that made its records, or ``""``.
+
+    ``runs`` are the report's runs and ``made`` the ones this invocation made; where it
+    made them all, its own commit and wall time say it all. Otherwise each row of
+    ``<out>/history.csv`` that made some of ``runs`` is listed, oldest first; runs no row
+    names (made before the history was kept) are said to be of unknown provenance.
+
+    Examples:
+        >>> import tempfile
+        >>> out = Path(tempfile.mkdtemp())
+        >>> _ = record_history(out, "python x.py", ["a-seed1", "b-seed1"], 100, "abc1234")
+        >>> _ = record_history(out, "python x.py", ["a-seed2", "b-seed2"], 90, "def5678")
+        >>> describe_history(out, ["a-seed1", "b-seed1", "a-seed2", "b-seed2"])
+        ' Its records were made by 2 runs (history.csv: their commands): a and b, seed 1 at `abc1234` in 100 s; a and b, seed 2 at `def5678` in 90 s.'
+    """
+    wanted, made = set(runs), set(made)
+    if made == wanted:
+        return ""
+    path = Path(out) / HISTORY
+    rows = read_csv(path) if path.is_file() else []
+    parts, named = [], set()
+    for row in rows:
+        names = [n for n in row["runs"].split() if n in wanted]
+        if not names:
+            continue
+        named |= set(names)
+        note = f" ({row['note']})" if row.get("note") else ""
+        parts.append(
+            f"{_describe_runs(names)} at `{row['commit']}` in {row['wall_time_s']} s{note}"
+        )
+    unknown = sorted(wanted - named)
+    said = (
+        f" Its records were made by {len(parts)} run{'s' if len(parts) > 1 else ''} "
+        f"({HISTORY}: their commands): " + "; ".join(parts) + "."
+        if parts
+        else ""
+    )
+    if unknown:
+        said += f" {HISTORY} names no run that made those of {_describe_runs(unknown)}."
+    return said
+
+
 def describe_budget(env_cfg, steps: int) -> str:
     """One sentence on a study's steps against the task's published budget, if it has one."""
     published = env_cfg.get("published_steps")
