@@ -1024,3 +1024,26 @@ def test_main_job_equal_updates_gives_a_simulated_time_budget_the_steps_budgets_
     )
     refused = run_main_job("--equal-updates", cwd=tmp_path)
     assert refused.returncode == 2 and "over a --simulated-time one" in refused.stderr
+
+
+def test_a_records_commit_is_dirty_for_changed_code_not_for_records_being_written(tmp_path):
+    from recipe.study import current_commit
+
+    def git(*args):
+        subprocess.run(["git", *args], cwd=tmp_path, check=True, capture_output=True)
+
+    assert current_commit(tmp_path) == "unknown"  # not a repository
+    git("init", "-q")
+    (tmp_path / "results").mkdir()
+    (tmp_path / "results" / "sweep.csv").write_text("a\n")
+    (tmp_path / "code.py").write_text("x = 1\n")
+    git("add", ".")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "first")
+    head = current_commit(tmp_path)
+    assert len(head) == 7 and not head.endswith("-dirty")
+    # a study resuming over its committed records rewrites them: the code is still the commit's
+    (tmp_path / "results" / "sweep.csv").write_text("a\nb\n")
+    assert current_commit(tmp_path) == head
+    assert current_commit(tmp_path / "results") == head  # from any folder of the repository
+    (tmp_path / "code.py").write_text("x = 2\n")
+    assert current_commit(tmp_path) == f"{head}-dirty"

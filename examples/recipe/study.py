@@ -210,19 +210,31 @@ def command_line(script: str | Path, argv: Sequence[str] | None = None) -> str:
     return shlex.join(["python", path.as_posix(), *arguments])
 
 
-def current_commit() -> str:
-    """The repository's commit (``git describe --always --dirty``), or ``unknown`` outside git."""
-    try:
-        out = subprocess.run(
-            ["git", "describe", "--always", "--dirty", "--abbrev=7"],
+def current_commit(cwd: str | Path | None = None) -> str:
+    """The repository's commit (``git describe --always --abbrev=7``), ``-dirty`` when a tracked
+    file outside ``results/`` differs from it, or ``unknown`` outside git.
+
+    A study writes its records into ``results/`` while it runs and resumes over the ones
+    committed there, so those are left out of the check: only a change of the code, configs or
+    docs makes a record's commit ``-dirty``.
+    """
+
+    def git(*args: str) -> subprocess.CompletedProcess:
+        return subprocess.run(
+            ["git", *args],
             capture_output=True,
             text=True,
-            check=True,
-            cwd=Path(__file__).resolve().parent,
+            cwd=cwd or Path(__file__).resolve().parent,
         )
-    except (OSError, subprocess.CalledProcessError):
+
+    try:
+        described = git("describe", "--always", "--abbrev=7")
+    except OSError:
         return "unknown"
-    return out.stdout.strip()
+    if described.returncode:
+        return "unknown"
+    changed = git("diff", "--quiet", "HEAD", "--", ":(top)", ":(top,exclude)results")
+    return described.stdout.strip() + ("-dirty" if changed.returncode else "")
 
 
 #: the packages whose versions can change a run's numbers (docs/reliability.md: the same
