@@ -305,8 +305,35 @@ def test_the_index_of_the_records_is_complete_and_current():
         assert f"| [{name}]({name}/) |" in text
         row = results_index.row(study)
         for report in results_index.reports(study):
-            commit = re.search(r"Commit: `([0-9a-f]{7})", report.read_text()).group(1)
-            assert f"`{commit}`" in row
+            history = report.parent / "history.csv"
+            commits = (
+                [r["commit"] for r in read_csv(history)]
+                if history.is_file()
+                else re.findall(r"Commit: `([0-9a-f]{7})", report.read_text())[:1]
+            )
+            assert commits and all(f"`{commit}`" in row for commit in commits)
+
+
+def test_the_index_takes_a_reports_commits_and_wall_times_from_its_history(tmp_path, monkeypatch):
+    # a report assembled over sessions: its records' runs are history.csv's rows, not its own line
+    import results_index
+
+    monkeypatch.setattr(results_index, "ROOT", tmp_path)
+    monkeypatch.setattr(results_index, "RESULTS", tmp_path / "results")
+    monkeypatch.setattr(results_index, "STUDIES", tmp_path / "studies")
+    (tmp_path / "studies" / "task" / "study").mkdir(parents=True)
+    (tmp_path / "studies" / "task" / "study" / "study.sh").write_text("#!/bin/bash\n# Asks: Why?\n")
+    part = tmp_path / "results" / "task" / "study" / "part"
+    part.mkdir(parents=True)
+    (part / "sweep.md").write_text("Commit: `ccccccc`. Wall time: 11 s.\n")
+    study = part.parent
+    assert "`ccccccc` | 11 s |" in results_index.row(study)
+    from recipe.study import record_history
+
+    record_history(part, "python examples/main_job.py --seeds 1", ["a-seed1"], 830, "aaaaaaa")
+    record_history(part, "python examples/main_job.py --seeds 2", ["a-seed2"], 830, "bbbbbbb")
+    (part / "other.md").write_text("Commit: `ccccccc`.\n")  # a second report beside the history
+    assert "| `aaaaaaa`, `bbbbbbb` | 830 s, 830 s |" in results_index.row(study)
 
 
 def test_the_index_refuses_a_study_without_its_question(tmp_path, monkeypatch):

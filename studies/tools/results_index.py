@@ -6,7 +6,9 @@
 A study is a folder ``results/<task>/<study>/``; its script is ``studies/<task>/<study>/*.sh``,
 whose ``# Asks:`` line says what it asks. Each of its reports (a Markdown file with a ``Commit:``
 line, outside the runs' ``coverage/`` records) gives the commit its records were made at, its
-wall time and its verdict line (``8 of 14 claims not shown`` is 6 of 14 shown).
+wall time and its verdict line (``8 of 14 claims not shown`` is 6 of 14 shown). A report whose
+records were made over several sessions has a ``history.csv`` beside it (recipe.study.HISTORY):
+the commits and wall times are then its rows', not the line of the run that assembled the report.
 tests/test_results.py checks that the committed index is this script's output, so a study that
 lands without its line, or a record that changes under it, fails the tests.
 """
@@ -19,6 +21,12 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "examples"))  # the recipe
+
+from recipe.study import HISTORY  # noqa: E402
+
+from torchrl_tawm import read_csv  # noqa: E402
+
 RESULTS, STUDIES = ROOT / "results", ROOT / "studies"
 LEDGER = STUDIES / "test-sets.yaml"
 
@@ -146,14 +154,27 @@ def row(study: Path) -> str:
     if reused:
         question += f" (development: reuses the test set {', '.join(reused)})"
     commits, walls, verdicts = [], [], []
-    found = reports(study)
+    found, histories = reports(study), set()
     for path in found:
         text = path.read_text()
-        commit = re.search(r"Commit: `([0-9a-f]{7})", text).group(1)
-        commits += [commit] if commit not in commits else []
-        wall = re.search(r"Wall time: ([\d.]+) s", text)
-        if wall and f"{wall.group(1)} s" not in walls:
-            walls.append(f"{wall.group(1)} s")
+        history = path.parent / HISTORY
+        if history in histories:
+            made = []
+        elif history.is_file():
+            histories.add(history)
+            made = [(r["commit"], f"{r['wall_time_s']} s") for r in read_csv(history)]
+        else:
+            wall = re.search(r"Wall time: ([\d.]+) s", text)
+            made = [
+                (
+                    re.search(r"Commit: `([0-9a-f]{7})", text).group(1),
+                    f"{wall.group(1)} s" if wall else None,
+                )
+            ]
+        for commit, wall in made:
+            commits += [commit] if commit not in commits else []
+            # every run of a history is its own wall time, equal or not; reports may share one
+            walls += [wall] if wall and (history in histories or wall not in walls) else []
         lines = [_shown(m) for m in map(_VERDICT.match, text.splitlines()) if m]
         if lines:
             where = path.relative_to(study).as_posix().removesuffix("/sweep.md")
