@@ -43,12 +43,13 @@ def test_each_report_is_its_records_judged_by_todays_verdict(report):
     rows = read_csv(report.with_suffix(".csv"))
     # a study judged by its design's family (merge_sweeps.py --design) is judged so again
     stated = re.search(r"Claims: the \d+ stated in (\S+) \(", text)
-    family = None
+    family, margin = None, env_margin(cfg.env)
     if stated:
         from design import family as design_family
         from design import load_design
 
-        family = design_family(load_design(ROOT / stated.group(1)))
+        design = load_design(ROOT / stated.group(1))
+        family, margin = design_family(design), float(design["margin"])
     named = re.search(r"Specialists \(each trained at one Δt, judged there\): (.*?)\. Best ", text)
     specialists = None
     if named:
@@ -58,7 +59,7 @@ def test_each_report_is_its_records_judged_by_todays_verdict(report):
     claims = verdict(
         rows,
         train_dt=float(cfg.env.default_dt),
-        margin=env_margin(cfg.env),
+        margin=margin,
         family=family,
         specialists=specialists,
     )
@@ -104,6 +105,7 @@ def test_reports_are_found():
     [
         ("pendulum", "pendulum/dev-seeds"),
         ("dmc-cartpole-swingup", "dmc-cartpole-swingup/dev-seeds"),
+        ("dmc-walker-walk", "dmc-walker-walk/dev-seeds"),
         ("pde-wave", "pde-wave/dev-seeds"),
         ("pde-allen-cahn", "pde-allen-cahn/dev-seeds"),
         ("pde-burgers", "pde-burgers/dev-seeds"),

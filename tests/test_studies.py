@@ -453,6 +453,32 @@ def test_a_design_that_disagrees_with_the_configs_or_the_ledger_is_refused(tmp_p
         load_design(tmp_path / "bad.yaml")
 
 
+def test_a_design_keeps_the_margin_its_env_config_stated_when_it_was_committed(tmp_path):
+    # walker's development study measured the margin its env config states since: its design,
+    # committed before with 0, still loads; the same design written today must state today's
+    import yaml
+    from design import first_commit, load_design, margin_when_stated
+    from helpers import STUDIES
+    from recipe.config import compose_config, env_margin
+
+    path = STUDIES / "dmc-walker-walk" / "dev-seeds" / "design.yaml"
+    design = yaml.safe_load(path.read_text())
+    today = env_margin(compose_config(["env=dmc-walker-walk"]).env)
+    assert design["margin"] == 0.0 and today > 0
+    assert margin_when_stated(path, design) == (0.0, f"at {first_commit(path)[:7]}")
+    assert load_design(path)["margin"] == 0.0
+    (tmp_path / "design.yaml").write_text(path.read_text())
+    with pytest.raises(ValueError, match=f"not the env config's {today} today"):
+        load_design(tmp_path / "design.yaml")
+    stated = path.read_text().replace("margin: 0.0\n", f"margin: {today}\n")
+    (tmp_path / "design.yaml").write_text(stated)
+    assert load_design(tmp_path / "design.yaml")["margin"] == today
+    overridden = stated.replace("overrides: []", "overrides: [env.margin=0.01]")
+    (tmp_path / "design.yaml").write_text(overridden)
+    with pytest.raises(ValueError, match="not the env config's 0.01 today"):
+        load_design(tmp_path / "design.yaml")
+
+
 def test_every_design_is_committed_before_the_records_it_judges():
     from design import committed_before, load_design
     from helpers import STUDIES

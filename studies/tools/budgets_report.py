@@ -152,6 +152,7 @@ def main(argv: list[str] | None = None) -> None:
     started = time.perf_counter()
     cfg = compose_config([f"env={args.env}", *args.overrides])
     family = specialists = None
+    margin = env_margin(cfg.env)
     if args.design is not None:
         from design import family as design_family
         from design import load_design
@@ -159,9 +160,8 @@ def main(argv: list[str] | None = None) -> None:
 
         design = load_design(args.design)
         family, specialists = design_family(design), design_specialists(design) or None
-    judged, said = judge(
-        args.budgets, float(cfg.env.default_dt), env_margin(cfg.env), family, specialists
-    )
+        margin = float(design["margin"])  # the margin it was stated with (design.py)
+    judged, said = judge(args.budgets, float(cfg.env.default_dt), margin, family, specialists)
     lines, rows = side_by_side(judged)
     args.out.mkdir(parents=True, exist_ok=True)
     with (args.out / "budgets.csv").open("w", newline="") as file:

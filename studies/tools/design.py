@@ -10,8 +10,10 @@ the one family of claims the whole study is judged by (``claims``: candidate, ba
 with ``fewer-decisions`` as a fourth item, a claim of fewer decisions per second,
 :mod:`torchrl_tawm.claims`). ``merge_sweeps.py --design`` judges those claims alone and
 says where they come from; tests/test_studies.py checks every design
-committed under studies/ against the ledger (studies/test-sets.yaml), the env config's margin,
-and git: a design is committed before the records it judges.
+committed under studies/ against the ledger (studies/test-sets.yaml), the env config's margin
+(as it stood when the design was committed: a development study may measure the margin that
+the env config states after it), and git: a design is committed before the records it judges.
+The margin a study is judged with is its design's.
 
 ``EXAMPLE`` is a design file.
 """
@@ -94,10 +96,10 @@ def load_design(path: str | Path) -> dict[str, Any]:
         raise ValueError(
             f"{path}: a study on the dev initial states is development: say why in development."
         )
-    cfg = compose_config([f"env={design['env']}", *design["overrides"]])
-    if abs(float(design["margin"]) - env_margin(cfg.env)) > 1e-12:
+    stated, when = margin_when_stated(path, design)
+    if abs(float(design["margin"]) - stated) > 1e-12:
         raise ValueError(
-            f"{path}: margin {design['margin']} is not the env config's {env_margin(cfg.env)}: "
+            f"{path}: margin {design['margin']} is not the env config's {stated} {when}: "
             "the margin is stated in the env config before a study runs (docs/results.md)."
         )
     seeds = design["training_seeds"]
@@ -168,6 +170,36 @@ def first_commit(path: str | Path) -> str | None:
     )
     out = found.stdout.split() if found.returncode == 0 else []
     return out[-1] if out else None
+
+
+def margin_when_stated(path: str | Path, design: dict[str, Any]) -> tuple[float, str]:
+    """The env config's margin when the design at ``path`` was first committed (today's if it
+    is not committed yet), and where it was read: ``"at <commit>"`` or ``"today"``.
+
+    The margin is fixed before a study runs; a development study that measures it leaves the
+    env config to state it afterwards, and its design keeps the margin it was stated with.
+    """
+    import yaml
+
+    overrides = [o.split("=", 1)[1] for o in design["overrides"] if o.startswith("env.margin=")]
+    commit = first_commit(path)
+    if commit is None:
+        cfg = compose_config([f"env={design['env']}", *design["overrides"]])
+        return env_margin(cfg.env), "today"
+    shown = subprocess.run(
+        ["git", "show", f"{commit}:examples/config/env/{design['env']}.yaml"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    if shown.returncode:
+        raise ValueError(
+            f"{path}: its env config examples/config/env/{design['env']}.yaml is not in the "
+            f"commit {commit[:7]} that added the design: {shown.stderr.strip()}"
+        )
+    margin = overrides[-1] if overrides else (yaml.safe_load(shown.stdout) or {}).get("margin")
+    return (0.0 if margin in (None, "null") else float(margin)), f"at {commit[:7]}"
 
 
 def committed_before(design: str | Path, records: str | Path) -> bool:

@@ -94,7 +94,8 @@ def main(argv: list[str] | None = None) -> None:
     models = sorted({row["model"] for row in rows})
     if args.reference is not None and args.reference not in models:
         parser.error(f"--reference {args.reference!r} not among the models {models}")
-    stated, stated_note = None, ""
+    cfg = compose_config([f"env={args.env}", *args.overrides])
+    stated, stated_note, margin = None, "", env_margin(cfg.env)
     if args.design is not None:
         from design import family, first_commit, load_design
         from design import specialists as design_specialists
@@ -113,13 +114,13 @@ def main(argv: list[str] | None = None) -> None:
                 "the design states them"
             )
         specialists = stated_specialists
+        margin = float(design["margin"])  # the margin it was stated with (design.py)
         commit = first_commit(args.design)
         stated_note = (
             f" Claims: the {len(stated)} stated in {args.design}"
             + (f" (committed at {commit[:7]})" if commit else " (not committed)")
             + ", judged alone."
         )
-    cfg = compose_config([f"env={args.env}", *args.overrides])
     out = Path(args.out)
     command = command_line(__file__, argv)
     write_report(
@@ -137,7 +138,7 @@ def main(argv: list[str] | None = None) -> None:
         + (budgets_note(args.budgets) if args.budgets else "")
         + stated_note,
         reference=args.reference,
-        margin=env_margin(cfg.env),
+        margin=margin,
         rate_margins=env_rate_margins(cfg.env),
         family=stated,
         specialists=specialists or None,

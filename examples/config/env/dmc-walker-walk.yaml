@@ -20,3 +20,10 @@ eval_dts: [0.025, 0.05, 0.1, 0.2, 0.4]  # octaves across the training range
 episode_time: 25.0      # dm_control's episode: 1000 control steps of 25 ms (500 decisions at default_dt)
 published_steps: 4000000   # the budget a study's note compares its steps with (main_job.py)
 published_by: TD-MPC2 on DMC (its results/tdmpc2/*.csv run to 4M steps)
+# The practical-equivalence margin δ of the verdict's "not below" (docs/results.md, "How a claim
+# is judged"), by the one rule of every task: 2 % of what the fixed-Δt baseline gains over
+# random actions at its training Δt on the development set, at the recipe's 8000 steps
+# (results/all-tasks/margins: baseline 0.1478 over dev seeds 0-2, random 0.0379, 10 episodes each;
+# results/dmc-walker-walk/dev-seeds, whose design stated 0 before it measured this). A study at
+# another budget states the margin the rule gives at its budget (env.margin=... in its design).
+margin: 0.0022
