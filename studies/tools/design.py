@@ -181,7 +181,6 @@ def margin_when_stated(path: str | Path, design: dict[str, Any]) -> tuple[float,
     """
     import yaml
 
-    overrides = [o.split("=", 1)[1] for o in design["overrides"] if o.startswith("env.margin=")]
     commit = first_commit(path)
     if commit is None:
         cfg = compose_config([f"env={design['env']}", *design["overrides"]])
@@ -198,6 +197,7 @@ def margin_when_stated(path: str | Path, design: dict[str, Any]) -> tuple[float,
             f"{path}: its env config examples/config/env/{design['env']}.yaml is not in the "
             f"commit {commit[:7]} that added the design: {shown.stderr.strip()}"
         )
+    overrides = [o.split("=", 1)[1] for o in design["overrides"] if o.startswith("env.margin=")]
     margin = overrides[-1] if overrides else (yaml.safe_load(shown.stdout) or {}).get("margin")
     return (0.0 if margin in (None, "null") else float(margin)), f"at {commit[:7]}"
 

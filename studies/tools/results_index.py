@@ -158,23 +158,18 @@ def row(study: Path) -> str:
     for path in found:
         text = path.read_text()
         history = path.parent / HISTORY
-        if history in histories:
-            made = []
-        elif history.is_file():
-            histories.add(history)
-            made = [(r["commit"], f"{r['wall_time_s']} s") for r in read_csv(history)]
+        if history.is_file():
+            if history not in histories:  # the reports beside one history share its rows
+                histories.add(history)
+                for run in read_csv(history):
+                    commits += [run["commit"]] if run["commit"] not in commits else []
+                    walls.append(f"{run['wall_time_s']} s")  # each run its own, equal or not
         else:
-            wall = re.search(r"Wall time: ([\d.]+) s", text)
-            made = [
-                (
-                    re.search(r"Commit: `([0-9a-f]{7})", text).group(1),
-                    f"{wall.group(1)} s" if wall else None,
-                )
-            ]
-        for commit, wall in made:
+            commit = re.search(r"Commit: `([0-9a-f]{7})", text).group(1)
             commits += [commit] if commit not in commits else []
-            # every run of a history is its own wall time, equal or not; reports may share one
-            walls += [wall] if wall and (history in histories or wall not in walls) else []
+            wall = re.search(r"Wall time: ([\d.]+) s", text)
+            if wall and f"{wall.group(1)} s" not in walls:
+                walls.append(f"{wall.group(1)} s")
         lines = [_shown(m) for m in map(_VERDICT.match, text.splitlines()) if m]
         if lines:
             where = path.relative_to(study).as_posix().removesuffix("/sweep.md")
