@@ -5,6 +5,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -76,7 +77,18 @@ def start_training(run_dir, *overrides):
         *with_env([*overrides, f"run_dir={run_dir}"]),
     ]
     env = {**os.environ, "PYTHONPATH": str(EXAMPLES.parent)}
-    return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    # stderr to a file, not a pipe: nothing reads a pipe until the kill, and a run (with Ray,
+    # every worker's output too) that fills its 64 KiB would block before its first checkpoint
+    log = tempfile.TemporaryFile()
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=log)
+    proc.stderr_log = log
+    return proc
+
+
+def stderr_tail(proc, chars=3000):
+    """The last ``chars`` of what a run of :func:`start_training` wrote to stderr so far."""
+    proc.stderr_log.seek(0)
+    return proc.stderr_log.read().decode(errors="replace")[-chars:]
 
 
 def kill_after_a_new_checkpoint(proc, checkpoints, seen, timeout=300):
@@ -89,13 +101,13 @@ def kill_after_a_new_checkpoint(proc, checkpoints, seen, timeout=300):
             time.sleep(0.5)  # a few steps into the next interval
             break
         time.sleep(0.05)
-    assert proc.poll() is None, proc.stderr.read().decode()[-3000:]
+    assert proc.poll() is None, stderr_tail(proc)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     # a run that wrote nothing new in time says why, not the listing of a missing folder
     assert new, (
         f"no new checkpoint in {checkpoints} within {timeout} s; the run's stderr:\n"
-        + proc.stderr.read().decode()[-3000:]
+        + stderr_tail(proc)
     )
     return {p.name for p in checkpoints.iterdir() if p.name.startswith("checkpoint-")}
 

@@ -5,20 +5,19 @@ import re
 import shutil
 import signal
 import subprocess
-import sys
 import time
 from types import SimpleNamespace
 
 import pytest
 import torch
 from helpers import (
-    EXAMPLES,
     STUDY_CONFIG,
     compose_cfg,
     run_example,
     run_main_job,
     run_train,
-    with_env,
+    start_training,
+    stderr_tail,
 )
 from torchrl.checkpoint import Checkpoint, resolve_checkpoint_path
 
@@ -42,17 +41,7 @@ def test_killed_run_resumes(tmp_path):
     from recipe.training import TrainingRun
 
     run_dir = tmp_path / "run"
-    cmd = [
-        sys.executable,
-        str(EXAMPLES / "train.py"),
-        *with_env(["total_steps=200", "checkpoint.interval=60", f"run_dir={run_dir}"]),
-    ]
-    proc = subprocess.Popen(
-        cmd,
-        env={**os.environ, "PYTHONPATH": str(EXAMPLES.parent)},
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-    )
+    proc = start_training(run_dir, "total_steps=200", "checkpoint.interval=60")
     checkpoints = run_dir / "checkpoints"
     deadline = time.time() + 300
     while time.time() < deadline and proc.poll() is None:
@@ -61,7 +50,7 @@ def test_killed_run_resumes(tmp_path):
         ):
             break
         time.sleep(0.2)
-    assert proc.poll() is None, proc.stderr.read().decode()[-3000:]
+    assert proc.poll() is None, stderr_tail(proc)
     proc.send_signal(signal.SIGKILL)  # no chance to save anything more
     proc.wait()
     saved_path = resolve_checkpoint_path(checkpoints)
