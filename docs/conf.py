@@ -131,6 +131,7 @@ html_static_path: list[str] = []
 API_MODULES = (
     "torchrl_tawm",
     "torchrl_tawm.adapters",
+    "torchrl_tawm.simulators",
     "torchrl_tawm.dt",
     "torchrl_tawm.integrators",
     "torchrl_tawm.layers",

@@ -18,7 +18,8 @@ from torchrl_tawm import (
     register_family,
     unregister_family,
 )
-from torchrl_tawm.adapters import families, family_named, family_of, find_simulator, make_adapter
+from torchrl_tawm.adapters import make_adapter
+from torchrl_tawm.simulators import families, family_named, family_of, find_simulator
 
 
 class AcrobotFamily(SimulatorFamily):

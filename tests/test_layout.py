@@ -14,12 +14,13 @@ ALLOWED = {
     "dt": set(),
     "samplers": {"dt"},
     "integrators": set(),
-    "adapters": {"dt", "_upstream"},
+    "simulators": {"dt"},  # the families and their registry
+    "adapters": {"dt", "_upstream", "simulators"},
     "timing": {"dt", "samplers", "_upstream"},
     "clocks": {"dt"},
     "transforms": {"dt", "samplers", "adapters", "timing", "clocks"},
     "mujoco_state": set(),
-    "envs": {"dt", "adapters", "mujoco_state", "envs", "_upstream"},
+    "envs": {"dt", "simulators", "adapters", "mujoco_state", "envs", "_upstream"},
     "layers": {"dt"},
     "_dispatch": {"_upstream"},
     "world_model": {"dt", "integrators", "layers", "_upstream"},
@@ -43,6 +44,9 @@ ALLOWED = {
     "report": {"dt", "records", "claims", "stats"},
     "episodes": set(),
 }
+#: what a part imports under ``if TYPE_CHECKING:`` alone, beyond ALLOWED: names for its annotations
+#: from a part that imports it (no cycle at run time)
+ANNOTATIONS_ONLY = {"simulators": {"adapters"}}
 #: batched stacks what builders makes
 ALLOWED["batched"] = ALLOWED["builders"] | {"builders"}
 #: the stacked planner plans on what batched stacks
@@ -56,10 +60,24 @@ def _part(path: Path) -> str:
     return relative.parts[0] if len(relative.parts) > 1 else relative.stem
 
 
-def _imported_names(path: Path) -> set[str]:
-    """The absolute names ``path`` imports at any depth (``recipe``, ``torchrl_tawm._dispatch``)."""
+def _type_checking_nodes(tree: ast.AST) -> set[ast.AST]:
+    """The nodes under ``if TYPE_CHECKING:``: imports for annotations, never run."""
+    guarded = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            guarded.update(n for stmt in node.body for n in ast.walk(stmt))
+    return guarded
+
+
+def _imported_names(path: Path, *, annotations: bool = True) -> set[str]:
+    """The absolute names ``path`` imports at any depth (``recipe``, ``torchrl_tawm._dispatch``);
+    with ``annotations=False``, those it imports at run time only."""
     found = set()
-    for node in ast.walk(ast.parse(path.read_text())):
+    tree = ast.parse(path.read_text())
+    skipped = set() if annotations else _type_checking_nodes(tree)
+    for node in ast.walk(tree):
+        if node in skipped:
+            continue
         if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
             found.add(node.module)
             found.update(f"{node.module}.{a.name}" for a in node.names)
@@ -68,9 +86,10 @@ def _imported_names(path: Path) -> set[str]:
     return found
 
 
-def _imports(path: Path) -> set[str]:
-    """The parts of the package that ``path`` imports (at any depth of the file)."""
-    parts = (name.split(".") for name in _imported_names(path))
+def _imports(path: Path, *, annotations: bool = False) -> set[str]:
+    """The parts of the package that ``path`` imports at run time (at any depth of the file);
+    with ``annotations=True``, for its annotations too."""
+    parts = (name.split(".") for name in _imported_names(path, annotations=annotations))
     found = {p[1] for p in parts if p[0] == "torchrl_tawm" and len(p) > 1}
     return found & (set(ALLOWED) | {"__init__"})
 
@@ -88,6 +107,16 @@ def test_imports_flow_one_way(path):
     assert not wrong, f"{path} ({part}) imports {sorted(wrong)}; allowed: {sorted(ALLOWED[part])}"
 
 
+def test_imports_for_annotations_alone_are_the_stated_ones():
+    # the adapters register with the families, whose annotations name the adapters' base class
+    for path in MODULES:
+        part = _part(path)
+        typing_only = _imports(path, annotations=True) - _imports(path) - ALLOWED[part] - {part}
+        assert typing_only <= ANNOTATIONS_ONLY.get(part, set()), (
+            f"{path} imports {sorted(typing_only)} under TYPE_CHECKING; state it in ANNOTATIONS_ONLY"
+        )
+
+
 def test_the_check_sees_a_wrong_import(tmp_path):
     # the rule above must fail for a model module that imports the environments
     bad = PACKAGE / "world_model.py"
@@ -95,6 +124,11 @@ def test_the_check_sees_a_wrong_import(tmp_path):
     copy = tmp_path / "world_model.py"
     copy.write_text(text)
     assert "transforms" in _imports(copy) - ALLOWED["world_model"]
+    # and under TYPE_CHECKING: not at run time, but for annotations, which have a rule of their own
+    guarded = "\nif TYPE_CHECKING:\n    from torchrl_tawm.transforms import VariableDtTransform\n"
+    copy.write_text(bad.read_text() + guarded)
+    assert "transforms" not in _imports(copy)
+    assert "transforms" in _imports(copy, annotations=True)
 
 
 ROOT = PACKAGE.parent

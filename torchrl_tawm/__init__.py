@@ -10,16 +10,13 @@ environments in :mod:`torchrl_tawm.envs`.
 """
 
 # the core's simulator families (Gymnasium's, the PDEs') register themselves on import, so that
-# adapter="auto" and the recipe find them in the registry of torchrl_tawm.adapters
+# adapter="auto" and the recipe find them in the registry of torchrl_tawm.simulators
 import torchrl_tawm.envs  # noqa: F401
 from torchrl_tawm.adapters import (
     AttributeAdapter,
     DtAdapter,
     MuJoCoSubstepAdapter,
     MuJoCoTimestepAdapter,
-    SimulatorFamily,
-    register_family,
-    unregister_family,
 )
 from torchrl_tawm.batched import StackedTAWM
 from torchrl_tawm.builders import (
@@ -53,6 +50,7 @@ from torchrl_tawm.samplers import (
     TransitionBalancedDt,
     UniformDt,
 )
+from torchrl_tawm.simulators import SimulatorFamily, register_family, unregister_family
 from torchrl_tawm.stacked_planner import StackedPlanner
 from torchrl_tawm.timing import Latency
 from torchrl_tawm.transforms import VariableDtTransform

@@ -4,7 +4,7 @@ Each function turns the ``env`` and ``dt`` groups of the Hydra configuration int
 TorchRL objects: the environment carries ``VariableDtTransform`` and ``DoubleToFloat``
 inside each worker and the usual ``StepCounter``, ``InitTracker`` and ``RewardSum``
 outside. ``env.kind`` names the simulator family that builds the environment
-(:func:`torchrl_tawm.adapters.family_named`): ``gym``, ``pde``, ``metaworld``, ``dmc``, or
+(:func:`torchrl_tawm.simulators.family_named`): ``gym``, ``pde``, ``metaworld``, ``dmc``, or
 one a user registered (``torchrl_tawm.register_family``).
 """
 
@@ -38,8 +38,8 @@ from torchrl_tawm import (
     UniformDt,
     VariableDtTransform,
 )
-from torchrl_tawm.adapters import family_named
 from torchrl_tawm.dt import episode_steps as _episode_steps
+from torchrl_tawm.simulators import family_named
 
 # Gymnasium warns at every construction that Pendulum's float64 bounds become float32.
 warnings.filterwarnings("ignore", message=".*precision lowered by casting to float32.*")

@@ -36,7 +36,7 @@ from torchrl.envs import EnvBase, SerialEnv, TransformedEnv
 
 from torchrl_tawm import TAWMParts, VariableDtTransform
 from torchrl_tawm._upstream import collector_carrier, serial_workers, trajectory_pool
-from torchrl_tawm.adapters import family_of
+from torchrl_tawm.simulators import family_of
 
 from .checkpoints import (
     checkpoint_dir,

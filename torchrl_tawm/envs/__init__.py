@@ -25,7 +25,7 @@ sampler whose range that adapter cannot honour, and the paper's episode limit:
   control steps, is lifted).
 
 Each family is a :class:`~torchrl_tawm.SimulatorFamily` its module registers (see
-:mod:`torchrl_tawm.adapters`), which ``adapter="auto"`` and the recipe's ``env.kind`` read:
+:mod:`torchrl_tawm.simulators`), which ``adapter="auto"`` and the recipe's ``env.kind`` read:
 ``gym`` and ``gym-mujoco`` (:mod:`torchrl_tawm.envs.gym`: Gymnasium's classic control and
 MuJoCo environments), ``pde`` (:class:`~torchrl_tawm.envs.pde.family.PDEFamily`), ``metaworld``
 and ``dmc``.

@@ -54,9 +54,10 @@ from torchrl.data.utils import DEVICE_TYPING, numpy_to_torch_dtype_dict
 from torchrl.envs import DMControlEnv, EnvBase
 from torchrl.envs.batched_envs import BatchedEnvBase
 
-from torchrl_tawm.adapters import DtAdapter, SimulatorFamily, register_family
+from torchrl_tawm.adapters import DtAdapter
 from torchrl_tawm.dt import DT_RTOL, check_positive_int
 from torchrl_tawm.mujoco_state import load_mujoco_integration_state, mujoco_integration_state
+from torchrl_tawm.simulators import SimulatorFamily, register_family
 
 __all__ = [
     "ACTION_REPEAT",
@@ -611,7 +612,7 @@ class DMControlFamily(SimulatorFamily):
     - **clock**: :func:`simulated_time`.
 
     Examples:
-        >>> from torchrl_tawm.adapters import family_named, family_of
+        >>> from torchrl_tawm.simulators import family_named, family_of
         >>> env = family_named("dmc").make_env({"domain": "cartpole", "task": "swingup"}, seed=0)
         >>> family_of(env).name, family_of(env).adapter(env)
         ('dmc', DMControlDtAdapter(unbound))

@@ -22,7 +22,7 @@ bit for bit. The factory (``make_env``) is ``gymnasium.make(name)`` in a
 Examples:
     >>> import torch
     >>> from torchrl_tawm import FixedDt, VariableDtTransform
-    >>> from torchrl_tawm.adapters import family_named, family_of
+    >>> from torchrl_tawm.simulators import family_named, family_of
     >>> env = family_named("gym").make_env({"name": "InvertedPendulum-v5"})  # actions scaled
     >>> family = family_of(env.base_env)
     >>> family.name
@@ -48,15 +48,9 @@ from torchrl.data.utils import DEVICE_TYPING
 from torchrl.envs import ActionScaling, EnvBase, GymWrapper, TransformedEnv
 
 from torchrl_tawm._upstream import wrapped_env
-from torchrl_tawm.adapters import (
-    AttributeAdapter,
-    DtAdapter,
-    MuJoCoSubstepAdapter,
-    SimulatorFamily,
-    find_simulator,
-    register_family,
-)
+from torchrl_tawm.adapters import AttributeAdapter, DtAdapter, MuJoCoSubstepAdapter
 from torchrl_tawm.mujoco_state import load_mujoco_integration_state, mujoco_integration_state
+from torchrl_tawm.simulators import SimulatorFamily, find_simulator, register_family
 
 __all__ = ["GymnasiumFamily", "GymnasiumMuJoCoFamily"]
 
@@ -206,7 +200,7 @@ class GymnasiumFamily(_GymnasiumFamily):
 
     Examples:
         >>> from torchrl.envs import GymEnv
-        >>> from torchrl_tawm.adapters import family_named, family_of
+        >>> from torchrl_tawm.simulators import family_named, family_of
         >>> family = family_of(GymEnv("CartPole-v1"))
         >>> family.name, family.adapter(GymEnv("CartPole-v1"))  # its step is `tau`, not `dt`
         ('gym', None)

@@ -47,9 +47,10 @@ from torchrl.data.utils import DEVICE_TYPING
 from torchrl.envs import EnvBase, GymWrapper
 from torchrl.envs.gym_like import default_info_dict_reader
 
-from torchrl_tawm.adapters import DtAdapter, find_simulator, register_family
+from torchrl_tawm.adapters import DtAdapter
 from torchrl_tawm.dt import DT_RTOL
 from torchrl_tawm.envs.gym import GymnasiumMuJoCoFamily
+from torchrl_tawm.simulators import find_simulator, register_family
 
 __all__ = [
     "PAPER_TASKS",
@@ -530,7 +531,7 @@ class MetaWorldFamily(GymnasiumMuJoCoFamily):
     - **clock**: :func:`simulated_time`.
 
     Examples:
-        >>> from torchrl_tawm.adapters import family_named, family_of
+        >>> from torchrl_tawm.simulators import family_named, family_of
         >>> env = family_named("metaworld").make_env({"task": "reach"}, seed=0)
         >>> family_of(env).name, family_of(env).adapter(env)
         ('metaworld', MetaWorldDtAdapter(unbound))

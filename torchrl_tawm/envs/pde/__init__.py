@@ -29,7 +29,7 @@ The modules, each importing only those before it:
   ``pde`` simulator family (registered on import: ``adapter="auto"`` and the recipe read it).
 
 Of the rest of :mod:`torchrl_tawm`, only :mod:`torchrl_tawm.dt` is imported, and
-:mod:`torchrl_tawm.adapters` by the family.
+:mod:`torchrl_tawm.adapters` and :mod:`torchrl_tawm.simulators` by the family.
 """
 
 from torchrl_tawm.envs.pde.allen_cahn import AllenCahnEnv

@@ -8,9 +8,10 @@ from typing import Any
 from torchrl.data.utils import DEVICE_TYPING
 from torchrl.envs import ActionScaling, EnvBase, TransformedEnv
 
-from torchrl_tawm.adapters import AttributeAdapter, DtAdapter, SimulatorFamily, register_family
+from torchrl_tawm.adapters import AttributeAdapter, DtAdapter
 from torchrl_tawm.envs.pde.base import PDEControlEnv
 from torchrl_tawm.envs.pde.factory import make_pde_env
+from torchrl_tawm.simulators import SimulatorFamily, register_family
 
 __all__ = ["PDEFamily"]
 
@@ -27,7 +28,7 @@ class PDEFamily(SimulatorFamily):
     - **clock**: none (the physics runs a fresh span of Δt per decision).
 
     Examples:
-        >>> from torchrl_tawm.adapters import family_named, family_of
+        >>> from torchrl_tawm.simulators import family_named, family_of
         >>> family = family_named("pde")
         >>> env = family.make_env({"task": "wave", "action_limit": 2.0}, seed=0, num_envs=3)
         >>> env.batch_size, type(env.transform).__name__  # the planner's [-1, 1] onto ±2
