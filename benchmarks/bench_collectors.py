@@ -40,7 +40,7 @@ from tensordict import TensorDict
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "examples"))
 
-from recipe.collectors import frames_per_batch, make_collector, ray_runtime_env  # noqa: E402
+from recipe.collectors import frames_per_batch, local_ray_options, make_collector  # noqa: E402
 from recipe.config import compose_config  # noqa: E402
 from recipe.envs import make_env, make_sampler  # noqa: E402
 from recipe.models import make_model  # noqa: E402
@@ -144,7 +144,7 @@ def main() -> None:
         import ray
 
         # a logical CPU for each actor of ray-1 and ray-2, which run side by side
-        ray.init(num_cpus=3, include_dashboard=False, runtime_env=ray_runtime_env())
+        ray.init(num_cpus=3, **local_ray_options())
     torch.set_num_threads(1)
     for task in args.tasks:
         task_overrides, steps_arg = TASKS[task]

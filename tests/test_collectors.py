@@ -53,9 +53,11 @@ def multi_run(tmp_path_factory):
 def ray_cluster():
     """A local Ray of 2 CPUs, started by the test and shut down after it; yields its address."""
     ray = pytest.importorskip("ray")
-    from recipe.collectors import ray_runtime_env
+    from recipe.collectors import local_ray_options
 
-    context = ray.init(num_cpus=2, include_dashboard=False, runtime_env=ray_runtime_env())
+    # as the recipe starts one: its workers at Ray's default priority would starve beside the
+    # other tests' processes
+    context = ray.init(num_cpus=2, **local_ray_options())
     try:
         yield context.address_info["gcs_address"]
     finally:

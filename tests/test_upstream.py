@@ -2,6 +2,8 @@
 reached (torchrl_tawm/_upstream.py): a release that renames or changes one fails here, by name."""
 
 import ast
+import subprocess
+import sys
 from datetime import timedelta
 from pathlib import Path
 
@@ -178,11 +180,33 @@ def test_extend_ray_store_timeout():
         ray_sync._DIST_TIMEOUT = before
 
 
+def test_ray_worker_priority_keeps_a_workers_niceness_at_its_starters():
+    pytest.importorskip("ray")
+    code = (
+        "import os, ray\n"
+        "from torchrl_tawm._upstream import ray_worker_priority\n"
+        "ray.init(num_cpus=1, include_dashboard=False, **ray_worker_priority())\n"
+        "niceness = ray.get(ray.remote(lambda: os.nice(0)).remote())\n"
+        "print(os.nice(0), niceness)\n"
+    )
+    # started at niceness 3, so that a worker at Ray's default (15) or at 0 would both differ
+    result = subprocess.run(
+        ["nice", "-n", "3", sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    starter, worker = result.stdout.split()[-2:]
+    assert starter == worker == "3", result.stdout
+
+
 #: the private attributes that _upstream reaches, which no other module may name
 PINNED = {
     "_post_steps_ops", "_traj_pool", "_envs", "_complete_done", "_kwargs",
     "_select_before_return", "_q_template", "_target_q_template", "_forward_hooks",
-    "_forward_pre_hooks", "_DIST_TIMEOUT",
+    "_forward_pre_hooks", "_DIST_TIMEOUT", "_system_config", "worker_niceness",
 }  # fmt: skip
 
 

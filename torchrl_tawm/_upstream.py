@@ -31,6 +31,7 @@ __all__ = [
     "plain_sequence",
     "post_step_hooks",
     "q_templates",
+    "ray_worker_priority",
     "serial_workers",
     "trajectory_pool",
     "transform_step",
@@ -161,6 +162,18 @@ def trajectory_pool(collector: Any) -> Any:
 def wrapped_env(env: EnvBase) -> Any:
     """The library environment a TorchRL wrapper (``GymEnv``, ``DMControlEnv``) holds as ``_env``."""
     return env._env
+
+
+def ray_worker_priority() -> dict[str, Any]:
+    """The ``ray.init`` keywords of a local Ray whose workers keep its starter's CPU priority.
+
+    Ray lowers its workers' priority (niceness 15) unless told otherwise, and ``ray.init`` takes
+    ``worker_niceness`` only in its private ``_system_config``. A synchronous collector's learner
+    waits on its workers, so on a loaded machine the lower priority only slows the run: a
+    200-step ``collector=ray`` run beside a two-core study took 314 s at Ray's default and 39 s
+    at the starter's priority.
+    """
+    return {"_system_config": {"worker_niceness": 0}}
 
 
 def extend_ray_store_timeout(seconds: float) -> None:

@@ -32,7 +32,7 @@ from torchrl.collectors import Collector, MultiSyncCollector
 from torchrl.envs import EnvBase, Transform
 from torchrl.weight_update import SharedMemWeightSyncScheme
 
-from torchrl_tawm._upstream import extend_ray_store_timeout
+from torchrl_tawm._upstream import extend_ray_store_timeout, ray_worker_priority
 
 from .config import collector_kind, num_workers
 from .envs import make_env, make_sampler
@@ -180,12 +180,23 @@ def ray_runtime_env() -> dict[str, Any]:
     """Ray's ``runtime_env`` of a run: its workers import the recipe and the package the driver has.
 
     A run that starts Ray itself (or connects to ``collector.ray_address``) passes it to
-    ``ray.init``; a program that calls ``ray.init`` before building the collector passes
-    ``runtime_env=ray_runtime_env()`` itself.
+    ``ray.init``; a program that starts a local Ray before building the collector passes
+    :func:`local_ray_options`, which holds it.
     """
     import torchrl_tawm
 
     return {"py_modules": [str(Path(__file__).parent), str(Path(torchrl_tawm.__file__).parent)]}
+
+
+def local_ray_options() -> dict[str, Any]:
+    """``ray.init``'s keywords for a local Ray that runs the recipe's workers.
+
+    The run's :func:`ray_runtime_env`, no dashboard, and the workers at the priority of the
+    process that starts Ray (by default Ray lowers theirs, and the learner waits on them). A
+    program that starts a local Ray itself before building the collector passes
+    ``ray.init(num_cpus=..., **local_ray_options())``.
+    """
+    return {"include_dashboard": False, "runtime_env": ray_runtime_env(), **ray_worker_priority()}
 
 
 def make_collector(
@@ -239,7 +250,7 @@ def make_collector(
         "runtime_env": ray_runtime_env(),
     }
     if ray_init["address"] is None:
-        ray_init["include_dashboard"] = False
+        ray_init.update(local_ray_options())
         if ray_cfg.get("num_cpus") is not None:
             ray_init["num_cpus"] = int(ray_cfg.num_cpus)
     collector = RayCollector(
