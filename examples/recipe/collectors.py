@@ -245,14 +245,13 @@ def make_collector(
 
     ray_cfg = cfg.collector
     # a local Ray is started for the run (and shut down with the collector) unless one runs
-    ray_init: dict[str, Any] = {
-        "address": ray_cfg.get("ray_address"),
-        "runtime_env": ray_runtime_env(),
-    }
-    if ray_init["address"] is None:
-        ray_init.update(local_ray_options())
+    address = ray_cfg.get("ray_address")
+    if address is None:
+        ray_init: dict[str, Any] = {"address": None, **local_ray_options()}
         if ray_cfg.get("num_cpus") is not None:
             ray_init["num_cpus"] = int(ray_cfg.num_cpus)
+    else:
+        ray_init = {"address": address, "runtime_env": ray_runtime_env()}
     collector = RayCollector(
         create_env_fn,
         planner,
